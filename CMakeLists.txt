@@ -1,0 +1,73 @@
+cmake_minimum_required(VERSION 3.20)
+project(tumbler VERSION 0.1.0 LANGUAGES C)
+
+# One build: libtumbler (engine/, include/tumbler/) and the `tumbler` binary
+# (server/: `tumbler serve`, `tumbler run`). Dependencies are Debian packages.
+option(TUMBLER_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TUMBLER_TESTS "Build the test suite" ON)
+option(TUMBLER_BENCH "Build the benchmarks in tests/bench" ON)
+option(TUMBLER_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+set(CMAKE_C_FLAGS_RELWITHDEBINFO "-O2 -g")
+add_compile_definitions(_GNU_SOURCE)
+add_compile_options(-Wall -Wextra)
+if(TUMBLER_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MHD REQUIRED IMPORTED_TARGET libmicrohttpd)
+pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
+pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
+pkg_check_modules(GSL REQUIRED IMPORTED_TARGET gsl)
+pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
+find_package(OpenMP REQUIRED)
+find_package(Threads REQUIRED)
+
+# Data files embedded in the library (the scene schema is the one source of
+# truth for generic validation).
+set(TUMBLER_GENERATED ${CMAKE_BINARY_DIR}/generated)
+file(MAKE_DIRECTORY ${TUMBLER_GENERATED})
+function(tumbler_embed in symbol out_var)
+  set(out ${TUMBLER_GENERATED}/${symbol}.c)
+  add_custom_command(OUTPUT ${out}
+    COMMAND ${CMAKE_COMMAND} -DIN=${in} -DOUT=${out} -DSYMBOL=${symbol}
+            -P ${CMAKE_SOURCE_DIR}/cmake/embed.cmake
+    DEPENDS ${in} ${CMAKE_SOURCE_DIR}/cmake/embed.cmake VERBATIM)
+  set(${out_var} ${out} PARENT_SCOPE)
+endfunction()
+set(TUMBLER_EMBEDDED)
+if(EXISTS ${CMAKE_SOURCE_DIR}/schema/scene.schema.json)
+  tumbler_embed(${CMAKE_SOURCE_DIR}/schema/scene.schema.json tm_scene_schema_json f)
+  list(APPEND TUMBLER_EMBEDDED ${f})
+endif()
+
+# libtumbler: every .c under engine/ (one folder per engine).
+file(GLOB_RECURSE TUMBLER_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/*.c)
+add_library(tumbler_lib STATIC ${TUMBLER_ENGINE_SOURCES} ${TUMBLER_EMBEDDED})
+set_target_properties(tumbler_lib PROPERTIES OUTPUT_NAME tumbler)
+target_include_directories(tumbler_lib PUBLIC ${CMAKE_SOURCE_DIR}/include
+                                       PRIVATE ${CMAKE_SOURCE_DIR}/engine)
+target_link_libraries(tumbler_lib PUBLIC PkgConfig::CJSON PkgConfig::GSL PkgConfig::PNG
+                                         OpenMP::OpenMP_C Threads::Threads m)
+
+# The `tumbler` binary: daemon, CLI, store (the only place HTTP and SQLite live).
+file(GLOB TUMBLER_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/server/*.c)
+add_executable(tumbler ${TUMBLER_SERVER_SOURCES})
+target_include_directories(tumbler PRIVATE ${CMAKE_SOURCE_DIR}/server)
+target_link_libraries(tumbler PRIVATE tumbler_lib PkgConfig::MHD PkgConfig::SQLITE)
+target_compile_definitions(tumbler PRIVATE
+  TUMBLER_SCHEMA_DIR="${CMAKE_SOURCE_DIR}/schema")
+
+if(TUMBLER_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,82 @@
+/* 2-D container geometry shared by the geometric, drum3d and hybrid engines:
+ * circles and convex polygons, areas cut by a straight free surface, fill level
+ * <-> mass fraction, and the geometric core. All lengths in metres, angles in
+ * radians inside the library (scenes use degrees).
+ *
+ * Conventions: a shape is stored in the container frame with its centroid at
+ * the origin, in its resting orientation (y up). A free surface is the line
+ * {p : n.p = c} with unit normal n = (cos phi, sin phi) pointing out of the
+ * material; the material is the part of the shape with n.p <= c. */
+#ifndef TUMBLER_GEOMETRY_H
+#define TUMBLER_GEOMETRY_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+typedef struct {
+  double x, y;
+} tm_vec2;
+
+typedef enum { TM_SHAPE_CIRCLE, TM_SHAPE_POLYGON } tm_shape_kind;
+
+#define TM_POLY_MAX 256
+
+typedef struct {
+  tm_shape_kind kind;
+  double radius; /* circle radius; for polygons the circumradius about the centroid */
+  int n;         /* polygon vertex count (counter-clockwise) */
+  tm_vec2 v[TM_POLY_MAX];
+  double area;     /* cached */
+  double ymin, ymax, xmin, xmax; /* bounding box in the resting orientation */
+} tm_shape;
+
+/* Builders. Each returns false (and leaves *s unusable) on a degenerate input;
+ * polygon_from_vertices re-centres the vertices on their centroid and requires
+ * them counter-clockwise, simple and convex (checked by tm_polygon_check). */
+bool tm_shape_circle(tm_shape *s, double radius);
+/* Regular polygon with `sides` vertices on circumradius R, resting on a flat
+ * side (bottom edge horizontal). */
+bool tm_shape_regular(tm_shape *s, int sides, double radius);
+bool tm_shape_polygon(tm_shape *s, const tm_vec2 *v, int n);
+
+/* Checks a vertex list: returns -1 if it is a simple, convex, counter-clockwise
+ * polygon with positive area; otherwise the index of the vertex at fault and a
+ * static reason in *why ("repeats the previous vertex", "makes the polygon
+ * non-convex", "polygon is clockwise", "edges cross", "zero area"). */
+int tm_polygon_check(const tm_vec2 *v, int n, const char **why);
+
+/* Signed area and centroid of a polygon (counter-clockwise positive). */
+double tm_polygon_area(const tm_vec2 *v, int n, tm_vec2 *centroid);
+
+/* Clips polygon `in` to the half plane n.p <= c; writes up to n+1 vertices to
+ * out and returns the count (0 if empty). Kernel: no allocation. */
+int tm_polygon_clip(const tm_vec2 *in, int n, tm_vec2 nrm, double c,
+                    tm_vec2 *out);
+
+/* Is p inside the shape (closed)? */
+bool tm_shape_contains(const tm_shape *s, tm_vec2 p);
+
+/* Area of {p in shape : n.p <= c} for the unit normal n at angle phi. */
+double tm_shape_area_below(const tm_shape *s, double phi, double c);
+
+/* The c at which the area below the line of normal angle phi equals `area`
+ * (0 <= area <= s->area), to 1e-13 relative; the support range is bisected
+ * then refined. */
+double tm_shape_cut_for_area(const tm_shape *s, double phi, double area);
+
+/* Support of the shape along n(phi): min and max of n.p over the shape. */
+void tm_shape_support(const tm_shape *s, double phi, double *lo, double *hi);
+
+/* Fill level (height fraction of the bed in the resting orientation) <-> mass
+ * (area) fraction. Both monotone; level_of inverts mass_fraction_of. */
+double tm_fill_mass_fraction(const tm_shape *s, double level);
+double tm_fill_level(const tm_shape *s, double mass_fraction);
+
+/* Rotates a point by angle a (counter-clockwise). */
+static inline tm_vec2 tm_vec2_rot(tm_vec2 p, double a) {
+  double c = __builtin_cos(a), s = __builtin_sin(a);
+  tm_vec2 r = {c * p.x - s * p.y, s * p.x + c * p.y};
+  return r;
+}
+
+#endif

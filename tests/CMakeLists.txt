@@ -1,0 +1,21 @@
+# Every folder below tests/ with a CMakeLists.txt of its own is one part of the
+# suite (unit, validation/<engine>, integration, schema, bench, fuzz).
+pkg_check_modules(CURL REQUIRED IMPORTED_TARGET libcurl)
+set(TUMBLER_BIN $<TARGET_FILE:tumbler>)
+file(GLOB_RECURSE test_lists CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/CMakeLists.txt)
+list(SORT test_lists)
+foreach(f ${test_lists})
+  get_filename_component(d ${f} DIRECTORY)
+  get_filename_component(parent ${d} DIRECTORY)
+  # Nested lists are included by their parent, if the parent has one.
+  if(parent STREQUAL CMAKE_CURRENT_SOURCE_DIR OR NOT EXISTS ${parent}/CMakeLists.txt)
+    file(RELATIVE_PATH rel ${CMAKE_CURRENT_SOURCE_DIR} ${d})
+    if(rel MATCHES "^bench" AND NOT TUMBLER_BENCH)
+      continue()
+    endif()
+    if(rel MATCHES "^fuzz" AND NOT TUMBLER_FUZZ)
+      continue()
+    endif()
+    add_subdirectory(${d})
+  endif()
+endforeach()
