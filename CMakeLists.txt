@@ -44,11 +44,38 @@ function(tumbler_embed in symbol out_var)
     DEPENDS ${in} ${CMAKE_SOURCE_DIR}/cmake/embed.cmake VERBATIM)
   set(${out_var} ${out} PARENT_SCOPE)
 endfunction()
-set(TUMBLER_EMBEDDED)
-if(EXISTS ${CMAKE_SOURCE_DIR}/schema/scene.schema.json)
-  tumbler_embed(${CMAKE_SOURCE_DIR}/schema/scene.schema.json tm_scene_schema_json f)
-  list(APPEND TUMBLER_EMBEDDED ${f})
-endif()
+# tumbler_embed_set(INDEX BASE FILES...) embeds each file and writes an index
+#   const tm_embedded_file INDEX[] = {{"rel/path", text, len}, ..., {0}};
+# (struct in include/tumbler/embedded.h), sorted by path; OUT_VAR gets the sources.
+function(tumbler_embed_set out_var index base)
+  set(srcs)
+  set(decls "")
+  set(rows "")
+  set(files ${ARGN})
+  list(SORT files)
+  foreach(f ${files})
+    file(RELATIVE_PATH rel ${base} ${f})
+    string(MAKE_C_IDENTIFIER "${index}_${rel}" sym)
+    tumbler_embed(${f} ${sym} src)
+    list(APPEND srcs ${src})
+    string(APPEND decls "extern const char ${sym}[];\nextern const size_t ${sym}_len;\n")
+    string(APPEND rows "  {\"${rel}\", ${sym}, 0},\n")
+  endforeach()
+  set(idx ${TUMBLER_GENERATED}/${index}.c)
+  file(WRITE ${idx}.in "/* Generated index of embedded files; do not edit. */\n#include \"tumbler/embedded.h\"\n${decls}const tm_embedded_file ${index}[] = {\n${rows}  {0, 0, 0}};\n")
+  configure_file(${idx}.in ${idx} COPYONLY)
+  list(APPEND srcs ${idx})
+  set(${out_var} ${srcs} PARENT_SCOPE)
+endfunction()
+
+# The scene/result schemas (schema/*.schema.json, schema/engines/*.json) go into
+# libtumbler as tm_schema_files; the SQLite migrations (schema/db/*.sql) into the
+# binary as tm_migration_files. Re-run cmake after adding a file.
+file(GLOB TUMBLER_SCHEMA_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/schema/*.schema.json
+     ${CMAKE_SOURCE_DIR}/schema/engines/*.json)
+tumbler_embed_set(TUMBLER_EMBEDDED tm_schema_files ${CMAKE_SOURCE_DIR}/schema ${TUMBLER_SCHEMA_FILES})
+file(GLOB TUMBLER_MIGRATION_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/schema/db/*.sql)
+tumbler_embed_set(TUMBLER_MIGRATIONS tm_migration_files ${CMAKE_SOURCE_DIR}/schema/db ${TUMBLER_MIGRATION_FILES})
 
 # libtumbler: every .c under engine/ (one folder per engine).
 file(GLOB_RECURSE TUMBLER_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/*.c)
@@ -61,7 +88,7 @@ target_link_libraries(tumbler_lib PUBLIC PkgConfig::CJSON PkgConfig::GSL PkgConf
 
 # The `tumbler` binary: daemon, CLI, store (the only place HTTP and SQLite live).
 file(GLOB TUMBLER_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/server/*.c)
-add_executable(tumbler ${TUMBLER_SERVER_SOURCES})
+add_executable(tumbler ${TUMBLER_SERVER_SOURCES} ${TUMBLER_MIGRATIONS})
 target_include_directories(tumbler PRIVATE ${CMAKE_SOURCE_DIR}/server)
 target_link_libraries(tumbler PRIVATE tumbler_lib PkgConfig::MHD PkgConfig::SQLITE)
 target_compile_definitions(tumbler PRIVATE

@@ -1,0 +1,2 @@
+-- 0001: placeholder until the store lands
+SELECT 1;
