@@ -27,9 +27,11 @@ const cJSON *tm_json_at(const cJSON *doc, const char *pointer) {
     if (*p != '/') return NULL;
     p = next_token(p + 1, tok, sizeof tok);
     if (cJSON_IsArray(cur)) {
-      char *end;
-      long i = strtol(tok, &end, 10);
-      if (*tok == 0 || *end || i < 0) return NULL;
+      /* RFC 6901: digits only, no sign or leading zero; bounded so that a
+       * huge index cannot wrap onto a valid int. */
+      size_t nd = strspn(tok, "0123456789");
+      if (nd == 0 || tok[nd] || (tok[0] == '0' && nd > 1) || nd > 9) return NULL;
+      long i = strtol(tok, NULL, 10);
       cur = cJSON_GetArrayItem(cur, (int)i);
     } else if (cJSON_IsObject(cur)) {
       cur = cJSON_GetObjectItemCaseSensitive(cur, tok);

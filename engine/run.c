@@ -38,7 +38,9 @@ cJSON *tm_scene_parse(const char *text, size_t len, size_t *error_offset) {
   const char *end = NULL;
   cJSON *doc = cJSON_ParseWithLengthOpts(text, len, &end, 0);
   if (!doc) {
-    const char *at = cJSON_GetErrorPtr();
+    /* cJSON sets `end` to the failure point; cJSON_GetErrorPtr() is a
+     * process-wide global that concurrent parses overwrite. */
+    const char *at = end;
     if (error_offset)
       *error_offset = (at && at >= text && at <= text + len) ? (size_t)(at - text) : 0;
     return NULL;

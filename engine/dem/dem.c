@@ -1,16 +1,817 @@
-/* Placeholder for the dem engine until it lands: refuses every scene. */
-#include "tumbler/engine.h"
+/* The dem engine: scene -> configuration (defaults, cross-field checks, the
+ * automatic and the refused time step), filling and settling, then the drum
+ * turns in batches of steps between observation points; outputs only when the
+ * scene lists them. Kernels are in contact.c, neighbor.c and step.c. */
+#include <math.h>
+#include <omp.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
 
-static tm_status v(const cJSON *scene, tm_errors *errs) {
-  (void)scene;
-  return tm_errors_add(errs, "/engine", "the dem engine is not available yet");
+#include "dem_internal.h"
+#include "tumbler/json.h"
+
+/* ---- configuration -------------------------------------------------------- */
+
+static const char *const SHAPES[] = {"cylinder", "regular_polygon", "slab", NULL};
+static const char *const DIRS[] = {"cw", "ccw", NULL};
+static const char *const METHODS[] = {"pour", "lattice", NULL};
+static const char *const DAMPINGS[] = {"calibrated", "paper", NULL};
+static const char *const RDISTS[] = {"uniform", "normal", NULL};
+static const char *const ENDS[] = {"rotating", "fixed", NULL};
+static const char *const OUTPUTS[] = {"lacey",          "segregation", "repose_angle",
+                                      "kinetic_energy", "snapshots",   "vtk",
+                                      NULL};
+
+static double mass_of(double r, double rho) {
+  return rho * (4.0 / 3.0) * M_PI * r * r * r;
 }
-static tm_status est(const cJSON *s, tm_estimate *e) { (void)s; (void)e; return TM_EINVAL; }
-static tm_status ini(const cJSON *s, void **st, tm_errors *e) { (void)s; (void)st; return v(s, e); }
-static int stp(void *st, double *p, tm_errors *e) { (void)st; (void)p; (void)e; return -TM_EINTERNAL; }
-static tm_status fin(void *st, tm_result *r, tm_errors *e) { (void)st; (void)r; (void)e; return TM_EINTERNAL; }
-static void des(void *st) { (void)st; }
+
+/* Mean particle volume of a species (m^3). */
+static double mean_volume(const dem_species *s) {
+  if (s->dist == DEM_RADIUS_UNIFORM) {
+    double a = s->rmin, b = s->rmax;
+    return (4.0 / 3.0) * M_PI * (b * b * b * b - a * a * a * a) / (4 * (b - a));
+  }
+  if (s->dist == DEM_RADIUS_NORMAL) {
+    double m = s->radius, d = s->rstd;
+    return (4.0 / 3.0) * M_PI * (m * m * m + 3 * m * d * d);
+  }
+  return (4.0 / 3.0) * M_PI * s->radius * s->radius * s->radius;
+}
+
+/* gamma(e) is a bisection over an ODE: cache the few distinct e of a scene. */
+typedef struct {
+  int n;
+  double e[2 * TM_DEM_MAX_SPECIES * TM_DEM_MAX_SPECIES], g[2 * TM_DEM_MAX_SPECIES * TM_DEM_MAX_SPECIES];
+} gcache;
+
+static double cached_gamma(gcache *gc, double e) {
+  for (int i = 0; i < gc->n; i++)
+    if (gc->e[i] == e) return gc->g[i];
+  double g = tm_dem_gamma_for_restitution(e);
+  if (gc->n < (int)(sizeof gc->e / sizeof gc->e[0])) {
+    gc->e[gc->n] = e;
+    gc->g[gc->n++] = g;
+  }
+  return g;
+}
+
+static void model_coefs(const dem_cfg *c, tm_dem_model *m, gcache *gc) {
+  m->damping = c->damping;
+  m->nspecies = c->nspecies;
+  double v = c->impact_speed;
+  for (int i = 0; i < c->nspecies; i++) {
+    const dem_species *a = &c->sp[i];
+    for (int j = 0; j < c->nspecies; j++) {
+      const dem_species *b = &c->sp[j];
+      tm_dem_contact_coef *k = &m->pair[i][j];
+      /* coef_init with the calibrated model would solve gamma itself; fill the
+       * moduli with the paper model, then set the damping here */
+      tm_dem_coef_init(k, &a->mat, &b->mat, TM_DEM_DAMP_PAPER, 0);
+      if (c->damping == TM_DEM_DAMP_CALIBRATED) {
+        k->damp = cached_gamma(gc, k->e);
+      } else if (!(a->has_kd && b->has_kd)) {
+        double ra = a->radius, rb = b->radius;
+        double ms = 1.0 / (1.0 / mass_of(ra, a->mat.density) + 1.0 / mass_of(rb, b->mat.density));
+        k->damp = tm_dem_kd_for_restitution(k->e, v, ms, ra * rb / (ra + rb), k->ystar);
+      }
+    }
+    tm_dem_contact_coef *w = &m->wall[i];
+    tm_dem_coef_init(w, &a->mat, NULL, TM_DEM_DAMP_PAPER, 1);
+    if (c->damping == TM_DEM_DAMP_CALIBRATED)
+      w->damp = cached_gamma(gc, w->e);
+    else if (!a->has_kd)
+      w->damp = tm_dem_kd_for_restitution(w->e, v, mass_of(a->radius, a->mat.density),
+                                          a->radius, w->ystar);
+  }
+}
+
+/* Time scales at the smallest radius of each species (all scale with size). */
+static void time_scales(dem_cfg *c, const tm_dem_model *m) {
+  double v = c->impact_speed;
+  double tc = INFINITY, tr = INFINITY, td = INFINITY;
+  for (int i = 0; i < c->nspecies; i++) {
+    const dem_species *a = &c->sp[i];
+    double ra = a->rmin, ma = mass_of(ra, a->mat.density);
+    double r = tm_dem_rayleigh_time(ra, a->mat.density, a->mat.youngs, a->mat.poisson);
+    if (r < tr) tr = r;
+    for (int j = 0; j < c->nspecies; j++) {
+      const dem_species *b = &c->sp[j];
+      double rb = b->rmin, mb = mass_of(rb, b->mat.density);
+      double ms = ma * mb / (ma + mb), rs = ra * rb / (ra + rb);
+      double t = tm_dem_hertz_time(ms, rs, m->pair[i][j].ystar, v);
+      if (t < tc) tc = t;
+      t = tm_dem_damping_time(&m->pair[i][j], c->damping, ms, rs, v);
+      if (t < td) td = t;
+    }
+    double t = tm_dem_hertz_time(ma, ra, m->wall[i].ystar, v);
+    if (t < tc) tc = t;
+    t = tm_dem_damping_time(&m->wall[i], c->damping, ma, ra, v);
+    if (t < td) td = t;
+  }
+  c->t_contact = tc;
+  c->t_rayleigh = tr;
+  c->t_damp = td;
+  c->dt_limit = tm_dem_dt_limit(tc, tr, td);
+  c->dt_auto_value = tm_dem_auto_dt(tc, tr, td, c->dt_fraction, c->contact_steps);
+  c->dt = c->dt_auto ? c->dt_auto_value : c->dt_user;
+}
+
+static void read_species(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
+  const cJSON *arr = tm_json_at(scene, "/species");
+  if (!cJSON_IsArray(arr) || cJSON_GetArraySize(arr) < 1) {
+    tm_errors_add(errs, "/species",
+                  "must be a list of 1 to %d species, each {name, radius or "
+                  "radius_distribution, density, youngs_modulus, poisson, "
+                  "friction, restitution or damping_kd, count or mass_fraction}",
+                  TM_DEM_MAX_SPECIES);
+    return;
+  }
+  int n = cJSON_GetArraySize(arr);
+  if (n > TM_DEM_MAX_SPECIES) {
+    tm_errors_add(errs, "/species", "at most %d species are supported, got %d",
+                  TM_DEM_MAX_SPECIES, n);
+    n = TM_DEM_MAX_SPECIES;
+  }
+  c->nspecies = n;
+  int n_count = 0, n_mass = 0;
+  double mass_sum = 0;
+  for (int k = 0; k < n; k++) {
+    dem_species *s = &c->sp[k];
+    char p[96], q[128];
+    snprintf(p, sizeof p, "/species/%d", k);
+    if (!cJSON_IsObject(tm_json_at(scene, p))) {
+      tm_errors_add(errs, p, "must be an object describing one species");
+      continue;
+    }
+#define F(name) (snprintf(q, sizeof q, "%s/%s", p, name), q)
+    snprintf(s->name, sizeof s->name, "%s", tm_json_str(scene, F("name"), "", errs));
+    if (!s->name[0]) snprintf(s->name, sizeof s->name, "species %d", k);
+    int has_r = tm_json_has(scene, F("radius")), has_d = tm_json_has(scene, F("radius_distribution"));
+    if (has_r == has_d)
+      tm_errors_add(errs, has_r ? F("radius_distribution") : F("radius"),
+                    "give exactly one of radius (m) or radius_distribution "
+                    "{kind uniform|normal, min, max | mean, std}");
+    s->dist = DEM_RADIUS_FIXED;
+    s->radius = tm_json_num_range(scene, F("radius"), 1e-3, 0, true, 1, false, errs);
+    s->rmin = s->rmax = s->radius;
+    if (has_d) {
+      int kind = tm_json_enum(scene, F("radius_distribution/kind"), "uniform", RDISTS, errs);
+      if (kind == 0) {
+        s->dist = DEM_RADIUS_UNIFORM;
+        s->rmin = tm_json_num_range(scene, F("radius_distribution/min"), 0.9e-3, 0, true, 1, false, errs);
+        s->rmax = tm_json_num_range(scene, F("radius_distribution/max"), 1.1e-3, 0, true, 1, false, errs);
+        if (!(s->rmax > s->rmin))
+          tm_errors_add(errs, F("radius_distribution/max"),
+                        "must be larger than radius_distribution/min (%g m)", s->rmin);
+        s->radius = 0.5 * (s->rmin + s->rmax);
+      } else if (kind == 1) {
+        s->dist = DEM_RADIUS_NORMAL;
+        s->radius = tm_json_num_range(scene, F("radius_distribution/mean"), 1e-3, 0, true, 1, false, errs);
+        s->rstd = tm_json_num_range(scene, F("radius_distribution/std"), 0.1e-3, 0, false, 1, false, errs);
+        if (s->rstd > 0.25 * s->radius)
+          tm_errors_add(errs, F("radius_distribution/std"),
+                        "must be at most a quarter of the mean (%g m): the "
+                        "distribution is truncated at mean +- 3 std and radii must stay positive",
+                        0.25 * s->radius);
+        s->rmin = s->radius - 3 * s->rstd;
+        s->rmax = s->radius + 3 * s->rstd;
+      }
+    }
+    tm_dem_material *m = &s->mat;
+    m->density = tm_json_num_range(scene, F("density"), 2500, 0, true, 1e5, false, errs);
+    m->youngs = tm_json_num_range(scene, F("youngs_modulus"), 1e7, 1e3, false, 1e13, false, errs);
+    m->poisson = tm_json_num_range(scene, F("poisson"), 0.3, 0, false, 0.5, true, errs);
+    m->friction = tm_json_num_range(scene, F("friction"), 0.5, 0, false, 10, false, errs);
+    m->wall_friction = tm_json_num_range(scene, F("wall_friction"), m->friction, 0, false, 10, false, errs);
+    m->restitution = tm_json_num_range(scene, F("restitution"), 0.5, 0.01, false, 1, false, errs);
+    s->has_kd = tm_json_has(scene, F("damping_kd"));
+    m->kd = tm_json_num_range(scene, F("damping_kd"), 0, 0, false, 1e12, false, errs);
+    int has_c = tm_json_has(scene, F("count")), has_m = tm_json_has(scene, F("mass_fraction"));
+    if (has_c == has_m)
+      tm_errors_add(errs, has_c ? F("mass_fraction") : F("count"),
+                    "give exactly one of count (particles) or mass_fraction (of the bed mass)");
+    s->count = tm_json_int_range(scene, F("count"), 0, 0, 100000000, errs);
+    s->mass_fraction = tm_json_num_range(scene, F("mass_fraction"), 0, 0, true, 1, false, errs);
+    n_count += has_c;
+    n_mass += has_m;
+    mass_sum += s->mass_fraction;
+#undef F
+  }
+  c->by_count = n_count > 0;
+  if (n_count && n_mass)
+    tm_errors_add(errs, "/species",
+                  "give every species a count, or every species a "
+                  "mass_fraction (with fill), not a mix");
+  if (!n_count && n_mass == n && fabs(mass_sum - 1) > 1e-6)
+    tm_errors_add(errs, "/species",
+                  "the mass_fraction values must sum to 1 (they sum to %.6g)", mass_sum);
+}
+
+tm_status dem_cfg_read(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
+  size_t before = errs->count;
+  memset(c, 0, sizeof *c);
+  read_species(scene, c, errs);
+  if (c->nspecies == 0) return TM_EINVAL;
+  c->rmax_all = 0;
+  c->rmin_all = INFINITY;
+  for (int k = 0; k < c->nspecies; k++) {
+    if (c->sp[k].rmax > c->rmax_all) c->rmax_all = c->sp[k].rmax;
+    if (c->sp[k].rmin < c->rmin_all) c->rmin_all = c->sp[k].rmin;
+  }
+  double dmax = 2 * c->rmax_all;
+
+  c->shape = tm_json_enum(scene, "/container/shape", "cylinder", SHAPES, errs);
+  c->radius = tm_json_num_range(scene, "/container/radius", 0.05, 0, true, 100, false, errs);
+  c->sides = (int)tm_json_int_range(scene, "/container/sides", 6, 3, 12, errs);
+  double ldef = c->shape == DEM_SLAB ? 4 * dmax : 0.02;
+  c->length = tm_json_num_range(scene, "/container/length", ldef, 0, true, 100, false, errs);
+  c->end_walls_rotate = tm_json_enum(scene, "/container/end_walls", "rotating", ENDS, errs) != 1;
+  if (c->shape == DEM_POLYGON)
+    tm_shape_regular(&c->cross, c->sides, c->radius);
+  else
+    tm_shape_circle(&c->cross, c->radius);
+  if (c->length < 2.05 * c->rmax_all)
+    tm_errors_add(errs, "/container/length",
+                  "must be at least one particle diameter (%.4g m) plus clearance, got %g m",
+                  2.05 * c->rmax_all, c->length);
+  double inner = c->shape == DEM_POLYGON ? c->radius * cos(M_PI / c->sides) : c->radius;
+  if (inner < 3 * dmax)
+    tm_errors_add(errs, "/container/radius",
+                  "the container is too small for these particles: its inner "
+                  "radius %.4g m must be at least 3 largest diameters (%.4g m)",
+                  inner, 3 * dmax);
+
+  int has_level = tm_json_has(scene, "/fill/level"), has_mf = tm_json_has(scene, "/fill/mass_fraction");
+  if (has_level && has_mf)
+    tm_errors_add(errs, "/fill", "give exactly one of level or mass_fraction");
+  c->lattice = tm_json_enum(scene, "/fill/method", "lattice", METHODS, errs) == 1;
+  if (c->by_count) {
+    if (has_level || has_mf)
+      tm_errors_add(errs, has_level ? "/fill/level" : "/fill/mass_fraction",
+                    "the species give particle counts, so the fill follows from "
+                    "them (it is reported after settling); remove this field or "
+                    "give each species a mass_fraction instead of a count");
+    c->fill_kind = DEM_FILL_NONE;
+  } else if (has_mf) {
+    c->fill_kind = DEM_FILL_MASS;
+    c->fill_value = tm_json_num_range(scene, "/fill/mass_fraction", 0.3, 0, true, 0.9, false, errs);
+  } else {
+    c->fill_kind = DEM_FILL_LEVEL;
+    c->fill_value = tm_json_num_range(scene, "/fill/level", 0.3, 0, true, 0.9, false, errs);
+  }
+
+  c->ccw = tm_json_enum(scene, "/rotation/direction", "cw", DIRS, errs) == 1;
+  c->rpm = tm_json_num_range(scene, "/rotation/rpm", 10, 0, true, 1000, false, errs);
+  c->revolutions = tm_json_num_range(scene, "/rotation/revolutions", 1, 0, true, 1e4, false, errs);
+  c->gravity = tm_json_num_range(scene, "/gravity", 9.81, 0, false, 1000, false, errs);
+
+  const cJSON *dt = tm_json_at(scene, "/dem/dt");
+  c->dt_auto = 1;
+  if (dt) {
+    if (cJSON_IsString(dt) && strcmp(dt->valuestring, "auto") == 0) {
+      c->dt_auto = 1;
+    } else if (cJSON_IsNumber(dt) && dt->valuedouble > 0) {
+      c->dt_auto = 0;
+      c->dt_user = dt->valuedouble;
+    } else {
+      tm_errors_add(errs, "/dem/dt", "must be \"auto\" or a time step in seconds (> 0)");
+    }
+  }
+  c->dt_fraction = tm_json_num_range(scene, "/dem/dt_fraction", 0.2, 0, true, 0.5, false, errs);
+  c->contact_steps = tm_json_num_range(scene, "/dem/contact_steps", 32, 4, false, 1e4, false, errs);
+  c->skin = tm_json_num_range(scene, "/dem/skin", 0.5 * c->rmin_all, 0, true, dmax, false, errs);
+  c->damping = tm_json_enum(scene, "/dem/damping_model", "calibrated", DAMPINGS, errs) == 1
+                   ? TM_DEM_DAMP_PAPER
+                   : TM_DEM_DAMP_CALIBRATED;
+  double omega = 2 * M_PI * c->rpm / 60;
+  double vdef = sqrt(2 * c->gravity * 2 * c->radius) + omega * c->radius;
+  if (vdef < 0.05) vdef = 0.05;
+  c->impact_speed = tm_json_num_range(scene, "/dem/impact_speed", vdef, 0, true, 1000, false, errs);
+  c->settle_max_time = tm_json_num_range(scene, "/dem/settle/max_time", 1.0, 0, false, 1000, false, errs);
+  c->settle_speed = tm_json_num_range(scene, "/dem/settle/speed", 0.02, 0, true, 100, false, errs);
+  c->series_points = (int)tm_json_int_range(scene, "/dem/series_points", 50, 1, 10000, errs);
+  if (c->damping == TM_DEM_DAMP_CALIBRATED)
+    for (int k = 0; k < c->nspecies; k++)
+      if (c->sp[k].has_kd) {
+        char p[64];
+        snprintf(p, sizeof p, "/species/%d/damping_kd", k);
+        tm_errors_add(errs, p,
+                      "damping_kd belongs to dem.damping_model \"paper\"; the "
+                      "calibrated model takes restitution");
+      }
+  if (c->damping == TM_DEM_DAMP_PAPER) {
+    int nkd = 0;
+    for (int k = 0; k < c->nspecies; k++) nkd += c->sp[k].has_kd;
+    if (nkd && nkd != c->nspecies)
+      tm_errors_add(errs, "/species",
+                    "with the paper damping give damping_kd for every species, "
+                    "or for none (kd is then set from restitution at dem.impact_speed)");
+  }
+
+  /* outputs */
+  c->seed = tm_json_int_range(scene, "/seed", 1, 0, 4294967295L, errs);
+  const cJSON *outs = tm_json_at(scene, "/outputs");
+  if (outs) {
+    if (!cJSON_IsArray(outs)) {
+      tm_errors_add(errs, "/outputs", "must be a list of output names");
+    } else {
+      int k = 0;
+      const cJSON *o;
+      cJSON_ArrayForEach(o, outs) {
+        char p[32];
+        snprintf(p, sizeof p, "/outputs/%d", k++);
+        int id = -1;
+        for (int q = 0; cJSON_IsString(o) && OUTPUTS[q]; q++)
+          if (strcmp(o->valuestring, OUTPUTS[q]) == 0) id = q;
+        if (id < 0) {
+          tm_errors_add(errs, p,
+                        "must be one of \"lacey\", \"segregation\", "
+                        "\"repose_angle\", \"kinetic_energy\", \"snapshots\", \"vtk\"");
+          continue;
+        }
+        if (id == 0) c->out_lacey = 1;
+        if (id == 1) c->out_seg = 1;
+        if (id == 2) c->out_repose = 1;
+        if (id == 3) c->out_ke = 1;
+        if (id == 4) c->out_snap = 1;
+        if (id == 5) c->out_vtk = 1;
+        if (id <= 1 && c->nspecies < 2)
+          tm_errors_add(errs, p, "\"%s\" needs at least two species", o->valuestring);
+      }
+    }
+  } else {
+    c->out_ke = c->out_repose = 1;
+    c->out_lacey = c->out_seg = c->nspecies >= 2;
+  }
+  c->pixels = (int)tm_json_int_range(scene, "/snapshots/pixels", 400, 16, 4096, errs);
+  const cJSON *sr = tm_json_at(scene, "/snapshots/revolutions");
+  if (cJSON_IsArray(sr)) {
+    int k = 0;
+    const cJSON *o;
+    cJSON_ArrayForEach(o, sr) {
+      char p[64];
+      snprintf(p, sizeof p, "/snapshots/revolutions/%d", k);
+      if (!cJSON_IsNumber(o) || o->valuedouble < 0 || o->valuedouble > c->revolutions + 1e-9) {
+        tm_errors_add(errs, p, "must be a number of revolutions in [0, %g]", c->revolutions);
+      } else if (c->nsnap < DEM_MAX_SNAP) {
+        c->snap_rev[c->nsnap++] = o->valuedouble;
+      }
+      k++;
+    }
+  } else if (sr) {
+    tm_errors_add(errs, "/snapshots/revolutions", "must be a list of revolutions");
+  } else {
+    c->nsnap = 2;
+    c->snap_rev[0] = 0;
+    c->snap_rev[1] = c->revolutions;
+  }
+
+  /* particle count */
+  if (c->by_count) {
+    c->n = 0;
+    for (int k = 0; k < c->nspecies; k++) c->n += c->sp[k].count;
+  } else if (errs->count == before) {
+    double level = c->fill_kind == DEM_FILL_MASS ? tm_fill_level(&c->cross, c->fill_value)
+                                                 : c->fill_value;
+    double h = c->cross.ymin + level * (c->cross.ymax - c->cross.ymin);
+    double vbed = c->length * tm_shape_area_below(&c->cross, M_PI / 2, h);
+    double inv_rho = 0;
+    for (int k = 0; k < c->nspecies; k++) inv_rho += c->sp[k].mass_fraction / c->sp[k].mat.density;
+    double mtot = DEM_PACKING * vbed / inv_rho;
+    c->n = 0;
+    for (int k = 0; k < c->nspecies; k++) {
+      dem_species *s = &c->sp[k];
+      s->count = lround(s->mass_fraction * mtot / (s->mat.density * mean_volume(s)));
+      c->n += s->count;
+    }
+  }
+  if (c->n > 50000000)
+    tm_errors_add(errs, c->by_count ? "/species" : "/fill",
+                  "%ld particles exceed the engine's limit of 5e7", c->n);
+  if (errs->count > before) return TM_EINVAL;
+
+  tm_dem_model m;
+  memset(&m, 0, sizeof m);
+  gcache gc = {0};
+  model_coefs(c, &m, &gc);
+  time_scales(c, &m);
+  if (!c->dt_auto && c->dt_user > c->dt_limit)
+    tm_errors_add(errs, "/dem/dt",
+                  "%g s is above the stable limit %.4g s for these materials "
+                  "(half of min(Hertz contact time %.4g s at %.3g m/s, Rayleigh "
+                  "time %.4g s), and the damping bound %.4g s); use a step <= "
+                  "%.4g s, or \"auto\" (%.4g s: %g steps per contact, at most %g "
+                  "Rayleigh times)",
+                  c->dt_user, c->dt_limit, c->t_contact, c->impact_speed,
+                  c->t_rayleigh, c->t_damp, c->dt_limit, c->dt_auto_value,
+                  c->contact_steps, c->dt_fraction);
+  return errs->count > before ? TM_EINVAL : TM_OK;
+}
+
+void dem_model_build(const dem_cfg *c, tm_dem_model *m) {
+  memset(m, 0, sizeof *m);
+  gcache gc = {0};
+  model_coefs(c, m, &gc);
+  double R = c->radius, L = c->length, mg = 2 * c->rmax_all;
+  int nw = 0;
+  if (c->shape == DEM_POLYGON) {
+    for (int k = 0; k < c->cross.n; k++) {
+      tm_vec2 a = c->cross.v[k], b = c->cross.v[(k + 1) % c->cross.n];
+      double ex = b.x - a.x, ey = b.y - a.y, l = hypot(ex, ey);
+      tm_dem_wall *w = &m->walls[nw++];
+      w->kind = TM_DEM_WALL_PLANE;
+      w->n[0] = -ey / l, w->n[1] = ex / l, w->n[2] = 0;
+      w->d = w->n[0] * a.x + w->n[1] * a.y;
+      w->rotates = 1;
+    }
+  } else {
+    tm_dem_wall *w = &m->walls[nw++];
+    w->kind = TM_DEM_WALL_CYLINDER;
+    w->radius = R;
+    w->rotates = 1;
+  }
+  tm_dem_wall *e0 = &m->walls[nw++], *e1 = &m->walls[nw++];
+  e0->kind = e1->kind = TM_DEM_WALL_PLANE;
+  e0->n[2] = 1, e0->d = 0;
+  e1->n[2] = -1, e1->d = -L;
+  e0->rotates = e1->rotates = c->end_walls_rotate;
+  m->nwalls = nw;
+  m->gravity[1] = -c->gravity;
+  m->dt = c->dt;
+  m->skin = c->skin;
+  m->lo[0] = m->lo[1] = -R - mg;
+  m->hi[0] = m->hi[1] = R + mg;
+  m->lo[2] = -mg;
+  m->hi[2] = L + mg;
+  double omega = 2 * M_PI * c->rpm / 60;
+  m->v_bound = 4 * (c->impact_speed + omega * R) + 1.0;
+}
+
+/* ---- engine ops ------------------------------------------------------------ */
+
+typedef struct {
+  dem_cfg c;
+  tm_dem_model m;
+  tm_dem_system *s;
+  gsl_rng *rng;
+  int phase;              /* 0 settling, 1 turning, 2 done */
+  double omega;           /* signed, rad/s */
+  long rot_total, rot_done, settle_steps;
+  long obs_every;
+  int obs_due, snap_next, snap_due[DEM_MAX_SNAP];
+  int settled;
+  double fill_level, fill_mass;
+  double lacey, seg, repose, ke;
+  double step_wall;       /* seconds spent in the step kernels */
+  long particle_steps;
+} dem_state;
+
+static double now_wall(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static cJSON *describe(void) {
+  cJSON *d = cJSON_CreateObject();
+  cJSON_AddStringToObject(d, "schema", "engines/dem.schema.json");
+  cJSON *o = cJSON_AddArrayToObject(d, "outputs");
+  for (int i = 0; OUTPUTS[i]; i++) cJSON_AddItemToArray(o, cJSON_CreateString(OUTPUTS[i]));
+  cJSON *s = cJSON_AddArrayToObject(d, "containers");
+  for (int i = 0; SHAPES[i]; i++) cJSON_AddItemToArray(s, cJSON_CreateString(SHAPES[i]));
+  cJSON_AddStringToObject(d, "contact",
+                          "Hertz normal + damping (calibrated alpha^1/4 or paper kd*vn*alpha), "
+                          "Mindlin tangential spring with Coulomb cap");
+  cJSON_AddNumberToObject(d, "max_species", TM_DEM_MAX_SPECIES);
+  return d;
+}
+
+static tm_status validate(const cJSON *scene, tm_errors *errs) {
+  dem_cfg *c = malloc(sizeof *c);
+  if (!c) return TM_ENOMEM;
+  tm_status st = dem_cfg_read(scene, c, errs);
+  free(c);
+  return st;
+}
+
+/* Bytes per particle of the system (arrays, two pair lists of ~8 pairs, cells). */
+#define DEM_BYTES_PER_PARTICLE 800.0
+
+static tm_status estimate(const cJSON *scene, tm_estimate *est) {
+  dem_cfg *c = malloc(sizeof *c);
+  if (!c) return TM_ENOMEM;
+  tm_errors e = {0};
+  tm_status st = dem_cfg_read(scene, c, &e);
+  tm_errors_free(&e);
+  if (st == TM_OK) {
+    double turn = c->revolutions * 60 / c->rpm / c->dt;
+    double settle = c->settle_max_time / c->dt;
+    est->elements = (double)c->n;
+    est->steps = turn + settle;
+    est->bytes = DEM_BYTES_PER_PARTICLE * (double)c->n + 1e6;
+    est->seconds = (double)c->n * est->steps / 5e6;
+    snprintf(est->driver, sizeof est->driver, "%s",
+             c->by_count ? "/species" : "/fill/level");
+  }
+  free(c);
+  return st;
+}
+
+static void destroy(void *p) {
+  dem_state *st = p;
+  if (!st) return;
+  tm_dem_destroy(st->s);
+  if (st->rng) gsl_rng_free(st->rng);
+  free(st);
+}
+
+static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
+  dem_state *st = calloc(1, sizeof *st);
+  *out = st;
+  if (!st) return TM_ENOMEM;
+  tm_status r = dem_cfg_read(scene, &st->c, errs);
+  if (r != TM_OK) return r;
+  dem_model_build(&st->c, &st->m);
+  st->rng = gsl_rng_alloc(gsl_rng_mt19937);
+  if (!st->rng) return TM_ENOMEM;
+  gsl_rng_set(st->rng, (unsigned long)st->c.seed);
+  st->s = tm_dem_create((int)(st->c.n > 0 ? st->c.n : 1), 0);
+  if (!st->s) return TM_ENOMEM;
+  r = dem_fill_place(&st->c, st->s, st->rng, errs);
+  if (r != TM_OK) return r;
+  r = tm_dem_forces(st->s, &st->m);
+  if (r != TM_OK) return r;
+  st->omega = (st->c.ccw ? 1 : -1) * 2 * M_PI * st->c.rpm / 60;
+  st->rot_total = (long)ceil(st->c.revolutions * 60 / st->c.rpm / st->c.dt);
+  if (st->rot_total < 1) st->rot_total = 1;
+  st->obs_every = st->rot_total / st->c.series_points;
+  if (st->obs_every < 1) st->obs_every = 1;
+  st->lacey = st->seg = st->repose = NAN;
+  return TM_OK;
+}
+
+static long snap_step(const dem_state *st, int k) {
+  return lround(st->c.snap_rev[k] / st->c.revolutions * (double)st->rot_total);
+}
+
+static int run_steps(dem_state *st, long n, tm_errors *errs) {
+  char why[320] = "";
+  double t0 = now_wall();
+  tm_status r = tm_dem_run(st->s, &st->m, n, why, sizeof why);
+  st->step_wall += now_wall() - t0;
+  st->particle_steps += n * (long)st->s->n;
+  if (r != TM_OK) {
+    tm_errors_add(errs, "", "%s", why[0] ? why : tm_status_message(r));
+    return -(int)r;
+  }
+  return 0;
+}
+
+static int step(void *p, double *progress, tm_errors *errs) {
+  dem_state *st = p;
+  const dem_cfg *c = &st->c;
+  if (st->phase == 0) {
+    long chunk = (long)ceil(0.01 / c->dt);
+    long max_steps = (long)ceil(c->settle_max_time / c->dt);
+    if (chunk > max_steps - st->settle_steps) chunk = max_steps - st->settle_steps;
+    if (chunk > 0) {
+      int r = run_steps(st, chunk, errs);
+      if (r) return r;
+      st->settle_steps += chunk;
+    }
+    /* settled: rms speed below the threshold, after at least the free-fall
+     * time across the container */
+    double v2 = 0;
+    for (int i = 0; i < st->s->n; i++) {
+      const double *v = st->s->vm + 4 * i;
+      v2 += v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    }
+    double rms = st->s->n ? sqrt(v2 / st->s->n) : 0;
+    double tmin = sqrt(2 * 2 * c->radius / (c->gravity > 0 ? c->gravity : 1));
+    double t = st->settle_steps * c->dt;
+    st->settled = rms < c->settle_speed && t >= fmin(tmin, c->settle_max_time);
+    if (st->settled || st->settle_steps >= max_steps) {
+      double h = dem_surface_height(c, st->s);
+      double lv = isnan(h) ? 0 : (h - c->cross.ymin) / (c->cross.ymax - c->cross.ymin);
+      if (lv < 0) lv = 0;
+      if (lv > 1) lv = 1;
+      st->fill_level = lv;
+      st->fill_mass = tm_fill_mass_fraction(&c->cross, lv);
+      st->phase = 1;
+      st->m.omega = st->omega;
+      st->obs_due = 1;
+      for (int k = 0; k < c->nsnap; k++)
+        if (snap_step(st, k) <= 0) st->snap_due[k] = 1;
+    }
+    *progress = 0.1 * fmin(1.0, t / fmax(c->settle_max_time, 1e-30));
+    return TM_STEP_MORE;
+  }
+  /* next event: an observation point or a snapshot */
+  long next = (st->rot_done / st->obs_every + 1) * st->obs_every;
+  if (next > st->rot_total) next = st->rot_total;
+  for (int k = 0; k < c->nsnap; k++) {
+    long q = snap_step(st, k);
+    if (q > st->rot_done && q < next) next = q;
+  }
+  if (next - st->rot_done > 5000) next = st->rot_done + 5000; /* cancellation */
+  long n = next - st->rot_done;
+  if (n > 0) {
+    int r = run_steps(st, n, errs);
+    if (r) return r;
+    st->rot_done = next;
+  }
+  if (st->rot_done % st->obs_every == 0 || st->rot_done == st->rot_total) st->obs_due = 1;
+  for (int k = 0; k < c->nsnap; k++)
+    if (snap_step(st, k) == st->rot_done || (st->rot_done == st->rot_total && snap_step(st, k) >= st->rot_total))
+      st->snap_due[k] = 1;
+  *progress = 0.1 + 0.9 * (double)st->rot_done / (double)st->rot_total;
+  if (st->rot_done >= st->rot_total) {
+    st->phase = 2;
+    return TM_STEP_DONE;
+  }
+  return TM_STEP_MORE;
+}
+
+static double revs(const dem_state *st) {
+  return st->c.revolutions * (double)st->rot_done / (double)st->rot_total;
+}
+
+static tm_status observe(void *p, tm_result *res) {
+  dem_state *st = p;
+  const dem_cfg *c = &st->c;
+  if (st->obs_due) {
+    st->obs_due = 0;
+    double x = revs(st);
+    if (c->out_ke) {
+      double ke;
+      tm_dem_energy(st->s, &st->m, &ke, NULL, NULL);
+      st->ke = ke;
+      tm_series_add(tm_result_series(res, "kinetic_energy", "revolutions", "J"), x, ke);
+    }
+    if (c->out_lacey) {
+      st->lacey = dem_lacey(c, st->s);
+      if (isfinite(st->lacey))
+        tm_series_add(tm_result_series(res, "lacey", "revolutions", "Lacey index"), x, st->lacey);
+    }
+    if (c->out_seg) {
+      st->seg = dem_segregation(c, st->s);
+      if (isfinite(st->seg))
+        tm_series_add(tm_result_series(res, "segregation", "revolutions",
+                                       "radial segregation index"), x, st->seg);
+    }
+    if (c->out_repose && st->rot_done > 0) {
+      st->repose = dem_repose_deg(c, st->s);
+      if (isfinite(st->repose))
+        tm_series_add(tm_result_series(res, "repose_angle", "revolutions", "degrees"), x, st->repose);
+    }
+  }
+  for (int k = 0; k < c->nsnap; k++) {
+    if (!st->snap_due[k]) continue;
+    st->snap_due[k] = 0;
+    char name[96];
+    if (c->out_snap) {
+      unsigned char *png = NULL;
+      size_t size = 0;
+      if (dem_snapshot_png(c, st->s, st->m.angle, &png, &size) == TM_OK) {
+        snprintf(name, sizeof name, "snapshot-rev%g.png", c->snap_rev[k]);
+        tm_result_add_artifact(res, name, "image/png", png, size);
+      }
+    }
+    if (c->out_vtk) {
+      unsigned char *v = NULL;
+      size_t size = 0;
+      if (dem_vtk(st->s, &v, &size) == TM_OK) {
+        snprintf(name, sizeof name, "particles-rev%g.vtk", c->snap_rev[k]);
+        tm_result_add_artifact(res, name, "application/vnd.vtk", v, size);
+      }
+    }
+  }
+  return TM_OK;
+}
+
+/* Restitution error of a head-on impact between two species-0 spheres at the
+ * run's dt and impact speed, against the exact dimensionless calibration. */
+static void dt_error(const dem_state *st, double *err, double *e_target) {
+  const dem_cfg *c = &st->c;
+  const dem_species *sp = &c->sp[0];
+  tm_dem_model m = st->m;
+  m.nwalls = 0;
+  m.gravity[0] = m.gravity[1] = m.gravity[2] = 0;
+  m.omega = 0;
+  m.v_bound = 0;
+  double a = sp->radius, v = c->impact_speed;
+  for (int k = 0; k < 3; k++) m.lo[k] = -4 * a, m.hi[k] = 4 * a;
+  tm_dem_system *s = tm_dem_create(2, 1);
+  *err = NAN;
+  *e_target = NAN;
+  if (!s) return;
+  double gap = 2 * v * m.dt;
+  tm_dem_add(s, -a - gap, 0, 0, a, sp->mat.density, 0);
+  tm_dem_add(s, a + gap, 0, 0, a, sp->mat.density, 0);
+  s->vm[0] = 0.5 * v;
+  s->vm[4] = -0.5 * v;
+  char why[64];
+  int touched = 0;
+  for (long k = 0; k < 1000000; k++) {
+    if (tm_dem_run(s, &m, 1, why, sizeof why) != TM_OK) break;
+    int i0 = s->tag[0] == 0 ? 0 : 1, i1 = 1 - i0;
+    double al = 2 * a - (s->xr[4 * i1] - s->xr[4 * i0]);
+    if (al > 0) touched = 1;
+    if (touched && al <= 0) {
+      double e = (s->vm[4 * i1] - s->vm[4 * i0]) / v;
+      const tm_dem_contact_coef *k0 = &m.pair[0][0];
+      double et = k0->e;
+      if (c->damping == TM_DEM_DAMP_PAPER) {
+        double ms = 0.5 * mass_of(a, sp->mat.density), rs = 0.5 * a;
+        double kn = 4.0 / 3.0 * k0->ystar * sqrt(rs);
+        double a0 = pow(ms * v * v / kn, 0.4);
+        et = tm_dem_restitution_dimless(TM_DEM_DAMP_PAPER, k0->damp * a0 * a0 / (ms * v), NULL);
+      }
+      *err = fabs(e - et);
+      *e_target = et;
+      break;
+    }
+  }
+  tm_dem_destroy(s);
+}
+
+static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
+  (void)errs;
+  dem_state *st = p;
+  const dem_cfg *c = &st->c;
+  cJSON *doc = res->doc;
+  tm_json_set_num(doc, "fill.level", st->fill_level);
+  tm_json_set_num(doc, "fill.mass_fraction", st->fill_mass);
+  cJSON *fill = tm_json_obj(doc, "fill");
+  cJSON_AddBoolToObject(fill, "settled", st->settled);
+  tm_json_set_num(doc, "fill.settle_seconds", st->settle_steps * c->dt);
+  cJSON *sm = tm_json_obj(doc, "summary");
+  double ke;
+  tm_dem_energy(st->s, &st->m, &ke, NULL, NULL);
+  if (c->out_lacey && isfinite(st->lacey)) tm_json_set_num(sm, "lacey_final", st->lacey);
+  if (c->out_seg && isfinite(st->seg)) tm_json_set_num(sm, "segregation_final", st->seg);
+  if (c->out_repose && isfinite(st->repose)) tm_json_set_num(sm, "repose_angle_deg", st->repose);
+  tm_json_set_num(sm, "dt", c->dt);
+  tm_json_set_num(sm, "dt_auto", c->dt_auto_value);
+  tm_json_set_num(sm, "dt_limit", c->dt_limit);
+  tm_json_set_num(sm, "t_contact", c->t_contact);
+  tm_json_set_num(sm, "t_rayleigh", c->t_rayleigh);
+  if (isfinite(c->t_damp)) tm_json_set_num(sm, "t_damping", c->t_damp);
+  tm_json_set_num(sm, "impact_speed", c->impact_speed);
+  tm_json_set_num(sm, "memory_bytes_per_particle", tm_dem_bytes_per_particle(st->s));
+  tm_json_set_num(sm, "particles", (double)st->s->n);
+  tm_json_set_num(sm, "kinetic_energy_final", ke);
+  tm_json_set_num(sm, "neighbor_rebuilds", (double)st->s->rebuilds);
+  cJSON_AddStringToObject(sm, "damping_model",
+                          c->damping == TM_DEM_DAMP_PAPER ? "paper" : "calibrated");
+  cJSON *spa = cJSON_AddArrayToObject(sm, "species");
+  for (int k = 0; k < c->nspecies; k++) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "name", c->sp[k].name);
+    cJSON_AddNumberToObject(o, "count", (double)c->sp[k].count);
+    cJSON_AddNumberToObject(o, c->damping == TM_DEM_DAMP_PAPER ? "damping_kd" : "damping_gamma",
+                            st->m.pair[k][k].damp);
+    cJSON_AddItemToArray(spa, o);
+  }
+  cJSON *cost = tm_json_obj(doc, "cost");
+  long steps = st->settle_steps + st->rot_done;
+  tm_json_set_num(cost, "particles", (double)st->s->n);
+  tm_json_set_num(cost, "steps", (double)steps);
+  tm_json_set_num(cost, "step_seconds", st->step_wall);
+  tm_json_set_num(cost, "particle_steps_per_second",
+                  st->step_wall > 0 ? (double)st->particle_steps / st->step_wall : 0);
+  double err, et;
+  dt_error(st, &err, &et);
+  if (isfinite(err)) {
+    tm_json_set_num(doc, "error.estimate", err);
+    cJSON *eo = tm_json_obj(doc, "error");
+    cJSON_AddStringToObject(eo, "method",
+                            "absolute restitution error of a head-on impact of two "
+                            "species-0 spheres at the run's dt and impact speed, "
+                            "against the exact calibration of the contact law");
+    tm_json_set_num(eo, "restitution_target", et);
+  }
+  if (c->out_lacey) tm_result_mark_output(res, "lacey");
+  if (c->out_seg) tm_result_mark_output(res, "segregation");
+  if (c->out_repose) tm_result_mark_output(res, "repose_angle");
+  if (c->out_ke) tm_result_mark_output(res, "kinetic_energy");
+  if (c->out_snap) tm_result_mark_output(res, "snapshots");
+  if (c->out_vtk) tm_result_mark_output(res, "vtk");
+  return TM_OK;
+}
 
 const tm_engine_ops tm_engine_dem = {
-    .name = "dem", .title = "dem (not available yet)", .validate = v, .estimate = est,
-    .init = ini, .step = stp, .finish = fin, .destroy = des};
+    .name = "dem",
+    .title = "soft-sphere particle dynamics (Hertz-Mindlin, rotating drums, prisms, slabs)",
+    .describe = describe,
+    .validate = validate,
+    .estimate = estimate,
+    .init = init,
+    .step = step,
+    .observe = observe,
+    .finish = finish,
+    .destroy = destroy,
+};

@@ -1,16 +1,847 @@
-/* Placeholder for the drum3d engine until it lands: refuses every scene. */
-#include "tumbler/engine.h"
+/* The drum3d engine (MODEL.md §2): a 3-D tumbler cut into slices along its
+ * axis, each slice avalanching with its own 2-D wedge (shared geometry),
+ * particles re-placed at random in the lower wedge and stepped along the axis
+ * by a Gaussian, optional wobbling avalanches along the axis. One step() is one
+ * avalanche; results are byte-identical at any thread count for one seed. */
+#include <gsl/gsl_randist.h>
+#include <math.h>
+#include <omp.h>
+#include <stdlib.h>
+#include <string.h>
 
-static tm_status v(const cJSON *scene, tm_errors *errs) {
-  (void)scene;
-  return tm_errors_add(errs, "/engine", "the drum3d engine is not available yet");
+#include "d3_engine.h"
+#include "tumbler/json.h"
+
+/* ---- seeding -------------------------------------------------------------- */
+
+static unsigned long mix64(unsigned long long x) {
+  x += 0x9E3779B97F4A7C15ULL;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
+  x ^= x >> 31;
+  return (unsigned long)(x & 0xffffffffUL) | 1UL; /* never 0 (GSL's default) */
 }
-static tm_status est(const cJSON *s, tm_estimate *e) { (void)s; (void)e; return TM_EINVAL; }
-static tm_status ini(const cJSON *s, void **st, tm_errors *e) { (void)s; (void)st; return v(s, e); }
-static int stp(void *st, double *p, tm_errors *e) { (void)st; (void)p; (void)e; return -TM_EINTERNAL; }
-static tm_status fin(void *st, tm_result *r, tm_errors *e) { (void)st; (void)r; (void)e; return TM_EINTERNAL; }
-static void des(void *st) { (void)st; }
+
+/* ---- geometry of the container -------------------------------------------- */
+
+static bool build_sections(d3_state *st) {
+  const d3_cfg *c = &st->cfg;
+  for (int s = 0; s < st->ns; s++) {
+    double zm = (s + 0.5) * st->dz, r;
+    bool ok;
+    switch (c->shape) {
+    case D3_CONE: {
+      double u = fabs(2 * zm / c->L - 1); /* 0 at the middle, 1 at the ends */
+      r = c->radius - (c->radius - c->end_radius) * u;
+      ok = d3_section_circle(&st->sec[s], fmax(r, 1e-6 * c->radius));
+      break;
+    }
+    case D3_SPHERE: {
+      double q = zm - c->radius;
+      r = sqrt(fmax(c->radius * c->radius - q * q, 0));
+      ok = d3_section_circle(&st->sec[s], fmax(r, 1e-6 * c->radius));
+      break;
+    }
+    case D3_VEE: {
+      double q = zm - c->radius;
+      double w = 2 * sqrt(fmax(c->radius * c->radius - q * q, 0));
+      ok = d3_section_vee(&st->sec[s], fmax(w, 1e-6 * c->radius), c->length,
+                          0.5 * c->angle);
+      break;
+    }
+    default:
+      ok = d3_section_circle(&st->sec[s], c->radius);
+    }
+    if (!ok) return false;
+    st->same_prev[s] =
+        s > 0 && memcmp(&st->sec[s], &st->sec[s - 1], sizeof st->sec[s]) == 0;
+  }
+  st->rmax = 0;
+  for (int s = 0; s < st->ns; s++) {
+    const d3_section *q = &st->sec[s];
+    double xs[2] = {q->xmin, q->xmax}, ys[2] = {q->ymin, q->ymax};
+    for (int i = 0; i < 2; i++)
+      for (int j = 0; j < 2; j++) st->rmax = fmax(st->rmax, hypot(xs[i], ys[j]));
+  }
+  return true;
+}
+
+/* Bed areas below the horizontal plane y = h in every slice (at rest). */
+static double fill_plane(d3_state *st, double h, double *a) {
+  double v = 0;
+  for (int s = 0; s < st->ns; s++) {
+    a[s] = d3_section_area_below(&st->sec[s], M_PI / 2, h);
+    v += a[s];
+  }
+  return v;
+}
+
+/* Fill by level: the horizontal plane at that height fraction of the whole
+ * container (at rest) cuts every slice; by mass fraction: the plane holding
+ * that fraction of the (sliced) container volume, found by bisection. */
+static void set_fill(d3_state *st) {
+  /* The container's true height (its widest section), not the sliced one. */
+  d3_section widest;
+  bool ok = st->cfg.shape == D3_VEE
+                ? d3_section_vee(&widest, 2 * st->cfg.radius, st->cfg.length,
+                                 0.5 * st->cfg.angle)
+                : d3_section_circle(&widest, st->cfg.radius);
+  double ymin = ok ? widest.ymin : INFINITY, ymax = ok ? widest.ymax : -INFINITY;
+  double vol = 0;
+  for (int s = 0; s < st->ns; s++) {
+    ymin = fmin(ymin, st->sec[s].ymin);
+    ymax = fmax(ymax, st->sec[s].ymax);
+    vol += st->sec[s].area;
+  }
+  double h;
+  if (st->cfg.by_level) {
+    h = ymin + st->cfg.level * (ymax - ymin);
+  } else {
+    double lo = ymin, hi = ymax, target = st->cfg.mass_fraction * vol;
+    for (int it = 0; it < 200 && hi - lo > 1e-15 * (ymax - ymin); it++) {
+      double mid = 0.5 * (lo + hi);
+      if (fill_plane(st, mid, st->a_ref) < target)
+        lo = mid;
+      else
+        hi = mid;
+    }
+    h = 0.5 * (lo + hi);
+  }
+  double v = fill_plane(st, h, st->a_ref);
+  st->level = (h - ymin) / (ymax - ymin);
+  st->mass_fraction = v / vol;
+  for (int s = 0; s < st->ns; s++) {
+    st->a_bed[s] = st->a_ref[s];
+    st->c[s] = d3_section_cut(&st->sec[s], M_PI / 2, st->a_ref[s]);
+  }
+}
+
+/* ---- wedges ----------------------------------------------------------------- */
+
+/* New offsets, upper-wedge areas and lower wedges of every slice for an
+ * avalanche from the surface at phi to the one at phi2. */
+static double wedges(d3_state *st, double phi2) {
+  tm_vec2 n1 = {cos(st->phi), sin(st->phi)}, n2 = {cos(phi2), sin(phi2)};
+  double wsum = 0, asum = 0;
+  for (int s = 0; s < st->ns; s++) {
+    if (st->same_prev[s] && st->a_bed[s] == st->a_bed[s - 1] &&
+        st->c[s] == st->c[s - 1]) {
+      st->c_new[s] = st->c_new[s - 1];
+      st->w[s] = st->w[s - 1];
+      st->reg[s] = st->reg[s - 1];
+    } else if (st->a_bed[s] <= 0) {
+      st->c_new[s] = d3_section_cut(&st->sec[s], phi2, 0);
+      st->w[s] = 0;
+      memset(&st->reg[s], 0, sizeof st->reg[s]);
+    } else {
+      st->c_new[s] = d3_section_cut(&st->sec[s], phi2, st->a_bed[s]);
+      d3_region up;
+      d3_region_build(&up, &st->sec[s], n1, st->c[s], n2, st->c_new[s]);
+      st->w[s] = up.area;
+      d3_region_build(&st->reg[s], &st->sec[s], n2, st->c_new[s], n1, st->c[s]);
+    }
+    wsum += st->w[s];
+    asum += st->a_bed[s];
+  }
+  return asum > 0 ? wsum / asum : 0;
+}
+
+static double draw_delta(d3_state *st) {
+  double d = st->delta;
+  if (st->cfg.delta_spread > 0) {
+    double sd = st->cfg.delta_spread * M_PI / 180;
+    /* Truncated normal: an avalanche always turns the surface forward and
+     * never past the dynamic angle. */
+    for (int k = 0; k < 1000; k++) {
+      d = st->delta + sd * gsl_ran_gaussian_ziggurat(st->grng, 1.0);
+      if (d > 0.05 * st->delta && d < st->cfg.theta_d * M_PI / 180) break;
+      d = st->delta;
+    }
+  }
+  return d;
+}
+
+/* ---- particles ------------------------------------------------------------ */
+
+static void acc_reduce(d3_state *st) {
+  for (size_t b = 0; b < st->nb; b++) {
+    st->msum += st->acc[b].dsum;
+    st->msum2 += st->acc[b].dsum2;
+    st->moves += st->acc[b].moves;
+    st->fails += st->acc[b].fails;
+    memset(&st->acc[b], 0, sizeof st->acc[b]);
+  }
+}
+
+static bool place_particles(d3_state *st) {
+  int ns = st->ns;
+  double vol = 0;
+  for (int s = 0; s < ns; s++) vol += st->a_ref[s];
+  if (!(vol > 0)) return false;
+  /* Exact counts per slice in proportion to the bed (largest remainder). */
+  long *cnt = calloc((size_t)ns + 1, sizeof *cnt);
+  double *rem = malloc((size_t)ns * sizeof *rem);
+  if (!cnt || !rem) {
+    free(cnt);
+    free(rem);
+    return false;
+  }
+  long given = 0;
+  for (int s = 0; s < ns; s++) {
+    double q = (double)st->n * st->a_ref[s] / vol;
+    cnt[s] = (long)floor(q);
+    rem[s] = q - cnt[s];
+    given += cnt[s];
+  }
+  while (given < (long)st->n) {
+    int best = 0;
+    for (int s = 1; s < ns; s++)
+      if (rem[s] > rem[best]) best = s;
+    cnt[best]++;
+    rem[best] = -1;
+    given++;
+  }
+  free(rem);
+  /* cnt -> starting index of every slice. */
+  long acc = 0;
+  for (int s = 0; s <= ns; s++) {
+    long k = s < ns ? cnt[s] : 0;
+    cnt[s] = acc;
+    acc += k;
+  }
+  double *half = malloc((size_t)ns * sizeof *half);
+  if (!half) {
+    free(cnt);
+    return false;
+  }
+  for (int s = 0; s < ns; s++)
+    half[s] = d3_section_cut(&st->sec[s], M_PI / 2, 0.5 * st->a_ref[s]);
+  int bad = 0;
+#pragma omp parallel for schedule(static) reduction(+ : bad)
+  for (long b = 0; b < (long)st->nb; b++) {
+    size_t i0 = (size_t)b * D3_BLOCK, i1 = i0 + D3_BLOCK;
+    if (i1 > st->n) i1 = st->n;
+    gsl_rng *r = st->rng[b];
+    int s = 0;
+    while (s < ns - 1 && cnt[s + 1] <= (long)i0) s++;
+    for (size_t i = i0; i < i1; i++) {
+      while (s < ns - 1 && cnt[s + 1] <= (long)i) s++;
+      d3_region g;
+      tm_vec2 up = {0, 1};
+      d3_region_build(&g, &st->sec[s], up, st->c[s], up,
+                      st->sec[s].ymin - 1);
+      tm_vec2 p = {0, 0};
+      if (!d3_region_sample(&g, &st->sec[s], r, &p)) bad++;
+      st->x[i] = p.x;
+      st->y[i] = p.y;
+      double z = (s + gsl_rng_uniform(r)) * st->dz;
+      if (st->z) st->z[i] = z;
+      switch (st->cfg.layout) {
+      case D3_AXIAL_HALVES: st->sp[i] = z < 0.5 * st->L; break;
+      case D3_SIDE_BY_SIDE: st->sp[i] = p.x < 0; break;
+      default: st->sp[i] = p.y < half[s]; break;
+      }
+    }
+  }
+  free(half);
+  free(cnt);
+  st->nmark = 0;
+  st->msum = st->msum2 = 0;
+  for (size_t i = 0; i < st->n; i++)
+    if (st->sp[i]) {
+      st->nmark++;
+      if (st->z) {
+        st->msum += st->z[i];
+        st->msum2 += st->z[i] * st->z[i];
+      }
+    }
+  return bad == 0;
+}
+
+/* ---- records ---------------------------------------------------------------- */
+
+static bool record(d3_state *st) {
+  if (st->nrec == st->caprec) {
+    size_t cap = st->caprec ? 2 * st->caprec : 1024;
+    double *t = realloc(st->rec_t, cap * sizeof *t);
+    if (!t) return false;
+    st->rec_t = t;
+    double *c = realloc(st->rec_c, cap * sizeof *c);
+    if (!c) return false;
+    st->rec_c = c;
+    double *v = realloc(st->rec_v, cap * sizeof *v);
+    if (!v) return false;
+    st->rec_v = v;
+    st->caprec = cap;
+  }
+  double m = st->nmark ? st->msum / st->nmark : 0.5 * st->L;
+  double v = st->nmark ? st->msum2 / st->nmark - m * m : 0;
+  st->rec_t[st->nrec] = st->clock;
+  st->rec_c[st->nrec] = m / st->L;
+  st->rec_v[st->nrec] = v / (st->L * st->L);
+  st->nrec++;
+  return true;
+}
+
+/* Everything due before the next event at time t_next (the state holds
+ * unchanged until then): profiles, interface, snapshots. */
+static tm_status emit_due(d3_state *st, double t_next) {
+  const d3_cfg *c = &st->cfg;
+  if (c->want[D3_OUT_PROFILES])
+    while (st->prof_done < c->nprof && c->prof_t[st->prof_done] < t_next) {
+      cJSON *p = d3_profile(st, c->prof_t[st->prof_done]);
+      if (!p) return TM_ENOMEM;
+      cJSON_AddItemToArray(st->profiles, p);
+      st->prof_done++;
+    }
+  if (c->want[D3_OUT_SNAPSHOTS])
+    while (st->snap_done < c->nsnap && c->snap_t[st->snap_done] < t_next) {
+      tm_status s = d3_snapshot(st, c->snap_t[st->snap_done], st->snaps);
+      if (s != TM_OK) return s;
+      st->snap_done++;
+    }
+  if (c->want[D3_OUT_INTERFACE])
+    while (st->next_iface < t_next && st->next_iface <= c->revolutions + 1e-9) {
+      double mean = 0;
+      tm_status s = d3_interface(st, st->iface_last, &mean);
+      if (s != TM_OK) return s;
+      tm_series_add(st->iface, st->next_iface, mean);
+      st->next_iface += 1;
+    }
+  return TM_OK;
+}
+
+/* ---- ops -------------------------------------------------------------------- */
+
+static void destroy(void *p) {
+  d3_state *st = p;
+  if (!st) return;
+  if (st->rng)
+    for (size_t b = 0; b < st->nb; b++) gsl_rng_free(st->rng[b]);
+  free(st->rng);
+  if (st->grng) gsl_rng_free(st->grng);
+  free(st->acc);
+  free(st->sec);
+  free(st->same_prev);
+  free(st->a_ref);
+  free(st->a_bed);
+  free(st->c);
+  free(st->c_new);
+  free(st->w);
+  free(st->reg);
+  free(st->cdf);
+  free(st->x);
+  free(st->y);
+  free(st->z);
+  free(st->sp);
+  free(st->rec_t);
+  free(st->rec_c);
+  free(st->rec_v);
+  free(st->iface_last);
+  cJSON_Delete(st->profiles);
+  cJSON_Delete(st->iface);
+  if (st->snaps) {
+    tm_result_free(st->snaps);
+    free(st->snaps);
+  }
+  d3_cfg_free(&st->cfg);
+  free(st);
+}
+
+static tm_status validate(const cJSON *scene, tm_errors *errs) {
+  d3_cfg c;
+  tm_status s = d3_cfg_read(scene, &c, errs);
+  if (s != TM_OK) return s;
+  /* Geometry that the numbers alone do not rule out. */
+  if (c.shape == D3_VEE && c.length < 2 * c.radius)
+    tm_errors_add(errs, "/container/length",
+                  "is %g m; a V-blender arm must be at least its diameter "
+                  "(%g m) long",
+                  c.length, 2 * c.radius);
+  d3_cfg_free(&c);
+  return errs->count ? TM_EINVAL : TM_OK;
+}
+
+static tm_status estimate(const cJSON *scene, tm_estimate *e) {
+  tm_errors errs = {0};
+  d3_cfg c;
+  tm_status s = d3_cfg_read(scene, &c, &errs);
+  tm_errors_free(&errs);
+  if (s != TM_OK) return s;
+  double delta = (c.theta_d - c.theta_s) * M_PI / 180;
+  double events = c.revolutions * 2 * M_PI / delta + 1;
+  double n = (double)c.particles;
+  memset(e, 0, sizeof *e);
+  e->elements = n;
+  e->steps = events;
+  e->bytes = n * (c.axial ? 25.0 : 17.0) + (n / D3_BLOCK + 2) * 5200.0 +
+             c.slices * (double)(sizeof(d3_section) + sizeof(d3_region) + 64) +
+             events * 24.0 +
+             (c.want[D3_OUT_INTERFACE] ? n * 12.0 : 0) +
+             (c.want[D3_OUT_SNAPSHOTS] ? 4.0 * c.pixels * c.pixels * 3 : 0);
+  /* Measured on this machine: ~2.5 ns per particle and avalanche to find the
+   * wedges, ~60 ns per particle moved (about a tenth of the bed). */
+  e->seconds = n * events * (2.5e-9 + 0.1 * 6e-8) + 0.05;
+  snprintf(e->driver, sizeof e->driver, "/resolution/particles");
+  d3_cfg_free(&c);
+  return TM_OK;
+}
+
+static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
+  d3_state *st = calloc(1, sizeof *st);
+  *out = st;
+  if (!st) return TM_ENOMEM;
+  tm_status s = d3_cfg_read(scene, &st->cfg, errs);
+  if (s != TM_OK) return s;
+  const d3_cfg *c = &st->cfg;
+  st->ns = c->axial ? c->slices : 1;
+  st->L = c->L;
+  st->dz = st->L / st->ns;
+  size_t ns = (size_t)st->ns;
+  st->sec = calloc(ns, sizeof *st->sec);
+  st->same_prev = calloc(ns, sizeof *st->same_prev);
+  st->a_ref = calloc(ns, sizeof(double));
+  st->a_bed = calloc(ns, sizeof(double));
+  st->c = calloc(ns, sizeof(double));
+  st->c_new = calloc(ns, sizeof(double));
+  st->w = calloc(ns, sizeof(double));
+  st->reg = calloc(ns, sizeof *st->reg);
+  st->cdf = calloc(ns, sizeof(double));
+  if (!st->sec || !st->same_prev || !st->a_ref || !st->a_bed || !st->c ||
+      !st->c_new || !st->w || !st->reg || !st->cdf)
+    return TM_ENOMEM;
+  if (!build_sections(st)) {
+    tm_errors_add(errs, "/container", "the container's cross-sections are "
+                                      "degenerate; check radius and length");
+    return TM_EINVAL;
+  }
+  set_fill(st);
+  st->n = (size_t)c->particles;
+  st->x = malloc(st->n * sizeof(double));
+  st->y = malloc(st->n * sizeof(double));
+  st->z = c->axial ? malloc(st->n * sizeof(double)) : NULL;
+  st->sp = malloc(st->n);
+  if (!st->x || !st->y || (c->axial && !st->z) || !st->sp) return TM_ENOMEM;
+  st->nb = (st->n + D3_BLOCK - 1) / D3_BLOCK;
+  st->rng = calloc(st->nb, sizeof *st->rng);
+  st->acc = calloc(st->nb, sizeof *st->acc);
+  if (!st->rng || !st->acc) return TM_ENOMEM;
+  for (size_t b = 0; b < st->nb; b++) {
+    st->rng[b] = gsl_rng_alloc(gsl_rng_mt19937);
+    if (!st->rng[b]) return TM_ENOMEM;
+    gsl_rng_set(st->rng[b], mix64(((unsigned long long)c->seed << 24) + b));
+  }
+  st->grng = gsl_rng_alloc(gsl_rng_mt19937);
+  if (!st->grng) return TM_ENOMEM;
+  gsl_rng_set(st->grng, mix64(((unsigned long long)c->seed << 24) ^ 0xA5A5A5ULL));
+
+  st->sgn = c->direction == 0 ? 1 : -1;
+  st->phi = M_PI / 2;
+  st->delta = (c->theta_d - c->theta_s) * M_PI / 180;
+  st->rps = c->has_rpm ? c->rpm / 60 : 0;
+  /* Wedge fraction of one avalanche at the initial fill: gives the axial step
+   * from a requested diffusivity, D = p sigma^2 omega / (2 delta). */
+  st->wedge_p0 = wedges(st, st->phi + st->sgn * st->delta);
+  if (c->has_diffusivity) {
+    if (!(st->wedge_p0 > 0)) {
+      tm_errors_add(errs, "/fill",
+                    "no material avalanches at this fill, so no axial step "
+                    "gives the requested diffusivity");
+      return TM_EINVAL;
+    }
+    double omega = 2 * M_PI * st->rps;
+    st->sigma = sqrt(2 * c->axial_diffusivity * st->delta / (st->wedge_p0 * omega));
+  } else {
+    st->sigma = c->axial_step;
+  }
+  if (!place_particles(st)) {
+    tm_errors_add(errs, "/fill", "the fill leaves no material to place "
+                                 "particles in; raise the fill");
+    return TM_EINVAL;
+  }
+  st->wob_sign = 1;
+  st->next_delta = draw_delta(st);
+  st->clock = 0;
+  if (c->want[D3_OUT_PROFILES] && !(st->profiles = cJSON_CreateArray()))
+    return TM_ENOMEM;
+  if (c->want[D3_OUT_INTERFACE]) {
+    st->iface = cJSON_CreateArray();
+    st->iface_last = calloc(ns, sizeof(double));
+    if (!st->iface || !st->iface_last) return TM_ENOMEM;
+  }
+  if (c->want[D3_OUT_SNAPSHOTS]) {
+    st->snaps = calloc(1, sizeof *st->snaps);
+    if (!st->snaps || tm_result_init(st->snaps) != TM_OK) return TM_ENOMEM;
+  }
+  if (c->axial && !record(st)) return TM_ENOMEM;
+  return TM_OK;
+}
+
+static tm_status rotational(d3_state *st, double delta) {
+  double phi2 = st->phi + st->sgn * delta;
+  double p = wedges(st, phi2);
+  d3_avalanche a = {.ns = st->ns, .dz = st->dz, .L = st->L,
+                    .sigma = st->sigma, .n_new = {cos(phi2), sin(phi2)},
+                    .c_new = st->c_new, .w = st->w, .lower = st->reg,
+                    .sec = st->sec};
+#pragma omp parallel for schedule(static)
+  for (long b = 0; b < (long)st->nb; b++) {
+    size_t i0 = (size_t)b * D3_BLOCK, i1 = i0 + D3_BLOCK;
+    if (i1 > st->n) i1 = st->n;
+    d3_kernel_avalanche(&a, i0, i1, st->x, st->y, st->z, st->sp, st->rng[b],
+                        &st->acc[b]);
+  }
+  acc_reduce(st);
+  st->phi = phi2;
+  for (int s = 0; s < st->ns; s++) st->c[s] = st->c_new[s];
+  st->p_sum += p;
+  st->var_added += p * st->sigma * st->sigma;
+  st->n_rot++;
+  return TM_OK;
+}
+
+/* Wobbling avalanche: the bed surface turns in the vertical plane through the
+ * axis to the axial slope wob_sign * amplitude / 2 (relative to the untilted
+ * fill); the top layer of the slices that lose material lands at random in the
+ * layers the other slices gain (volume conserved exactly). */
+static tm_status wobbling(d3_state *st) {
+  int ns = st->ns;
+  double tilt = tan(0.5 * st->cfg.wobble_amplitude) * st->wob_sign;
+  double *cref = st->c_new, *target = st->w; /* scratch reuse */
+  double vol = 0, span = 0;
+  for (int s = 0; s < ns; s++) {
+    cref[s] = d3_section_cut(&st->sec[s], st->phi, st->a_ref[s]);
+    vol += st->a_bed[s];
+  }
+  span = 4 * st->rmax + fabs(tilt) * st->L;
+  double lo = -span, hi = span;
+  for (int it = 0; it < 200 && hi - lo > 1e-14 * span; it++) {
+    double h = 0.5 * (lo + hi), v = 0;
+    for (int s = 0; s < ns; s++)
+      if (st->a_ref[s] > 0)
+        v += d3_section_area_below(&st->sec[s], st->phi,
+                                   cref[s] + ((s + 0.5) * st->dz - 0.5 * st->L) * tilt + h);
+    if (v < vol)
+      lo = h;
+    else
+      hi = h;
+  }
+  double h = 0.5 * (lo + hi);
+  tm_vec2 n = {cos(st->phi), sin(st->phi)};
+  double cum = 0;
+  for (int s = 0; s < ns; s++) {
+    if (!(st->a_ref[s] > 0)) {
+      target[s] = st->c[s];
+      memset(&st->reg[s], 0, sizeof st->reg[s]);
+      st->cdf[s] = cum;
+      continue;
+    }
+    double ct = cref[s] + ((s + 0.5) * st->dz - 0.5 * st->L) * tilt + h;
+    target[s] = ct;
+    if (ct > st->c[s]) {
+      d3_region_build(&st->reg[s], &st->sec[s], n, ct, n, st->c[s]);
+    } else {
+      memset(&st->reg[s], 0, sizeof st->reg[s]);
+    }
+    cum += st->reg[s].area;
+    st->cdf[s] = cum;
+  }
+  /* c_to: a particle leaves slice s if it is above min(target, current). */
+  double *c_to = cref;
+  for (int s = 0; s < ns; s++) c_to[s] = target[s] < st->c[s] ? target[s] : INFINITY;
+  d3_wobble w = {.ns = ns, .dz = st->dz, .n = n, .c_to = c_to, .cdf = st->cdf,
+                 .gain = st->reg, .sec = st->sec};
+#pragma omp parallel for schedule(static)
+  for (long b = 0; b < (long)st->nb; b++) {
+    size_t i0 = (size_t)b * D3_BLOCK, i1 = i0 + D3_BLOCK;
+    if (i1 > st->n) i1 = st->n;
+    d3_kernel_wobble(&w, i0, i1, st->x, st->y, st->z, st->sp, st->rng[b],
+                     &st->acc[b]);
+  }
+  acc_reduce(st);
+  for (int s = 0; s < ns; s++) {
+    if (!(st->a_ref[s] > 0)) continue;
+    st->c[s] = target[s];
+    st->a_bed[s] = d3_section_area_below(&st->sec[s], st->phi, target[s]);
+  }
+  st->wob_sign = -st->wob_sign;
+  st->n_wob++;
+  return TM_OK;
+}
+
+/* Time of the next event (revolutions): a pending wobble takes as long as a
+ * mean rotational avalanche; the first rotational avalanche comes after the
+ * bed has turned from rest (theta_s) through its first step. */
+static double next_time(const d3_state *st) {
+  if (st->wob_pending > 0) return st->clock + st->delta / (2 * M_PI);
+  if (st->n_rot == 0 && st->n_wob == 0)
+    return (st->cfg.theta_s * M_PI / 180 + st->next_delta) / (2 * M_PI);
+  return st->clock + st->next_delta / (2 * M_PI);
+}
+
+static int step(void *p, double *progress, tm_errors *errs) {
+  d3_state *st = p;
+  double tn = next_time(st);
+  bool done = tn > st->cfg.revolutions * (1 + 1e-12);
+  tm_status s = emit_due(st, done ? INFINITY : tn);
+  if (s != TM_OK) {
+    tm_errors_add(errs, "", "recording an output failed (out of memory)");
+    return -(int)s;
+  }
+  if (done) {
+    *progress = 1;
+    return TM_STEP_DONE;
+  }
+  st->clock = tn;
+  if (st->wob_pending > 0) {
+    s = wobbling(st);
+    st->wob_pending--;
+  } else {
+    s = rotational(st, st->next_delta);
+    st->next_delta = draw_delta(st);
+    if (st->cfg.wobble_ratio > 0) {
+      st->wob_credit += st->cfg.wobble_ratio;
+      while (st->wob_credit >= 1 - 1e-9) {
+        st->wob_pending++;
+        st->wob_credit -= 1;
+      }
+    }
+  }
+  if (s == TM_OK && st->cfg.axial && !record(st)) s = TM_ENOMEM;
+  if (s != TM_OK) {
+    tm_errors_add(errs, "", "the avalanche step failed (out of memory)");
+    return -(int)s;
+  }
+  *progress = fmin(1, st->clock / st->cfg.revolutions);
+  return TM_STEP_MORE;
+}
+
+/* Series points, at most ~2000 (every k-th record plus the last). */
+static void add_series(tm_result *res, const char *name, const char *ylab,
+                       const double *t, const double *y, size_t n) {
+  cJSON *pts = tm_result_series(res, name, "revolutions", ylab);
+  size_t k = n > 2000 ? (n + 1999) / 2000 : 1;
+  for (size_t i = 0; i < n; i += k) tm_series_add(pts, t[i], y[i]);
+  if (n > 0 && (n - 1) % k) tm_series_add(pts, t[n - 1], y[n - 1]);
+}
+
+typedef struct {
+  const double *tab;
+  int nt;
+  double dtau;
+} fd_ctx;
+
+static double fd_model(double tau, const void *ctx) {
+  const fd_ctx *f = ctx;
+  double u = tau / f->dtau;
+  if (!(u > 0)) return f->tab[0];
+  if (u >= f->nt - 1) return f->tab[f->nt - 1];
+  int k = (int)u;
+  double a = u - k;
+  return (1 - a) * f->tab[k] + a * f->tab[k + 1];
+}
+
+static double series_model(double tau, const void *ctx) {
+  (void)ctx;
+  return d3_centroid_series(tau);
+}
+
+static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
+  d3_state *st = p;
+  const d3_cfg *c = &st->cfg;
+  (void)errs;
+  cJSON *doc = res->doc;
+  tm_json_set_num(doc, "fill.level", st->level);
+  tm_json_set_num(doc, "fill.mass_fraction", st->mass_fraction);
+  cJSON *sum = tm_json_obj(doc, "summary");
+  double t_rot = st->n_rot ? st->p_sum / st->n_rot : st->wedge_p0;
+  /* D implied by the step: p sigma^2 per rotational avalanche, 2 pi / delta
+   * avalanches per revolution of pure rotation. */
+  double d_exp_rev = t_rot * st->sigma * st->sigma * (2 * M_PI / st->delta) / 2;
+  tm_json_set_num(sum, "axial_step", st->sigma);
+  tm_json_set_num(sum, "wedge_fraction", t_rot);
+  tm_json_set_num(sum, "axial_diffusivity_expected_per_rev", d_exp_rev);
+  if (st->rps > 0)
+    tm_json_set_num(sum, "axial_diffusivity_expected", d_exp_rev * st->rps);
+  tm_json_set_num(sum, "rotational_avalanches", (double)st->n_rot);
+  tm_json_set_num(sum, "wobbling_avalanches", (double)st->n_wob);
+  if (c->axial && st->nrec > 0) {
+    tm_json_set_num(sum, "centroid_final", st->rec_c[st->nrec - 1]);
+    tm_json_set_num(sum, "axial_variance_final", st->rec_v[st->nrec - 1]);
+  }
+  /* Fill consistency: particles per slice against the bed's share. */
+  if (c->axial) {
+    long *cnt = calloc((size_t)st->ns, sizeof *cnt);
+    if (cnt) {
+      for (size_t i = 0; i < st->n; i++) cnt[d3_slice_of(st->z[i], st->dz, st->ns)]++;
+      double vol = 0, dev = 0;
+      for (int s = 0; s < st->ns; s++) vol += st->a_bed[s];
+      for (int s = 0; s < st->ns; s++) {
+        double e = (double)st->n * st->a_bed[s] / vol;
+        if (e > 0) dev = fmax(dev, fabs(cnt[s] - e) / sqrt(e));
+      }
+      tm_json_set_num(sum, "slice_fill_max_z", dev);
+      free(cnt);
+    }
+  }
+  double err = NAN;
+  const char *err_method = "";
+  if (c->axial && st->nmark > 0 && st->nrec > 0) {
+    double sd = sqrt(fmax(st->rec_v[st->nrec - 1], 0) / st->nmark);
+    err = 2 * sd; /* standard error of the centroid, fraction of L/2 */
+    err_method = "standard error of the marker centroid (fraction of L/2) "
+                 "from the particle count";
+  }
+  if (c->want[D3_OUT_DIFFUSIVITY]) {
+    size_t n = st->nrec;
+    double *t = malloc((n + 1) * sizeof *t);
+    double *tab = NULL;
+    fd_ctx fc = {0};
+    bool cyl = c->shape == D3_CYL;
+    if (t) {
+      /* Event times shifted to the diffusion origin: after k rotational
+       * avalanches the step has acted k times, as continuous diffusion does
+       * by time k delta / omega. */
+      for (size_t i = 0; i < n; i++) t[i] = fmax(st->rec_t[i] - c->theta_s / 360, 0);
+      if (!cyl) {
+        fc.nt = 6001;
+        fc.dtau = 3.0 / (fc.nt - 1);
+        int nf = st->ns * 4;
+        double *a = malloc((size_t)nf * sizeof *a);
+        tab = malloc((size_t)fc.nt * sizeof *tab);
+        if (a && tab) {
+          for (int j = 0; j < nf; j++) a[j] = st->a_ref[j / 4];
+          if (!d3_fd_table(a, nf, fc.dtau, fc.nt, tab)) {
+            free(tab);
+            tab = NULL;
+          }
+        }
+        free(a);
+        fc.tab = tab;
+      }
+      if (cyl || tab) {
+        /* Fit the rise up to 96 % of the way from 1/4 to 1/2 (at least ten
+         * points): beyond it the curve holds little but noise. */
+        int nfit = 0;
+        while (nfit < (int)n && st->rec_c[nfit] < 0.49) nfit++;
+        if (nfit < (int)n) nfit++;
+        if (nfit < 10) nfit = (int)n < 10 ? (int)n : 10;
+        d3_fit f = d3_fit_centroid(t, st->rec_c, (int)n, nfit, st->L,
+                                   cyl ? series_model : fd_model,
+                                   cyl ? NULL : &fc);
+        tm_json_set_num(sum, "axial_diffusivity_per_rev", f.d);
+        if (st->rps > 0) tm_json_set_num(sum, "axial_diffusivity", f.d * st->rps);
+        if (d_exp_rev > 0) tm_json_set_num(sum, "axial_diffusivity_ratio", f.d / d_exp_rev);
+        if (c->wobble_ratio > 0 && d_exp_rev > 0)
+          tm_json_set_num(sum, "wobble_enhancement", f.d / d_exp_rev);
+        cJSON *fit = tm_json_obj(sum, "fit");
+        cJSON_AddStringToObject(
+            fit, "model",
+            cyl ? "centroid of 1-D diffusion, no-flux ends (MODEL.md series)"
+                : "centroid of area-weighted 1-D diffusion (Crank-Nicolson "
+                  "over the slice bed areas)");
+        tm_json_set_num(fit, "r2", f.r2);
+        tm_json_set_num(fit, "rms_deviation", f.rms);
+        tm_json_set_num(fit, "max_deviation", f.max_dev);
+        tm_json_set_num(fit, "points", f.points);
+        tm_json_set_num(fit, "points_total", (double)n);
+        tm_json_set_num(fit, "time_origin_rev", c->theta_s / 360);
+        cJSON_AddStringToObject(fit, "deviation_units", "fraction of L/2");
+        if (f.ok) {
+          err = fmax(f.rms, isfinite(err) ? err : 0);
+          err_method = "rms deviation of the centroid from the fitted "
+                       "diffusion curve (fraction of L/2), at least the "
+                       "centroid's standard error";
+        }
+      }
+    }
+    free(t);
+    free(tab);
+    tm_result_mark_output(res, "axial_diffusivity");
+  }
+  if (c->want[D3_OUT_CENTROID]) {
+    add_series(res, "centroid", "marker centroid along the axis / L",
+               st->rec_t, st->rec_c, st->nrec);
+    tm_result_mark_output(res, "centroid");
+  }
+  if (c->want[D3_OUT_VARIANCE]) {
+    add_series(res, "axial_variance", "variance of marker z / L^2", st->rec_t,
+               st->rec_v, st->nrec);
+    tm_result_mark_output(res, "axial_variance");
+  }
+  if (c->want[D3_OUT_PROFILES]) {
+    cJSON_AddItemToObject(doc, "profiles", st->profiles);
+    st->profiles = NULL;
+    tm_result_mark_output(res, "profiles");
+  }
+  if (c->want[D3_OUT_INTERFACE]) {
+    cJSON *s = tm_json_obj(doc, "series");
+    cJSON *o = cJSON_AddObjectToObject(s, "interface");
+    cJSON_AddStringToObject(o, "x", "revolutions");
+    cJSON_AddStringToObject(o, "y", "radial interfacial length per slice "
+                                    "(mean over slices; random mixture = 1)");
+    cJSON_AddItemToObject(o, "points", st->iface);
+    st->iface = NULL;
+    cJSON *per = cJSON_AddObjectToObject(doc, "interface_slices");
+    double *zc = malloc((size_t)st->ns * sizeof *zc);
+    if (zc) {
+      for (int k = 0; k < st->ns; k++) zc[k] = (k + 0.5) / st->ns;
+      cJSON_AddItemToObject(per, "z", cJSON_CreateDoubleArray(zc, st->ns));
+      free(zc);
+    }
+    cJSON_AddItemToObject(per, "interface",
+                          cJSON_CreateDoubleArray(st->iface_last, st->ns));
+    tm_result_mark_output(res, "interface");
+  }
+  if (c->want[D3_OUT_SNAPSHOTS] && st->snaps) {
+    for (size_t i = 0; i < st->snaps->n_artifacts; i++) {
+      tm_artifact *a = &st->snaps->artifacts[i];
+      tm_result_add_artifact(res, a->name, a->type, a->data, a->size);
+      a->data = NULL;
+    }
+    st->snaps->n_artifacts = 0;
+    tm_result_mark_output(res, "snapshots");
+  }
+  if (isfinite(err)) {
+    tm_json_set_num(doc, "error.estimate", err);
+    cJSON_AddStringToObject(tm_json_obj(doc, "error"), "method", err_method);
+  }
+  cJSON *cost = tm_json_obj(doc, "cost");
+  tm_json_set_num(cost, "particles", (double)st->n);
+  tm_json_set_num(cost, "slices", st->ns);
+  tm_json_set_num(cost, "steps", (double)(st->n_rot + st->n_wob));
+  tm_json_set_num(cost, "moves", (double)st->moves);
+  tm_json_set_num(cost, "placement_failures", (double)st->fails);
+  tm_json_set_num(cost, "axial_state_bytes",
+                  st->z ? (double)(st->n * sizeof(double)) : 0);
+  return TM_OK;
+}
+
+static cJSON *describe(void) {
+  cJSON *d = cJSON_CreateObject();
+  if (!d) return NULL;
+  cJSON_AddStringToObject(d, "schema", "engines/drum3d.schema.json");
+  const char *shp[] = {"cylinder", "double_cone", "v_blender", "sphere"};
+  cJSON_AddItemToObject(d, "containers", cJSON_CreateStringArray(shp, 4));
+  cJSON_AddItemToObject(d, "outputs",
+                        cJSON_CreateStringArray(d3_output_names, D3_OUT_COUNT));
+  const char *lay[] = {"axial_halves", "side_by_side", "top_bottom"};
+  cJSON_AddItemToObject(d, "layouts", cJSON_CreateStringArray(lay, 3));
+  cJSON_AddStringToObject(d, "model",
+                          "slices avalanche with their own 2-D wedge; wedge "
+                          "particles re-placed at random and stepped along the "
+                          "axis by a Gaussian (MODEL.md section 2)");
+  return d;
+}
 
 const tm_engine_ops tm_engine_drum3d = {
-    .name = "drum3d", .title = "drum3d (not available yet)", .validate = v, .estimate = est,
-    .init = ini, .step = stp, .finish = fin, .destroy = des};
+    .name = "drum3d",
+    .title = "3-D tumblers: axial diffusion, varying cross-sections, wobbling",
+    .describe = describe,
+    .validate = validate,
+    .estimate = estimate,
+    .init = init,
+    .step = step,
+    .observe = NULL,
+    .finish = finish,
+    .destroy = destroy};

@@ -1,16 +1,445 @@
-/* Placeholder for the geometric engine until it lands: refuses every scene. */
-#include "tumbler/engine.h"
+/* The geometric engine (paper §"Mixing by Tumbling", MODEL.md §1): a 2-D bed in
+ * a convex container mixed by avalanching wedges with a random map inside the
+ * wedge. This file is the ops table: scene -> run state -> avalanches ->
+ * metrics (interface series, exponential fit, efficiency, cores, snapshots,
+ * wedges). The numerics live in grid.c (wedge exchange, interface), fit.c and
+ * engine/geometry.c (the geometric core). */
+#include <gsl/gsl_randist.h>
+#include <gsl/gsl_rng.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 
-static tm_status v(const cJSON *scene, tm_errors *errs) {
-  (void)scene;
-  return tm_errors_add(errs, "/engine", "the geometric engine is not available yet");
+#include "geo.h"
+#include "tumbler/image.h"
+#include "tumbler/json.h"
+
+#define DEG (M_PI / 180.0)
+#define CORE_NPHI 1024
+
+typedef struct {
+  geo_config cfg;
+  geo_grid g;
+  gsl_rng *rng;
+  double turned_deg, total_deg; /* container rotation so far / in all */
+  long avalanches;
+  double delta_sum_deg;
+  double c_old, c_new, phi_old; /* last avalanche's surfaces (metres, rad) */
+  double area_bed;              /* continuous area held by the M cells */
+  /* interface record: every avalanche (x in revolutions), used by the fit */
+  double *sx, *sy;
+  long ns, cap_s;
+  double rev_y[1]; /* placeholder to keep the struct simple (per-rev below) */
+  double *px, *py;
+  long np, cap_p;
+  int next_rev;  /* next integer revolution to record */
+  int next_snap; /* next snapshot to take */
+  tm_result *res_snap; /* not used: snapshots are kept until finish */
+  unsigned char *snap_png[GEO_MAX_SNAPSHOTS];
+  size_t snap_size[GEO_MAX_SNAPSHOTS];
+  double snap_at[GEO_MAX_SNAPSHOTS];
+  int n_snaps_taken;
+} geo_state;
+
+static int push2(double **a, double **b, long *n, long *cap, double x, double y) {
+  if (*n == *cap) {
+    long c = *cap ? *cap * 2 : 256;
+    double *na = realloc(*a, (size_t)c * sizeof *na);
+    if (!na) return -1;
+    *a = na;
+    double *nb = realloc(*b, (size_t)c * sizeof *nb);
+    if (!nb) return -1;
+    *b = nb;
+    *cap = c;
+  }
+  (*a)[*n] = x;
+  (*b)[*n] = y;
+  (*n)++;
+  return 0;
 }
-static tm_status est(const cJSON *s, tm_estimate *e) { (void)s; (void)e; return TM_EINVAL; }
-static tm_status ini(const cJSON *s, void **st, tm_errors *e) { (void)s; (void)st; return v(s, e); }
-static int stp(void *st, double *p, tm_errors *e) { (void)st; (void)p; (void)e; return -TM_EINTERNAL; }
-static tm_status fin(void *st, tm_result *r, tm_errors *e) { (void)st; (void)r; (void)e; return TM_EINTERNAL; }
-static void des(void *st) { (void)st; }
+
+/* ---- validate / estimate ------------------------------------------------- */
+
+static tm_status geo_validate(const cJSON *scene, tm_errors *errs) {
+  geo_config cfg;
+  return geo_config_parse(scene, &cfg, errs);
+}
+
+/* Cost model (calibrated on this machine, tests/bench/geometric.md): an
+ * avalanche costs ~25 ns per cell of its two wedges plus a band of ~8 cells
+ * along the surface; building the grid ~20 ns a cell; the core geometry and
+ * the fit are milliseconds. */
+static void estimate_cfg(const geo_config *cfg, tm_estimate *e) {
+  double N = cfg->cells;
+  double w = cfg->shape.xmax - cfg->shape.xmin, h = cfg->shape.ymax - cfg->shape.ymin;
+  double cell = fmax(w, h) / N;
+  double inside = cfg->shape.area / (cell * cell);
+  double delta = cfg->delta_deg > 0 ? cfg->delta_deg : 8;
+  double steps = cfg->revolutions * 360.0 / delta;
+  /* surface chord at the fill, as a share of the container width */
+  double chord = N;
+  if (cfg->mass_fraction < 1 && cfg->mass_fraction > 0) {
+    double c = tm_shape_cut_for_area(&cfg->shape, M_PI / 2, cfg->mass_fraction * cfg->shape.area);
+    double s = 0;
+    if (cfg->shape.kind == TM_SHAPE_CIRCLE) {
+      double R = cfg->shape.radius;
+      s = 2 * sqrt(fmax(R * R - c * c, 0));
+    } else {
+      s = w; /* upper bound: the polygon's width */
+    }
+    chord = s / cell;
+  }
+  double wedge = 0.25 * chord * chord * tan(fmin(delta, 60) * DEG);
+  double per = wedge + 8 * chord + 50;
+  double grid_cells = (w / cell + 2) * (h / cell + 2);
+  e->elements = inside;
+  e->steps = steps;
+  e->bytes = grid_cells * (2.0 + (cfg->want_core ? 1 : 0)) + per * 60 +
+             (cfg->want_interface ? steps * 64 : steps * 16) + 1e6 +
+             (cfg->want_snapshots ? 4.0 * cfg->snap_pixels * cfg->snap_pixels : 0);
+  e->seconds = steps * per * 25e-9 + grid_cells * 20e-9 + 0.02;
+  /* Name the field that drives the cost: the grid unless the avalanche count
+   * dominates (tiny delta, many revolutions). */
+  if (steps * (8 * chord + 50) > 4 * grid_cells)
+    snprintf(e->driver, sizeof e->driver, "/rotation/revolutions");
+  else
+    snprintf(e->driver, sizeof e->driver, "/resolution/cells");
+}
+
+static tm_status geo_estimate(const cJSON *scene, tm_estimate *e) {
+  geo_config cfg;
+  tm_errors errs = {0};
+  tm_status st = geo_config_parse(scene, &cfg, &errs);
+  tm_errors_free(&errs);
+  if (st != TM_OK) return st;
+  memset(e, 0, sizeof *e);
+  estimate_cfg(&cfg, e);
+  return TM_OK;
+}
+
+/* ---- snapshots ----------------------------------------------------------- */
+
+static tm_status take_snapshot(geo_state *s, double rev) {
+  if (s->n_snaps_taken >= GEO_MAX_SNAPSHOTS) return TM_OK;
+  const geo_grid *g = &s->g;
+  int P = s->cfg.snap_pixels;
+  int gw = g->nx - 2, gh = g->ny - 2;
+  int W = gw >= gh ? P : (int)fmax(1, lround((double)P * gw / gh));
+  int H = gh >= gw ? P : (int)fmax(1, lround((double)P * gh / gw));
+  uint8_t *rgb = malloc((size_t)W * H * 3);
+  if (!rgb) return TM_ENOMEM;
+  for (int y = 0; y < H; y++)
+    for (int x = 0; x < W; x++) {
+      int i = 1 + (int)((x + 0.5) * gw / W), j = 1 + (int)((H - 1 - y + 0.5) * gh / H);
+      int8_t st = g->cell[j * g->nx + i];
+      uint8_t *px = rgb + 3 * ((size_t)y * W + x);
+      if (st >= 0) {
+        tm_palette_species(st, px);
+      } else if (st == GEO_FREE) {
+        px[0] = px[1] = px[2] = 225; /* empty container */
+      } else {
+        px[0] = px[1] = px[2] = 255;
+      }
+    }
+  unsigned char *png = NULL;
+  size_t size = 0;
+  tm_status st = tm_png_encode_rgb(rgb, W, H, &png, &size);
+  free(rgb);
+  if (st != TM_OK) return st;
+  s->snap_png[s->n_snaps_taken] = png;
+  s->snap_size[s->n_snaps_taken] = size;
+  s->snap_at[s->n_snaps_taken] = rev;
+  s->n_snaps_taken++;
+  return TM_OK;
+}
+
+/* ---- init / step ---------------------------------------------------------- */
+
+static tm_status geo_init(const cJSON *scene, void **state, tm_errors *errs) {
+  geo_state *s = calloc(1, sizeof *s);
+  *state = s;
+  if (!s) return TM_ENOMEM;
+  tm_status st = geo_config_parse(scene, &s->cfg, errs);
+  if (st != TM_OK) return st;
+  st = geo_grid_build(&s->g, &s->cfg.shape, s->cfg.cells);
+  if (st == TM_EINVAL)
+    return tm_errors_add(errs, "/resolution/cells",
+                         "no grid cell lies inside the container; raise the resolution");
+  if (st != TM_OK) return st;
+  if (s->cfg.want_core) {
+    s->g.touched = calloc((size_t)s->g.nx * s->g.ny, 1);
+    if (!s->g.touched) return TM_ENOMEM;
+  }
+  st = geo_grid_fill(&s->g, &s->cfg, errs);
+  if (st != TM_OK) return st;
+  s->rng = gsl_rng_alloc(gsl_rng_mt19937);
+  if (!s->rng) return TM_ENOMEM;
+  gsl_rng_set(s->rng, s->cfg.seed);
+  s->total_deg = s->cfg.revolutions * 360.0;
+  s->area_bed = (double)s->g.occupied / (double)s->g.inside * s->cfg.shape.area;
+  s->phi_old = s->g.phi;
+  s->c_old = s->c_new = tm_shape_cut_for_area(&s->cfg.shape, s->g.phi, s->area_bed);
+  double I = geo_grid_interface(&s->g);
+  if (push2(&s->sx, &s->sy, &s->ns, &s->cap_s, 0, I)) return TM_ENOMEM;
+  if (push2(&s->px, &s->py, &s->np, &s->cap_p, 0, I)) return TM_ENOMEM;
+  s->next_rev = 1;
+  return TM_OK;
+}
+
+static double draw_delta(geo_state *s) {
+  double m = s->cfg.delta_deg, sd = s->cfg.delta_spread_deg;
+  if (!(sd > 0)) return m;
+  /* A normal draw truncated to (0, 60] deg by redrawing: a negative or huge
+   * step is not an avalanche. */
+  for (int i = 0; i < 1000; i++) {
+    double d = m + gsl_ran_gaussian(s->rng, sd);
+    if (d > 1e-3 && d <= 60) return d;
+  }
+  return m;
+}
+
+/* Records everything due before the container turns past `upto` degrees. */
+static tm_status record_until(geo_state *s, double upto) {
+  double I = geo_grid_interface(&s->g);
+  while (s->next_rev * 360.0 <= upto + 1e-9 && s->next_rev <= s->cfg.revolutions + 1e-9) {
+    if (push2(&s->px, &s->py, &s->np, &s->cap_p, s->next_rev, I)) return TM_ENOMEM;
+    s->next_rev++;
+  }
+  if (s->cfg.want_snapshots)
+    while (s->next_snap < s->cfg.n_snap &&
+           s->cfg.snap_rev[s->next_snap] * 360.0 <= upto + 1e-9) {
+      tm_status st = take_snapshot(s, s->cfg.snap_rev[s->next_snap]);
+      if (st != TM_OK) return st;
+      s->next_snap++;
+    }
+  return TM_OK;
+}
+
+static int geo_step(void *state, double *progress, tm_errors *errs) {
+  geo_state *s = state;
+  double d = draw_delta(s);
+  /* Everything due while the bed rests before this avalanche: snapshots and
+   * per-revolution values strictly before the avalanche's angle. */
+  tm_status st = record_until(s, fmin(s->turned_deg + d - 1e-7, s->total_deg));
+  if (st != TM_OK) {
+    tm_errors_add(errs, "", "out of memory while recording the run");
+    return -(int)st;
+  }
+  if (s->turned_deg + d > s->total_deg + 1e-9) {
+    st = record_until(s, s->total_deg);
+    if (st != TM_OK) return -(int)st;
+    s->turned_deg = s->total_deg;
+    *progress = 1;
+    return TM_STEP_DONE;
+  }
+  double phi_new = s->g.phi + s->cfg.direction * d * DEG;
+  double c = tm_shape_cut_for_area(&s->cfg.shape, phi_new, s->area_bed);
+  double bl = s->cfg.bl_depth / s->g.h;
+  s->phi_old = s->g.phi;
+  s->c_old = s->c_new;
+  st = geo_grid_avalanche(&s->g, phi_new, bl, c, s->rng);
+  if (st != TM_OK) {
+    tm_errors_add(errs, "", "out of memory during an avalanche");
+    return -(int)st;
+  }
+  s->c_new = c;
+  s->turned_deg += d;
+  s->avalanches++;
+  s->delta_sum_deg += d;
+  if (push2(&s->sx, &s->sy, &s->ns, &s->cap_s, s->turned_deg / 360.0,
+            geo_grid_interface(&s->g))) {
+    tm_errors_add(errs, "", "out of memory while recording the run");
+    return -TM_ENOMEM;
+  }
+  *progress = s->turned_deg / s->total_deg;
+  return TM_STEP_MORE;
+}
+
+/* ---- finish -------------------------------------------------------------- */
+
+static cJSON *polygon_json(const tm_vec2 *v, int n) {
+  cJSON *a = cJSON_CreateArray();
+  for (int i = 0; a && i < n; i++) {
+    double xy[2] = {v[i].x, v[i].y};
+    cJSON_AddItemToArray(a, cJSON_CreateDoubleArray(xy, 2));
+  }
+  return a;
+}
+
+static void add_wedges(geo_state *s, tm_result *res) {
+  tm_vec2 *a = malloc(2 * 300 * sizeof *a);
+  if (!a) return;
+  tm_vec2 *b = a + 300;
+  cJSON *w = cJSON_AddObjectToObject(res->doc, "wedges");
+  if (!w) {
+    free(a);
+    return;
+  }
+  tm_vec2 no = {cos(s->phi_old), sin(s->phi_old)}, nn = {cos(s->g.phi), sin(s->g.phi)};
+  tm_vec2 mo = {-no.x, -no.y}, mn = {-nn.x, -nn.y};
+  for (int which = 0; which < 2; which++) {
+    int n = tm_shape_outline(&s->cfg.shape, 256, a);
+    if (s->avalanches > 0) {
+      if (which == 0) { /* upper: below the old surface, above the new */
+        n = tm_polygon_clip(a, n, no, s->c_old, b);
+        n = tm_polygon_clip(b, n, mn, -s->c_new, a);
+      } else { /* lower: below the new surface, above the old */
+        n = tm_polygon_clip(a, n, nn, s->c_new, b);
+        n = tm_polygon_clip(b, n, mo, -s->c_old, a);
+      }
+    } else {
+      n = 0;
+    }
+    cJSON_AddItemToObject(w, which == 0 ? "upper" : "lower", polygon_json(a, n < 3 ? 0 : n));
+  }
+  tm_json_set_num(w, "normal_before_deg", fmod(s->phi_old / DEG, 360.0));
+  tm_json_set_num(w, "normal_after_deg", fmod(s->g.phi / DEG, 360.0));
+  free(a);
+}
+
+static tm_status geo_finish(void *state, tm_result *res, tm_errors *errs) {
+  geo_state *s = state;
+  const geo_config *cfg = &s->cfg;
+  (void)errs;
+  cJSON *doc = res->doc;
+  tm_json_set_num(doc, "fill.level", cfg->level);
+  tm_json_set_num(doc, "fill.mass_fraction", cfg->mass_fraction);
+  tm_json_set_num(doc, "fill.cells", (double)s->g.occupied);
+  cJSON *sum = tm_json_obj(doc, "summary");
+  double I_final = geo_grid_interface(&s->g);
+  tm_json_set_num(sum, "interface_final", I_final);
+  tm_json_set_num(sum, "avalanches", (double)s->avalanches);
+  tm_json_set_num(sum, "delta_mean_deg",
+                  s->avalanches ? s->delta_sum_deg / s->avalanches : cfg->delta_deg);
+  double core_bare = -1, core = -1;
+  if (cfg->want_efficiency || cfg->want_core) {
+    core_bare = tm_shape_core_area(&cfg->shape, cfg->mass_fraction, 0, CORE_NPHI,
+                                   NULL, 0, NULL) / cfg->shape.area;
+    core = cfg->bl_depth > 0
+               ? tm_shape_core_area(&cfg->shape, cfg->mass_fraction, cfg->bl_depth,
+                                    CORE_NPHI, NULL, 0, NULL) / cfg->shape.area
+               : core_bare;
+    if (core_bare < 0 || core < 0) return TM_ENOMEM;
+    tm_json_set_num(sum, "core_fraction", core);
+    tm_json_set_num(sum, "geometric_core_fraction", core_bare);
+  }
+  if (cfg->want_efficiency) {
+    geo_fit fit;
+    geo_fit_exponential(s->sx, s->sy, (int)s->ns, 1.1, &fit);
+    double mixed = fmax(0, cfg->mass_fraction - core);
+    tm_json_set_num(sum, "efficiency", fit.k * mixed);
+    tm_json_set_num(sum, "rate_per_rev", fit.k);
+    if (cfg->rpm > 0) tm_json_set_num(sum, "rate_per_second", fit.k * cfg->rpm / 60.0);
+    tm_json_set_num(sum, "mixed_area_fraction", mixed);
+    cJSON *f = tm_json_obj(sum, "fit");
+    cJSON_AddStringToObject(f, "model", "I(n) = i_inf - (i_inf - i0) exp(-k n), n in revolutions");
+    cJSON_AddStringToObject(f, "data", "interface after every avalanche");
+    tm_json_set_num(f, "r2", fit.r2);
+    tm_json_set_num(f, "rms", fit.rms);
+    tm_json_set_num(f, "i_inf", fit.i_inf);
+    tm_json_set_num(f, "i0", fit.i0);
+    tm_json_set_num(f, "k", fit.k);
+    tm_json_set_num(f, "k_stderr", fit.k_stderr);
+    tm_json_set_num(f, "points", fit.n);
+    cJSON *e = tm_json_obj(doc, "error");
+    tm_json_set_num(e, "estimate", isfinite(fit.k_stderr) ? fit.k_stderr * mixed : 0);
+    cJSON_DeleteItemFromObjectCaseSensitive(e, "method");
+    cJSON_AddStringToObject(e, "method",
+                            "standard error of the fitted rate k (least squares over "
+                            "the per-avalanche interface) times the mixed area "
+                            "fraction; the grid error is not included (see the "
+                            "resolution study in tests/bench)");
+    tm_result_mark_output(res, "efficiency");
+  }
+  if (cfg->want_core) {
+    long never = 0;
+    for (long k = 0; k < (long)s->g.nx * s->g.ny; k++)
+      if (s->g.cell[k] >= 0 && !s->g.touched[k]) never++;
+    tm_json_set_num(sum, "cells_never_in_wedge_fraction", (double)never / (double)s->g.inside);
+    double lvl = 1;
+    double mf = tm_shape_core_onset(&cfg->shape, cfg->bl_depth, 512, 2e-5, &lvl);
+    tm_json_set_num(sum, "core_onset.level", lvl);
+    tm_json_set_num(sum, "core_onset.mass_fraction", mf);
+    cJSON_AddStringToObject(tm_json_obj(sum, "core_onset"), "method",
+                            "bisection on the geometric core area (first mass fraction "
+                            "with a non-empty core, 512 orientations, to 2e-5)");
+    tm_result_mark_output(res, "core");
+  }
+  if (cfg->want_interface) {
+    cJSON *pts = tm_result_series(res, "interface", "revolutions", "interface");
+    for (long i = 0; i < s->ns; i++) tm_series_add(pts, s->sx[i], s->sy[i]);
+    tm_result_mark_output(res, "interface");
+  }
+  if (cfg->want_interface || cfg->want_efficiency) {
+    cJSON *pts = tm_result_series(res, "interface_per_rev", "revolutions", "interface");
+    for (long i = 0; i < s->np; i++) tm_series_add(pts, s->px[i], s->py[i]);
+  }
+  if (cfg->want_snapshots) {
+    for (int i = 0; i < s->n_snaps_taken; i++) {
+      char name[96];
+      snprintf(name, sizeof name, "snapshot-rev%g.png", s->snap_at[i]);
+      tm_status st = tm_result_add_artifact(res, name, "image/png", s->snap_png[i],
+                                            s->snap_size[i]);
+      s->snap_png[i] = NULL;
+      if (st != TM_OK) return st;
+    }
+    tm_result_mark_output(res, "snapshots");
+  }
+  if (cfg->want_wedges) {
+    add_wedges(s, res);
+    tm_result_mark_output(res, "wedges");
+  }
+  cJSON *cost = tm_json_obj(doc, "cost");
+  tm_json_set_num(cost, "cells", (double)s->g.inside);
+  tm_json_set_num(cost, "steps", (double)s->avalanches);
+  tm_json_set_num(cost, "wedge_cells_moved", s->g.wedge_cells);
+  tm_json_set_num(cost, "cell_size_m", s->g.h);
+  return TM_OK;
+}
+
+static void geo_destroy(void *state) {
+  geo_state *s = state;
+  if (!s) return;
+  geo_grid_free(&s->g);
+  if (s->rng) gsl_rng_free(s->rng);
+  free(s->sx);
+  free(s->sy);
+  free(s->px);
+  free(s->py);
+  for (int i = 0; i < GEO_MAX_SNAPSHOTS; i++) free(s->snap_png[i]);
+  free(s);
+}
+
+static cJSON *geo_describe(void) {
+  cJSON *d = cJSON_CreateObject();
+  cJSON_AddStringToObject(d, "schema", "engines/geometric.schema.json");
+  const char *outs[] = {"interface", "efficiency", "core", "snapshots", "wedges"};
+  cJSON_AddItemToObject(d, "outputs", cJSON_CreateStringArray(outs, 5));
+  const char *shapes[] = {"circle", "regular_polygon", "polygon"};
+  cJSON_AddItemToObject(d, "containers", cJSON_CreateStringArray(shapes, 3));
+  cJSON_AddStringToObject(d, "model",
+                          "2-D wedge mapping with a random map inside the wedge "
+                          "(MODEL.md section 1)");
+  cJSON *def = cJSON_AddObjectToObject(d, "defaults");
+  tm_json_set_num(def, "resolution.cells", 256);
+  tm_json_set_num(def, "fill.level", 0.25);
+  tm_json_set_num(def, "rotation.revolutions", 10);
+  tm_json_set_num(def, "material.dynamic_angle", 60);
+  tm_json_set_num(def, "material.static_angle", 52);
+  cJSON_AddBoolToObject(d, "deterministic", 1);
+  return d;
+}
 
 const tm_engine_ops tm_engine_geometric = {
-    .name = "geometric", .title = "geometric (not available yet)", .validate = v, .estimate = est,
-    .init = ini, .step = stp, .finish = fin, .destroy = des};
+    .name = "geometric",
+    .title = "2-D wedge-mapping model of mixing in slowly rotated containers",
+    .describe = geo_describe,
+    .validate = geo_validate,
+    .estimate = geo_estimate,
+    .init = geo_init,
+    .step = geo_step,
+    .observe = NULL,
+    .finish = geo_finish,
+    .destroy = geo_destroy,
+};

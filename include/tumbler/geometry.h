@@ -79,4 +79,42 @@ static inline tm_vec2 tm_vec2_rot(tm_vec2 p, double a) {
   return r;
 }
 
+/* ---- the geometric core (added by the geometric engine; additive) -------- */
+
+/* Writes `nv` vertices of the shape's boundary, counter-clockwise (a circle is
+ * sampled at nv equally spaced points; a polygon copies its n vertices and
+ * ignores nv). Returns the count written; out must hold max(nv, s->n). */
+int tm_shape_outline(const tm_shape *s, int nv, tm_vec2 *out);
+
+/* The geometric core at a mass (area) fraction: the intersection over all
+ * surface orientations phi of the material half-planes {n(phi).p <= c(phi) -
+ * offset}, c(phi) the cut holding mass_fraction of the area, offset >= 0 a
+ * boundary-layer depth in metres (0 = the paper's bare core). Polygons are
+ * clipped by `nphi` equally spaced orientations (area error O(nphi^-2); 1024
+ * gives ~1e-6 relative); a circle's core is the exact disk of radius
+ * c - offset. Returns the core area (0 when empty). If poly is non-NULL, up to
+ * `cap` vertices of the core polygon are written there and *np set (0 when
+ * empty). Allocates a scratch buffer; returns -1 when that fails.
+ * Thread-safe. */
+double tm_shape_core_area(const tm_shape *s, double mass_fraction,
+                          double offset, int nphi, tm_vec2 *poly, int cap,
+                          int *np);
+
+/* The smallest mass fraction at which the geometric core (with `offset` as
+ * above) has positive area, by bisection on the geometry to `tol` in mass
+ * fraction (the core is empty at and below 1/2 for every shape). Writes the
+ * fill level of that mass fraction to *level if non-NULL. Returns 1 when the
+ * core never forms below a full container. Thread-safe. */
+double tm_shape_core_onset(const tm_shape *s, double offset, int nphi,
+                           double tol, double *level);
+
+/* ---- exact area inside a convex polygon (added by drum3d; additive) ------ */
+
+/* Area of the shape intersected with the convex, counter-clockwise polygon
+ * poly (n vertices, 3 <= n <= TM_POLY_MAX), both in the shape's frame. Exact
+ * for circles (no polygonal approximation) and polygons. Returns 0 for an
+ * empty intersection or a degenerate polygon. Kernel: no allocation;
+ * thread-safe. */
+double tm_shape_area_in_convex(const tm_shape *s, const tm_vec2 *poly, int n);
+
 #endif

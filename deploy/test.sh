@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Quick start 2: install what is missing (Debian 12), build ./build (Release)
+# and run the whole test suite through ctest: unit, validation, integration
+# (the real daemon on loopback ports), schema (validators from the npm
+# registry). Exits with ctest's status. Extra arguments go to ctest
+# (e.g. -L integration).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+. deploy/lib.sh
+
+need_packages "${TUMBLER_BUILD_PACKAGES[@]}"
+need_commands node:nodejs npm:npm wrk:wrk
+mkdir -p build
+build_tumbler
+
+# -j2: two tests at a time on this 2-core machine. The timing-sensitive tests
+# (cancel within 1 s, crash recovery, full queue) share a RESOURCE_LOCK so two
+# CPU-heavy daemons never overlap, and their time limits have head room for a
+# loaded machine; everything else is independent (own temp dir, own port).
+log=build/ctest.log
+set +e
+ctest --test-dir build --output-on-failure -j2 "$@" 2>&1 | tee "$log"
+status=${PIPESTATUS[0]}
+set -e
+echo
+grep -E '^[0-9]+% tests passed' "$log" || echo "ctest printed no summary (status $status)"
+exit "$status"

@@ -1,0 +1,379 @@
+/* Particle storage, the cell list and the Verlet neighbour list. A rebuild sorts
+ * particles by cell (slowest index along the longest grid axis, so a thread's
+ * contiguous range touches a thin band of other ranges), builds a half list in
+ * which each pair lives under its lower tag, and carries the tangential history
+ * of every touching pair over from the previous list by tag. */
+#include <omp.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "dem_internal.h"
+
+static void *xalloc(tm_dem_system *s, size_t n) {
+  void *p = calloc(1, n ? n : 1);
+  if (p) s->bytes += n;
+  return p;
+}
+
+tm_dem_system *tm_dem_create(int cap, int nthreads) {
+  if (cap < 1) cap = 1;
+  tm_dem_system *s = calloc(1, sizeof *s);
+  if (!s) return NULL;
+  s->cap = cap;
+  s->nthreads = nthreads > 0 ? nthreads : omp_get_max_threads();
+  if (s->nthreads < 1) s->nthreads = 1;
+  size_t c = (size_t)cap;
+  s->xr = xalloc(s, 32 * c);
+  s->vm = xalloc(s, 32 * c);
+  s->wi = xalloc(s, 32 * c);
+  s->ft = xalloc(s, 64 * c);
+  s->mass = xalloc(s, 8 * c);
+  s->species = xalloc(s, 4 * c);
+  s->tag = xalloc(s, 4 * c);
+  s->frozen = xalloc(s, c);
+  s->wslot = xalloc(s, TM_DEM_WALL_SLOTS * c);
+  s->whist = xalloc(s, 3 * 8 * TM_DEM_WALL_SLOTS * c);
+  s->x0 = xalloc(s, 24 * c);
+  s->nb_start = xalloc(s, 4 * (c + 1));
+  s->old_start = xalloc(s, 4 * (c + 1));
+  s->old_of_tag = xalloc(s, 4 * c);
+  s->cell_of = xalloc(s, 4 * c);
+  s->perm = xalloc(s, 4 * c);
+  s->scratch = xalloc(s, 24 * TM_DEM_WALL_SLOTS * c > 64 * c ? 24 * TM_DEM_WALL_SLOTS * c : 64 * c);
+  s->fbuf = calloc((size_t)s->nthreads, sizeof *s->fbuf);
+  s->span_lo = calloc((size_t)s->nthreads, sizeof(int));
+  s->span_hi = calloc((size_t)s->nthreads, sizeof(int));
+  if (!s->xr || !s->vm || !s->wi || !s->ft || !s->mass || !s->species ||
+      !s->tag || !s->frozen || !s->wslot || !s->whist || !s->x0 ||
+      !s->nb_start || !s->old_start || !s->old_of_tag || !s->cell_of ||
+      !s->perm || !s->scratch || !s->fbuf || !s->span_lo || !s->span_hi) {
+    tm_dem_destroy(s);
+    return NULL;
+  }
+  if (s->nthreads > 1)
+    for (int t = 0; t < s->nthreads; t++) {
+      s->fbuf[t] = xalloc(s, 64 * c);
+      if (!s->fbuf[t]) {
+        tm_dem_destroy(s);
+        return NULL;
+      }
+    }
+  memset(s->wslot, -1, TM_DEM_WALL_SLOTS * c);
+  s->need_rebuild = 1;
+  return s;
+}
+
+void tm_dem_destroy(tm_dem_system *s) {
+  if (!s) return;
+  free(s->xr);
+  free(s->vm);
+  free(s->wi);
+  free(s->ft);
+  free(s->mass);
+  free(s->species);
+  free(s->tag);
+  free(s->frozen);
+  free(s->wslot);
+  free(s->whist);
+  free(s->x0);
+  free(s->nb_start);
+  free(s->nb_j);
+  free(s->nb_s);
+  free(s->old_start);
+  free(s->old_tag);
+  free(s->old_s);
+  free(s->old_of_tag);
+  free(s->cell_start);
+  free(s->cell_of);
+  free(s->perm);
+  free(s->scratch);
+  if (s->fbuf)
+    for (int t = 0; t < s->nthreads; t++) free(s->fbuf[t]);
+  free(s->fbuf);
+  free(s->span_lo);
+  free(s->span_hi);
+  free(s);
+}
+
+int tm_dem_add(tm_dem_system *s, double x, double y, double z, double radius,
+               double density, int species) {
+  if (s->n >= s->cap || radius <= 0 || density <= 0) return -1;
+  int i = s->n++;
+  double m = density * (4.0 / 3.0) * M_PI * radius * radius * radius;
+  double *p = s->xr + 4 * i;
+  p[0] = x, p[1] = y, p[2] = z, p[3] = radius;
+  double *v = s->vm + 4 * i;
+  v[0] = v[1] = v[2] = 0, v[3] = 1.0 / m;
+  double *w = s->wi + 4 * i;
+  w[0] = w[1] = w[2] = 0, w[3] = 1.0 / (0.4 * m * radius * radius);
+  s->mass[i] = m;
+  s->species[i] = species;
+  s->tag[i] = i;
+  s->frozen[i] = 0;
+  memset(s->wslot + TM_DEM_WALL_SLOTS * i, -1, TM_DEM_WALL_SLOTS);
+  memset(s->whist + 3 * TM_DEM_WALL_SLOTS * i, 0,
+         sizeof(double) * 3 * TM_DEM_WALL_SLOTS);
+  memset(s->ft + 8 * i, 0, 64);
+  s->need_rebuild = 1;
+  return i;
+}
+
+double tm_dem_bytes_per_particle(const tm_dem_system *s) {
+  return (double)s->bytes / (double)(s->n > 0 ? s->n : s->cap);
+}
+
+/* Applies perm (new k <- old perm[k]) to an array of n records of sz bytes. */
+static void permute(tm_dem_system *s, void *arr, size_t sz) {
+  unsigned char *a = arr, *t = s->scratch;
+  for (int k = 0; k < s->n; k++)
+    memcpy(t + (size_t)k * sz, a + (size_t)s->perm[k] * sz, sz);
+  memcpy(a, t, (size_t)s->n * sz);
+}
+
+static int grow_pairs(tm_dem_system *s, size_t need) {
+  if (need <= s->nb_cap) return 0;
+  size_t cap = need + need / 2 + 64;
+  int32_t *j = realloc(s->nb_j, 4 * cap);
+  if (!j) return -1;
+  s->nb_j = j;
+  double *h = realloc(s->nb_s, 24 * cap);
+  if (!h) return -1;
+  s->nb_s = h;
+  s->bytes += 28 * (cap - s->nb_cap);
+  s->nb_cap = cap;
+  return 0;
+}
+
+/* Cell coordinates of a point (clamped to the grid). */
+static inline void cell3(const tm_dem_system *s, const double *lo,
+                         const double *inv, const double *p, int c[3]) {
+  for (int k = 0; k < 3; k++) {
+    int q = (int)((p[k] - lo[k]) * inv[k]);
+    c[k] = q < 0 ? 0 : q >= s->ncell[k] ? s->ncell[k] - 1 : q;
+  }
+}
+
+tm_status tm_dem_rebuild(tm_dem_system *s, const tm_dem_model *m) {
+  int n = s->n;
+  double rmax = 0, rmin = INFINITY;
+  for (int i = 0; i < n; i++) {
+    if (s->xr[4 * i + 3] > rmax) rmax = s->xr[4 * i + 3];
+    if (s->xr[4 * i + 3] < rmin) rmin = s->xr[4 * i + 3];
+  }
+  /* A pair is found (and owned) by its larger particle, which searches as
+   * far as twice its own radius plus the skin. Cells fit the largest particle
+   * unless sizes differ more than 2:1; then they fit the smallest, and the
+   * large ones search a wider stencil instead of every small one. */
+  double cut = (rmax > 2 * rmin ? 2 * rmin : 2 * rmax) + m->skin;
+  if (cut <= 0) cut = 1;
+  /* grid: cells at least `cut` wide; coarsen if it would dwarf the particles */
+  double ext[3];
+  for (int k = 0; k < 3; k++) ext[k] = m->hi[k] - m->lo[k] > 0 ? m->hi[k] - m->lo[k] : cut;
+  double size = cut;
+  for (;;) {
+    double cells = 1;
+    for (int k = 0; k < 3; k++) {
+      double q = ext[k] / size;
+      cells *= q < 1 ? 1 : q;
+    }
+    if (cells <= 8.0 * n + 4096) break;
+    size *= 1.25;
+  }
+  int nc[3];
+  for (int k = 0; k < 3; k++) {
+    nc[k] = (int)(ext[k] / size);
+    if (nc[k] < 1) nc[k] = 1;
+  }
+  int ncells = nc[0] * nc[1] * nc[2];
+  if (ncells != s->ncells || !s->cell_start) {
+    free(s->cell_start);
+    s->cell_start = calloc((size_t)ncells + 2, sizeof(int32_t));
+    if (!s->cell_start) return TM_ENOMEM;
+    s->ncells = ncells;
+  }
+  s->ncell[0] = nc[0], s->ncell[1] = nc[1], s->ncell[2] = nc[2];
+  s->cell_size = size;
+  double inv[3];
+  for (int k = 0; k < 3; k++) inv[k] = nc[k] / ext[k];
+  /* linear cell index: slowest along the axis with most cells */
+  int ax[3] = {0, 1, 2};
+  for (int a = 0; a < 3; a++)
+    for (int b = a + 1; b < 3; b++)
+      if (nc[ax[b]] > nc[ax[a]]) {
+        int t = ax[a];
+        ax[a] = ax[b];
+        ax[b] = t;
+      }
+  int stride[3];
+  stride[ax[2]] = 1;
+  stride[ax[1]] = nc[ax[2]];
+  stride[ax[0]] = nc[ax[2]] * nc[ax[1]];
+
+  /* counting sort by cell */
+  int32_t *cs = s->cell_start;
+  memset(cs, 0, sizeof(int32_t) * ((size_t)ncells + 2));
+  for (int i = 0; i < n; i++) {
+    int c[3];
+    cell3(s, m->lo, inv, s->xr + 4 * i, c);
+    int id = c[0] * stride[0] + c[1] * stride[1] + c[2] * stride[2];
+    s->cell_of[i] = id;
+    cs[id + 1]++;
+  }
+  for (int c = 0; c < ncells; c++) cs[c + 1] += cs[c];
+  for (int i = 0; i < n; i++) s->perm[cs[s->cell_of[i]]++] = i;
+  for (int c = ncells; c > 0; c--) cs[c] = cs[c - 1];
+  cs[0] = 0;
+
+  /* keep the old list for the history transfer: partner indices -> tags */
+  int have_old = s->nb_j != NULL && s->rebuilds > 0;
+  if (have_old) {
+    int32_t *t32 = s->old_start;
+    s->old_start = s->nb_start;
+    s->nb_start = t32;
+    int32_t *tj = s->old_tag;
+    s->old_tag = s->nb_j;
+    s->nb_j = tj;
+    double *th = s->old_s;
+    s->old_s = s->nb_s;
+    s->nb_s = th;
+    size_t tc = s->old_cap;
+    s->old_cap = s->nb_cap;
+    s->nb_cap = tc;
+    int old_n = s->old_n;
+    size_t npair = (size_t)s->old_start[old_n];
+    for (size_t k = 0; k < npair; k++) s->old_tag[k] = s->tag[s->old_tag[k]];
+    memset(s->old_of_tag, 0xff, sizeof(int32_t) * (size_t)s->cap);
+    for (int i = 0; i < old_n; i++) s->old_of_tag[s->tag[i]] = i;
+  }
+
+  /* reorder every per-particle array */
+  permute(s, s->xr, 32);
+  permute(s, s->vm, 32);
+  permute(s, s->wi, 32);
+  permute(s, s->ft, 64);
+  permute(s, s->mass, 8);
+  permute(s, s->species, 4);
+  permute(s, s->tag, 4);
+  permute(s, s->frozen, 1);
+  permute(s, s->wslot, TM_DEM_WALL_SLOTS);
+  permute(s, s->whist, 24 * TM_DEM_WALL_SLOTS);
+  if (s->user_perm) s->user_perm(s->user, s->perm, n);
+
+  /* pass 1: count partners. owns(i, j): the larger radius, ties by tag. */
+  const double skin = m->skin;
+  const double *xr = s->xr;
+  const int32_t *tag = s->tag;
+  const uint8_t *fz = s->frozen;
+  int32_t *cnt = s->nb_start;
+  int T = s->nthreads;
+#pragma omp parallel for num_threads(T) if (T > 1 && n > 2000) schedule(static)
+  for (int i = 0; i < n; i++) {
+    int c[3];
+    cell3(s, m->lo, inv, xr + 4 * i, c);
+    double xi = xr[4 * i], yi = xr[4 * i + 1], zi = xr[4 * i + 2],
+           ri = xr[4 * i + 3];
+    int k = 0;
+    int nr = (int)ceil((2 * ri + skin) / size - 1e-12);
+    if (nr < 1) nr = 1;
+    for (int a = c[0] > nr ? c[0] - nr : 0; a <= c[0] + nr && a < nc[0]; a++)
+      for (int b = c[1] > nr ? c[1] - nr : 0; b <= c[1] + nr && b < nc[1]; b++)
+        for (int e = c[2] > nr ? c[2] - nr : 0; e <= c[2] + nr && e < nc[2]; e++) {
+          int id = a * stride[0] + b * stride[1] + e * stride[2];
+          for (int j = cs[id]; j < cs[id + 1]; j++) {
+            double rj = xr[4 * j + 3];
+            if (rj > ri || (rj == ri && tag[j] <= tag[i]) || (fz[i] && fz[j])) continue;
+            double dx = xr[4 * j] - xi, dy = xr[4 * j + 1] - yi,
+                   dz = xr[4 * j + 2] - zi, rc = ri + rj + skin;
+            if (dx * dx + dy * dy + dz * dz < rc * rc) k++;
+          }
+        }
+    cnt[i + 1] = k;
+  }
+  cnt[0] = 0;
+  for (int i = 0; i < n; i++) cnt[i + 1] += cnt[i];
+  if (grow_pairs(s, (size_t)cnt[n])) return TM_ENOMEM;
+  if (s->old_cap < s->nb_cap) {
+    /* keep both buffers the same size so the next swap needs no growth */
+    int32_t *j = realloc(s->old_tag, 4 * s->nb_cap);
+    if (!j) return TM_ENOMEM;
+    s->old_tag = j;
+    double *h = realloc(s->old_s, 24 * s->nb_cap);
+    if (!h) return TM_ENOMEM;
+    s->old_s = h;
+    s->bytes += 28 * (s->nb_cap - s->old_cap);
+    s->old_cap = s->nb_cap;
+  }
+
+  /* pass 2: fill and carry history */
+  int32_t *nbj = s->nb_j;
+  double *nbs = s->nb_s;
+  const int32_t *ostart = s->old_start, *otag = s->old_tag, *oof = s->old_of_tag;
+  const double *os = s->old_s;
+  int old_n = have_old ? s->old_n : 0;
+#pragma omp parallel for num_threads(T) if (T > 1 && n > 2000) schedule(static)
+  for (int i = 0; i < n; i++) {
+    int c[3];
+    cell3(s, m->lo, inv, xr + 4 * i, c);
+    double xi = xr[4 * i], yi = xr[4 * i + 1], zi = xr[4 * i + 2],
+           ri = xr[4 * i + 3];
+    int k = cnt[i];
+    int o0 = 0, o1 = 0;
+    if (have_old && tag[i] < s->cap) {
+      int io = oof[tag[i]];
+      if (io >= 0 && io < old_n) {
+        o0 = ostart[io];
+        o1 = ostart[io + 1];
+      }
+    }
+    int nr = (int)ceil((2 * ri + skin) / size - 1e-12);
+    if (nr < 1) nr = 1;
+    for (int a = c[0] > nr ? c[0] - nr : 0; a <= c[0] + nr && a < nc[0]; a++)
+      for (int b = c[1] > nr ? c[1] - nr : 0; b <= c[1] + nr && b < nc[1]; b++)
+        for (int e = c[2] > nr ? c[2] - nr : 0; e <= c[2] + nr && e < nc[2]; e++) {
+          int id = a * stride[0] + b * stride[1] + e * stride[2];
+          for (int j = cs[id]; j < cs[id + 1]; j++) {
+            double rj = xr[4 * j + 3];
+            if (rj > ri || (rj == ri && tag[j] <= tag[i]) || (fz[i] && fz[j])) continue;
+            double dx = xr[4 * j] - xi, dy = xr[4 * j + 1] - yi,
+                   dz = xr[4 * j + 2] - zi, rc = ri + rj + skin;
+            if (dx * dx + dy * dy + dz * dz >= rc * rc) continue;
+            nbj[k] = j;
+            double *h = nbs + 3 * (size_t)k;
+            h[0] = h[1] = h[2] = 0;
+            for (int q = o0; q < o1; q++)
+              if (otag[q] == tag[j]) {
+                h[0] = os[3 * (size_t)q];
+                h[1] = os[3 * (size_t)q + 1];
+                h[2] = os[3 * (size_t)q + 2];
+                break;
+              }
+            k++;
+          }
+        }
+  }
+  s->old_n = n;
+
+  /* reference positions for the skin test; per-thread ranges and the band of
+   * foreign indices each thread writes into its own buffer */
+  for (int i = 0; i < n; i++) {
+    s->x0[3 * i] = xr[4 * i];
+    s->x0[3 * i + 1] = xr[4 * i + 1];
+    s->x0[3 * i + 2] = xr[4 * i + 2];
+  }
+  for (int t = 0; t < T; t++) {
+    int i0 = (int)((long)n * t / T), i1 = (int)((long)n * (t + 1) / T);
+    int lo = n, hi = -1;
+    for (int i = i0; i < i1; i++)
+      for (int k = cnt[i]; k < cnt[i + 1]; k++) {
+        int j = nbj[k];
+        if (j >= i0 && j < i1) continue;
+        if (j < lo) lo = j;
+        if (j > hi) hi = j;
+      }
+    s->span_lo[t] = lo;
+    s->span_hi[t] = hi;
+  }
+  s->rebuilds++;
+  s->need_rebuild = 0;
+  return TM_OK;
+}

@@ -1,0 +1,248 @@
+/* Observations of a dem run, computed only when the scene asks for them: the
+ * Lacey index over cubic sample cells, a radial segregation index, the dynamic
+ * angle of repose of the free surface, end-view PNG snapshots coloured by
+ * species, and legacy VTK particle files (ParaView opens them). */
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "dem_internal.h"
+#include "tumbler/image.h"
+
+static double vol(double r) { return r * r * r; } /* 4/3 pi cancels out */
+
+double dem_lacey(const dem_cfg *c, const tm_dem_system *s) {
+  if (s->n < 2 || c->nspecies < 2) return NAN;
+  double dm = 0;
+  for (int i = 0; i < s->n; i++) dm += 2 * s->xr[4 * i + 3];
+  dm /= s->n;
+  double l = 3 * dm, R = c->radius, L = c->length;
+  int nx = (int)ceil(2 * R / l), nz = L > 2 * l ? (int)ceil(L / l) : 1;
+  size_t nc = (size_t)nx * nx * nz;
+  double *acc = calloc(nc * 3, sizeof(double));
+  if (!acc) return NAN;
+  double va = 0, vt = 0;
+  for (int i = 0; i < s->n; i++) {
+    const double *p = s->xr + 4 * i;
+    int ix = (int)floor((p[0] + R) / l), iy = (int)floor((p[1] + R) / l);
+    int iz = nz == 1 ? 0 : (int)floor(p[2] / l);
+    if (ix < 0 || ix >= nx || iy < 0 || iy >= nx || iz < 0 || iz >= nz) continue;
+    size_t q = ((size_t)iz * nx + iy) * nx + ix;
+    double v = vol(p[3]);
+    acc[3 * q] += 1;
+    acc[3 * q + 1] += v;
+    if (s->species[i] == 0) acc[3 * q + 2] += v, va += v;
+    vt += v;
+  }
+  double pm = va / vt;
+  double sum_n = 0, sum_w = 0, var = 0;
+  int cells = 0;
+  for (size_t q = 0; q < nc; q++) {
+    if (acc[3 * q] < 4) continue; /* surface cells: too few to sample */
+    double cq = acc[3 * q + 2] / acc[3 * q + 1];
+    var += acc[3 * q] * (cq - pm) * (cq - pm);
+    sum_w += acc[3 * q];
+    sum_n += acc[3 * q];
+    cells++;
+  }
+  free(acc);
+  if (cells < 2 || pm <= 0 || pm >= 1) return NAN;
+  var /= sum_w;
+  double nbar = sum_n / cells;
+  double s0 = pm * (1 - pm), sr = s0 / nbar;
+  return (s0 - var) / (s0 - sr);
+}
+
+double dem_segregation(const dem_cfg *c, const tm_dem_system *s) {
+  if (s->n < 2 || c->nspecies < 2) return NAN;
+  /* the small species (smallest mean radius; species 0 on a tie) */
+  int small = 0;
+  for (int k = 1; k < c->nspecies; k++)
+    if (c->sp[k].radius < c->sp[small].radius) small = k;
+  double cx = 0, cy = 0;
+  for (int i = 0; i < s->n; i++) cx += s->xr[4 * i], cy += s->xr[4 * i + 1];
+  cx /= s->n;
+  cy /= s->n;
+  double ds = 0, dl = 0, da = 0;
+  long ns = 0, nl = 0;
+  for (int i = 0; i < s->n; i++) {
+    double d = hypot(s->xr[4 * i] - cx, s->xr[4 * i + 1] - cy);
+    da += d;
+    if (s->species[i] == small) ds += d, ns++;
+    else dl += d, nl++;
+  }
+  if (!ns || !nl || da <= 0) return NAN;
+  da /= s->n;
+  return (dl / nl - ds / ns) / da;
+}
+
+double dem_repose_deg(const dem_cfg *c, const tm_dem_system *s) {
+  if (s->n < 10) return NAN;
+  double dm = 0, xmin = INFINITY, xmax = -INFINITY;
+  for (int i = 0; i < s->n; i++) {
+    const double *p = s->xr + 4 * i;
+    dm += 2 * p[3];
+    if (p[0] < xmin) xmin = p[0];
+    if (p[0] > xmax) xmax = p[0];
+  }
+  dm /= s->n;
+  double w = 2 * dm;
+  int nb = (int)ceil((xmax - xmin) / w);
+  if (nb < 5) return NAN;
+  double *top = malloc(sizeof(double) * (size_t)nb);
+  if (!top) return NAN;
+  for (int b = 0; b < nb; b++) top[b] = -INFINITY;
+  for (int i = 0; i < s->n; i++) {
+    const double *p = s->xr + 4 * i;
+    int b = (int)floor((p[0] - xmin) / w);
+    if (b >= nb) b = nb - 1;
+    if (p[1] + p[3] > top[b]) top[b] = p[1] + p[3];
+  }
+  /* fit the central 60 % of the surface (the ends meet the wall) */
+  int b0 = (int)(0.2 * nb), b1 = (int)ceil(0.8 * nb);
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  int k = 0;
+  for (int b = b0; b < b1; b++) {
+    if (!isfinite(top[b])) continue;
+    double x = xmin + (b + 0.5) * w, y = top[b];
+    sx += x, sy += y, sxx += x * x, sxy += x * y;
+    k++;
+  }
+  free(top);
+  (void)c;
+  if (k < 3) return NAN;
+  double den = k * sxx - sx * sx;
+  if (den <= 0) return NAN;
+  double slope = (k * sxy - sx * sy) / den;
+  return atan(fabs(slope)) * 180 / M_PI;
+}
+
+static int cmp_z(const void *a, const void *b, void *ctx) {
+  const double *xr = ctx;
+  double za = xr[4 * *(const int *)a + 2], zb = xr[4 * *(const int *)b + 2];
+  return za < zb ? -1 : za > zb;
+}
+
+tm_status dem_snapshot_png(const dem_cfg *c, const tm_dem_system *s,
+                           double angle, unsigned char **png, size_t *size) {
+  int W = c->pixels;
+  uint8_t *img = malloc((size_t)W * W * 3);
+  int *order = malloc(sizeof(int) * (size_t)(s->n ? s->n : 1));
+  if (!img || !order) {
+    free(img);
+    free(order);
+    return TM_ENOMEM;
+  }
+  memset(img, 255, (size_t)W * W * 3);
+  double R = c->radius, scale = W / (2.1 * R);
+  /* container outline (lab frame: turned by the container angle) */
+  int nv = c->shape == DEM_POLYGON ? c->cross.n : 720;
+  for (int k = 0; k < nv; k++) {
+    tm_vec2 a, b;
+    if (c->shape == DEM_POLYGON) {
+      a = tm_vec2_rot(c->cross.v[k], angle);
+      b = tm_vec2_rot(c->cross.v[(k + 1) % nv], angle);
+    } else {
+      a.x = R * cos(2 * M_PI * k / nv), a.y = R * sin(2 * M_PI * k / nv);
+      b.x = R * cos(2 * M_PI * (k + 1) / nv), b.y = R * sin(2 * M_PI * (k + 1) / nv);
+    }
+    for (int t = 0; t <= 200; t++) {
+      double x = a.x + (b.x - a.x) * t / 200.0, y = a.y + (b.y - a.y) * t / 200.0;
+      int px = (int)((x + 1.05 * R) * scale), py = (int)((1.05 * R - y) * scale);
+      if (px >= 0 && px < W && py >= 0 && py < W) memset(img + 3 * ((size_t)py * W + px), 90, 3);
+    }
+  }
+  for (int i = 0; i < s->n; i++) order[i] = i;
+  qsort_r(order, (size_t)s->n, sizeof(int), cmp_z, s->xr);
+  for (int q = 0; q < s->n; q++) {
+    int i = order[q];
+    const double *p = s->xr + 4 * i;
+    uint8_t rgb[3];
+    tm_palette_species(s->species[i], rgb);
+    double cx = (p[0] + 1.05 * R) * scale, cy = (1.05 * R - p[1]) * scale, rr = p[3] * scale;
+    if (rr < 0.7) rr = 0.7;
+    int x0 = (int)floor(cx - rr), x1 = (int)ceil(cx + rr);
+    int y0 = (int)floor(cy - rr), y1 = (int)ceil(cy + rr);
+    for (int y = y0; y <= y1; y++) {
+      if (y < 0 || y >= W) continue;
+      for (int x = x0; x <= x1; x++) {
+        if (x < 0 || x >= W) continue;
+        double dx = x + 0.5 - cx, dy = y + 0.5 - cy, d2 = dx * dx + dy * dy;
+        if (d2 > rr * rr) continue;
+        /* darker rim so touching particles stay distinguishable */
+        double shade = d2 > 0.6 * rr * rr ? 0.7 : 1.0;
+        uint8_t *px = img + 3 * ((size_t)y * W + x);
+        px[0] = (uint8_t)(rgb[0] * shade);
+        px[1] = (uint8_t)(rgb[1] * shade);
+        px[2] = (uint8_t)(rgb[2] * shade);
+      }
+    }
+  }
+  tm_status st = tm_png_encode_rgb(img, W, W, png, size);
+  free(img);
+  free(order);
+  return st;
+}
+
+/* A growable text buffer for the VTK writer. */
+typedef struct {
+  char *p;
+  size_t n, cap;
+  int bad;
+} tbuf;
+
+static void tb_printf(tbuf *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static void tb_printf(tbuf *b, const char *fmt, ...) {
+  if (b->bad) return;
+  for (;;) {
+    va_list ap;
+    va_start(ap, fmt);
+    int k = vsnprintf(b->p + b->n, b->cap - b->n, fmt, ap);
+    va_end(ap);
+    if (k < 0) {
+      b->bad = 1;
+      return;
+    }
+    if ((size_t)k < b->cap - b->n) {
+      b->n += (size_t)k;
+      return;
+    }
+    size_t cap = 2 * b->cap + (size_t)k + 1024;
+    char *q = realloc(b->p, cap);
+    if (!q) {
+      b->bad = 1;
+      return;
+    }
+    b->p = q;
+    b->cap = cap;
+  }
+}
+
+tm_status dem_vtk(const tm_dem_system *s, unsigned char **out, size_t *size) {
+  tbuf b = {malloc(4096), 0, 4096, 0};
+  if (!b.p) return TM_ENOMEM;
+  int n = s->n;
+  tb_printf(&b, "# vtk DataFile Version 3.0\nTumbler dem particles\nASCII\nDATASET POLYDATA\n");
+  tb_printf(&b, "POINTS %d double\n", n);
+  for (int i = 0; i < n; i++)
+    tb_printf(&b, "%.9g %.9g %.9g\n", s->xr[4 * i], s->xr[4 * i + 1], s->xr[4 * i + 2]);
+  tb_printf(&b, "VERTICES %d %d\n", n, 2 * n);
+  for (int i = 0; i < n; i++) tb_printf(&b, "1 %d\n", i);
+  tb_printf(&b, "POINT_DATA %d\nSCALARS radius double 1\nLOOKUP_TABLE default\n", n);
+  for (int i = 0; i < n; i++) tb_printf(&b, "%.9g\n", s->xr[4 * i + 3]);
+  tb_printf(&b, "SCALARS species int 1\nLOOKUP_TABLE default\n");
+  for (int i = 0; i < n; i++) tb_printf(&b, "%d\n", s->species[i]);
+  tb_printf(&b, "SCALARS id int 1\nLOOKUP_TABLE default\n");
+  for (int i = 0; i < n; i++) tb_printf(&b, "%d\n", s->tag[i]);
+  tb_printf(&b, "VECTORS velocity double\n");
+  for (int i = 0; i < n; i++)
+    tb_printf(&b, "%.6g %.6g %.6g\n", s->vm[4 * i], s->vm[4 * i + 1], s->vm[4 * i + 2]);
+  if (b.bad) {
+    free(b.p);
+    return TM_ENOMEM;
+  }
+  *out = (unsigned char *)b.p;
+  *size = b.n;
+  return TM_OK;
+}

@@ -1,0 +1,365 @@
+/* The time step: velocity Verlet over the mobile particles, forces from the
+ * half list (Newton's third law; each thread writes its own index range
+ * directly and foreign partners into a private buffer that is reduced over the
+ * thin band it touched), analytic walls, blow-up detection. No allocation
+ * except at a neighbour rebuild that outgrows its buffers. */
+#include <omp.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "dem_internal.h"
+
+/* Current wall geometry: rotating planes turned by the container angle. */
+typedef struct {
+  int kind, rotates;
+  double n[3], d, radius;
+} wall_now;
+
+static int walls_now(const tm_dem_model *m, wall_now *w) {
+  double c = cos(m->angle), sn = sin(m->angle);
+  for (int k = 0; k < m->nwalls; k++) {
+    const tm_dem_wall *W = &m->walls[k];
+    w[k].kind = W->kind;
+    w[k].rotates = W->rotates;
+    w[k].d = W->d;
+    w[k].radius = W->radius;
+    if (W->rotates) {
+      w[k].n[0] = c * W->n[0] - sn * W->n[1];
+      w[k].n[1] = sn * W->n[0] + c * W->n[1];
+    } else {
+      w[k].n[0] = W->n[0];
+      w[k].n[1] = W->n[1];
+    }
+    w[k].n[2] = W->n[2];
+  }
+  return m->nwalls;
+}
+
+/* Wall contacts of particle i, added to F (8 doubles). */
+static inline void wall_forces(tm_dem_system *s, const tm_dem_model *m,
+                               const wall_now *w, int nw, int i, double *F) {
+  const double *p = s->xr + 4 * i;
+  double r = p[3];
+  int8_t *slot = s->wslot + TM_DEM_WALL_SLOTS * i;
+  int paper = m->damping == TM_DEM_DAMP_PAPER;
+  for (int k = 0; k < nw; k++) {
+    double dist, nc[3];
+    if (w[k].kind == TM_DEM_WALL_PLANE) {
+      dist = w[k].n[0] * p[0] + w[k].n[1] * p[1] + w[k].n[2] * p[2] - w[k].d;
+      if (dist >= r) goto nocontact;
+      nc[0] = -w[k].n[0], nc[1] = -w[k].n[1], nc[2] = -w[k].n[2];
+    } else {
+      double rp2 = p[0] * p[0] + p[1] * p[1];
+      double lim = w[k].radius - r;
+      if (lim > 0 && rp2 <= lim * lim) goto nocontact;
+      double rp = sqrt(rp2);
+      dist = w[k].radius - rp;
+      if (dist >= r || rp <= 0) goto nocontact;
+      nc[0] = p[0] / rp, nc[1] = p[1] / rp, nc[2] = 0;
+    }
+    {
+      double alpha = r - dist;
+      if (dist < 0) alpha = r; /* beyond the wall: cap the push (blow-up
+                                  detection reports it if it keeps going) */
+      double arm = r - 0.5 * alpha;
+      double cp[3] = {p[0] + arm * nc[0], p[1] + arm * nc[1], p[2] + arm * nc[2]};
+      const double *v = s->vm + 4 * i, *om = s->wi + 4 * i;
+      double vw0 = 0, vw1 = 0;
+      if (w[k].rotates) vw0 = -m->omega * cp[1], vw1 = m->omega * cp[0];
+      /* surface velocity of i at the contact: v + om x (arm nc) */
+      double vr[3] = {
+          vw0 - (v[0] + arm * (om[1] * nc[2] - om[2] * nc[1])),
+          vw1 - (v[1] + arm * (om[2] * nc[0] - om[0] * nc[2])),
+          -(v[2] + arm * (om[0] * nc[1] - om[1] * nc[0]))};
+      int q = -1, freeq = -1;
+      for (int z = 0; z < TM_DEM_WALL_SLOTS; z++) {
+        if (slot[z] == k) q = z;
+        else if (slot[z] < 0 && freeq < 0) freeq = z;
+      }
+      double tmp[3] = {0, 0, 0}, *h = tmp;
+      if (q < 0 && freeq >= 0) {
+        q = freeq;
+        slot[q] = (int8_t)k;
+        double *hh = s->whist + 3 * (TM_DEM_WALL_SLOTS * (size_t)i + q);
+        hh[0] = hh[1] = hh[2] = 0;
+      }
+      if (q >= 0) h = s->whist + 3 * (TM_DEM_WALL_SLOTS * (size_t)i + q);
+      double f[3];
+      const tm_dem_contact_coef *c = &m->wall[s->species[i]];
+      dem_law(c, paper, r, 1.0 / v[3], alpha, nc, vr, h, m->dt, f);
+      F[0] += f[0], F[1] += f[1], F[2] += f[2];
+      F[3] += arm * (nc[1] * f[2] - nc[2] * f[1]);
+      F[4] += arm * (nc[2] * f[0] - nc[0] * f[2]);
+      F[5] += arm * (nc[0] * f[1] - nc[1] * f[0]);
+      continue;
+    }
+  nocontact:
+    for (int z = 0; z < TM_DEM_WALL_SLOTS; z++)
+      if (slot[z] == k) slot[z] = -1;
+  }
+}
+
+/* Pair and wall forces for particles [i0, i1) of thread t. */
+static void forces_range(tm_dem_system *s, const tm_dem_model *m,
+                         const wall_now *w, int nw, int i0, int i1,
+                         double *restrict buf) {
+  const double *restrict xr = s->xr;
+  const double *restrict vm = s->vm;
+  const double *restrict wi = s->wi;
+  double *restrict ft = s->ft;
+  const int32_t *restrict start = s->nb_start;
+  const int32_t *restrict nbj = s->nb_j;
+  double *restrict hist = s->nb_s;
+  const int32_t *restrict sp = s->species;
+  const uint8_t *restrict fz = s->frozen;
+  const int paper = m->damping == TM_DEM_DAMP_PAPER;
+  const double dt = m->dt;
+  const unsigned span = (unsigned)(i1 - i0);
+  for (int i = i0; i < i1; i++) {
+    const double xi = xr[4 * i], yi = xr[4 * i + 1], zi = xr[4 * i + 2],
+                 ri = xr[4 * i + 3];
+    const double mii = fz[i] ? 0 : vm[4 * i + 3];
+    const int si = sp[i];
+    double fx = 0, fy = 0, fz_ = 0, tx = 0, ty = 0, tz = 0;
+    for (int k = start[i]; k < start[i + 1]; k++) {
+      int j = nbj[k];
+      double dx = xr[4 * j] - xi, dy = xr[4 * j + 1] - yi,
+             dz = xr[4 * j + 2] - zi;
+      double rs = ri + xr[4 * j + 3];
+      double d2 = dx * dx + dy * dy + dz * dz;
+      double *h = hist + 3 * (size_t)k;
+      if (d2 >= rs * rs) {
+        if (h[0] != 0 || h[1] != 0 || h[2] != 0) h[0] = h[1] = h[2] = 0;
+        continue;
+      }
+      double dist = sqrt(d2), id = 1.0 / dist;
+      double n[3] = {dx * id, dy * id, dz * id};
+      double rj = xr[4 * j + 3];
+      double alpha = rs - dist;
+      double li = ri - 0.5 * alpha, lj = rj - 0.5 * alpha;
+      const double *vi = vm + 4 * i, *vj = vm + 4 * j;
+      const double *oi = wi + 4 * i, *oj = wi + 4 * j;
+      /* (li wi + lj wj) x n */
+      double ax = li * oi[0] + lj * oj[0], ay = li * oi[1] + lj * oj[1],
+             az = li * oi[2] + lj * oj[2];
+      double vr[3] = {vj[0] - vi[0] - (ay * n[2] - az * n[1]),
+                      vj[1] - vi[1] - (az * n[0] - ax * n[2]),
+                      vj[2] - vi[2] - (ax * n[1] - ay * n[0])};
+      double mjj = fz[j] ? 0 : vm[4 * j + 3];
+      double mstar = 1.0 / (mii + mjj);
+      double rstar = ri * rj / rs;
+      double f[3];
+      dem_law(&m->pair[si][sp[j]], paper, rstar, mstar, alpha, n, vr, h, dt, f);
+      /* torque: l n x f on both (see dem.h) */
+      double cx = n[1] * f[2] - n[2] * f[1], cy = n[2] * f[0] - n[0] * f[2],
+             cz = n[0] * f[1] - n[1] * f[0];
+      fx += f[0], fy += f[1], fz_ += f[2];
+      tx += li * cx, ty += li * cy, tz += li * cz;
+      double *Fj = ((unsigned)(j - i0) < span ? ft : buf) + 8 * (size_t)j;
+      Fj[0] -= f[0], Fj[1] -= f[1], Fj[2] -= f[2];
+      Fj[3] += lj * cx, Fj[4] += lj * cy, Fj[5] += lj * cz;
+    }
+    double *Fi = ft + 8 * (size_t)i;
+    Fi[0] += fx, Fi[1] += fy, Fi[2] += fz_;
+    Fi[3] += tx, Fi[4] += ty, Fi[5] += tz;
+    if (nw && !fz[i]) wall_forces(s, m, w, nw, i, Fi);
+  }
+}
+
+static void forces_now(tm_dem_system *s, const tm_dem_model *m) {
+  wall_now w[TM_DEM_MAX_WALLS];
+  int nw = walls_now(m, w);
+  int n = s->n, T = s->nthreads;
+  if (T == 1 || n < 2000) {
+    memset(s->ft, 0, 64 * (size_t)n);
+    double *dummy = s->ft; /* every partner is in range */
+    forces_range(s, m, w, nw, 0, n, dummy);
+    return;
+  }
+#pragma omp parallel num_threads(T)
+  {
+    int t = omp_get_thread_num(), nt = omp_get_num_threads();
+    if (nt == T) {
+      int i0 = (int)((long)n * t / T), i1 = (int)((long)n * (t + 1) / T);
+      memset(s->ft + 8 * (size_t)i0, 0, 64 * (size_t)(i1 - i0));
+      double *buf = s->fbuf[t];
+      if (s->span_hi[t] >= s->span_lo[t])
+        memset(buf + 8 * (size_t)s->span_lo[t], 0,
+               64 * (size_t)(s->span_hi[t] - s->span_lo[t] + 1));
+#pragma omp barrier
+      forces_range(s, m, w, nw, i0, i1, buf);
+#pragma omp barrier
+      for (int u = 0; u < T; u++) {
+        if (u == t || s->span_hi[u] < s->span_lo[u]) continue;
+        int a = s->span_lo[u] > i0 ? s->span_lo[u] : i0;
+        int b = s->span_hi[u] + 1 < i1 ? s->span_hi[u] + 1 : i1;
+        const double *src = s->fbuf[u];
+        for (int i = a; i < b; i++)
+          for (int q = 0; q < 6; q++) s->ft[8 * (size_t)i + q] += src[8 * (size_t)i + q];
+      }
+    } else if (t == 0) {
+      /* fewer threads than planned (nested or limited): do it serially */
+      memset(s->ft, 0, 64 * (size_t)n);
+      forces_range(s, m, w, nw, 0, n, s->ft);
+    }
+  }
+}
+
+tm_status tm_dem_forces(tm_dem_system *s, const tm_dem_model *m) {
+  if (s->need_rebuild) {
+    tm_status st = tm_dem_rebuild(s, m);
+    if (st != TM_OK) return st;
+  }
+  forces_now(s, m);
+  return TM_OK;
+}
+
+tm_status tm_dem_run(tm_dem_system *s, tm_dem_model *m, long nsteps,
+                     char *why, size_t why_len) {
+  if (s->need_rebuild) {
+    tm_status st = tm_dem_forces(s, m);
+    if (st != TM_OK) return st;
+  }
+  const double dt = m->dt, h = 0.5 * dt;
+  const double gx = m->gravity[0], gy = m->gravity[1], gz = m->gravity[2];
+  const double lim2 = 0.25 * m->skin * m->skin;
+  const double vb2 = m->v_bound > 0 ? m->v_bound * m->v_bound : INFINITY;
+  int T = s->nthreads;
+  for (long step = 0; step < nsteps; step++) {
+    int n = s->n;
+    double *restrict xr = s->xr, *restrict vm = s->vm, *restrict wi = s->wi;
+    const double *restrict ft = s->ft, *restrict x0 = s->x0;
+    const uint8_t *restrict fz = s->frozen;
+    double om = m->omega;
+    double ca = cos(om * dt), sa = sin(om * dt);
+    int moved = 0;
+#pragma omp parallel for num_threads(T) if (T > 1 && n >= 2000) schedule(static) reduction(| : moved)
+    for (int i = 0; i < n; i++) {
+      double *p = xr + 4 * i, *v = vm + 4 * i, *w = wi + 4 * i;
+      const double *F = ft + 8 * (size_t)i;
+      if (fz[i]) {
+        double x = ca * p[0] - sa * p[1], y = sa * p[0] + ca * p[1];
+        p[0] = x, p[1] = y;
+        v[0] = -om * y, v[1] = om * x, v[2] = 0;
+        w[0] = w[1] = 0, w[2] = om;
+      } else {
+        double im = v[3], ii = w[3];
+        v[0] += h * (F[0] * im + gx);
+        v[1] += h * (F[1] * im + gy);
+        v[2] += h * (F[2] * im + gz);
+        w[0] += h * F[3] * ii;
+        w[1] += h * F[4] * ii;
+        w[2] += h * F[5] * ii;
+        p[0] += dt * v[0];
+        p[1] += dt * v[1];
+        p[2] += dt * v[2];
+      }
+      double ex = p[0] - x0[3 * i], ey = p[1] - x0[3 * i + 1],
+             ez = p[2] - x0[3 * i + 2];
+      if (ex * ex + ey * ey + ez * ez > lim2) moved = 1;
+    }
+    m->angle += om * dt;
+    s->time += dt;
+    if (moved) {
+      tm_status st = tm_dem_rebuild(s, m);
+      if (st != TM_OK) {
+        snprintf(why, why_len, "out of memory rebuilding the neighbour list");
+        return st;
+      }
+      xr = s->xr, vm = s->vm, wi = s->wi, ft = s->ft, fz = s->frozen;
+    }
+    forces_now(s, m);
+    double vmax2 = 0;
+    int bad = -1, fast = 0;
+    const double *lo = m->lo, *hi = m->hi;
+    double margin = s->cell_size;
+#pragma omp parallel for num_threads(T) if (T > 1 && n >= 2000) schedule(static) reduction(max : vmax2, bad) reduction(| : fast)
+    for (int i = 0; i < n; i++) {
+      double *v = vm + 4 * i, *w = wi + 4 * i;
+      const double *p = xr + 4 * i;
+      if (!fz[i]) {
+        const double *F = ft + 8 * (size_t)i;
+        double im = v[3], ii = w[3];
+        v[0] += h * (F[0] * im + gx);
+        v[1] += h * (F[1] * im + gy);
+        v[2] += h * (F[2] * im + gz);
+        w[0] += h * F[3] * ii;
+        w[1] += h * F[4] * ii;
+        w[2] += h * F[5] * ii;
+      }
+      double v2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+      if (v2 > vmax2) vmax2 = v2;
+      if (!(v2 <= vb2)) fast = 1; /* also catches NaN */
+      if (p[0] < lo[0] - margin || p[0] > hi[0] + margin ||
+          p[1] < lo[1] - margin || p[1] > hi[1] + margin ||
+          p[2] < lo[2] - margin || p[2] > hi[2] + margin)
+        bad = i > bad ? i : bad;
+    }
+    s->steps++;
+    if (fast) {
+      snprintf(why, why_len,
+               "kinetic energy grew without input at t = %.6g s (step %ld): a "
+               "particle reached %.3g m/s, above the physical bound %.3g m/s "
+               "for this scene; the time step %.3g s is too large for these "
+               "materials (use dem.dt \"auto\" or a smaller dem.dt_fraction)",
+               s->time, s->steps, sqrt(vmax2), m->v_bound, dt);
+      return TM_EUNSTABLE;
+    }
+    if (bad >= 0) {
+      snprintf(why, why_len,
+               "particle %d left the container at t = %.6g s (position %.4g, "
+               "%.4g, %.4g m): the contacts are too soft for this step or the "
+               "time step is too large",
+               s->tag[bad], s->time, xr[4 * bad], xr[4 * bad + 1],
+               xr[4 * bad + 2]);
+      return TM_EUNSTABLE;
+    }
+  }
+  return TM_OK;
+}
+
+void tm_dem_energy(const tm_dem_system *s, const tm_dem_model *m, double *ke,
+                   double *pe_grav, double *pe_elastic) {
+  double k = 0, g = 0, e = 0;
+  for (int i = 0; i < s->n; i++) {
+    const double *v = s->vm + 4 * i, *w = s->wi + 4 * i, *p = s->xr + 4 * i;
+    double mass = s->mass[i];
+    double inertia = 1.0 / w[3];
+    k += 0.5 * mass * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) +
+         0.5 * inertia * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    g -= mass * (m->gravity[0] * p[0] + m->gravity[1] * p[1] +
+                 m->gravity[2] * p[2]);
+    for (int q = s->nb_start[i]; s->nb_j && q < s->nb_start[i + 1]; q++) {
+      int j = s->nb_j[q];
+      const double *pj = s->xr + 4 * j;
+      double dx = pj[0] - p[0], dy = pj[1] - p[1], dz = pj[2] - p[2];
+      double rs = p[3] + pj[3];
+      double d = sqrt(dx * dx + dy * dy + dz * dz);
+      if (d >= rs) continue;
+      double a = rs - d, rstar = p[3] * pj[3] / rs;
+      const tm_dem_contact_coef *c = &m->pair[s->species[i]][s->species[j]];
+      e += (8.0 / 15.0) * c->ystar * sqrt(rstar) * a * a * sqrt(a);
+      const double *h = s->nb_s + 3 * (size_t)q;
+      double kt = 8 * c->gstar * sqrt(rstar * a);
+      e += 0.5 * kt * (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
+    }
+  }
+  /* walls */
+  wall_now w[TM_DEM_MAX_WALLS];
+  int nw = walls_now(m, w);
+  for (int i = 0; i < s->n; i++) {
+    const double *p = s->xr + 4 * i;
+    for (int q = 0; q < nw; q++) {
+      double dist = w[q].kind == TM_DEM_WALL_PLANE
+                        ? w[q].n[0] * p[0] + w[q].n[1] * p[1] + w[q].n[2] * p[2] - w[q].d
+                        : w[q].radius - sqrt(p[0] * p[0] + p[1] * p[1]);
+      if (dist >= p[3]) continue;
+      double a = p[3] - dist;
+      const tm_dem_contact_coef *c = &m->wall[s->species[i]];
+      e += (8.0 / 15.0) * c->ystar * sqrt(p[3]) * a * a * sqrt(a);
+    }
+  }
+  if (ke) *ke = k;
+  if (pe_grav) *pe_grav = g;
+  if (pe_elastic) *pe_elastic = e;
+}

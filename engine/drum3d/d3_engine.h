@@ -1,0 +1,109 @@
+/* drum3d engine state: the scene as read (d3_cfg) and the run (d3_state):
+ * slices of the container along the axis, the particles (structure of
+ * arrays, in fixed blocks each with its own GSL generator) and the recorded
+ * observations. Private to engine/drum3d/. */
+#ifndef TUMBLER_D3_ENGINE_H
+#define TUMBLER_D3_ENGINE_H
+
+#include <cjson/cJSON.h>
+
+#include "d3_internal.h"
+
+enum { D3_CYL, D3_CONE, D3_VEE, D3_SPHERE };
+enum { D3_AXIAL_HALVES, D3_SIDE_BY_SIDE, D3_TOP_BOTTOM };
+enum {
+  D3_OUT_CENTROID,
+  D3_OUT_VARIANCE,
+  D3_OUT_PROFILES,
+  D3_OUT_INTERFACE,
+  D3_OUT_DIFFUSIVITY,
+  D3_OUT_SNAPSHOTS,
+  D3_OUT_COUNT
+};
+extern const char *const d3_output_names[D3_OUT_COUNT + 1];
+
+#define D3_MAX_TIMES 1000
+#define D3_BLOCK 16384 /* particles per generator block (fixed: determinism) */
+
+typedef struct {
+  int shape;
+  double radius, length, end_radius, angle; /* m, m, m, rad */
+  double L;                                 /* axial extent, m */
+  bool by_level;
+  double level, mass_fraction;
+  int direction; /* 0 cw, 1 ccw */
+  double revolutions, rpm;
+  bool has_rpm;
+  double wobble_ratio, wobble_amplitude; /* -, rad */
+  double theta_d, theta_s, delta_spread; /* deg */
+  double axial_step;                     /* m */
+  bool has_diffusivity;
+  double axial_diffusivity; /* m^2/s */
+  int layout;
+  long particles;
+  int slices;
+  unsigned long seed;
+  bool want[D3_OUT_COUNT];
+  double *prof_t, *snap_t; /* sorted times, revolutions */
+  int nprof, nsnap, prof_bins, pixels;
+  bool axial; /* false: a 2-D drum, no axial state is allocated */
+} d3_cfg;
+
+tm_status d3_cfg_read(const cJSON *scene, d3_cfg *c, tm_errors *errs);
+void d3_cfg_free(d3_cfg *c);
+
+typedef struct {
+  d3_cfg cfg;
+  int ns;
+  double dz, L;
+  d3_section *sec;   /* ns cross-sections */
+  bool *same_prev;   /* ns: section identical to the previous slice's */
+  double *a_ref;     /* ns: bed area at rest (the fill), m^2 */
+  double *a_bed;     /* ns: current bed area, m^2 */
+  double *c;         /* ns: current surface offsets */
+  double *c_new, *w; /* ns scratch: new offsets, upper-wedge areas */
+  d3_region *reg;    /* ns scratch: lower wedges / gained layers */
+  double *cdf;       /* ns scratch (wobble) */
+  double level, mass_fraction;
+  double phi;        /* current surface normal angle, container frame */
+  int sgn;           /* +1: phi grows at each avalanche (cw), -1 (ccw) */
+  double delta;      /* mean avalanche step, rad */
+  double sigma;      /* axial step, m */
+  double rps;        /* revolutions per second (0 without rpm) */
+  double wedge_p0;   /* wedge fraction of the first avalanche */
+  /* particles */
+  size_t n;
+  double *x, *y, *z; /* z == NULL in a 2-D run */
+  uint8_t *sp;       /* 1 = marker */
+  size_t nb;
+  gsl_rng **rng;     /* nb block generators */
+  gsl_rng *grng;     /* avalanche-level draws (delta spread) */
+  d3_acc *acc;       /* nb */
+  size_t nmark;
+  double msum, msum2; /* marker sum z, sum z^2 */
+  /* clock and protocol */
+  double clock;      /* revolutions (time in revolution periods) */
+  double next_delta; /* the step of the next rotational avalanche, rad */
+  long n_rot, n_wob, moves, fails;
+  double wob_credit;
+  int wob_pending, wob_sign;
+  double var_added; /* sum over rotational avalanches of p sigma^2 */
+  double p_sum;
+  /* records (every event) */
+  double *rec_t, *rec_c, *rec_v;
+  size_t nrec, caprec;
+  int prof_done, snap_done;
+  double next_iface;
+  cJSON *profiles;   /* array, built as times pass */
+  cJSON *iface;      /* series points [rev, mean interface] */
+  double *iface_last; /* ns, last per-slice interface */
+  tm_result *snaps;  /* artifacts are kept here until finish */
+  double rmax;       /* radius of the container about its axis, m */
+} d3_state;
+
+/* Outputs (d3_output.c). */
+cJSON *d3_profile(const d3_state *st, double rev);
+tm_status d3_interface(const d3_state *st, double *per_slice, double *mean);
+tm_status d3_snapshot(const d3_state *st, double rev, tm_result *res);
+
+#endif

@@ -1,0 +1,375 @@
+/* Reading a geometric scene into a geo_config: defaults from
+ * schema/engines/geometric.schema.json, one error per invalid field (JSON
+ * pointer + what would be accepted), and the cross-field rules a schema cannot
+ * state (static < dynamic angle, convexity naming the vertex, exactly one fill
+ * form). Robust against any input, schema-checked or not. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "geo.h"
+#include "tumbler/json.h"
+
+static const char *const k_top[] = {"engine", "label", "seed", "outputs", "sweep",
+                                    "container", "fill", "rotation", "material",
+                                    "boundary_layer", "initial", "resolution",
+                                    "snapshots", NULL};
+static const char *const k_container[] = {"shape", "radius", "sides", "vertices", NULL};
+static const char *const k_fill[] = {"level", "mass_fraction", NULL};
+static const char *const k_rotation[] = {"direction", "revolutions", "rpm", NULL};
+static const char *const k_material[] = {"dynamic_angle", "static_angle", "delta",
+                                         "delta_spread", NULL};
+static const char *const k_bl[] = {"depth", "particle_diameter", NULL};
+static const char *const k_initial[] = {"layout", "region", NULL};
+static const char *const k_resolution[] = {"cells", NULL};
+static const char *const k_snapshots[] = {"revolutions", "pixels", NULL};
+static const char *const k_outputs[] = {"interface", "efficiency", "core",
+                                        "snapshots", "wedges", NULL};
+
+/* Refuses members not in `allowed` (a misspelt field must not be ignored). */
+static void check_keys(const cJSON *obj, const char *ptr,
+                       const char *const *allowed, tm_errors *errs) {
+  if (!obj) return;
+  if (!cJSON_IsObject(obj)) {
+    tm_errors_add(errs, ptr, "must be an object");
+    return;
+  }
+  const cJSON *m;
+  cJSON_ArrayForEach(m, obj) {
+    bool ok = false;
+    for (int i = 0; allowed[i]; i++)
+      if (m->string && strcmp(m->string, allowed[i]) == 0) ok = true;
+    if (!ok) {
+      char list[320] = "";
+      size_t k = 0;
+      for (int i = 0; allowed[i] && k < sizeof list - 1; i++)
+        k += (size_t)snprintf(list + k, sizeof list - k, "%s%s", i ? ", " : "",
+                              allowed[i]);
+      char p[128];
+      snprintf(p, sizeof p, "%s/%.60s", ptr, m->string ? m->string : "");
+      tm_errors_add(errs, p, "unknown field; %s accepts: %s", *ptr ? ptr : "the scene", list);
+    }
+  }
+}
+
+/* Reads [[x, y], ...] into v (at most cap); returns the count or -1 after
+ * adding an error. */
+static int read_points(const cJSON *scene, const char *ptr, tm_vec2 *v, int cap,
+                       tm_errors *errs) {
+  const cJSON *a = tm_json_at(scene, ptr);
+  if (!cJSON_IsArray(a)) {
+    tm_errors_add(errs, ptr, "must be an array of [x, y] points in metres (3 to %d)", cap);
+    return -1;
+  }
+  int n = cJSON_GetArraySize(a);
+  if (n < 3 || n > cap) {
+    tm_errors_add(errs, ptr, "has %d points; must have 3 to %d [x, y] points", n, cap);
+    return -1;
+  }
+  int i = 0;
+  const cJSON *pt;
+  cJSON_ArrayForEach(pt, a) {
+    const cJSON *x = cJSON_GetArrayItem(pt, 0), *y = cJSON_GetArrayItem(pt, 1);
+    if (!cJSON_IsArray(pt) || cJSON_GetArraySize(pt) != 2 || !cJSON_IsNumber(x) ||
+        !cJSON_IsNumber(y) || !isfinite(x->valuedouble) || !isfinite(y->valuedouble)) {
+      char p[128];
+      snprintf(p, sizeof p, "%s/%d", ptr, i);
+      tm_errors_add(errs, p, "must be a point [x, y] of two finite numbers (metres)");
+      return -1;
+    }
+    v[i].x = x->valuedouble;
+    v[i].y = y->valuedouble;
+    i++;
+  }
+  return n;
+}
+
+/* A simple (not self-intersecting) polygon of non-zero area, either sense;
+ * returns the vertex at fault or -1. */
+static int simple_polygon_check(const tm_vec2 *v, int n, const char **why) {
+  for (int i = 0; i < n; i++) {
+    const tm_vec2 p = v[i], q = v[(i + 1) % n];
+    if (p.x == q.x && p.y == q.y) {
+      *why = "repeats the previous vertex";
+      return (i + 1) % n;
+    }
+  }
+  for (int i = 0; i < n; i++)
+    for (int j = i + 2; j < n; j++) {
+      if (i == 0 && j == n - 1) continue;
+      tm_vec2 a = v[i], b = v[(i + 1) % n], c = v[j], d = v[(j + 1) % n];
+      double d1 = (d.x - c.x) * (a.y - c.y) - (d.y - c.y) * (a.x - c.x);
+      double d2 = (d.x - c.x) * (b.y - c.y) - (d.y - c.y) * (b.x - c.x);
+      double d3 = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+      double d4 = (b.x - a.x) * (d.y - a.y) - (b.y - a.y) * (d.x - a.x);
+      if (((d1 > 0 && d2 < 0) || (d1 < 0 && d2 > 0)) &&
+          ((d3 > 0 && d4 < 0) || (d3 < 0 && d4 > 0))) {
+        *why = "its edge crosses another edge (self-intersecting polygon)";
+        return j;
+      }
+    }
+  if (tm_polygon_area(v, n, NULL) == 0) {
+    *why = "the polygon has zero area";
+    return 0;
+  }
+  return -1;
+}
+
+/* The region must hold part of the bed, not none or all of it: checked on a
+ * lattice of up to 256 x 256 samples of the resting bed (the run re-checks on
+ * its own grid). */
+static void region_covers_bed(const geo_config *cfg, tm_errors *errs) {
+  const tm_shape *s = &cfg->shape;
+  int K = cfg->cells < 256 ? (cfg->cells > 16 ? cfg->cells : 16) : 256;
+  double yf = s->ymin + cfg->level * (s->ymax - s->ymin);
+  long in = 0, bed = 0;
+  for (int j = 0; j < K; j++)
+    for (int i = 0; i < K; i++) {
+      tm_vec2 p = {s->xmin + (i + 0.5) * (s->xmax - s->xmin) / K,
+                   s->ymin + (j + 0.5) * (s->ymax - s->ymin) / K};
+      if (p.y > yf || !tm_shape_contains(s, p)) continue;
+      bed++;
+      in += geo_point_in_polygon(cfg->region, cfg->n_region, p);
+    }
+  if (bed > 0 && (in == 0 || in == bed))
+    tm_errors_add(errs, "/initial/region",
+                  "the region holds %s of the material; give a polygon (container "
+                  "frame, metres from the container's centroid, resting orientation) "
+                  "that covers part of the bed", in == 0 ? "none" : "all");
+}
+
+tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs) {
+  size_t before = errs->count;
+  memset(cfg, 0, sizeof *cfg);
+  if (!cJSON_IsObject(scene)) return tm_errors_add(errs, "", "a scene must be a JSON object");
+  check_keys(scene, "", k_top, errs);
+  check_keys(tm_json_at(scene, "/container"), "/container", k_container, errs);
+  check_keys(tm_json_at(scene, "/fill"), "/fill", k_fill, errs);
+  check_keys(tm_json_at(scene, "/rotation"), "/rotation", k_rotation, errs);
+  check_keys(tm_json_at(scene, "/material"), "/material", k_material, errs);
+  check_keys(tm_json_at(scene, "/boundary_layer"), "/boundary_layer", k_bl, errs);
+  check_keys(tm_json_at(scene, "/initial"), "/initial", k_initial, errs);
+  check_keys(tm_json_at(scene, "/resolution"), "/resolution", k_resolution, errs);
+  check_keys(tm_json_at(scene, "/snapshots"), "/snapshots", k_snapshots, errs);
+
+  /* container */
+  static const char *const shapes[] = {"circle", "regular_polygon", "polygon", NULL};
+  int shape = tm_json_enum(scene, "/container/shape", "circle", shapes, errs);
+  double radius = tm_json_num_range(scene, "/container/radius", 0.1, 0, true, 1e4,
+                                    false, errs);
+  bool shape_ok = false;
+  cfg->shape_kind = shape;
+  if (shape == 0) {
+    shape_ok = tm_shape_circle(&cfg->shape, radius);
+  } else if (shape == 1) {
+    if (!tm_json_has(scene, "/container/sides")) {
+      tm_errors_add(errs, "/container/sides",
+                    "is required for a regular_polygon: an integer from 3 to 12");
+    } else {
+      long sides = tm_json_int_range(scene, "/container/sides", 0, 3, 12, errs);
+      if (sides >= 3) {
+        cfg->sides = (int)sides;
+        shape_ok = tm_shape_regular(&cfg->shape, (int)sides, radius);
+      }
+    }
+  } else if (shape == 2) {
+    if (tm_json_has(scene, "/container/radius"))
+      tm_errors_add(errs, "/container/radius",
+                    "is not used by a polygon (its size is given by its vertices); remove it");
+    tm_vec2 v[TM_POLY_MAX];
+    int n = read_points(scene, "/container/vertices", v, TM_POLY_MAX, errs);
+    if (n >= 3) {
+      const char *why = "";
+      int bad = tm_polygon_check(v, n, &why);
+      if (bad >= 0) {
+        char p[96];
+        snprintf(p, sizeof p, "/container/vertices/%d", bad);
+        tm_errors_add(errs, p,
+                      "vertex %d %s; a container polygon must be simple, convex, "
+                      "counter-clockwise, with at least 3 distinct vertices and "
+                      "non-zero area (non-convex containers are not supported yet)",
+                      bad, why);
+      } else {
+        shape_ok = tm_shape_polygon(&cfg->shape, v, n);
+      }
+    }
+  }
+  if (shape != 2 && tm_json_has(scene, "/container/vertices"))
+    tm_errors_add(errs, "/container/vertices",
+                  "is only used with shape \"polygon\"; remove it or set the shape");
+  if (shape != 1 && tm_json_has(scene, "/container/sides"))
+    tm_errors_add(errs, "/container/sides",
+                  "is only used with shape \"regular_polygon\"; remove it or set the shape");
+
+  /* fill */
+  bool has_level = tm_json_has(scene, "/fill/level");
+  bool has_mf = tm_json_has(scene, "/fill/mass_fraction");
+  double level = tm_json_num_range(scene, "/fill/level", 0.25, 0, true, 1, false, errs);
+  double mf = tm_json_num_range(scene, "/fill/mass_fraction", NAN, 0, true, 1, false, errs);
+  if (has_level && has_mf)
+    tm_errors_add(errs, "/fill",
+                  "give either level or mass_fraction, not both (the result reports both)");
+  if (shape_ok) {
+    if (has_mf && !has_level && isfinite(mf)) {
+      cfg->mass_fraction = mf;
+      cfg->level = mf >= 1 ? 1 : tm_fill_level(&cfg->shape, mf);
+    } else {
+      cfg->level = level;
+      cfg->mass_fraction = level >= 1 ? 1 : tm_fill_mass_fraction(&cfg->shape, level);
+    }
+  }
+
+  /* rotation */
+  static const char *const dirs[] = {"cw", "ccw", NULL};
+  int dir = tm_json_enum(scene, "/rotation/direction", "cw", dirs, errs);
+  cfg->direction = dir == 1 ? -1 : 1;
+  cfg->revolutions = tm_json_num_range(scene, "/rotation/revolutions", 10, 0, true,
+                                       1e5, false, errs);
+  cfg->rpm = tm_json_num_range(scene, "/rotation/rpm", 0, 0, true, 1e4, false, errs);
+
+  /* material */
+  bool has_delta = tm_json_has(scene, "/material/delta");
+  bool has_angles = tm_json_has(scene, "/material/dynamic_angle") ||
+                    tm_json_has(scene, "/material/static_angle");
+  double dyn = tm_json_num_range(scene, "/material/dynamic_angle", 60, 0, true, 90,
+                                 true, errs);
+  double sta = tm_json_num_range(scene, "/material/static_angle", 52, 0, false, 90,
+                                 true, errs);
+  if (has_delta && has_angles) {
+    tm_errors_add(errs, "/material/delta",
+                  "give either delta or the dynamic and static angles, not both");
+  } else if (has_delta) {
+    cfg->delta_deg = tm_json_num_range(scene, "/material/delta", 8, 0, true, 60,
+                                       false, errs);
+  } else if (sta >= dyn) {
+    tm_errors_add(errs, "/material/static_angle",
+                  "is %g deg; must be below the dynamic angle (%g deg): the "
+                  "avalanche step is their difference", sta, dyn);
+  } else if (dyn - sta > 60) {
+    tm_errors_add(errs, "/material/static_angle",
+                  "the avalanche step dynamic_angle - static_angle is %g deg; it "
+                  "must be at most 60 deg", dyn - sta);
+  } else {
+    cfg->delta_deg = dyn - sta;
+  }
+  cfg->delta_spread_deg = tm_json_num_range(scene, "/material/delta_spread", 0, 0,
+                                            false, 30, false, errs);
+
+  /* boundary layer */
+  cfg->bl_diameters = tm_json_num_range(scene, "/boundary_layer/depth", 0, 0, false,
+                                        1e4, false, errs);
+  cfg->particle_diameter = tm_json_num_range(scene, "/boundary_layer/particle_diameter",
+                                             0, 0, true, 1, false, errs);
+  if (cfg->bl_diameters > 0 && !tm_json_has(scene, "/boundary_layer/particle_diameter"))
+    tm_errors_add(errs, "/boundary_layer/particle_diameter",
+                  "is required when boundary_layer.depth > 0: the particle diameter "
+                  "in metres (> 0)");
+  cfg->bl_depth = cfg->bl_diameters * cfg->particle_diameter;
+
+  /* initial layout */
+  static const char *const layouts[] = {"side_by_side", "top_bottom", "region", NULL};
+  int lay = tm_json_enum(scene, "/initial/layout", "side_by_side", layouts, errs);
+  cfg->layout = lay < 0 ? 0 : lay;
+  if (lay == GEO_LAYOUT_REGION) {
+    int n = read_points(scene, "/initial/region", cfg->region, GEO_MAX_REGION, errs);
+    if (n >= 3) {
+      const char *why = "";
+      int bad = simple_polygon_check(cfg->region, n, &why);
+      if (bad >= 0) {
+        char p[96];
+        snprintf(p, sizeof p, "/initial/region/%d", bad);
+        tm_errors_add(errs, p, "vertex %d %s; the region must be a simple polygon "
+                      "with non-zero area", bad, why);
+      } else {
+        cfg->n_region = n;
+        if (shape_ok) region_covers_bed(cfg, errs);
+      }
+    }
+  } else if (tm_json_has(scene, "/initial/region")) {
+    tm_errors_add(errs, "/initial/region",
+                  "is only used with layout \"region\"; remove it or set the layout");
+  }
+
+  /* resolution */
+  cfg->cells = (int)tm_json_int_range(scene, "/resolution/cells", 256, 4, 65536, errs);
+
+  /* outputs */
+  const cJSON *outs = tm_json_at(scene, "/outputs");
+  if (!outs) {
+    cfg->want_interface = cfg->want_efficiency = true;
+  } else if (!cJSON_IsArray(outs)) {
+    tm_errors_add(errs, "/outputs",
+                  "must be an array of: interface, efficiency, core, snapshots, wedges");
+  } else {
+    int i = 0;
+    const cJSON *o;
+    cJSON_ArrayForEach(o, outs) {
+      char p[64];
+      snprintf(p, sizeof p, "/outputs/%d", i++);
+      int k = tm_json_enum(o, "", NULL, k_outputs, errs);
+      if (k < 0) {
+        /* tm_json_enum names "" as the pointer; re-point it. */
+        if (errs->count > 0 && errs->items)
+          snprintf(errs->items[errs->count - 1].pointer,
+                   sizeof errs->items[0].pointer, "%s", p);
+        continue;
+      }
+      bool *w[] = {&cfg->want_interface, &cfg->want_efficiency, &cfg->want_core,
+                   &cfg->want_snapshots, &cfg->want_wedges};
+      *w[k] = true;
+    }
+  }
+
+  /* snapshots */
+  cfg->snap_pixels = (int)tm_json_int_range(scene, "/snapshots/pixels",
+                                            cfg->cells > 4096 ? 4096 : cfg->cells, 16,
+                                            4096, errs);
+  const cJSON *sr = tm_json_at(scene, "/snapshots/revolutions");
+  if (sr) {
+    if (!cJSON_IsArray(sr) || cJSON_GetArraySize(sr) < 1 ||
+        cJSON_GetArraySize(sr) > GEO_MAX_SNAPSHOTS) {
+      tm_errors_add(errs, "/snapshots/revolutions",
+                    "must be an array of 1 to %d revolution counts in [0, "
+                    "rotation.revolutions]", GEO_MAX_SNAPSHOTS);
+    } else {
+      int i = 0;
+      const cJSON *r;
+      cJSON_ArrayForEach(r, sr) {
+        char p[64];
+        snprintf(p, sizeof p, "/snapshots/revolutions/%d", i);
+        double v = tm_json_num_range(r, "", NAN, 0, false, cfg->revolutions, false, NULL);
+        if (!cJSON_IsNumber(r) || !isfinite(v)) {
+          tm_errors_add(errs, p, "must be a number of revolutions in [0, %g] "
+                        "(rotation.revolutions)", cfg->revolutions);
+        } else {
+          cfg->snap_rev[cfg->n_snap++] = v;
+        }
+        i++;
+      }
+      /* Sorted, so the run can take them in order. */
+      for (int a = 1; a < cfg->n_snap; a++)
+        for (int b = a; b > 0 && cfg->snap_rev[b] < cfg->snap_rev[b - 1]; b--) {
+          double t = cfg->snap_rev[b];
+          cfg->snap_rev[b] = cfg->snap_rev[b - 1];
+          cfg->snap_rev[b - 1] = t;
+        }
+    }
+  } else {
+    cfg->snap_rev[0] = 0;
+    cfg->snap_rev[1] = cfg->revolutions;
+    cfg->n_snap = 2;
+  }
+
+  /* seed */
+  const cJSON *seed = tm_json_at(scene, "/seed");
+  if (seed) {
+    if (!cJSON_IsNumber(seed) || seed->valuedouble < 0 ||
+        seed->valuedouble != floor(seed->valuedouble) || seed->valuedouble > 4294967295.0)
+      tm_errors_add(errs, "/seed", "must be an integer in [0, 4294967295]");
+    else
+      cfg->seed = (unsigned long)seed->valuedouble;
+  } else {
+    cfg->seed = 1;
+  }
+  return errs->count > before ? TM_EINVAL : TM_OK;
+}

@@ -1,0 +1,131 @@
+/* Private header of the geometric (2-D wedge-mapping) engine: the parsed scene,
+ * the run state, and the plain-array kernels (grid, avalanche, interface, fit)
+ * that the engine file drives. Nothing here is public API. */
+#ifndef TUMBLER_GEO_H
+#define TUMBLER_GEO_H
+
+#include <cjson/cJSON.h>
+#include <gsl/gsl_rng.h>
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "tumbler/engine.h"
+#include "tumbler/geometry.h"
+
+#define GEO_MAX_SNAPSHOTS 64
+#define GEO_MAX_REGION 256
+
+enum { GEO_LAYOUT_SIDE, GEO_LAYOUT_TOP, GEO_LAYOUT_REGION };
+
+/* Everything the engine reads from a scene, with defaults applied. */
+typedef struct {
+  tm_shape shape;          /* container in its resting orientation, centroid at 0 */
+  int shape_kind;          /* 0 circle, 1 regular polygon, 2 polygon */
+  int sides;               /* regular polygon side count */
+  double level, mass_fraction; /* fill, both always set */
+  int direction;           /* +1 cw container rotation (surface normal turns ccw
+                              in the container frame), -1 ccw */
+  double revolutions;      /* > 0 */
+  double rpm;              /* 0 = no time axis */
+  double delta_deg;        /* mean avalanche step */
+  double delta_spread_deg; /* standard deviation per avalanche (0 = fixed) */
+  double bl_depth;         /* boundary layer depth in metres (0 = off) */
+  double bl_diameters, particle_diameter;
+  int layout;
+  int n_region;
+  tm_vec2 region[GEO_MAX_REGION];
+  int cells;               /* cells across the container */
+  int n_snap;
+  double snap_rev[GEO_MAX_SNAPSHOTS];
+  int snap_pixels;
+  unsigned long seed;
+  bool want_interface, want_efficiency, want_core, want_snapshots, want_wedges;
+} geo_config;
+
+/* Parses and checks a scene (robust to any input). Adds one error per invalid
+ * field; returns TM_OK or TM_EINVAL. */
+tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs);
+
+/* ---- the grid ----------------------------------------------------------- */
+
+/* Cell states. Species are 0..1; the grid has a one-cell border of WALL so the
+ * 4-neighbours of an inside cell always exist. */
+#define GEO_WALL ((int8_t)-2)
+#define GEO_FREE ((int8_t)-1)
+
+typedef struct {
+  double key;  /* projection on the new surface normal, in cell units */
+  int32_t idx; /* cell index: the deterministic tie-break */
+  int32_t occ; /* 1 if occupied before the avalanche */
+} geo_cand;
+
+typedef struct {
+  int nx, ny;          /* grid incl. border */
+  double h;            /* cell size, m */
+  double x0, y0;       /* container-frame coordinates of cell (0,0)'s centre */
+  int8_t *cell;        /* nx*ny states */
+  int32_t *row_lo, *row_hi; /* per row: first/last inside cell (empty: lo > hi) */
+  long inside;         /* cells inside the container */
+  long occupied;       /* M: constant */
+  long count1;         /* cells of species 1: constant */
+  /* Exact rank threshold of the current set: every occupied cell has
+   * (key, idx) <= (t_key, t_idx) along the current normal, every free one >. */
+  double phi;          /* current surface normal angle (radians) */
+  double co, so;       /* cos/sin of phi, exactly as used for the keys */
+  double t_key;
+  int32_t t_idx;
+  /* Interface counters, kept exact incrementally. */
+  long pairs;          /* occupied-occupied 4-neighbour pairs */
+  long unlike;         /* of those, pairs of different species */
+  /* Scratch, sized once. */
+  geo_cand *cand, *scratch;
+  long cap_cand, cap_scratch;
+  int32_t *up, *down;  /* leaving / joining cells of the last avalanche */
+  long n_moved, n_down, cap_moved, cap_down;
+  int32_t *layer;      /* boundary-layer cells of the last avalanche */
+  double *layer_d;     /* their depth below the old surface (cells) */
+  long n_layer, cap_layer, cap_layer_d;
+  double wedge_cells;  /* cells moved so far (upper-wedge cells, summed) */
+  int8_t *tmp_species; long cap_tmp;
+  uint8_t *mark;       /* per cell, 0 except while an update runs */
+  uint8_t *touched;    /* core tracking (NULL unless wanted): 1 once material
+                          from a wedge or the boundary layer sat here */
+} geo_grid;
+
+tm_status geo_grid_build(geo_grid *g, const tm_shape *s, int cells);
+void geo_grid_free(geo_grid *g);
+/* Fills the M lowest cells (along +y, the resting orientation) and lays out
+ * the species. Returns TM_EINVAL with a message if the layout yields one
+ * species only. */
+tm_status geo_grid_fill(geo_grid *g, const geo_config *cfg, tm_errors *errs);
+/* Recounts pairs/unlike over the whole bed (initialisation and tests). */
+void geo_grid_count(const geo_grid *g, long *pairs, long *unlike);
+/* The interface measure I = unlike / (2 p (1-p) pairs). */
+double geo_grid_interface(const geo_grid *g);
+/* One avalanche: turns the surface normal to phi_new, moves the upper wedge
+ * into the lower one by a random permutation (rng), mixes the boundary layer
+ * of depth bl (cells) within itself, updates the interface counters
+ * incrementally. Cost ~ wedge (plus a band of a few cells along the surface).
+ * Returns TM_OK or TM_ENOMEM. */
+tm_status geo_grid_avalanche(geo_grid *g, double phi_new, double bl_cells,
+                             double c_metres, gsl_rng *rng);
+/* c_metres: the continuous cut n(phi_new).p = c holding the bed's area (from
+ * tm_shape_cut_for_area): the band to scan is centred on it. */
+/* Crossing-number point-in-polygon test (any simple polygon). */
+int geo_point_in_polygon(const tm_vec2 *v, int n, tm_vec2 p);
+
+/* ---- the exponential fit ------------------------------------------------- */
+
+typedef struct {
+  double k, i_inf, i0; /* I(n) = i_inf - (i_inf - i0) exp(-k n) */
+  double r2, rms;      /* quality over the fitted points */
+  double k_stderr;     /* standard error of k from the Jacobian (NaN if n/a) */
+  int n;               /* points used */
+} geo_fit;
+
+/* Fits the model to (x[i], y[i]); robust where nothing grows (k = 0). i_inf is
+ * capped at i_cap (the random-mixture value plus noise, e.g. 1.05). */
+void geo_fit_exponential(const double *x, const double *y, int n, double i_cap,
+                         geo_fit *fit);
+
+#endif

@@ -1,0 +1,439 @@
+/* The generic sweep driver: one scene, one numeric parameter (a dotted path),
+ * many values, over any engine. Points are independent runs, executed in
+ * parallel with OpenMP (schedule(dynamic)); each point runs single-threaded
+ * and writes only its own result slot, so the sweep result is byte-identical
+ * at any thread count. The driver then reports every point's summary, the
+ * optimum, the local maxima and minima of the metric (with a prominence rule
+ * against noise), and for fill sweeps the core-onset fill. */
+#include <math.h>
+#include <omp.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "tumbler/json.h"
+#include "tumbler/sweep.h"
+
+/* A local extremum counts only if its topographic prominence is at least this
+ * share of the metric's range over the sweep (and above the points' own error
+ * estimates): one noisy point does not make a maximum. */
+#define SWEEP_PROMINENCE 0.05
+
+bool tm_sweep_present(const cJSON *scene) { return tm_json_has(scene, "/sweep"); }
+
+/* "fill.level" -> "/fill/level"; false on an empty or malformed path. */
+static bool dotted_to_pointer(const char *dotted, char *out, size_t n) {
+  size_t k = 0;
+  if (!dotted || !*dotted || n < 2) return false;
+  out[k++] = '/';
+  for (const char *p = dotted; *p; p++) {
+    if (k + 3 >= n) return false;
+    if (*p == '.') {
+      if (p[1] == 0 || p[1] == '.' || p == dotted) return false;
+      out[k++] = '/';
+    } else if (*p == '/' || *p == '~') {
+      out[k++] = '~';
+      out[k++] = *p == '/' ? '1' : '0';
+    } else {
+      out[k++] = *p;
+    }
+  }
+  out[k] = 0;
+  return true;
+}
+
+typedef struct {
+  char pointer[128];
+  const char *param;
+  const char *metric;
+  double *values;
+  int n;
+} sweep_plan;
+
+/* Reads the sweep block; adds errors naming its fields. */
+static tm_status plan_read(const cJSON *scene, sweep_plan *pl, tm_errors *errs) {
+  size_t before = errs->count;
+  memset(pl, 0, sizeof *pl);
+  const cJSON *sw = tm_json_at(scene, "/sweep");
+  if (!cJSON_IsObject(sw))
+    return tm_errors_add(errs, "/sweep",
+                         "must be an object {\"parameter\": \"fill.level\", "
+                         "\"values\": [...]} or {\"parameter\", \"from\", \"to\", \"step\"}");
+  const cJSON *m;
+  cJSON_ArrayForEach(m, sw) {
+    static const char *const ok[] = {"parameter", "values", "from", "to", "step", "metric", NULL};
+    bool known = false;
+    for (int i = 0; ok[i]; i++)
+      if (m->string && strcmp(m->string, ok[i]) == 0) known = true;
+    if (!known) {
+      char p[128];
+      snprintf(p, sizeof p, "/sweep/%.60s", m->string ? m->string : "");
+      tm_errors_add(errs, p, "unknown field; sweep accepts parameter, values, from, "
+                    "to, step, metric");
+    }
+  }
+  pl->param = tm_json_str(scene, "/sweep/parameter", NULL, errs);
+  if (!pl->param)
+    tm_errors_add(errs, "/sweep/parameter",
+                  "is required: the dotted path of a numeric scene field, e.g. \"fill.level\"");
+  else if (!dotted_to_pointer(pl->param, pl->pointer, sizeof pl->pointer) ||
+           strcmp(pl->param, "sweep") == 0 || strncmp(pl->param, "sweep.", 6) == 0 ||
+           strcmp(pl->param, "engine") == 0)
+    tm_errors_add(errs, "/sweep/parameter",
+                  "\"%.80s\" is not a usable path; give the dotted path of a numeric "
+                  "scene field such as \"fill.level\" or \"material.dynamic_angle\"",
+                  pl->param);
+  pl->metric = tm_json_str(scene, "/sweep/metric", "efficiency", errs);
+  if (pl->metric && (!*pl->metric || strlen(pl->metric) > 60))
+    tm_errors_add(errs, "/sweep/metric", "must be the name of a summary value, e.g. \"efficiency\"");
+  const cJSON *vals = tm_json_at(scene, "/sweep/values");
+  bool range = tm_json_has(scene, "/sweep/from") || tm_json_has(scene, "/sweep/to") ||
+               tm_json_has(scene, "/sweep/step");
+  if (vals && range) {
+    tm_errors_add(errs, "/sweep", "give either values or from/to/step, not both");
+  } else if (vals) {
+    int n = cJSON_IsArray(vals) ? cJSON_GetArraySize(vals) : -1;
+    if (n < 1 || n > TM_SWEEP_MAX_POINTS) {
+      tm_errors_add(errs, "/sweep/values", "must be an array of 1 to %d numbers",
+                    TM_SWEEP_MAX_POINTS);
+    } else {
+      pl->values = malloc((size_t)n * sizeof *pl->values);
+      if (!pl->values) return TM_ENOMEM;
+      int i = 0;
+      const cJSON *v;
+      cJSON_ArrayForEach(v, vals) {
+        if (!cJSON_IsNumber(v) || !isfinite(v->valuedouble)) {
+          char p[64];
+          snprintf(p, sizeof p, "/sweep/values/%d", i);
+          tm_errors_add(errs, p, "must be a finite number");
+        }
+        pl->values[i++] = cJSON_IsNumber(v) ? v->valuedouble : 0;
+      }
+      pl->n = n;
+    }
+  } else if (range) {
+    const char *need[] = {"/sweep/from", "/sweep/to", "/sweep/step"};
+    bool all = true;
+    for (int i = 0; i < 3; i++)
+      if (!tm_json_has(scene, need[i])) {
+        tm_errors_add(errs, need[i], "is required with from/to/step (a number)");
+        all = false;
+      }
+    if (all) {
+      double a = tm_json_num_range(scene, "/sweep/from", NAN, -INFINITY, false,
+                                   INFINITY, false, errs);
+      double b = tm_json_num_range(scene, "/sweep/to", NAN, -INFINITY, false, INFINITY,
+                                   false, errs);
+      double s = tm_json_num_range(scene, "/sweep/step", NAN, 0, true, INFINITY, false,
+                                   errs);
+      if (isfinite(a) && isfinite(b) && isfinite(s)) {
+        double cnt = floor(fabs(b - a) / s + 1e-9) + 1;
+        if (cnt > TM_SWEEP_MAX_POINTS) {
+          tm_errors_add(errs, "/sweep/step",
+                        "gives %.0f points; a sweep has at most %d (raise the step)",
+                        cnt, TM_SWEEP_MAX_POINTS);
+        } else {
+          pl->n = (int)cnt;
+          pl->values = malloc((size_t)pl->n * sizeof *pl->values);
+          if (!pl->values) return TM_ENOMEM;
+          double dir = b >= a ? 1 : -1;
+          /* a + i*step, not accumulated: no drift; snapped to 12 digits so
+           * 0.05 + 2*0.05 prints as 0.15. */
+          for (int i = 0; i < pl->n; i++) {
+            double v = a + dir * i * s;
+            double sc = pow(10, 12 - ceil(log10(fabs(v) + 1e-300)));
+            if (v != 0 && isfinite(sc)) v = round(v * sc) / sc;
+            pl->values[i] = v;
+          }
+        }
+      }
+    }
+  } else {
+    tm_errors_add(errs, "/sweep", "needs values: [..] or from, to and step");
+  }
+  return errs->count > before ? TM_EINVAL : TM_OK;
+}
+
+cJSON *tm_sweep_point_scene(const cJSON *scene, double value) {
+  char ptr[128];
+  const char *param = tm_json_str(scene, "/sweep/parameter", NULL, NULL);
+  if (!param || !dotted_to_pointer(param, ptr, sizeof ptr)) return NULL;
+  cJSON *pt = cJSON_Duplicate(scene, 1);
+  if (!pt) return NULL;
+  cJSON_DeleteItemFromObjectCaseSensitive(pt, "sweep");
+  cJSON *num = cJSON_CreateNumber(value);
+  bool ok = num && tm_json_put(pt, ptr, num);
+  cJSON_Delete(num);
+  if (!ok) {
+    cJSON_Delete(pt);
+    return NULL;
+  }
+  return pt;
+}
+
+tm_status tm_sweep_check(const tm_engine_ops *eng, const cJSON *scene,
+                         tm_estimate *est, tm_errors *errs) {
+  sweep_plan pl;
+  tm_status st = plan_read(scene, &pl, errs);
+  if (st != TM_OK) {
+    free(pl.values);
+    return st;
+  }
+  memset(est, 0, sizeof *est);
+  size_t before = errs->count;
+  for (int i = 0; i < pl.n && errs->count - before < 20; i++) {
+    cJSON *pt = tm_sweep_point_scene(scene, pl.values[i]);
+    if (!pt) {
+      tm_errors_add(errs, "/sweep/parameter",
+                    "\"%.80s\" cannot be set in this scene (a part of the path is "
+                    "not an object)", pl.param);
+      break;
+    }
+    tm_errors perr = {0};
+    if (eng->validate(pt, &perr) != TM_OK || perr.count > 0) {
+      /* Report each problem of the point at its own pointer, saying which
+       * sweep value caused it. */
+      for (size_t k = 0; k < perr.count; k++)
+        tm_errors_add(errs, perr.items[k].pointer, "at sweep value %s = %g: %s",
+                      pl.param, pl.values[i], perr.items[k].detail);
+    } else {
+      tm_estimate e = {0};
+      if (eng->estimate(pt, &e) == TM_OK) {
+        est->elements = fmax(est->elements, e.elements);
+        est->steps += e.steps;
+        est->bytes = fmax(est->bytes, e.bytes);
+        est->seconds += e.seconds;
+        if (!est->driver[0]) memcpy(est->driver, e.driver, sizeof est->driver);
+      }
+    }
+    tm_errors_free(&perr);
+    cJSON_Delete(pt);
+  }
+  /* Points run concurrently: peak memory is one point's times the threads. */
+  int th = omp_get_max_threads();
+  est->bytes *= th < pl.n ? th : pl.n;
+  free(pl.values);
+  return errs->count > before ? TM_EINVAL : TM_OK;
+}
+
+/* Prominence of extremum i in y (sign +1 for maxima, -1 for minima). */
+static double prominence(const double *y, int n, int i, int sign) {
+  double p = sign * y[i];
+  double lmin = p, rmin = p;
+  for (int j = i - 1; j >= 0; j--) {
+    double v = sign * y[j];
+    if (v > p) break;
+    lmin = fmin(lmin, v);
+  }
+  for (int j = i + 1; j < n; j++) {
+    double v = sign * y[j];
+    if (v > p) break;
+    rmin = fmin(rmin, v);
+  }
+  return p - fmax(lmin, rmin);
+}
+
+typedef struct {
+  tm_result res;
+  tm_errors errs;
+  tm_status st;
+} point_run;
+
+typedef struct {
+  const tm_run_opts *outer;
+  int *done;
+  int n;
+} progress_ctx;
+
+tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
+                       const tm_run_opts *opts, tm_result *out, tm_errors *errs) {
+  sweep_plan pl;
+  tm_status st = plan_read(scene, &pl, errs);
+  if (st != TM_OK) {
+    free(pl.values);
+    return st;
+  }
+  int n = pl.n;
+  point_run *runs = calloc((size_t)n, sizeof *runs);
+  cJSON **scenes = calloc((size_t)n, sizeof *scenes);
+  if (!runs || !scenes) {
+    free(runs);
+    free(scenes);
+    free(pl.values);
+    return TM_ENOMEM;
+  }
+  for (int i = 0; i < n; i++) scenes[i] = tm_sweep_point_scene(scene, pl.values[i]);
+  tm_run_opts po = {0};
+  if (opts) po = *opts;
+  po.threads = 1;
+  po.progress = NULL; /* the sweep reports progress per finished point */
+  int done = 0;
+  int threads = opts && opts->threads > 0 ? opts->threads : omp_get_max_threads();
+#pragma omp parallel for schedule(dynamic) num_threads(threads)
+  for (int i = 0; i < n; i++) {
+    point_run *r = &runs[i];
+    if (tm_result_init(&r->res) != TM_OK || !scenes[i]) {
+      r->st = TM_ENOMEM;
+      continue;
+    }
+    if (opts && opts->cancelled && opts->cancelled(opts->user)) {
+      r->st = TM_ECANCELED;
+      continue;
+    }
+    r->st = tm_run_single(eng, scenes[i], &po, &r->res, &r->errs);
+#pragma omp critical(tm_sweep_progress)
+    {
+      done++;
+      if (opts && opts->progress) opts->progress(opts->user, (double)done / n);
+    }
+  }
+  /* Collect in point order (independent of which thread ran what). */
+  st = TM_OK;
+  cJSON *sw = cJSON_AddObjectToObject(out->doc, "sweep");
+  cJSON_AddStringToObject(sw, "parameter", pl.param);
+  cJSON_AddStringToObject(sw, "metric", pl.metric);
+  cJSON *pts = cJSON_AddArrayToObject(sw, "points");
+  double *y = calloc((size_t)n, sizeof *y), *err = calloc((size_t)n, sizeof *err);
+  double *core = calloc((size_t)n, sizeof *core);
+  int have_metric = 0, have_core = 0;
+  double steps = 0, moved = 0, cells = 0, cpu = 0;
+  for (int i = 0; i < n && y && err && core; i++) {
+    point_run *r = &runs[i];
+    if (r->st != TM_OK && st == TM_OK) {
+      st = r->st;
+      for (size_t k = 0; k < r->errs.count; k++)
+        tm_errors_add(errs, r->errs.items[k].pointer, "at sweep value %s = %g: %s",
+                      pl.param, pl.values[i], r->errs.items[k].detail);
+    }
+    cJSON *p = cJSON_CreateObject();
+    cJSON_AddNumberToObject(p, "value", pl.values[i]);
+    cJSON_AddStringToObject(p, "status", r->st == TM_OK ? "successful"
+                                         : r->st == TM_ECANCELED ? "dismissed" : "failed");
+    const cJSON *sum = r->res.doc ? tm_json_at(r->res.doc, "/summary") : NULL;
+    const cJSON *fill = r->res.doc ? tm_json_at(r->res.doc, "/fill") : NULL;
+    if (sum) cJSON_AddItemToObject(p, "summary", cJSON_Duplicate(sum, 1));
+    if (fill) cJSON_AddItemToObject(p, "fill", cJSON_Duplicate(fill, 1));
+    const cJSON *e = r->res.doc ? tm_json_at(r->res.doc, "/error") : NULL;
+    if (e) cJSON_AddItemToObject(p, "error", cJSON_Duplicate(e, 1));
+    cJSON_AddItemToArray(pts, p);
+    const cJSON *mv = sum ? cJSON_GetObjectItemCaseSensitive(sum, pl.metric) : NULL;
+    y[i] = cJSON_IsNumber(mv) ? mv->valuedouble : NAN;
+    have_metric += cJSON_IsNumber(mv);
+    const cJSON *ev = e ? cJSON_GetObjectItemCaseSensitive(e, "estimate") : NULL;
+    err[i] = cJSON_IsNumber(ev) ? ev->valuedouble : 0;
+    const cJSON *cv = sum ? cJSON_GetObjectItemCaseSensitive(sum, "core_fraction") : NULL;
+    core[i] = cJSON_IsNumber(cv) ? cv->valuedouble : NAN;
+    have_core += cJSON_IsNumber(cv);
+    const cJSON *c = r->res.doc ? tm_json_at(r->res.doc, "/cost") : NULL;
+    const cJSON *t;
+    if ((t = tm_json_at(c, "/steps")) && cJSON_IsNumber(t)) steps += t->valuedouble;
+    if ((t = tm_json_at(c, "/wedge_cells_moved")) && cJSON_IsNumber(t)) moved += t->valuedouble;
+    if ((t = tm_json_at(c, "/cells")) && cJSON_IsNumber(t)) cells = fmax(cells, t->valuedouble);
+    if ((t = tm_json_at(c, "/cpu_seconds")) && cJSON_IsNumber(t)) cpu += t->valuedouble;
+  }
+  cJSON *cost = tm_json_obj(out->doc, "cost");
+  tm_json_set_num(cost, "points", n);
+  tm_json_set_num(cost, "cells", cells);
+  tm_json_set_num(cost, "steps", steps);
+  if (moved > 0) tm_json_set_num(cost, "wedge_cells_moved", moved);
+  tm_json_set_num(cost, "points_cpu_seconds", cpu);
+  if (y && err && core && have_metric == n && n > 0) {
+    int best = 0;
+    double lo = y[0], hi = y[0];
+    for (int i = 1; i < n; i++) {
+      if (y[i] > y[best]) best = i;
+      lo = fmin(lo, y[i]);
+      hi = fmax(hi, y[i]);
+    }
+    cJSON *opt = cJSON_AddObjectToObject(sw, "optimum");
+    cJSON_AddNumberToObject(opt, "value", pl.values[best]);
+    tm_json_set_num(opt, pl.metric, y[best]);
+    /* Between sweep points: the vertex of the parabola through the best
+     * point and its two neighbours (kept within them). */
+    if (best > 0 && best < n - 1) {
+      double x0 = pl.values[best - 1], x1 = pl.values[best], x2 = pl.values[best + 1];
+      double y0 = y[best - 1], y1 = y[best], y2 = y[best + 1];
+      double den = (x0 - x1) * (x0 - x2) * (x1 - x2);
+      double A = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / den;
+      double B = (x2 * x2 * (y0 - y1) + x1 * x1 * (y2 - y0) + x0 * x0 * (y1 - y2)) / den;
+      if (A < 0 && den != 0) {
+        double xv = -B / (2 * A);
+        double lo_x = fmin(x0, x2), hi_x = fmax(x0, x2);
+        tm_json_set_num(opt, "interpolated", fmin(fmax(xv, lo_x), hi_x));
+      }
+    }
+    /* Interior local extrema only (a sweep's end is not a turning point),
+     * kept when prominent: >= 5 % of the range and >= 2x the larger error
+     * estimate of the point. */
+    cJSON *mx = cJSON_AddArrayToObject(sw, "maxima");
+    cJSON *mn = cJSON_AddArrayToObject(sw, "minima");
+    for (int sign = 1; sign >= -1; sign -= 2)
+      for (int i = 1; i < n - 1; i++) {
+        bool ext = sign > 0 ? (y[i] > y[i - 1] && y[i] >= y[i + 1])
+                            : (y[i] < y[i - 1] && y[i] <= y[i + 1]);
+        if (!ext) continue;
+        double thr = fmax(SWEEP_PROMINENCE * (hi - lo), 2 * err[i]);
+        if (prominence(y, n, i, sign) >= thr && hi > lo)
+          cJSON_AddItemToArray(sign > 0 ? mx : mn, cJSON_CreateNumber(pl.values[i]));
+      }
+    char rule[160];
+    snprintf(rule, sizeof rule,
+             "interior local extrema with prominence >= %g of the metric's range "
+             "and >= 2 error estimates", SWEEP_PROMINENCE);
+    cJSON_AddStringToObject(sw, "extrema_rule", rule);
+  }
+  /* Core onset for fill sweeps. Preferred: the engine's own geometric value
+   * (summary.core_onset, computed by bisection on the shape); otherwise the
+   * first point with a core, interpolated assuming the core area grows
+   * quadratically past onset (sqrt(core) linear in the fill). */
+  bool fill_sweep = strcmp(pl.param, "fill.level") == 0 ||
+                    strcmp(pl.param, "fill.mass_fraction") == 0;
+  if (fill_sweep && core && have_core == n && n > 0) {
+    const char *key = strcmp(pl.param, "fill.level") == 0 ? "level" : "mass_fraction";
+    double onset = NAN;
+    const char *method = NULL;
+    const cJSON *s0 = runs[0].res.doc ? tm_json_at(runs[0].res.doc, "/summary/core_onset") : NULL;
+    const cJSON *ov = s0 ? cJSON_GetObjectItemCaseSensitive(s0, key) : NULL;
+    if (cJSON_IsNumber(ov)) {
+      onset = ov->valuedouble;
+      method = "the engine's geometric core onset (bisection on the container shape)";
+    } else {
+      int f = -1;
+      for (int i = 0; i < n; i++)
+        if (core[i] > 0) {
+          f = i;
+          break;
+        }
+      if (f > 0) {
+        double x0 = pl.values[f - 1], x1 = pl.values[f];
+        onset = 0.5 * (x0 + x1);
+        if (f + 1 < n && core[f + 1] > core[f]) {
+          double a = sqrt(core[f]), b = sqrt(core[f + 1]);
+          double r = x1 - a * (pl.values[f + 1] - x1) / (b - a);
+          onset = fmin(fmax(r, fmin(x0, x1)), fmax(x0, x1));
+        }
+        method = "interpolated between sweep points (sqrt of the core fraction "
+                 "linear in the fill)";
+      } else if (f == 0) {
+        onset = pl.values[0];
+        method = "the first sweep point already has a core (onset at or below it)";
+      }
+    }
+    if (method) {
+      cJSON_AddNumberToObject(sw, "core_onset", onset);
+      cJSON_AddStringToObject(sw, "core_onset_method", method);
+    }
+  }
+  for (int i = 0; i < n; i++) {
+    tm_result_free(&runs[i].res);
+    tm_errors_free(&runs[i].errs);
+    cJSON_Delete(scenes[i]);
+  }
+  free(y);
+  free(err);
+  free(core);
+  free(runs);
+  free(scenes);
+  free(pl.values);
+  return st;
+}

@@ -1,0 +1,222 @@
+/* Soft-sphere particle dynamics kernels (MODEL.md §3): Hertz normal contact with
+ * either the paper's damping (kd vn alpha) or a restitution-calibrated damping
+ * (c ~ alpha^(1/4), speed-independent e), Mindlin tangential spring with a
+ * Coulomb cap and history kept across neighbour-list rebuilds, analytic walls
+ * rotating about the z axis, cell list + Verlet skin, velocity Verlet.
+ *
+ * The kernels work on any subset of particles: a particle flagged frozen moves
+ * as a rigid body with the container (x rotated by omega dt about z) and acts on
+ * mobile particles as a moving boundary; pairs of two frozen particles are
+ * skipped. This is what the hybrid engine reuses.
+ *
+ * Units: SI. The container axis is z through the origin, positive omega is
+ * counter-clockwise seen from +z. Not thread-safe per system; each step uses
+ * OpenMP internally (thread count fixed at tm_dem_create). */
+#ifndef TUMBLER_DEM_H
+#define TUMBLER_DEM_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "tumbler/error.h"
+
+#define TM_DEM_MAX_SPECIES 8
+#define TM_DEM_MAX_WALLS 16
+#define TM_DEM_WALL_SLOTS 3 /* walls a particle can touch at once (history) */
+
+typedef enum {
+  TM_DEM_DAMP_CALIBRATED = 0, /* c = gamma sqrt(m* kn) alpha^(1/4): e fixed */
+  TM_DEM_DAMP_PAPER = 1       /* c = kd alpha (paper): e falls with speed */
+} tm_dem_damping;
+
+/* One material (a species); the wall is given the particle's material. */
+typedef struct {
+  double density;       /* kg/m^3 */
+  double youngs;        /* Young's modulus Y, Pa */
+  double poisson;       /* Poisson ratio sigma */
+  double friction;      /* particle-particle Coulomb coefficient */
+  double wall_friction; /* particle-wall Coulomb coefficient */
+  double restitution;   /* requested e (calibrated model) */
+  double kd;            /* paper damping constant kd, kg/(m s) (paper model) */
+} tm_dem_material;
+
+/* Coefficients of one contact type (species pair or species-wall). */
+typedef struct {
+  double ystar; /* effective modulus Y*, 1/Y* = (1-si^2)/Yi + (1-sj^2)/Yj */
+  double gstar; /* effective shear modulus G*, 1/G* = 2(2-si)(1+si)/Yi + ... */
+  double mu;    /* Coulomb coefficient */
+  double damp;  /* calibrated: gamma (dimensionless); paper: kd */
+  double e;     /* restitution the calibration targets (informative) */
+} tm_dem_contact_coef;
+
+typedef enum { TM_DEM_WALL_PLANE = 0, TM_DEM_WALL_CYLINDER = 1 } tm_dem_wall_kind;
+
+/* Analytic wall, given in the container frame. Plane: material side is
+ * n.x >= d (unit n pointing into the material). Cylinder: axis z, material
+ * inside r <= radius. A rotating wall turns with the container angle and moves
+ * at omega x r at the contact point; a fixed one does neither. */
+typedef struct {
+  tm_dem_wall_kind kind;
+  double n[3], d; /* plane */
+  double radius;  /* cylinder */
+  int rotates;
+} tm_dem_wall;
+
+/* The model: contact coefficients, walls, gravity, container motion, step. */
+typedef struct {
+  tm_dem_damping damping;
+  int nspecies;
+  tm_dem_contact_coef pair[TM_DEM_MAX_SPECIES][TM_DEM_MAX_SPECIES];
+  tm_dem_contact_coef wall[TM_DEM_MAX_SPECIES];
+  int nwalls;
+  tm_dem_wall walls[TM_DEM_MAX_WALLS];
+  double gravity[3]; /* m/s^2 */
+  double omega;      /* container angular velocity about z, rad/s */
+  double angle;      /* container angle, rad (advanced by the step) */
+  double dt;         /* s */
+  double skin;       /* Verlet skin, m */
+  double lo[3], hi[3]; /* box of the cell grid (particles outside are clamped) */
+  double v_bound;    /* any speed above this is a blow-up (m/s); 0 = no check */
+} tm_dem_model;
+
+/* Particle data. Packed small records (x,y,z,radius), (v, 1/m), (w, 1/I) so
+ * the pair loop gathers one cache line per partner and array. */
+typedef struct {
+  int n, cap;
+  double *xr;     /* 4n: x, y, z, radius */
+  double *vm;     /* 4n: vx, vy, vz, 1/mass */
+  double *wi;     /* 4n: wx, wy, wz, 1/moment of inertia */
+  double *ft;     /* 8n: fx, fy, fz, tx, ty, tz, -, - (last force evaluation) */
+  double *mass;   /* n: kg */
+  int32_t *species;
+  int32_t *tag;   /* persistent id, 0..n-1; survives reordering */
+  uint8_t *frozen;/* 1: moves with the container, receives no dynamics */
+  int8_t *wslot;  /* TM_DEM_WALL_SLOTS n: wall id of each history slot, -1 free */
+  double *whist;  /* 3 TM_DEM_WALL_SLOTS n: tangential displacement per slot */
+  double *x0;     /* 3n: positions at the last neighbour build */
+
+  /* neighbour list (half list; a pair is stored under its lower tag) */
+  int32_t *nb_start; /* n+1 */
+  int32_t *nb_j;
+  double *nb_s;      /* 3 per pair: tangential displacement history */
+  size_t nb_cap;
+  int32_t *old_start, *old_tag; /* previous list, for history transfer */
+  double *old_s;
+  size_t old_cap;
+  int32_t *old_of_tag;          /* tag -> index before the last reordering */
+  int old_n;                    /* particle count of the previous list */
+  /* optional: called at each reordering so a caller can permute arrays of its
+   * own (new index k holds what old index perm[k] held) */
+  void (*user_perm)(void *user, const int32_t *perm, int n);
+  void *user;
+
+  /* cell list */
+  int ncell[3], ncells;
+  double cell_size;
+  int32_t *cell_start; /* ncells + 1 */
+  int32_t *cell_of;    /* n */
+  int32_t *perm;       /* n */
+  unsigned char *scratch; /* reordering buffer, the largest record per particle */
+
+  /* threads: per-thread force buffers over the index span each one writes */
+  int nthreads;
+  double **fbuf;       /* nthreads buffers of 8 cap (buffer 0 is unused) */
+  int *span_lo, *span_hi;
+
+  /* counters */
+  long steps, rebuilds;
+  double time;
+  int need_rebuild;
+  size_t bytes; /* memory held (reported per particle) */
+} tm_dem_system;
+
+/* ---- set-up ------------------------------------------------------------- */
+
+/* Allocates a system for up to cap particles using nthreads OpenMP threads
+ * (0 = omp_get_max_threads()). NULL on allocation failure. */
+tm_dem_system *tm_dem_create(int cap, int nthreads);
+/* Frees; accepts NULL. */
+void tm_dem_destroy(tm_dem_system *s);
+/* Appends a sphere at rest; returns its index or -1 when full. Radius and
+ * density give mass and inertia 2/5 m a^2. */
+int tm_dem_add(tm_dem_system *s, double x, double y, double z, double radius,
+               double density, int species);
+
+/* Dimensionless damping gamma giving restitution e (0 < e <= 1) for the
+ * calibrated model; exact for Hertz + alpha^(1/4) damping (independent of
+ * speed), computed once per call by bisection on the dimensionless ODE
+ * x'' = -max(0, x^1.5 + gamma x^0.25 x'). */
+double tm_dem_gamma_for_restitution(double e);
+/* Restitution of the dimensionless contact ODE for the calibrated model
+ * (gamma) or the paper model (kappa = kd alpha0^2 / (m* v), see dem.c);
+ * optionally the dimensionless duration (units alpha0/v). */
+double tm_dem_restitution_dimless(tm_dem_damping model, double g, double *tau);
+/* kd of the paper model giving restitution e at impact speed v for the pair
+ * (m*, R*, Y*). */
+double tm_dem_kd_for_restitution(double e, double v, double mstar,
+                                 double rstar, double ystar);
+
+/* Fills a contact coefficient set for materials a and b (b NULL: a wall of
+ * a's material). mu and e are combined as geometric means. */
+void tm_dem_coef_init(tm_dem_contact_coef *c, const tm_dem_material *a,
+                      const tm_dem_material *b, tm_dem_damping model,
+                      int wall);
+
+/* ---- time scales --------------------------------------------------------- */
+
+/* Hertz contact duration t_c = 2.868 (m*^2/(R* Y*^2 v))^(1/5). */
+double tm_dem_hertz_time(double mstar, double rstar, double ystar, double v);
+/* Rayleigh time pi a sqrt(rho/G) / (0.1631 sigma + 0.8766). */
+double tm_dem_rayleigh_time(double radius, double density, double youngs,
+                            double poisson);
+/* Dashpot bound 2 m* / c at the largest overlap reached at speed v. */
+double tm_dem_damping_time(const tm_dem_contact_coef *c, tm_dem_damping model,
+                           double mstar, double rstar, double v);
+
+/* The automatic step: the smallest of dt_fraction x Rayleigh time (stability
+ * of dense packings), t_c / contact_steps (accuracy: the contact law is
+ * resolved by that many steps at the largest impact speed; 32 keeps the
+ * restitution error near 1e-3) and half the damping bound. */
+double tm_dem_auto_dt(double t_contact, double t_rayleigh, double t_damp,
+                      double dt_fraction, double contact_steps);
+/* The stable limit a user step must not exceed: half of min(t_c, Rayleigh
+ * time), and the damping bound. */
+double tm_dem_dt_limit(double t_contact, double t_rayleigh, double t_damp);
+
+/* ---- the contact law ------------------------------------------------------ */
+
+/* Force of one contact on particle i, from j (or a wall when mj_inv == 0 and
+ * rj is ignored: R* = ri). d = xj - xi (centre to centre, or centre to the
+ * wall contact point scaled so that |d| = ri - overlap for a wall), vrel =
+ * velocity of j's surface minus i's surface at the contact, s = tangential
+ * history (updated in place), dt the step. Outputs the force on i (f) and the
+ * normal force magnitude fn. Returns the overlap (<= 0: no contact, s reset). */
+double tm_dem_contact(const tm_dem_contact_coef *c, tm_dem_damping model,
+                      double ri, double rj, double mi_inv, double mj_inv,
+                      const double d[3], const double vrel[3], double s[3],
+                      double dt, int wall, double f[3], double *fn);
+
+/* ---- running -------------------------------------------------------------- */
+
+/* Rebuilds the cell list and neighbour list now: reorders particles by cell
+ * (tags are kept) and carries the tangential history of touching pairs over.
+ * Returns TM_OK or TM_ENOMEM. */
+tm_status tm_dem_rebuild(tm_dem_system *s, const tm_dem_model *m);
+/* Advances nsteps velocity-Verlet steps (rebuilding when a particle moved more
+ * than skin/2). Forces must be current (call tm_dem_forces once after set-up).
+ * Returns TM_OK, TM_ENOMEM, or TM_EUNSTABLE with a message in why (a speed
+ * above m->v_bound, a NaN, or a particle outside the grid box). */
+tm_status tm_dem_run(tm_dem_system *s, tm_dem_model *m, long nsteps,
+                     char *why, size_t why_len);
+/* Evaluates forces and torques for the current state (rebuilds first if
+ * needed). */
+tm_status tm_dem_forces(tm_dem_system *s, const tm_dem_model *m);
+
+/* Energies: kinetic (translational + rotational), gravitational (-m g.x) and
+ * elastic (2/5 kn alpha^(5/2) per contact + tangential kt s^2/2). */
+void tm_dem_energy(const tm_dem_system *s, const tm_dem_model *m, double *ke,
+                   double *pe_grav, double *pe_elastic);
+/* Bytes held by the system, divided by its particle count (or capacity). */
+double tm_dem_bytes_per_particle(const tm_dem_system *s);
+
+#endif

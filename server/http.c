@@ -1,0 +1,399 @@
+/* libmicrohttpd glue and the dispatcher (see http.h). Every request walks the
+ * same steps: collect the body under max-body, split the path, answer CORS
+ * preflights, check the bearer token, find the route (404 / 405 + Allow),
+ * run the handler, add CORS headers, count the status, queue the response. */
+#include "http.h"
+
+#include <arpa/inet.h>
+#include <ctype.h>
+#include <errno.h>
+#include <microhttpd.h>
+#include <netdb.h>
+#include <netinet/in.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include "metrics.h"
+#include "problem.h"
+#include "routes.h"
+#include "util.h"
+
+typedef struct {
+  srv_buf body;
+  bool too_big;
+  bool responded;
+  char path[2048];
+} req_ctx;
+
+const char *srv_req_header(const srv_req *rq, const char *name) {
+  return MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, name);
+}
+
+const char *srv_req_query(const srv_req *rq, const char *name) {
+  return MHD_lookup_connection_value(rq->conn, MHD_GET_ARGUMENT_KIND, name);
+}
+
+typedef struct {
+  bool (*fn)(void *, const char *, const char *);
+  void *user;
+  bool ok;
+} each_ctx;
+
+static enum MHD_Result each_cb(void *cls, enum MHD_ValueKind kind, const char *key,
+                               const char *value) {
+  (void)kind;
+  each_ctx *e = cls;
+  if (!e->fn(e->user, key, value ? value : "")) {
+    e->ok = false;
+    return MHD_NO;
+  }
+  return MHD_YES;
+}
+
+bool srv_req_each_query(const srv_req *rq,
+                        bool (*fn)(void *user, const char *key, const char *val),
+                        void *user) {
+  each_ctx e = {fn, user, true};
+  MHD_get_connection_values(rq->conn, MHD_GET_ARGUMENT_KIND, each_cb, &e);
+  return e.ok;
+}
+
+void srv_resp_bytes(srv_resp *rs, int status, const char *ctype, char *body,
+                    size_t len) {
+  free(rs->body);
+  rs->status = status;
+  rs->ctype = ctype;
+  rs->body = body;
+  rs->len = body ? len : 0;
+}
+
+void srv_resp_json(srv_resp *rs, int status, cJSON *doc) {
+  char *txt = doc ? cJSON_PrintUnformatted(doc) : NULL;
+  cJSON_Delete(doc);
+  if (!txt) {
+    srv_resp_bytes(rs, 500, "application/problem+json",
+                   strdup("{\"type\":\"" SRV_PROBLEM_BASE "internal\",\"title\":\"Internal "
+                          "error\",\"status\":500,\"detail\":\"out of memory\"}"),
+                   0);
+    rs->len = rs->body ? strlen(rs->body) : 0;
+    return;
+  }
+  srv_resp_bytes(rs, status, "application/json", txt, strlen(txt));
+}
+
+void srv_resp_problem_doc(srv_resp *rs, cJSON *problem) {
+  const cJSON *s = cJSON_GetObjectItemCaseSensitive(problem, "status");
+  int status = cJSON_IsNumber(s) ? (int)s->valuedouble : 500;
+  srv_resp_json(rs, status, problem);
+  if (rs->status == status) rs->ctype = "application/problem+json";
+}
+
+void srv_resp_problem(srv_resp *rs, int status, const char *slug, const char *title,
+                      const char *fmt, ...) {
+  char detail[1024];
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(detail, sizeof detail, fmt, ap);
+  va_end(ap);
+  srv_resp_problem_doc(rs, srv_problem_new(status, slug, title, detail));
+}
+
+void srv_resp_header(srv_resp *rs, const char *name, const char *value) {
+  for (int i = 0; i < rs->nhdr; i++)
+    if (strcasecmp(rs->hname[i], name) == 0) {
+      snprintf(rs->hval[i], sizeof rs->hval[i], "%s", value);
+      return;
+    }
+  if (rs->nhdr == SRV_MAX_HDRS) return;
+  snprintf(rs->hname[rs->nhdr], sizeof rs->hname[0], "%s", name);
+  snprintf(rs->hval[rs->nhdr], sizeof rs->hval[0], "%s", value);
+  rs->nhdr++;
+}
+
+/* ---- dispatch --------------------------------------------------------------- */
+
+static int split_path(char *path, const char **seg) {
+  int n = 0;
+  char *p = path;
+  while (*p == '/') p++;
+  while (*p) {
+    if (n == SRV_MAX_SEGS) return -1;
+    seg[n++] = p;
+    char *slash = strchr(p, '/');
+    if (!slash) break;
+    *slash = 0;
+    p = slash + 1;
+    /* "/jobs/" is "/jobs"; an empty inner segment is not a route. */
+    if (*p == '/') return -1;
+  }
+  return n;
+}
+
+static bool pattern_match(const char *pat, const char *const *seg, int nseg) {
+  int i = 0;
+  const char *p = pat;
+  while (*p == '/') p++;
+  while (*p) {
+    const char *end = strchr(p, '/');
+    size_t len = end ? (size_t)(end - p) : strlen(p);
+    if (i >= nseg) return false;
+    if (!(len == 2 && p[0] == '{' && p[1] == '}') &&
+        (strlen(seg[i]) != len || strncmp(seg[i], p, len) != 0))
+      return false;
+    i++;
+    p += len;
+    while (*p == '/') p++;
+  }
+  return i == nseg;
+}
+
+/* Methods allowed on the path ("GET, HEAD, OPTIONS"); returns the count. */
+static int allowed_methods(const char *const *seg, int nseg, char *out, size_t cap) {
+  int n = 0;
+  size_t k = 0;
+  out[0] = 0;
+  for (const srv_route *r = srv_routes; r->method; r++) {
+    if (!pattern_match(r->pattern, seg, nseg)) continue;
+    k += (size_t)snprintf(out + k, cap - k, "%s%s", n ? ", " : "", r->method);
+    if (strcmp(r->method, "GET") == 0)
+      k += (size_t)snprintf(out + k, cap - k, ", HEAD");
+    n++;
+  }
+  if (n) snprintf(out + k, cap - k, ", OPTIONS");
+  return n;
+}
+
+static const char *cors_allow(const srv_app *app, const char *origin) {
+  if (!origin) return NULL;
+  for (int i = 0; i < app->cfg->n_cors; i++) {
+    if (strcmp(app->cfg->cors[i], "*") == 0) return "*";
+    if (strcasecmp(app->cfg->cors[i], origin) == 0) return origin;
+  }
+  return NULL;
+}
+
+static bool authorized(const srv_app *app, const char *auth) {
+  if (app->n_tokens == 0) return true;
+  if (!auth || strncasecmp(auth, "Bearer ", 7) != 0) return false;
+  const char *tok = auth + 7;
+  while (*tok == ' ') tok++;
+  size_t len = strlen(tok);
+  while (len && isspace((unsigned char)tok[len - 1])) len--;
+  /* Compare against every token, without stopping at a match, so the time
+   * says nothing about which token (or how much of one) matched. */
+  bool ok = false;
+  for (size_t i = 0; i < app->n_tokens; i++)
+    ok |= srv_ct_equal(tok, len, app->tokens[i], strlen(app->tokens[i]));
+  return len > 0 && ok;
+}
+
+static void dispatch(srv_req *rq, srv_resp *rs, req_ctx *ctx, bool too_big) {
+  srv_app *app = rq->app;
+  char allow[160];
+  int nseg = split_path(ctx->path, rq->seg);
+  rq->nseg = nseg < 0 ? 0 : nseg;
+  const char *origin = srv_req_header(rq, "Origin");
+  const char *cors = cors_allow(app, origin);
+  if (cors) {
+    srv_resp_header(rs, "Access-Control-Allow-Origin", cors);
+    srv_resp_header(rs, "Access-Control-Expose-Headers",
+                    "Location, Retry-After, WWW-Authenticate, Content-Length");
+  }
+  if (app->cfg->n_cors) srv_resp_header(rs, "Vary", "Origin");
+
+  int n_allowed = nseg < 0 ? 0 : allowed_methods(rq->seg, nseg, allow, sizeof allow);
+  if (strcmp(rq->method, "OPTIONS") == 0) {
+    /* Preflights carry no credentials, so they are answered before auth. */
+    if (!n_allowed) {
+      srv_resp_problem(rs, 404, "not-found", "Not found", "no resource at %s", rq->path);
+      return;
+    }
+    srv_resp_bytes(rs, 204, NULL, NULL, 0);
+    srv_resp_header(rs, "Allow", allow);
+    if (cors) {
+      srv_resp_header(rs, "Access-Control-Allow-Methods", allow);
+      srv_resp_header(rs, "Access-Control-Allow-Headers",
+                      "Authorization, Content-Type, Accept, Idempotency-Key");
+      srv_resp_header(rs, "Access-Control-Max-Age", "600");
+    }
+    return;
+  }
+  bool is_health = nseg == 1 && strcmp(rq->seg[0], "health") == 0 &&
+                   strcmp(rq->method, "GET") == 0;
+  if (!is_health && !authorized(app, srv_req_header(rq, "Authorization"))) {
+    srv_resp_problem(rs, 401, "unauthorized", "Unauthorized",
+                     "this server requires 'Authorization: Bearer <token>'");
+    srv_resp_header(rs, "WWW-Authenticate", "Bearer realm=\"tumbler\"");
+    return;
+  }
+  if (!n_allowed) {
+    srv_resp_problem(rs, 404, "not-found", "Not found", "no resource at %s", rq->path);
+    return;
+  }
+  const srv_route *hit = NULL;
+  for (const srv_route *r = srv_routes; r->method; r++)
+    if (strcmp(r->method, rq->method) == 0 && pattern_match(r->pattern, rq->seg, nseg)) {
+      hit = r;
+      break;
+    }
+  if (!hit) {
+    srv_resp_problem(rs, 405, "method-not-allowed", "Method not allowed",
+                     "%s is not allowed on %s; allowed: %s", rq->method, rq->path, allow);
+    srv_resp_header(rs, "Allow", allow);
+    return;
+  }
+  if (too_big) {
+    srv_resp_problem(rs, 413, "body-too-large", "Request body too large",
+                     "the body exceeds max-body = %ld bytes", app->cfg->max_body);
+    return;
+  }
+  hit->handler(rq, rs);
+}
+
+static enum MHD_Result send_resp(struct MHD_Connection *c, srv_resp *rs) {
+  struct MHD_Response *r;
+  if (rs->body)
+    r = MHD_create_response_from_buffer(rs->len, rs->body, MHD_RESPMEM_MUST_FREE);
+  else
+    r = MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
+  if (!r) {
+    free(rs->body);
+    rs->body = NULL;
+    return MHD_NO;
+  }
+  rs->body = NULL;
+  if (rs->ctype) MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, rs->ctype);
+  for (int i = 0; i < rs->nhdr; i++) MHD_add_response_header(r, rs->hname[i], rs->hval[i]);
+  srv_metrics_request(rs->status);
+  enum MHD_Result ret = MHD_queue_response(c, (unsigned)rs->status, r);
+  MHD_destroy_response(r);
+  return ret;
+}
+
+static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const char *url,
+                                  const char *method, const char *version,
+                                  const char *upload, size_t *upload_size, void **con_cls) {
+  (void)version;
+  srv_app *app = cls;
+  req_ctx *ctx = *con_cls;
+  if (!ctx) {
+    ctx = calloc(1, sizeof *ctx);
+    if (!ctx) return MHD_NO;
+    ctx->body.limit = (size_t)app->cfg->max_body;
+    *con_cls = ctx;
+    /* A declared oversize body is refused before it is read. */
+    const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Content-Length");
+    long n;
+    if (cl && srv_parse_long(cl, &n) && n > app->cfg->max_body) ctx->too_big = true;
+    if (!ctx->too_big) return MHD_YES;
+  }
+  if (ctx->responded) {
+    *upload_size = 0;
+    return MHD_YES;
+  }
+  if (*upload_size > 0 && !ctx->too_big) {
+    if (!srv_buf_add(&ctx->body, upload, *upload_size)) ctx->too_big = true;
+    *upload_size = 0;
+    return MHD_YES;
+  }
+  if (*upload_size > 0) { /* discarding an oversize chunked body */
+    *upload_size = 0;
+    return MHD_YES;
+  }
+  snprintf(ctx->path, sizeof ctx->path, "%s", url);
+  srv_req rq = {.app = app,
+                .conn = c,
+                .method = strcmp(method, "HEAD") == 0 ? "GET" : method,
+                .path = url,
+                .body = ctx->body.p ? ctx->body.p : "",
+                .body_len = ctx->body.len};
+  srv_resp rs = {.status = 500};
+  dispatch(&rq, &rs, ctx, ctx->too_big);
+  ctx->responded = true;
+  return send_resp(c, &rs);
+}
+
+static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
+                         enum MHD_RequestTerminationCode toe) {
+  (void)cls;
+  (void)c;
+  (void)toe;
+  req_ctx *ctx = *con_cls;
+  if (!ctx) return;
+  srv_buf_free(&ctx->body);
+  free(ctx);
+  *con_cls = NULL;
+}
+
+static int listen_socket(const char *spec, int *port, char *err, size_t errlen) {
+  char host[256], portstr[16];
+  const char *colon = strrchr(spec, ':');
+  if (!colon || colon == spec || !colon[1] || strlen(colon + 1) >= sizeof portstr) {
+    snprintf(err, errlen, "--listen %s: expected ADDR:PORT", spec);
+    return -1;
+  }
+  size_t hl = (size_t)(colon - spec);
+  if (spec[0] == '[' && hl >= 2 && spec[hl - 1] == ']') {
+    spec++;
+    hl -= 2;
+  }
+  if (hl >= sizeof host) {
+    snprintf(err, errlen, "--listen: address too long");
+    return -1;
+  }
+  memcpy(host, spec, hl);
+  host[hl] = 0;
+  snprintf(portstr, sizeof portstr, "%s", colon + 1);
+  struct addrinfo hints = {.ai_family = AF_UNSPEC, .ai_socktype = SOCK_STREAM,
+                           .ai_flags = AI_PASSIVE | AI_NUMERICSERV};
+  struct addrinfo *ai = NULL;
+  int g = getaddrinfo(host, portstr, &hints, &ai);
+  if (g != 0) {
+    snprintf(err, errlen, "--listen %s: %s", spec, gai_strerror(g));
+    return -1;
+  }
+  int fd = socket(ai->ai_family, ai->ai_socktype | SOCK_CLOEXEC, ai->ai_protocol);
+  int one = 1;
+  if (fd >= 0) setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+  if (fd < 0 || bind(fd, ai->ai_addr, ai->ai_addrlen) != 0 || listen(fd, 4096) != 0) {
+    snprintf(err, errlen, "--listen %s: %s", spec, strerror(errno));
+    if (fd >= 0) close(fd);
+    freeaddrinfo(ai);
+    return -1;
+  }
+  freeaddrinfo(ai);
+  struct sockaddr_storage ss;
+  socklen_t sl = sizeof ss;
+  getsockname(fd, (struct sockaddr *)&ss, &sl);
+  *port = ntohs(ss.ss_family == AF_INET6 ? ((struct sockaddr_in6 *)&ss)->sin6_port
+                                         : ((struct sockaddr_in *)&ss)->sin_port);
+  return fd;
+}
+
+void *srv_http_start(srv_app *app, int *port, char *err, size_t errlen) {
+  int fd = listen_socket(app->cfg->listen, port, err, errlen);
+  if (fd < 0) return NULL;
+  unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_USE_ERROR_LOG;
+  struct MHD_Daemon *d = MHD_start_daemon(
+      flags, 0, NULL, NULL, on_request, app, MHD_OPTION_LISTEN_SOCKET, fd,
+      MHD_OPTION_THREAD_POOL_SIZE, (unsigned)app->cfg->http_threads,
+      MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)app->cfg->conn_timeout,
+      MHD_OPTION_CONNECTION_LIMIT, 4096u, MHD_OPTION_NOTIFY_COMPLETED, on_completed, NULL,
+      MHD_OPTION_END);
+  if (!d) {
+    snprintf(err, errlen, "libmicrohttpd failed to start on %s", app->cfg->listen);
+    close(fd);
+    return NULL;
+  }
+  return d;
+}
+
+void srv_http_stop(void *daemon) {
+  if (!daemon) return;
+  MHD_stop_daemon(daemon);
+}

@@ -1,0 +1,76 @@
+/* The HTTP layer on libmicrohttpd: a thread pool of HTTP threads, request
+ * bodies collected under a hard cap (413), one dispatcher that applies the
+ * generic rules once (CORS, bearer auth, route lookup, 404/405 with Allow,
+ * request counting) before calling a route handler, and helpers that build
+ * JSON, problem+json and plain responses. */
+#ifndef SRV_HTTP_H
+#define SRV_HTTP_H
+
+#include <cjson/cJSON.h>
+#include <stdatomic.h>
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "config.h"
+#include "jobs.h"
+#include "store.h"
+#include "tumbler/engine.h"
+
+typedef struct {
+  const srv_config *cfg;
+  srv_store *store;
+  srv_jobs *jobs;
+  tm_limits limits;
+  char **tokens; /* bearer tokens; NULL/0 = authentication off */
+  size_t n_tokens;
+  atomic_bool draining; /* SIGTERM received: POST /jobs answers 503 */
+} srv_app;
+
+#define SRV_MAX_SEGS 8
+#define SRV_MAX_HDRS 8
+
+typedef struct {
+  srv_app *app;
+  void *conn; /* struct MHD_Connection */
+  const char *method; /* "GET", ...; HEAD is dispatched as GET */
+  const char *path;
+  const char *seg[SRV_MAX_SEGS]; /* path segments, "jobs", "ID", ... */
+  int nseg;
+  const char *body;
+  size_t body_len;
+} srv_req;
+
+typedef struct {
+  int status;
+  char *body; /* malloc'd */
+  size_t len;
+  const char *ctype;
+  char hname[SRV_MAX_HDRS][32];
+  char hval[SRV_MAX_HDRS][512];
+  int nhdr;
+} srv_resp;
+
+/* Request header / query parameter (case-insensitive name), NULL if absent. */
+const char *srv_req_header(const srv_req *rq, const char *name);
+const char *srv_req_query(const srv_req *rq, const char *name);
+/* Calls fn for every query parameter; stops and returns false when fn does. */
+bool srv_req_each_query(const srv_req *rq,
+                        bool (*fn)(void *user, const char *key, const char *val),
+                        void *user);
+
+/* Responses. Each replaces the body; json and problem take ownership of doc. */
+void srv_resp_json(srv_resp *rs, int status, cJSON *doc);
+void srv_resp_problem_doc(srv_resp *rs, cJSON *problem);
+void srv_resp_problem(srv_resp *rs, int status, const char *slug, const char *title,
+                      const char *fmt, ...) __attribute__((format(printf, 5, 6)));
+void srv_resp_bytes(srv_resp *rs, int status, const char *ctype, char *body,
+                    size_t len);
+void srv_resp_header(srv_resp *rs, const char *name, const char *value);
+
+/* Listens on cfg->listen (port 0 picks one) with a pool of cfg->http_threads.
+ * Returns the daemon (struct MHD_Daemon *) and the bound port, or NULL with a
+ * message in err. */
+void *srv_http_start(srv_app *app, int *port, char *err, size_t errlen);
+void srv_http_stop(void *daemon);
+
+#endif

@@ -1,0 +1,304 @@
+/* Queue + worker pool. The queue is an array sorted by seq (appends are the
+ * common case; recovered and concurrently committed jobs are inserted in
+ * place). A worker's `cancel` is read by the engine loop between steps:
+ * CANCEL_USER ends the job dismissed (the store already says so),
+ * CANCEL_DRAIN puts it back to accepted for the next start. */
+#include "jobs.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "metrics.h"
+#include "pipeline.h"
+#include "util.h"
+
+enum { CANCEL_NONE = 0, CANCEL_USER = 1, CANCEL_DRAIN = 2 };
+
+typedef struct {
+  srv_jobs *owner;
+  pthread_t thread;
+  int64_t seq;        /* job being run, 0 when idle (guarded by owner->mu) */
+  atomic_int cancel;
+  double last_write;  /* monotonic time of the last progress write */
+} worker;
+
+struct srv_jobs {
+  srv_jobs_config cfg;
+  pthread_mutex_t mu;
+  pthread_cond_t work_cv, idle_cv;
+  int64_t *queue;
+  size_t head, len, cap; /* queue[head .. head+len) */
+  long reserved;
+  int busy;
+  bool draining;
+  worker *w;
+  int n_started;
+};
+
+static int is_cancelled(void *user) {
+  worker *w = user;
+  return atomic_load(&w->cancel) != CANCEL_NONE;
+}
+
+static void on_progress(void *user, double fraction) {
+  worker *w = user;
+  double t = srv_mono();
+  /* At least once a second is the contract; twice leaves margin. */
+  if (t - w->last_write < 0.5) return;
+  w->last_write = t;
+  if (!isfinite(fraction)) return;
+  if (fraction < 0) fraction = 0;
+  if (fraction > 1) fraction = 1;
+  srv_store_progress(w->owner->cfg.store, w->seq, 100.0 * fraction);
+}
+
+/* Runs one started job to its end state in the store. */
+static void run_job(worker *w, int64_t seq) {
+  srv_jobs *j = w->owner;
+  srv_store *st = j->cfg.store;
+  double t0 = srv_mono();
+  char *text = srv_store_scene(st, seq);
+  if (!text) {
+    srv_store_fail(st, seq, "the stored scene could not be read");
+    return;
+  }
+  cJSON *problem = NULL;
+  cJSON *scene = srv_scene_load(text, strlen(text), &j->cfg.limits, NULL, &problem);
+  free(text);
+  if (!scene) {
+    const cJSON *d = cJSON_GetObjectItemCaseSensitive(problem, "detail");
+    srv_store_fail(st, seq, cJSON_IsString(d) ? d->valuestring : "invalid scene");
+    cJSON_Delete(problem);
+    return;
+  }
+  tm_result res;
+  tm_errors errs = {0};
+  if (tm_result_init(&res) != TM_OK) {
+    cJSON_Delete(scene);
+    srv_store_fail(st, seq, "out of memory");
+    return;
+  }
+  tm_run_opts opts = {.threads = j->cfg.threads_per_job,
+                      .cancelled = is_cancelled,
+                      .progress = on_progress,
+                      .user = w,
+                      .limits = j->cfg.limits};
+  w->last_write = srv_mono();
+  tm_status rc = srv_scene_run(scene, &opts, &res, &errs);
+  cJSON_Delete(scene);
+  if (rc == TM_OK) {
+    cJSON *series = srv_result_take_series(res.doc);
+    size_t n = (size_t)cJSON_GetArraySize(series);
+    srv_series_row *rows = calloc(n ? n : 1, sizeof *rows);
+    size_t k = 0;
+    cJSON *one;
+    cJSON_ArrayForEach(one, series) {
+      if (!rows || k >= n) break;
+      rows[k].name = one->string;
+      rows[k].data = cJSON_PrintUnformatted(one);
+      if (rows[k].data) k++;
+    }
+    const cJSON *sum = cJSON_GetObjectItemCaseSensitive(res.doc, "summary");
+    char *sum_txt = sum ? cJSON_PrintUnformatted(sum) : strdup("{}");
+    char *doc_txt = cJSON_PrintUnformatted(res.doc);
+    const cJSON *fl = cJSON_GetObjectItemCaseSensitive(
+        cJSON_GetObjectItemCaseSensitive(res.doc, "fill"), "level");
+    srv_job_output out = {.summary = sum_txt,
+                          .doc = doc_txt,
+                          .fill_level = cJSON_IsNumber(fl) ? fl->valuedouble : NAN,
+                          .series = rows,
+                          .n_series = k,
+                          .artifacts = res.artifacts,
+                          .n_artifacts = res.n_artifacts};
+    if (!rows || !sum_txt || !doc_txt)
+      srv_store_fail(st, seq, "out of memory while storing the result");
+    else if (srv_store_finish(st, seq, &out))
+      srv_metrics_job_duration(srv_mono() - t0);
+    for (size_t i = 0; i < k; i++) free(rows[i].data);
+    free(rows);
+    free(sum_txt);
+    free(doc_txt);
+    cJSON_Delete(series);
+  } else if (rc == TM_ECANCELED) {
+    if (atomic_load(&w->cancel) == CANCEL_DRAIN) srv_store_requeue(st, seq);
+    /* CANCEL_USER: the store already says dismissed. */
+  } else {
+    char *msg = srv_errors_text(rc, &errs);
+    if (srv_store_fail(st, seq, msg)) srv_metrics_job_duration(srv_mono() - t0);
+    fprintf(stderr, "jobs: job %lld failed: %s\n", (long long)seq, msg);
+    free(msg);
+  }
+  tm_errors_free(&errs);
+  tm_result_free(&res);
+}
+
+static void *worker_main(void *arg) {
+  worker *w = arg;
+  srv_jobs *j = w->owner;
+  pthread_mutex_lock(&j->mu);
+  for (;;) {
+    while (!j->draining && j->len == 0) pthread_cond_wait(&j->work_cv, &j->mu);
+    if (j->draining) break;
+    int64_t seq = j->queue[j->head++];
+    j->len--;
+    if (j->len == 0) j->head = 0;
+    w->seq = seq;
+    atomic_store(&w->cancel, CANCEL_NONE);
+    j->busy++;
+    pthread_mutex_unlock(&j->mu);
+
+    if (srv_store_start(j->cfg.store, seq)) run_job(w, seq);
+
+    pthread_mutex_lock(&j->mu);
+    w->seq = 0;
+    j->busy--;
+    pthread_cond_broadcast(&j->idle_cv);
+  }
+  pthread_mutex_unlock(&j->mu);
+  return NULL;
+}
+
+srv_jobs *srv_jobs_create(const srv_jobs_config *cfg) {
+  srv_jobs *j = calloc(1, sizeof *j);
+  if (!j) return NULL;
+  j->cfg = *cfg;
+  pthread_mutex_init(&j->mu, NULL);
+  pthread_cond_init(&j->work_cv, NULL);
+  pthread_cond_init(&j->idle_cv, NULL);
+  j->w = calloc((size_t)cfg->workers, sizeof *j->w);
+  if (!j->w) {
+    free(j);
+    return NULL;
+  }
+  for (int i = 0; i < cfg->workers; i++) {
+    j->w[i].owner = j;
+    if (pthread_create(&j->w[i].thread, NULL, worker_main, &j->w[i]) != 0) break;
+    j->n_started++;
+  }
+  if (j->n_started == 0) {
+    free(j->w);
+    free(j);
+    return NULL;
+  }
+  return j;
+}
+
+bool srv_jobs_reserve(srv_jobs *j) {
+  pthread_mutex_lock(&j->mu);
+  bool ok = !j->draining && (long)j->len + j->reserved < j->cfg.max_queue;
+  if (ok) j->reserved++;
+  pthread_mutex_unlock(&j->mu);
+  return ok;
+}
+
+void srv_jobs_release(srv_jobs *j) {
+  pthread_mutex_lock(&j->mu);
+  if (j->reserved > 0) j->reserved--;
+  pthread_mutex_unlock(&j->mu);
+}
+
+void srv_jobs_enqueue(srv_jobs *j, int64_t seq, bool reserved) {
+  pthread_mutex_lock(&j->mu);
+  if (reserved && j->reserved > 0) j->reserved--;
+  if (j->head + j->len == j->cap) {
+    if (j->head > 0) {
+      memmove(j->queue, j->queue + j->head, j->len * sizeof *j->queue);
+      j->head = 0;
+    }
+    if (j->len == j->cap) {
+      size_t cap = j->cap ? j->cap * 2 : 256;
+      int64_t *q = realloc(j->queue, cap * sizeof *q);
+      if (!q) {
+        pthread_mutex_unlock(&j->mu);
+        fprintf(stderr, "jobs: out of memory; job %lld stays accepted until restart\n",
+                (long long)seq);
+        return;
+      }
+      j->queue = q;
+      j->cap = cap;
+    }
+  }
+  /* Insert in seq order, scanning from the tail (usually zero steps). */
+  size_t pos = j->len;
+  while (pos > 0 && j->queue[j->head + pos - 1] > seq) pos--;
+  memmove(j->queue + j->head + pos + 1, j->queue + j->head + pos,
+          (j->len - pos) * sizeof *j->queue);
+  j->queue[j->head + pos] = seq;
+  j->len++;
+  pthread_cond_signal(&j->work_cv);
+  pthread_mutex_unlock(&j->mu);
+}
+
+void srv_jobs_cancel(srv_jobs *j, int64_t seq) {
+  pthread_mutex_lock(&j->mu);
+  for (size_t i = 0; i < j->len; i++) {
+    if (j->queue[j->head + i] != seq) continue;
+    memmove(j->queue + j->head + i, j->queue + j->head + i + 1,
+            (j->len - i - 1) * sizeof *j->queue);
+    j->len--;
+    break;
+  }
+  for (int i = 0; i < j->n_started; i++)
+    if (j->w[i].seq == seq) atomic_store(&j->w[i].cancel, CANCEL_USER);
+  pthread_mutex_unlock(&j->mu);
+}
+
+int srv_jobs_queue_depth(srv_jobs *j) {
+  pthread_mutex_lock(&j->mu);
+  int n = (int)j->len;
+  pthread_mutex_unlock(&j->mu);
+  return n;
+}
+
+int srv_jobs_busy(srv_jobs *j) {
+  pthread_mutex_lock(&j->mu);
+  int n = j->busy;
+  pthread_mutex_unlock(&j->mu);
+  return n;
+}
+
+int srv_jobs_workers(srv_jobs *j) { return j->n_started; }
+
+static void deadline_in(struct timespec *ts, double seconds) {
+  clock_gettime(CLOCK_REALTIME, ts);
+  double s = (double)ts->tv_sec + 1e-9 * (double)ts->tv_nsec + seconds;
+  ts->tv_sec = (time_t)s;
+  ts->tv_nsec = (long)((s - (double)ts->tv_sec) * 1e9);
+}
+
+void srv_jobs_drain(srv_jobs *j, double grace) {
+  pthread_mutex_lock(&j->mu);
+  j->draining = true;
+  pthread_cond_broadcast(&j->work_cv);
+  if (j->busy > 0)
+    fprintf(stderr, "jobs: draining: waiting up to %g s for %d running job(s)\n", grace,
+            j->busy);
+  struct timespec until;
+  deadline_in(&until, grace);
+  while (j->busy > 0)
+    if (pthread_cond_timedwait(&j->idle_cv, &j->mu, &until) != 0) break;
+  if (j->busy > 0) {
+    fprintf(stderr, "jobs: grace over: cancelling %d job(s); they stay accepted\n", j->busy);
+    for (int i = 0; i < j->n_started; i++)
+      if (j->w[i].seq) atomic_store(&j->w[i].cancel, CANCEL_DRAIN);
+    while (j->busy > 0) pthread_cond_wait(&j->idle_cv, &j->mu);
+  }
+  pthread_mutex_unlock(&j->mu);
+  for (int i = 0; i < j->n_started; i++) pthread_join(j->w[i].thread, NULL);
+  j->n_started = 0;
+}
+
+void srv_jobs_destroy(srv_jobs *j) {
+  if (!j) return;
+  pthread_mutex_destroy(&j->mu);
+  pthread_cond_destroy(&j->work_cv);
+  pthread_cond_destroy(&j->idle_cv);
+  free(j->queue);
+  free(j->w);
+  free(j);
+}

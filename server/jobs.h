@@ -1,0 +1,46 @@
+/* The job queue and the fixed pool of worker threads. Jobs are taken in
+ * submission order (seq); each worker runs the shared scene -> result path
+ * (pipeline.h), records progress, checks for cancellation between engine
+ * steps, and commits the outcome through the store. HTTP threads only enqueue
+ * and cancel; they never run simulations. Thread-safe. */
+#ifndef SRV_JOBS_H
+#define SRV_JOBS_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "store.h"
+#include "tumbler/engine.h"
+
+typedef struct srv_jobs srv_jobs;
+
+typedef struct {
+  srv_store *store;
+  int workers;
+  int threads_per_job;
+  long max_queue; /* accepted jobs before refusing */
+  tm_limits limits;
+} srv_jobs_config;
+
+/* Starts the workers. NULL on failure. */
+srv_jobs *srv_jobs_create(const srv_jobs_config *cfg);
+/* Reserves a queue slot for a job about to be committed; false when the queue
+ * is full (or draining). Pair with srv_jobs_enqueue(reserved=true) or
+ * srv_jobs_release. */
+bool srv_jobs_reserve(srv_jobs *j);
+void srv_jobs_release(srv_jobs *j);
+/* Queues a committed job (kept in seq order). */
+void srv_jobs_enqueue(srv_jobs *j, int64_t seq, bool reserved);
+/* Removes a queued job, or asks its worker to stop between steps (the store
+ * already says dismissed). */
+void srv_jobs_cancel(srv_jobs *j, int64_t seq);
+int srv_jobs_queue_depth(srv_jobs *j);
+int srv_jobs_busy(srv_jobs *j);
+int srv_jobs_workers(srv_jobs *j);
+/* Stops taking jobs, waits up to grace seconds for the running ones, cancels
+ * the rest and puts them back to accepted, then joins the workers. */
+void srv_jobs_drain(srv_jobs *j, double grace);
+/* Frees (after srv_jobs_drain). NULL ok. */
+void srv_jobs_destroy(srv_jobs *j);
+
+#endif

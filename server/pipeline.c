@@ -1,0 +1,103 @@
+/* Scene -> result, the same for the CLI and the workers (see pipeline.h). */
+#include "pipeline.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "problem.h"
+#include "tumbler/json.h"
+#include "util.h"
+
+cJSON *srv_scene_load(const char *text, size_t len, const tm_limits *limits,
+                      tm_estimate *est, cJSON **problem) {
+  *problem = NULL;
+  size_t off = 0;
+  cJSON *scene = tm_scene_parse(text, len, &off);
+  if (!scene) {
+    char detail[160];
+    snprintf(detail, sizeof detail, "the body is not valid JSON (error at byte offset %zu)",
+             off);
+    *problem = srv_problem_new(400, "malformed-json", "Malformed JSON", detail);
+    if (*problem) cJSON_AddNumberToObject(*problem, "offset", (double)off);
+    return NULL;
+  }
+  tm_errors errs = {0};
+  tm_estimate e = {0};
+  tm_status st = tm_scene_check(scene, limits, &e, &errs);
+  if (st != TM_OK) {
+    if (errs.count == 0) tm_errors_add(&errs, "", "%s", tm_status_message(st));
+    *problem = srv_problem_from_check(st, &errs);
+    tm_errors_free(&errs);
+    cJSON_Delete(scene);
+    return NULL;
+  }
+  tm_errors_free(&errs);
+  if (est) *est = e;
+  return scene;
+}
+
+tm_status srv_scene_run(const cJSON *scene, const tm_run_opts *opts,
+                        tm_result *res, tm_errors *errs) {
+  return tm_run(scene, opts, res, errs);
+}
+
+cJSON *srv_result_take_series(cJSON *doc) {
+  cJSON *s = cJSON_DetachItemFromObjectCaseSensitive(doc, "series");
+  return s ? s : cJSON_CreateObject();
+}
+
+void srv_result_publish(cJSON *doc, const char *job_id, cJSON *series) {
+  cJSON_DeleteItemFromObjectCaseSensitive(doc, "job");
+  /* "job" first, as in DESIGN.md, so a reader sees it at once. */
+  cJSON *job = job_id ? cJSON_CreateString(job_id) : cJSON_CreateNull();
+  if (job) {
+    cJSON *first = doc->child;
+    if (first)
+      cJSON_InsertItemInArray(doc, 0, job);
+    else
+      cJSON_AddItemToObject(doc, "job", job);
+    if (job->string == NULL) job->string = strdup("job");
+  }
+  cJSON *arts = cJSON_GetObjectItemCaseSensitive(doc, "artifacts");
+  cJSON *a;
+  if (job_id) {
+    cJSON_ArrayForEach(a, arts) {
+      const cJSON *n = cJSON_GetObjectItemCaseSensitive(a, "name");
+      if (!cJSON_IsString(n)) continue;
+      char href[256];
+      snprintf(href, sizeof href, "/jobs/%s/artifacts/%s", job_id, n->valuestring);
+      cJSON_DeleteItemFromObjectCaseSensitive(a, "href");
+      cJSON_AddStringToObject(a, "href", href);
+    }
+  }
+  cJSON_DeleteItemFromObjectCaseSensitive(doc, "series");
+  if (series) cJSON_AddItemToObject(doc, "series", series);
+}
+
+char *srv_errors_text(tm_status st, const tm_errors *errs) {
+  srv_buf b = {.limit = 4000};
+  srv_buf_printf(&b, "%s", tm_status_message(st));
+  for (size_t i = 0; errs && i < errs->count && !b.failed; i++)
+    srv_buf_printf(&b, "%s%s%s%s", i ? "; " : ": ", errs->items[i].pointer,
+                   errs->items[i].pointer[0] ? " " : "", errs->items[i].detail);
+  if (!b.p) return strdup(tm_status_message(st));
+  return b.p;
+}
+
+void srv_scene_shape(const cJSON *scene, const char **shape, const char **name) {
+  static const char *const names[] = {NULL,       NULL,       NULL,      "triangle",
+                                      "square",   "pentagon", "hexagon", "heptagon",
+                                      "octagon",  "nonagon",  "decagon", "hendecagon",
+                                      "dodecagon"};
+  *shape = NULL;
+  *name = NULL;
+  const cJSON *s = tm_json_at(scene, "/container/shape");
+  if (!cJSON_IsString(s)) return;
+  *shape = s->valuestring;
+  if (strcmp(s->valuestring, "regular_polygon") == 0) {
+    const cJSON *n = tm_json_at(scene, "/container/sides");
+    if (cJSON_IsNumber(n) && n->valuedouble >= 3 && n->valuedouble <= 12)
+      *name = names[(int)n->valuedouble];
+  }
+}

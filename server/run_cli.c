@@ -1,0 +1,148 @@
+/* `tumbler run SCENE.json|- [--threads N] [--artifacts DIR]`: runs a scene
+ * without the daemon through the same pipeline as a worker, prints the result
+ * document (as GET /jobs/{id}/results gives it, series inline, "job": null).
+ * Exit 0 on success, 2 with a problem+json document on stderr for a malformed
+ * or invalid scene (or bad usage), 1 when the run itself fails. */
+#include <errno.h>
+#include <gsl/gsl_errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "cli.h"
+#include "pipeline.h"
+#include "problem.h"
+#include "util.h"
+
+#define MAX_SCENE_BYTES (64u << 20)
+
+static int usage(const char *msg) {
+  if (msg) fprintf(stderr, "tumbler run: %s\n", msg);
+  fprintf(stderr, "usage: tumbler run SCENE.json|- [--threads N] [--artifacts DIR]\n");
+  return 2;
+}
+
+static char *read_all(FILE *f, size_t *len) {
+  srv_buf b = {.limit = MAX_SCENE_BYTES};
+  char chunk[65536];
+  size_t n;
+  while ((n = fread(chunk, 1, sizeof chunk, f)) > 0)
+    if (!srv_buf_add(&b, chunk, n)) break;
+  if (b.failed || ferror(f)) {
+    srv_buf_free(&b);
+    return NULL;
+  }
+  if (!b.p) srv_buf_add(&b, "", 0);
+  *len = b.len;
+  return b.p;
+}
+
+static void print_problem(cJSON *p) {
+  char *t = cJSON_Print(p);
+  fprintf(stderr, "%s\n", t ? t : "{\"title\":\"error\"}");
+  free(t);
+  cJSON_Delete(p);
+}
+
+static int write_artifacts(const char *dir, const tm_result *res) {
+  if (mkdir(dir, 0755) != 0 && errno != EEXIST) {
+    fprintf(stderr, "tumbler run: cannot create %s: %s\n", dir, strerror(errno));
+    return -1;
+  }
+  for (size_t i = 0; i < res->n_artifacts; i++) {
+    const tm_artifact *a = &res->artifacts[i];
+    if (strchr(a->name, '/') || a->name[0] == '.' || !a->name[0]) continue;
+    char path[1200];
+    snprintf(path, sizeof path, "%s/%s", dir, a->name);
+    FILE *f = fopen(path, "wb");
+    if (!f || fwrite(a->data, 1, a->size, f) != a->size) {
+      fprintf(stderr, "tumbler run: cannot write %s\n", path);
+      if (f) fclose(f);
+      return -1;
+    }
+    fclose(f);
+    fprintf(stderr, "tumbler run: wrote %s (%zu bytes)\n", path, a->size);
+  }
+  return 0;
+}
+
+int srv_run_main(int argc, char **argv) {
+  const char *path = NULL, *art_dir = NULL;
+  long threads = 0;
+  for (int i = 0; i < argc; i++) {
+    const char *a = argv[i];
+    if (strcmp(a, "--threads") == 0 && i + 1 < argc) {
+      if (!srv_parse_long(argv[++i], &threads) || threads < 1 || threads > 1024)
+        return usage("--threads: expected an integer in 1..1024");
+    } else if (strncmp(a, "--threads=", 10) == 0) {
+      if (!srv_parse_long(a + 10, &threads) || threads < 1 || threads > 1024)
+        return usage("--threads: expected an integer in 1..1024");
+    } else if (strcmp(a, "--artifacts") == 0 && i + 1 < argc) {
+      art_dir = argv[++i];
+    } else if (strncmp(a, "--artifacts=", 12) == 0) {
+      art_dir = a + 12;
+    } else if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+      usage(NULL);
+      return 0;
+    } else if (a[0] == '-' && a[1]) {
+      return usage("unknown option");
+    } else if (!path) {
+      path = a;
+    } else {
+      return usage("only one scene file");
+    }
+  }
+  if (!path) return usage("no scene given");
+  gsl_set_error_handler_off();
+
+  FILE *f = strcmp(path, "-") == 0 ? stdin : fopen(path, "rb");
+  if (!f) {
+    fprintf(stderr, "tumbler run: cannot open %s: %s\n", path, strerror(errno));
+    return 2;
+  }
+  size_t len = 0;
+  char *text = read_all(f, &len);
+  if (f != stdin) fclose(f);
+  if (!text) {
+    fprintf(stderr, "tumbler run: cannot read %s (or larger than %u bytes)\n", path,
+            MAX_SCENE_BYTES);
+    return 2;
+  }
+  tm_limits limits = tm_limits_default();
+  cJSON *problem = NULL;
+  cJSON *scene = srv_scene_load(text, len, &limits, NULL, &problem);
+  free(text);
+  if (!scene) {
+    print_problem(problem);
+    return 2;
+  }
+  tm_result res;
+  tm_errors errs = {0};
+  if (tm_result_init(&res) != TM_OK) {
+    cJSON_Delete(scene);
+    return 1;
+  }
+  tm_run_opts opts = {.threads = (int)threads, .limits = limits};
+  tm_status st = srv_scene_run(scene, &opts, &res, &errs);
+  cJSON_Delete(scene);
+  int rc = 0;
+  if (st != TM_OK) {
+    char *msg = srv_errors_text(st, &errs);
+    cJSON *p = srv_problem_new(500, "run-failed", "Run failed", msg);
+    if (p) srv_problem_add_errors(p, &errs);
+    print_problem(p);
+    free(msg);
+    rc = 1;
+  } else {
+    if (art_dir && write_artifacts(art_dir, &res) != 0) rc = 1;
+    cJSON *series = srv_result_take_series(res.doc);
+    srv_result_publish(res.doc, NULL, series);
+    char *out = cJSON_Print(res.doc);
+    if (!out || printf("%s\n", out) < 0 || fflush(stdout) != 0) rc = 1;
+    free(out);
+  }
+  tm_errors_free(&errs);
+  tm_result_free(&res);
+  return rc;
+}

@@ -1,0 +1,154 @@
+/* `tumbler serve`: configuration, store (with crash recovery), worker pool,
+ * HTTP, then wait for SIGTERM/SIGINT and drain: new jobs get 503, running
+ * jobs get --grace seconds, what is left goes back to accepted, exit 0.
+ * Signals are blocked in every thread and taken by sigwait in this one, so
+ * no handler runs inside SQLite or an engine. */
+#include <ctype.h>
+#include <gsl/gsl_errno.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+#include "config.h"
+#include "http.h"
+#include "jobs.h"
+#include "store.h"
+
+static int load_tokens(const char *path, srv_app *app) {
+  FILE *f = fopen(path, "r");
+  if (!f) {
+    fprintf(stderr, "tumbler serve: cannot open --token-file %s\n", path);
+    return -1;
+  }
+  char line[1024];
+  size_t cap = 0;
+  while (fgets(line, sizeof line, f)) {
+    char *s = line;
+    while (isspace((unsigned char)*s)) s++;
+    size_t n = strlen(s);
+    while (n && isspace((unsigned char)s[n - 1])) s[--n] = 0;
+    if (!n || *s == '#') continue;
+    if (app->n_tokens == cap) {
+      cap = cap ? cap * 2 : 8;
+      char **t = realloc(app->tokens, cap * sizeof *t);
+      if (!t) break;
+      app->tokens = t;
+    }
+    app->tokens[app->n_tokens++] = strdup(s);
+  }
+  fclose(f);
+  if (!app->n_tokens) {
+    fprintf(stderr, "tumbler serve: --token-file %s holds no token\n", path);
+    return -1;
+  }
+  return 0;
+}
+
+static void host_of(const char *listen, char *out, size_t cap) {
+  const char *colon = strrchr(listen, ':');
+  size_t n = colon ? (size_t)(colon - listen) : strlen(listen);
+  if (n >= cap) n = cap - 1;
+  memcpy(out, listen, n);
+  out[n] = 0;
+}
+
+static int is_loopback(const char *host) {
+  return strncmp(host, "127.", 4) == 0 || strcmp(host, "[::1]") == 0 ||
+         strcmp(host, "localhost") == 0;
+}
+
+int srv_serve_main(int argc, char **argv) {
+  static srv_config cfg;
+  char err[1200];
+  int rc = srv_config_load(&cfg, argc, argv, err, sizeof err);
+  if (rc == 1) return 0;
+  if (rc != 0) {
+    fprintf(stderr, "tumbler serve: %s\n", err);
+    return 2;
+  }
+  gsl_set_error_handler_off();
+  signal(SIGPIPE, SIG_IGN);
+
+  srv_app app = {.cfg = &cfg};
+  atomic_init(&app.draining, false);
+  app.limits = (tm_limits){.max_elements = cfg.max_elements,
+                           .max_steps = cfg.max_steps,
+                           .max_bytes = cfg.max_bytes,
+                           .max_seconds = cfg.max_seconds};
+  if (cfg.token_file[0] && load_tokens(cfg.token_file, &app) != 0) return 2;
+  char host[256];
+  host_of(cfg.listen, host, sizeof host);
+  if (!is_loopback(host) && !app.n_tokens)
+    fprintf(stderr, "tumbler serve: WARNING: listening on %s without --token-file\n", host);
+
+  /* Block before any thread starts so that every thread inherits the mask. */
+  sigset_t sigs;
+  sigemptyset(&sigs);
+  sigaddset(&sigs, SIGTERM);
+  sigaddset(&sigs, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &sigs, NULL);
+
+  int status = 1;
+  void *http = NULL;
+  srv_jobs *jobs = NULL;
+  int64_t *seqs = NULL;
+  size_t n_seqs = 0;
+  srv_store *store = srv_store_open(cfg.db, strcmp(cfg.synchronous, "full") == 0, err,
+                                    sizeof err);
+  if (!store) {
+    fprintf(stderr, "tumbler serve: %s\n", err);
+    goto out;
+  }
+  app.store = store;
+  if (srv_store_recover(store, &seqs, &n_seqs) != 0) {
+    fprintf(stderr, "tumbler serve: crash recovery failed\n");
+    goto out;
+  }
+  srv_jobs_config jc = {.store = store,
+                        .workers = (int)cfg.workers,
+                        .threads_per_job = (int)cfg.threads_per_job,
+                        .max_queue = cfg.max_queue,
+                        .limits = app.limits};
+  jobs = srv_jobs_create(&jc);
+  if (!jobs) {
+    fprintf(stderr, "tumbler serve: cannot start the workers\n");
+    goto out;
+  }
+  app.jobs = jobs;
+  for (size_t i = 0; i < n_seqs; i++) srv_jobs_enqueue(jobs, seqs[i], false);
+  if (n_seqs) fprintf(stderr, "tumbler serve: %zu accepted job(s) queued from the store\n", n_seqs);
+
+  int port = 0;
+  http = srv_http_start(&app, &port, err, sizeof err);
+  if (!http) {
+    fprintf(stderr, "tumbler serve: %s\n", err);
+    srv_jobs_drain(jobs, 0);
+    goto out;
+  }
+  printf("listening on http://%s:%d\n", host, port);
+  fflush(stdout);
+  fprintf(stderr, "tumbler serve: db %s, %ld worker(s) x %ld thread(s), max-queue %ld%s\n",
+          cfg.db, cfg.workers, cfg.threads_per_job, cfg.max_queue,
+          app.n_tokens ? ", bearer auth on" : "");
+
+  int sig = 0;
+  sigwait(&sigs, &sig);
+  fprintf(stderr, "tumbler serve: %s: draining (grace %g s)\n",
+          sig == SIGINT ? "SIGINT" : "SIGTERM", cfg.grace);
+  atomic_store(&app.draining, true);
+  srv_jobs_drain(jobs, cfg.grace);
+  srv_http_stop(http);
+  http = NULL;
+  status = 0;
+  fprintf(stderr, "tumbler serve: stopped\n");
+out:
+  srv_http_stop(http);
+  srv_jobs_destroy(jobs);
+  srv_store_close(store);
+  free(seqs);
+  for (size_t i = 0; i < app.n_tokens; i++) free(app.tokens[i]);
+  free(app.tokens);
+  return status;
+}

@@ -1,0 +1,1037 @@
+/* SQLite store: migrations, the single writer thread with group commit, and
+ * per-thread read-only connections with cached statements.
+ *
+ * Durability: the database is in WAL mode. With synchronous=NORMAL (default)
+ * a commit is written to the WAL before the writer returns, so it survives the
+ * death of the process (kill -9) — which is what "no accepted job is lost"
+ * needs — but the last commits before an OS crash or power loss may roll back
+ * because the WAL is fsync'ed only at checkpoints. synchronous=FULL
+ * (--synchronous full) fsyncs the WAL on every commit; the group commit keeps
+ * that to one fsync per batch of POSTs. */
+#include "store.h"
+
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <sqlite3.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "tumbler/embedded.h"
+#include "util.h"
+
+/* ---- statement cache -------------------------------------------------------- */
+
+#define CACHE_SIZE 64
+
+typedef struct {
+  char *sql;
+  uint64_t hash; /* of sql: most statements share a long prefix */
+  sqlite3_stmt *st;
+} cached_stmt;
+
+typedef struct {
+  sqlite3 *db;
+  cached_stmt c[CACHE_SIZE];
+  int n, next_evict;
+} conn;
+
+static uint64_t sql_hash(const char *s) {
+  uint64_t h = 0xcbf29ce484222325ULL;
+  for (; *s; s++) h = (h ^ (unsigned char)*s) * 0x100000001b3ULL;
+  return h;
+}
+
+static sqlite3_stmt *prep(conn *c, const char *sql) {
+  uint64_t h = sql_hash(sql);
+  for (int i = 0; i < c->n; i++)
+    if (c->c[i].hash == h && strcmp(c->c[i].sql, sql) == 0) {
+      sqlite3_reset(c->c[i].st);
+      sqlite3_clear_bindings(c->c[i].st);
+      return c->c[i].st;
+    }
+  sqlite3_stmt *st = NULL;
+  if (sqlite3_prepare_v3(c->db, sql, -1, SQLITE_PREPARE_PERSISTENT, &st, NULL) !=
+      SQLITE_OK) {
+    fprintf(stderr, "store: prepare failed: %s\n  %s\n", sqlite3_errmsg(c->db), sql);
+    return NULL;
+  }
+  char *copy = strdup(sql);
+  if (!copy) {
+    sqlite3_finalize(st);
+    return NULL;
+  }
+  /* Callers finish (reset) one statement before preparing the next, so the
+   * entry evicted here is never in use. */
+  int slot;
+  if (c->n < CACHE_SIZE) {
+    slot = c->n++;
+  } else {
+    slot = c->next_evict;
+    c->next_evict = (c->next_evict + 1) % CACHE_SIZE;
+    sqlite3_finalize(c->c[slot].st);
+    free(c->c[slot].sql);
+  }
+  c->c[slot].sql = copy;
+  c->c[slot].hash = h;
+  c->c[slot].st = st;
+  return st;
+}
+
+static void conn_close(conn *c) {
+  if (!c) return;
+  for (int i = 0; i < c->n; i++) {
+    sqlite3_finalize(c->c[i].st);
+    free(c->c[i].sql);
+  }
+  sqlite3_close(c->db);
+  free(c);
+}
+
+/* ---- the store ----------------------------------------------------------------- */
+
+typedef int (*write_fn)(srv_store *s, void *arg);
+
+typedef struct write_op {
+  write_fn fn;
+  void *arg;
+  int rc;
+  bool done;
+  bool async; /* the writer frees op and arg */
+  struct write_op *next;
+} write_op;
+
+struct srv_store {
+  char path[1024];
+  conn *w; /* the writer's connection, used by the writer thread only */
+  pthread_t writer;
+  pthread_mutex_t mu;
+  pthread_cond_t work_cv, done_cv;
+  write_op *head, *tail;
+  bool stopping;
+  pthread_key_t reader_key;
+  int64_t last_id; /* id generator: ms * 4096 + counter, strictly increasing */
+};
+
+static void reader_free(void *p) { conn_close(p); }
+
+static conn *reader(srv_store *s) {
+  conn *c = pthread_getspecific(s->reader_key);
+  if (c) return c;
+  c = calloc(1, sizeof *c);
+  if (!c) return NULL;
+  if (sqlite3_open_v2(s->path, &c->db, SQLITE_OPEN_READONLY | SQLITE_OPEN_NOMUTEX,
+                      NULL) != SQLITE_OK) {
+    fprintf(stderr, "store: cannot open reader: %s\n", sqlite3_errmsg(c->db));
+    conn_close(c);
+    return NULL;
+  }
+  sqlite3_busy_timeout(c->db, 5000);
+  pthread_setspecific(s->reader_key, c);
+  return c;
+}
+
+static int exec(sqlite3 *db, const char *sql) {
+  char *msg = NULL;
+  int rc = sqlite3_exec(db, sql, NULL, NULL, &msg);
+  if (rc != SQLITE_OK) {
+    fprintf(stderr, "store: %s\n  in: %.200s\n", msg ? msg : sqlite3_errstr(rc), sql);
+    sqlite3_free(msg);
+  }
+  return rc;
+}
+
+static int migrate(sqlite3 *db, char *err, size_t errlen) {
+  sqlite3_stmt *st = NULL;
+  int version = 0;
+  if (sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &st, NULL) == SQLITE_OK &&
+      sqlite3_step(st) == SQLITE_ROW)
+    version = sqlite3_column_int(st, 0);
+  sqlite3_finalize(st);
+  int latest = 0;
+  for (const tm_embedded_file *f = tm_migration_files; f->path; f++) {
+    int n = atoi(f->path);
+    if (n <= 0) continue;
+    if (n > latest) latest = n;
+    if (n <= version) continue;
+    if (exec(db, "BEGIN IMMEDIATE") != SQLITE_OK) goto fail;
+    char setv[64];
+    snprintf(setv, sizeof setv, "PRAGMA user_version = %d", n);
+    if (exec(db, f->text) != SQLITE_OK || exec(db, setv) != SQLITE_OK) {
+      exec(db, "ROLLBACK");
+      snprintf(err, errlen, "migration %s failed", f->path);
+      return -1;
+    }
+    if (exec(db, "COMMIT") != SQLITE_OK) goto fail;
+    fprintf(stderr, "store: applied migration %s\n", f->path);
+    version = n;
+  }
+  if (version > latest) {
+    snprintf(err, errlen, "database schema version %d is newer than this binary (%d)",
+             version, latest);
+    return -1;
+  }
+  return 0;
+fail:
+  snprintf(err, errlen, "migration failed: %s", sqlite3_errmsg(db));
+  return -1;
+}
+
+static void *writer_main(void *arg) {
+  srv_store *s = arg;
+  pthread_mutex_lock(&s->mu);
+  for (;;) {
+    while (!s->head && !s->stopping) pthread_cond_wait(&s->work_cv, &s->mu);
+    if (!s->head && s->stopping) break;
+    write_op *batch = s->head;
+    s->head = s->tail = NULL;
+    pthread_mutex_unlock(&s->mu);
+
+    /* One transaction for the whole batch, one savepoint per operation. */
+    bool began = exec(s->w->db, "BEGIN IMMEDIATE") == SQLITE_OK;
+    for (write_op *op = batch; op; op = op->next) {
+      if (!began) {
+        op->rc = -1;
+        continue;
+      }
+      exec(s->w->db, "SAVEPOINT op");
+      op->rc = op->fn(s, op->arg);
+      if (op->rc != 0) exec(s->w->db, "ROLLBACK TO op");
+      exec(s->w->db, "RELEASE op");
+    }
+    if (began && exec(s->w->db, "COMMIT") != SQLITE_OK) {
+      exec(s->w->db, "ROLLBACK");
+      for (write_op *op = batch; op; op = op->next) op->rc = -1;
+    }
+
+    pthread_mutex_lock(&s->mu);
+    for (write_op *op = batch, *next; op; op = next) {
+      next = op->next;
+      if (op->async) {
+        free(op->arg);
+        free(op);
+      } else {
+        op->done = true;
+      }
+    }
+    pthread_cond_broadcast(&s->done_cv);
+  }
+  pthread_mutex_unlock(&s->mu);
+  return NULL;
+}
+
+static void enqueue(srv_store *s, write_op *op) {
+  op->next = NULL;
+  if (s->tail)
+    s->tail->next = op;
+  else
+    s->head = op;
+  s->tail = op;
+  pthread_cond_signal(&s->work_cv);
+}
+
+/* Runs fn(s, arg) inside the next group transaction; returns its rc (or -1 if
+ * the commit failed). */
+static int write_sync(srv_store *s, write_fn fn, void *arg) {
+  write_op op = {.fn = fn, .arg = arg};
+  pthread_mutex_lock(&s->mu);
+  if (s->stopping) {
+    pthread_mutex_unlock(&s->mu);
+    return -1;
+  }
+  enqueue(s, &op);
+  while (!op.done) pthread_cond_wait(&s->done_cv, &s->mu);
+  pthread_mutex_unlock(&s->mu);
+  return op.rc;
+}
+
+static void write_async(srv_store *s, write_fn fn, void *arg) {
+  write_op *op = calloc(1, sizeof *op);
+  if (!op) {
+    free(arg);
+    return;
+  }
+  op->fn = fn;
+  op->arg = arg;
+  op->async = true;
+  pthread_mutex_lock(&s->mu);
+  if (s->stopping) {
+    pthread_mutex_unlock(&s->mu);
+    free(arg);
+    free(op);
+    return;
+  }
+  enqueue(s, op);
+  pthread_mutex_unlock(&s->mu);
+}
+
+static int mkdirs_for(const char *path) {
+  char dir[1024];
+  snprintf(dir, sizeof dir, "%s", path);
+  char *slash = strrchr(dir, '/');
+  if (!slash || slash == dir) return 0;
+  *slash = 0;
+  for (char *p = dir + 1; *p; p++) {
+    if (*p != '/') continue;
+    *p = 0;
+    if (mkdir(dir, 0755) != 0 && errno != EEXIST) return -1;
+    *p = '/';
+  }
+  if (mkdir(dir, 0755) != 0 && errno != EEXIST) return -1;
+  return 0;
+}
+
+srv_store *srv_store_open(const char *path, bool sync_full, char *err,
+                          size_t errlen) {
+  srv_store *s = calloc(1, sizeof *s);
+  if (!s) return NULL;
+  snprintf(s->path, sizeof s->path, "%s", path);
+  if (mkdirs_for(path) != 0) {
+    snprintf(err, errlen, "cannot create the directory of %s: %s", path, strerror(errno));
+    free(s);
+    return NULL;
+  }
+  s->w = calloc(1, sizeof *s->w);
+  if (!s->w ||
+      sqlite3_open_v2(path, &s->w->db,
+                      SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
+                      NULL) != SQLITE_OK) {
+    snprintf(err, errlen, "cannot open %s: %s", path,
+             s->w ? sqlite3_errmsg(s->w->db) : "out of memory");
+    conn_close(s->w);
+    free(s);
+    return NULL;
+  }
+  sqlite3 *db = s->w->db;
+  sqlite3_busy_timeout(db, 5000);
+  if (exec(db, "PRAGMA journal_mode = WAL") != SQLITE_OK ||
+      exec(db, sync_full ? "PRAGMA synchronous = FULL" : "PRAGMA synchronous = NORMAL") !=
+          SQLITE_OK ||
+      exec(db, "PRAGMA foreign_keys = ON") != SQLITE_OK) {
+    snprintf(err, errlen, "cannot configure %s: %s", path, sqlite3_errmsg(db));
+    conn_close(s->w);
+    free(s);
+    return NULL;
+  }
+  if (migrate(db, err, errlen) != 0) {
+    conn_close(s->w);
+    free(s);
+    return NULL;
+  }
+  sqlite3_stmt *st = NULL;
+  if (sqlite3_prepare_v2(db, "SELECT max(id) FROM jobs", -1, &st, NULL) == SQLITE_OK &&
+      sqlite3_step(st) == SQLITE_ROW && sqlite3_column_type(st, 0) == SQLITE_TEXT)
+    s->last_id = (int64_t)strtoull((const char *)sqlite3_column_text(st, 0), NULL, 16);
+  sqlite3_finalize(st);
+  pthread_mutex_init(&s->mu, NULL);
+  pthread_cond_init(&s->work_cv, NULL);
+  pthread_cond_init(&s->done_cv, NULL);
+  pthread_key_create(&s->reader_key, reader_free);
+  if (pthread_create(&s->writer, NULL, writer_main, s) != 0) {
+    snprintf(err, errlen, "cannot start the writer thread");
+    conn_close(s->w);
+    free(s);
+    return NULL;
+  }
+  return s;
+}
+
+void srv_store_close(srv_store *s) {
+  if (!s) return;
+  pthread_mutex_lock(&s->mu);
+  s->stopping = true;
+  pthread_cond_broadcast(&s->work_cv);
+  pthread_mutex_unlock(&s->mu);
+  pthread_join(s->writer, NULL);
+  conn *r = pthread_getspecific(s->reader_key);
+  if (r) {
+    pthread_setspecific(s->reader_key, NULL);
+    conn_close(r);
+  }
+  /* Readers of threads still alive are closed by their thread's exit; the key
+   * stays allocated because those destructors still refer to it. */
+  exec(s->w->db, "PRAGMA wal_checkpoint(TRUNCATE)");
+  conn_close(s->w);
+  pthread_mutex_destroy(&s->mu);
+  pthread_cond_destroy(&s->work_cv);
+  pthread_cond_destroy(&s->done_cv);
+  free(s);
+}
+
+/* ---- write operations (run on the writer thread) -------------------------- */
+
+static void bind_text_or_null(sqlite3_stmt *st, int i, const char *v) {
+  if (v)
+    sqlite3_bind_text(st, i, v, -1, SQLITE_TRANSIENT);
+  else
+    sqlite3_bind_null(st, i);
+}
+
+static void bind_real_or_null(sqlite3_stmt *st, int i, double v) {
+  if (isfinite(v))
+    sqlite3_bind_double(st, i, v);
+  else
+    sqlite3_bind_null(st, i);
+}
+
+typedef struct {
+  const srv_new_job *job;
+  srv_ins_rc rc;
+  char id[32];
+  int64_t seq;
+} insert_arg;
+
+static int op_insert(srv_store *s, void *a) {
+  insert_arg *ia = a;
+  const srv_new_job *j = ia->job;
+  ia->rc = SRV_INS_ERROR;
+  sqlite3_stmt *st;
+  if (j->idem_key) {
+    st = prep(s->w, "SELECT id, seq, body_hash FROM jobs WHERE idem_key = ?1");
+    if (!st) return -1;
+    sqlite3_bind_text(st, 1, j->idem_key, -1, SQLITE_TRANSIENT);
+    if (sqlite3_step(st) == SQLITE_ROW) {
+      snprintf(ia->id, sizeof ia->id, "%s", (const char *)sqlite3_column_text(st, 0));
+      ia->seq = sqlite3_column_int64(st, 1);
+      const char *h = (const char *)sqlite3_column_text(st, 2);
+      ia->rc = h && j->body_hash && strcmp(h, j->body_hash) == 0 ? SRV_INS_EXISTING
+                                                                 : SRV_INS_CONFLICT;
+      sqlite3_reset(st);
+      return 0;
+    }
+    sqlite3_reset(st);
+  }
+  int64_t now = srv_now_ms();
+  int64_t id = now * 4096;
+  if (id <= s->last_id) id = s->last_id + 1;
+  char idtxt[32];
+  snprintf(idtxt, sizeof idtxt, "%016llx", (unsigned long long)id);
+  st = prep(s->w,
+            "INSERT INTO jobs (id, scene, engine, label, shape, shape_name, fill_level,"
+            " state, created_ms, idem_key, body_hash)"
+            " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, 'accepted', ?8, ?9, ?10)");
+  if (!st) return -1;
+  sqlite3_bind_text(st, 1, idtxt, -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(st, 2, j->scene, (int)j->scene_len, SQLITE_STATIC);
+  sqlite3_bind_text(st, 3, j->engine, -1, SQLITE_STATIC);
+  bind_text_or_null(st, 4, j->label);
+  bind_text_or_null(st, 5, j->shape);
+  bind_text_or_null(st, 6, j->shape_name);
+  bind_real_or_null(st, 7, j->fill_level);
+  sqlite3_bind_int64(st, 8, now);
+  bind_text_or_null(st, 9, j->idem_key);
+  bind_text_or_null(st, 10, j->idem_key ? j->body_hash : NULL);
+  int rc = sqlite3_step(st);
+  sqlite3_reset(st);
+  if (rc != SQLITE_DONE) {
+    fprintf(stderr, "store: insert failed: %s\n", sqlite3_errmsg(s->w->db));
+    return -1;
+  }
+  s->last_id = id;
+  snprintf(ia->id, sizeof ia->id, "%s", idtxt);
+  ia->seq = sqlite3_last_insert_rowid(s->w->db);
+  ia->rc = SRV_INS_CREATED;
+  return 0;
+}
+
+srv_ins_rc srv_store_insert(srv_store *s, const srv_new_job *job, char id[32],
+                            int64_t *seq) {
+  insert_arg a = {.job = job, .rc = SRV_INS_ERROR};
+  if (write_sync(s, op_insert, &a) != 0) return SRV_INS_ERROR;
+  if (a.rc != SRV_INS_ERROR) {
+    snprintf(id, 32, "%s", a.id);
+    *seq = a.seq;
+  }
+  return a.rc;
+}
+
+typedef struct {
+  int64_t seq;
+  double value;
+  const char *text;
+  const srv_job_output *out;
+  int changed;
+} seq_arg;
+
+/* Runs a one-row UPDATE bound with (?1 = seq, ?2 = now, ?3 = value/text);
+ * returns 0 if it changed a row, 1 if none. */
+static int update_one(srv_store *s, const char *sql, seq_arg *a) {
+  sqlite3_stmt *st = prep(s->w, sql);
+  if (!st) return -1;
+  sqlite3_bind_int64(st, 1, a->seq);
+  sqlite3_bind_int64(st, 2, srv_now_ms());
+  if (a->text)
+    sqlite3_bind_text(st, 3, a->text, -1, SQLITE_STATIC);
+  else
+    bind_real_or_null(st, 3, a->value);
+  int rc = sqlite3_step(st);
+  sqlite3_reset(st);
+  if (rc != SQLITE_DONE) return -1;
+  a->changed = sqlite3_changes(s->w->db);
+  return a->changed ? 0 : 1;
+}
+
+static int op_start(srv_store *s, void *a) {
+  return update_one(s,
+                    "UPDATE jobs SET state = 'running', started_ms = ?2, progress = 0,"
+                    " attempts = attempts + 1, message = NULL"
+                    " WHERE seq = ?1 AND state = 'accepted'",
+                    a);
+}
+
+bool srv_store_start(srv_store *s, int64_t seq) {
+  seq_arg a = {.seq = seq, .value = NAN};
+  return write_sync(s, op_start, &a) == 0 && a.changed;
+}
+
+static int op_progress(srv_store *s, void *a) {
+  update_one(s,
+             "UPDATE jobs SET progress = ?3 WHERE seq = ?1 AND state = 'running'"
+             "",
+             a);
+  return 0;
+}
+
+void srv_store_progress(srv_store *s, int64_t seq, double percent) {
+  seq_arg *a = calloc(1, sizeof *a);
+  if (!a) return;
+  a->seq = seq;
+  a->value = percent;
+  write_async(s, op_progress, a);
+}
+
+static int op_finish(srv_store *s, void *arg) {
+  seq_arg *a = arg;
+  const srv_job_output *o = a->out;
+  seq_arg u = {.seq = a->seq, .value = o->fill_level};
+  int rc = update_one(s,
+                      "UPDATE jobs SET state = 'successful', progress = 100, finished_ms = ?2,"
+                      " fill_level = coalesce(fill_level, ?3)"
+                      " WHERE seq = ?1 AND state = 'running'",
+                      &u);
+  if (rc != 0) return rc;
+  sqlite3_stmt *st = prep(s->w, "INSERT OR REPLACE INTO results (seq, summary, doc) VALUES (?1, ?2, ?3)");
+  if (!st) return -1;
+  sqlite3_bind_int64(st, 1, a->seq);
+  sqlite3_bind_text(st, 2, o->summary, -1, SQLITE_STATIC);
+  sqlite3_bind_text(st, 3, o->doc, -1, SQLITE_STATIC);
+  rc = sqlite3_step(st);
+  sqlite3_reset(st);
+  if (rc != SQLITE_DONE) return -1;
+  for (size_t i = 0; i < o->n_series; i++) {
+    st = prep(s->w, "INSERT OR REPLACE INTO series (seq, pos, name, data) VALUES (?1, ?2, ?3, ?4)");
+    if (!st) return -1;
+    sqlite3_bind_int64(st, 1, a->seq);
+    sqlite3_bind_int64(st, 2, (sqlite3_int64)i);
+    sqlite3_bind_text(st, 3, o->series[i].name, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 4, o->series[i].data, -1, SQLITE_STATIC);
+    rc = sqlite3_step(st);
+    sqlite3_reset(st);
+    if (rc != SQLITE_DONE) return -1;
+  }
+  for (size_t i = 0; i < o->n_artifacts; i++) {
+    const tm_artifact *ar = &o->artifacts[i];
+    st = prep(s->w, "INSERT OR REPLACE INTO artifacts (seq, name, type, data) VALUES (?1, ?2, ?3, ?4)");
+    if (!st) return -1;
+    sqlite3_bind_int64(st, 1, a->seq);
+    sqlite3_bind_text(st, 2, ar->name, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 3, ar->type, -1, SQLITE_STATIC);
+    sqlite3_bind_blob64(st, 4, ar->data ? (const void *)ar->data : (const void *)"",
+                        ar->size, SQLITE_STATIC);
+    rc = sqlite3_step(st);
+    sqlite3_reset(st);
+    if (rc != SQLITE_DONE) return -1;
+  }
+  return 0;
+}
+
+bool srv_store_finish(srv_store *s, int64_t seq, const srv_job_output *out) {
+  seq_arg a = {.seq = seq, .out = out};
+  return write_sync(s, op_finish, &a) == 0;
+}
+
+static int op_fail(srv_store *s, void *a) {
+  return update_one(s,
+                    "UPDATE jobs SET state = 'failed', finished_ms = ?2, message = ?3"
+                    " WHERE seq = ?1 AND state = 'running'",
+                    a);
+}
+
+bool srv_store_fail(srv_store *s, int64_t seq, const char *message) {
+  seq_arg a = {.seq = seq, .text = message ? message : "failed"};
+  return write_sync(s, op_fail, &a) == 0;
+}
+
+static int op_requeue(srv_store *s, void *a) {
+  return update_one(s,
+                    "UPDATE jobs SET state = 'accepted', progress = 0, started_ms = NULL"
+                    " WHERE seq = ?1 AND state = 'running'",
+                    a);
+}
+
+bool srv_store_requeue(srv_store *s, int64_t seq) {
+  seq_arg a = {.seq = seq, .value = NAN};
+  return write_sync(s, op_requeue, &a) == 0;
+}
+
+typedef struct {
+  const char *id;
+  int64_t seq;
+  char prev[16];
+  int found;
+} dismiss_arg;
+
+static int op_dismiss(srv_store *s, void *arg) {
+  dismiss_arg *a = arg;
+  sqlite3_stmt *st = prep(s->w, "SELECT seq, state FROM jobs WHERE id = ?1");
+  if (!st) return -1;
+  sqlite3_bind_text(st, 1, a->id, -1, SQLITE_STATIC);
+  if (sqlite3_step(st) != SQLITE_ROW) {
+    sqlite3_reset(st);
+    a->found = 0;
+    return 0;
+  }
+  a->found = 1;
+  a->seq = sqlite3_column_int64(st, 0);
+  snprintf(a->prev, sizeof a->prev, "%s", (const char *)sqlite3_column_text(st, 1));
+  sqlite3_reset(st);
+  static const char *const sql[] = {
+      "UPDATE jobs SET state = 'dismissed', finished_ms = coalesce(finished_ms, ?2)"
+      " WHERE seq = ?1",
+      "DELETE FROM results WHERE seq = ?1",
+      "DELETE FROM series WHERE seq = ?1",
+      "DELETE FROM artifacts WHERE seq = ?1",
+  };
+  for (size_t i = 0; i < sizeof sql / sizeof sql[0]; i++) {
+    st = prep(s->w, sql[i]);
+    if (!st) return -1;
+    sqlite3_bind_int64(st, 1, a->seq);
+    sqlite3_bind_int64(st, 2, srv_now_ms());
+    int rc = sqlite3_step(st);
+    sqlite3_reset(st);
+    if (rc != SQLITE_DONE) return -1;
+  }
+  return 0;
+}
+
+int srv_store_dismiss(srv_store *s, const char *id, int64_t *seq,
+                      char prev_state[16]) {
+  dismiss_arg a = {.id = id};
+  if (write_sync(s, op_dismiss, &a) != 0) return -1;
+  if (!a.found) return 0;
+  *seq = a.seq;
+  snprintf(prev_state, 16, "%s", a.prev);
+  return 1;
+}
+
+typedef struct {
+  int64_t *seqs;
+  size_t n, cap;
+} recover_arg;
+
+static int op_recover(srv_store *s, void *arg) {
+  recover_arg *a = arg;
+  if (exec(s->w->db, "UPDATE jobs SET state = 'accepted', progress = 0, started_ms = NULL"
+                     " WHERE state = 'running'") != SQLITE_OK)
+    return -1;
+  int n = sqlite3_changes(s->w->db);
+  if (n) fprintf(stderr, "store: %d job(s) left running by a previous process re-queued\n", n);
+  sqlite3_stmt *st = prep(s->w, "SELECT seq FROM jobs WHERE state = 'accepted' ORDER BY seq");
+  if (!st) return -1;
+  while (sqlite3_step(st) == SQLITE_ROW) {
+    if (a->n == a->cap) {
+      size_t cap = a->cap ? a->cap * 2 : 64;
+      int64_t *p = realloc(a->seqs, cap * sizeof *p);
+      if (!p) {
+        sqlite3_reset(st);
+        return -1;
+      }
+      a->seqs = p;
+      a->cap = cap;
+    }
+    a->seqs[a->n++] = sqlite3_column_int64(st, 0);
+  }
+  sqlite3_reset(st);
+  return 0;
+}
+
+int srv_store_recover(srv_store *s, int64_t **seqs, size_t *n) {
+  recover_arg a = {0};
+  if (write_sync(s, op_recover, &a) != 0) {
+    free(a.seqs);
+    return -1;
+  }
+  *seqs = a.seqs;
+  *n = a.n;
+  return 0;
+}
+
+/* ---- reads ---------------------------------------------------------------------- */
+
+#define STATUS_COLS                                                              \
+  "j.id, j.engine, j.label, j.state, j.progress, j.created_ms, j.started_ms,"    \
+  " j.finished_ms, j.attempts, j.message, j.seq"
+
+static void add_time(cJSON *o, const char *key, sqlite3_stmt *st, int col) {
+  if (sqlite3_column_type(st, col) == SQLITE_NULL) {
+    cJSON_AddNullToObject(o, key);
+    return;
+  }
+  char t[40];
+  srv_rfc3339(sqlite3_column_int64(st, col), t, sizeof t);
+  cJSON_AddStringToObject(o, key, t);
+}
+
+static cJSON *status_from_row(sqlite3_stmt *st) {
+  cJSON *o = cJSON_CreateObject();
+  if (!o) return NULL;
+  const char *id = (const char *)sqlite3_column_text(st, 0);
+  cJSON_AddStringToObject(o, "jobID", id);
+  cJSON_AddStringToObject(o, "id", id);
+  cJSON_AddStringToObject(o, "status", (const char *)sqlite3_column_text(st, 3));
+  cJSON_AddStringToObject(o, "engine", (const char *)sqlite3_column_text(st, 1));
+  if (sqlite3_column_type(st, 2) == SQLITE_NULL)
+    cJSON_AddNullToObject(o, "label");
+  else
+    cJSON_AddStringToObject(o, "label", (const char *)sqlite3_column_text(st, 2));
+  double p = sqlite3_column_double(st, 4);
+  cJSON_AddNumberToObject(o, "progress", round(p * 10) / 10);
+  add_time(o, "created", st, 5);
+  add_time(o, "started", st, 6);
+  add_time(o, "finished", st, 7);
+  cJSON_AddNumberToObject(o, "attempts", sqlite3_column_int(st, 8));
+  if (sqlite3_column_type(st, 9) == SQLITE_NULL)
+    cJSON_AddNullToObject(o, "message");
+  else
+    cJSON_AddStringToObject(o, "message", (const char *)sqlite3_column_text(st, 9));
+  cJSON *links = cJSON_AddArrayToObject(o, "links");
+  char href[96];
+  const char *rels[] = {"self", "results"};
+  for (int i = 0; i < 2; i++) {
+    cJSON *l = cJSON_CreateObject();
+    snprintf(href, sizeof href, i ? "/jobs/%s/results" : "/jobs/%s", id);
+    cJSON_AddStringToObject(l, "rel", rels[i]);
+    cJSON_AddStringToObject(l, "href", href);
+    cJSON_AddStringToObject(l, "type", "application/json");
+    cJSON_AddItemToArray(links, l);
+  }
+  return o;
+}
+
+cJSON *srv_store_status(srv_store *s, const char *id, int64_t *seq,
+                        char state[16]) {
+  conn *c = reader(s);
+  if (!c) return NULL;
+  sqlite3_stmt *st = prep(c, "SELECT " STATUS_COLS " FROM jobs j WHERE j.id = ?1");
+  if (!st) return NULL;
+  sqlite3_bind_text(st, 1, id, -1, SQLITE_STATIC);
+  cJSON *o = NULL;
+  if (sqlite3_step(st) == SQLITE_ROW) {
+    o = status_from_row(st);
+    if (seq) *seq = sqlite3_column_int64(st, 10);
+    if (state) snprintf(state, 16, "%s", (const char *)sqlite3_column_text(st, 3));
+  }
+  sqlite3_reset(st);
+  return o;
+}
+
+char *srv_store_scene(srv_store *s, int64_t seq) {
+  conn *c = reader(s);
+  if (!c) return NULL;
+  sqlite3_stmt *st = prep(c, "SELECT scene FROM jobs WHERE seq = ?1");
+  if (!st) return NULL;
+  sqlite3_bind_int64(st, 1, seq);
+  char *out = NULL;
+  if (sqlite3_step(st) == SQLITE_ROW) {
+    const char *t = (const char *)sqlite3_column_text(st, 0);
+    out = t ? strdup(t) : NULL;
+  }
+  sqlite3_reset(st);
+  return out;
+}
+
+cJSON *srv_store_result(srv_store *s, int64_t seq, cJSON **series) {
+  conn *c = reader(s);
+  if (!c) return NULL;
+  /* Both reads in one read transaction so a concurrent dismiss cannot split them. */
+  sqlite3_stmt *b = prep(c, "BEGIN");
+  if (!b || sqlite3_step(b) != SQLITE_DONE) return NULL;
+  sqlite3_reset(b);
+  cJSON *doc = NULL;
+  sqlite3_stmt *st = prep(c, "SELECT doc FROM results WHERE seq = ?1");
+  if (st) {
+    sqlite3_bind_int64(st, 1, seq);
+    if (sqlite3_step(st) == SQLITE_ROW)
+      doc = cJSON_Parse((const char *)sqlite3_column_text(st, 0));
+    sqlite3_reset(st);
+  }
+  if (doc && series) {
+    *series = cJSON_CreateObject();
+    st = prep(c, "SELECT name, data FROM series WHERE seq = ?1 ORDER BY pos");
+    if (st) {
+      sqlite3_bind_int64(st, 1, seq);
+      while (sqlite3_step(st) == SQLITE_ROW) {
+        cJSON *one = cJSON_Parse((const char *)sqlite3_column_text(st, 1));
+        if (one)
+          cJSON_AddItemToObject(*series, (const char *)sqlite3_column_text(st, 0), one);
+      }
+      sqlite3_reset(st);
+    }
+  }
+  sqlite3_stmt *e = prep(c, "COMMIT");
+  if (e) {
+    sqlite3_step(e);
+    sqlite3_reset(e);
+  }
+  return doc;
+}
+
+cJSON *srv_store_series(srv_store *s, int64_t seq, const char *name) {
+  conn *c = reader(s);
+  if (!c) return NULL;
+  sqlite3_stmt *st = prep(c, "SELECT data FROM series WHERE seq = ?1 AND name = ?2");
+  if (!st) return NULL;
+  sqlite3_bind_int64(st, 1, seq);
+  sqlite3_bind_text(st, 2, name, -1, SQLITE_STATIC);
+  cJSON *o = NULL;
+  if (sqlite3_step(st) == SQLITE_ROW)
+    o = cJSON_Parse((const char *)sqlite3_column_text(st, 0));
+  sqlite3_reset(st);
+  return o;
+}
+
+bool srv_store_artifact(srv_store *s, int64_t seq, const char *name,
+                        unsigned char **data, size_t *size, char type[48]) {
+  conn *c = reader(s);
+  if (!c) return false;
+  sqlite3_stmt *st = prep(c, "SELECT type, data FROM artifacts WHERE seq = ?1 AND name = ?2");
+  if (!st) return false;
+  sqlite3_bind_int64(st, 1, seq);
+  sqlite3_bind_text(st, 2, name, -1, SQLITE_STATIC);
+  bool ok = false;
+  if (sqlite3_step(st) == SQLITE_ROW) {
+    snprintf(type, 48, "%s", (const char *)sqlite3_column_text(st, 0));
+    const void *b = sqlite3_column_blob(st, 1);
+    size_t n = (size_t)sqlite3_column_bytes(st, 1);
+    *data = malloc(n ? n : 1);
+    if (*data) {
+      if (n) memcpy(*data, b, n);
+      *size = n;
+      ok = true;
+    }
+  }
+  sqlite3_reset(st);
+  return ok;
+}
+
+int srv_store_count_states(srv_store *s, long counts[5]) {
+  static const char *const names[5] = {"accepted", "running", "successful", "failed",
+                                       "dismissed"};
+  memset(counts, 0, 5 * sizeof counts[0]);
+  conn *c = reader(s);
+  if (!c) return -1;
+  sqlite3_stmt *st = prep(c, "SELECT state, count(*) FROM jobs GROUP BY state");
+  if (!st) return -1;
+  while (sqlite3_step(st) == SQLITE_ROW) {
+    const char *n = (const char *)sqlite3_column_text(st, 0);
+    for (int i = 0; i < 5; i++)
+      if (n && strcmp(n, names[i]) == 0) counts[i] = sqlite3_column_int64(st, 1);
+  }
+  sqlite3_reset(st);
+  return 0;
+}
+
+bool srv_store_metric_name_ok(const char *name) {
+  if (!name || !*name || strlen(name) > 60) return false;
+  for (const char *p = name; *p; p++)
+    if (!((*p >= 'a' && *p <= 'z') || (*p >= 'A' && *p <= 'Z') ||
+          (*p >= '0' && *p <= '9') || *p == '_'))
+      return false;
+  return true;
+}
+
+/* Metrics with a generated, indexed column in `results`. */
+static const char *const indexed_metrics[] = {"efficiency",      "rate_per_rev",
+                                              "core_fraction",   "interface_final",
+                                              "axial_diffusivity", "lacey", NULL};
+
+/* Writes the SQL expression of a metric into out: the generated column when
+ * there is one (so the index is used), else json_extract on the summary. The
+ * name is checked by srv_store_metric_name_ok, so it is safe in a path. */
+static void metric_expr(const char *name, char *out, size_t cap) {
+  for (int i = 0; indexed_metrics[i]; i++)
+    if (strcmp(name, indexed_metrics[i]) == 0) {
+      snprintf(out, cap, "r.%s", name);
+      return;
+    }
+  snprintf(out, cap, "json_extract(r.summary, '$.%s')", name);
+}
+
+/* Regular-polygon names live in shape_name, container shapes in shape. */
+static bool shape_is_name(const char *v) {
+  static const char *const names[] = {"triangle", "square",  "pentagon",   "hexagon",
+                                      "heptagon", "octagon", "nonagon",    "decagon",
+                                      "hendecagon", "dodecagon", NULL};
+  for (int i = 0; names[i]; i++)
+    if (strcmp(v, names[i]) == 0) return true;
+  return false;
+}
+
+cJSON *srv_store_list(srv_store *s, const srv_list_query *q, bool *more,
+                      bool *last_null, double *last_val, int64_t *last_seq) {
+  conn *c = reader(s);
+  if (!c) return NULL;
+  srv_buf sql = {0};
+  char key[160];
+  const char *tie = "j.seq";
+  bool by_seq = strcmp(q->sort, "created") == 0;
+  if (by_seq) {
+    snprintf(key, sizeof key, "j.seq");
+  } else if (strcmp(q->sort, "fill") == 0) {
+    snprintf(key, sizeof key, "j.fill_level");
+  } else {
+    metric_expr(q->sort, key, sizeof key);
+    tie = "r.seq"; /* so that results_<metric> (metric, seq) serves the ORDER BY */
+  }
+  /* Sorting by a metric (or fill) lists the jobs that have one: an inner
+   * join with the key NOT NULL, which lets SQLite walk the index in order. */
+  srv_buf_printf(&sql, "SELECT " STATUS_COLS ", r.summary, %s FROM jobs j"
+                       " %s JOIN results r ON r.seq = j.seq WHERE %s IS NOT NULL",
+                 key, by_seq || strcmp(q->sort, "fill") == 0 ? "LEFT" : "", key);
+  /* Parameters are numbered by position; we bind in the same order below.
+   * When the sort key has its own index, a unary '+' keeps SQLite from
+   * choosing a filter's index instead: walking the sort index in order and
+   * stopping at LIMIT beats sorting every row that passes the filter. */
+  const char *ix = by_seq ? "" : "+";
+  if (q->n_states) {
+    srv_buf_printf(&sql, " AND %sj.state IN (", ix);
+    for (int i = 0; i < q->n_states; i++) srv_buf_printf(&sql, "%s?", i ? "," : "");
+    srv_buf_printf(&sql, ")");
+  }
+  if (q->engine) srv_buf_printf(&sql, " AND %sj.engine = ?", ix);
+  if (q->shape)
+    srv_buf_printf(&sql, " AND %sj.%s = ?", ix, shape_is_name(q->shape) ? "shape_name" : "shape");
+  if (q->label) srv_buf_printf(&sql, " AND %sj.label = ?", ix);
+  if (q->has_fill_min) srv_buf_printf(&sql, " AND %sj.fill_level >= ?", ix);
+  if (q->has_fill_max) srv_buf_printf(&sql, " AND %sj.fill_level <= ?", ix);
+  if (q->has_after) srv_buf_printf(&sql, " AND %sj.created_ms > ?", ix);
+  if (q->has_before) srv_buf_printf(&sql, " AND %sj.created_ms < ?", ix);
+  for (int i = 0; i < q->n_metrics; i++) {
+    char e[160];
+    metric_expr(q->metrics[i].name, e, sizeof e);
+    if (q->metrics[i].has_min) srv_buf_printf(&sql, " AND %s >= ?", e);
+    if (q->metrics[i].has_max) srv_buf_printf(&sql, " AND %s <= ?", e);
+  }
+  /* Keyset: rows strictly after the cursor in (key, seq) order. */
+  const char *cmp = q->desc ? "<" : ">";
+  if (q->has_cursor) {
+    if (by_seq)
+      srv_buf_printf(&sql, " AND j.seq %s ?", cmp);
+    else
+      srv_buf_printf(&sql, " AND (%s %s ? OR (%s = ? AND %s %s ?))", key, cmp, key, tie, cmp);
+  }
+  const char *dir = q->desc ? "DESC" : "ASC";
+  if (by_seq)
+    srv_buf_printf(&sql, " ORDER BY j.seq %s", dir);
+  else
+    srv_buf_printf(&sql, " ORDER BY %s %s, %s %s", key, dir, tie, dir);
+  srv_buf_printf(&sql, " LIMIT ?");
+  if (sql.failed) {
+    srv_buf_free(&sql);
+    return NULL;
+  }
+  sqlite3_stmt *st = prep(c, sql.p);
+  srv_buf_free(&sql);
+  if (!st) return NULL;
+  int k = 1;
+  for (int i = 0; i < q->n_states; i++) sqlite3_bind_text(st, k++, q->states[i], -1, SQLITE_STATIC);
+  if (q->engine) sqlite3_bind_text(st, k++, q->engine, -1, SQLITE_STATIC);
+  if (q->shape) sqlite3_bind_text(st, k++, q->shape, -1, SQLITE_STATIC);
+  if (q->label) sqlite3_bind_text(st, k++, q->label, -1, SQLITE_STATIC);
+  if (q->has_fill_min) sqlite3_bind_double(st, k++, q->fill_min);
+  if (q->has_fill_max) sqlite3_bind_double(st, k++, q->fill_max);
+  if (q->has_after) sqlite3_bind_int64(st, k++, q->after);
+  if (q->has_before) sqlite3_bind_int64(st, k++, q->before);
+  for (int i = 0; i < q->n_metrics; i++) {
+    if (q->metrics[i].has_min) sqlite3_bind_double(st, k++, q->metrics[i].min);
+    if (q->metrics[i].has_max) sqlite3_bind_double(st, k++, q->metrics[i].max);
+  }
+  if (q->has_cursor) {
+    if (by_seq) {
+      sqlite3_bind_int64(st, k++, q->cur_seq);
+    } else {
+      sqlite3_bind_double(st, k++, q->cur_val);
+      sqlite3_bind_double(st, k++, q->cur_val);
+      sqlite3_bind_int64(st, k++, q->cur_seq);
+    }
+  }
+  sqlite3_bind_int64(st, k++, q->limit + 1);
+  cJSON *arr = cJSON_CreateArray();
+  long n = 0;
+  *more = false;
+  int rc;
+  while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+    if (n == q->limit) {
+      *more = true;
+      break;
+    }
+    cJSON *o = status_from_row(st);
+    if (!o) continue;
+    if (sqlite3_column_type(st, 11) != SQLITE_NULL) {
+      cJSON *sum = cJSON_Parse((const char *)sqlite3_column_text(st, 11));
+      if (sum) cJSON_AddItemToObject(o, "summary", sum);
+    }
+    cJSON_AddItemToArray(arr, o);
+    *last_seq = sqlite3_column_int64(st, 10);
+    *last_null = sqlite3_column_type(st, 12) == SQLITE_NULL;
+    *last_val = *last_null ? 0 : sqlite3_column_double(st, 12);
+    n++;
+  }
+  if (rc != SQLITE_ROW && rc != SQLITE_DONE) {
+    fprintf(stderr, "store: list failed: %s\n", sqlite3_errmsg(c->db));
+    cJSON_Delete(arr);
+    arr = NULL;
+  }
+  sqlite3_reset(st);
+  return arr;
+}
+
+bool srv_store_idem_lookup(srv_store *s, const char *key, char id[32],
+                           int64_t *seq, char hash[40]) {
+  conn *c = reader(s);
+  if (!c) return false;
+  sqlite3_stmt *st = prep(c, "SELECT id, seq, body_hash FROM jobs WHERE idem_key = ?1");
+  if (!st) return false;
+  sqlite3_bind_text(st, 1, key, -1, SQLITE_STATIC);
+  bool found = false;
+  if (sqlite3_step(st) == SQLITE_ROW) {
+    found = true;
+    snprintf(id, 32, "%s", (const char *)sqlite3_column_text(st, 0));
+    *seq = sqlite3_column_int64(st, 1);
+    const char *h = (const char *)sqlite3_column_text(st, 2);
+    snprintf(hash, 40, "%s", h ? h : "");
+  }
+  sqlite3_reset(st);
+  return found;
+}
+
+bool srv_store_metric_known(srv_store *s, const char *name) {
+  if (!srv_store_metric_name_ok(name)) return false;
+  for (int i = 0; indexed_metrics[i]; i++)
+    if (strcmp(name, indexed_metrics[i]) == 0) return true;
+  /* Any other name must occur in some stored summary: a typo is refused
+   * instead of silently matching nothing. */
+  conn *c = reader(s);
+  if (!c) return false;
+  sqlite3_stmt *st = prep(c, "SELECT 1 FROM results WHERE json_type(summary, ?1) IN"
+                             " ('integer', 'real') LIMIT 1");
+  if (!st) return false;
+  char path[80];
+  snprintf(path, sizeof path, "$.%s", name);
+  sqlite3_bind_text(st, 1, path, -1, SQLITE_TRANSIENT);
+  bool found = sqlite3_step(st) == SQLITE_ROW;
+  sqlite3_reset(st);
+  return found;
+}

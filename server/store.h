@@ -1,0 +1,145 @@
+/* The SQLite store of the daemon: one file in WAL mode, migrations from
+ * schema/db/ (embedded) applied at open by PRAGMA user_version. Writes go
+ * through ONE writer thread that groups whatever is queued into one
+ * transaction (group commit: many POSTs share one commit, each in its own
+ * savepoint so one failure does not undo the others); callers block until
+ * their write is committed. Reads use a read-only connection per calling
+ * thread with prepared statements cached on it. All functions are
+ * thread-safe. */
+#ifndef SRV_STORE_H
+#define SRV_STORE_H
+
+#include <cjson/cJSON.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "tumbler/engine.h"
+
+typedef struct srv_store srv_store;
+
+/* Opens (creating the file and its directory) and migrates. sync_full selects
+ * synchronous=FULL instead of NORMAL. NULL with a message in err on failure. */
+srv_store *srv_store_open(const char *path, bool sync_full, char *err,
+                          size_t errlen);
+/* Stops the writer (after committing what is queued) and closes. NULL ok. */
+void srv_store_close(srv_store *s);
+
+/* ---- writes (each blocks until committed unless said otherwise) ---------- */
+
+typedef struct {
+  const char *scene; /* scene text as submitted */
+  size_t scene_len;
+  const char *engine, *label, *shape, *shape_name; /* NULL allowed but engine */
+  double fill_level;    /* NAN when the scene gives only mass_fraction */
+  const char *idem_key; /* NULL: no Idempotency-Key */
+  const char *body_hash;
+} srv_new_job;
+
+typedef enum {
+  SRV_INS_CREATED,  /* a new job; id and seq set */
+  SRV_INS_EXISTING, /* same Idempotency-Key and body: id/seq of that job */
+  SRV_INS_CONFLICT, /* same key, different body */
+  SRV_INS_ERROR
+} srv_ins_rc;
+srv_ins_rc srv_store_insert(srv_store *s, const srv_new_job *job,
+                            char id[32], int64_t *seq);
+
+/* accepted -> running (attempts + 1). False if the job is no longer accepted. */
+bool srv_store_start(srv_store *s, int64_t seq);
+/* Records progress (0..100) of a running job; asynchronous, may coalesce. */
+void srv_store_progress(srv_store *s, int64_t seq, double percent);
+
+typedef struct {
+  const char *name;
+  char *data; /* JSON text of the series object */
+} srv_series_row;
+
+typedef struct {
+  const char *summary; /* JSON text of doc.summary ("{}" if none) */
+  const char *doc;     /* JSON text of the result document without series */
+  double fill_level;   /* from the result (NAN if absent) */
+  const srv_series_row *series;
+  size_t n_series;
+  const tm_artifact *artifacts;
+  size_t n_artifacts;
+} srv_job_output;
+
+/* running -> successful with result, series and artifacts in ONE transaction.
+ * False if the job is no longer running (dismissed meanwhile) or on error. */
+bool srv_store_finish(srv_store *s, int64_t seq, const srv_job_output *out);
+/* running -> failed with a message. */
+bool srv_store_fail(srv_store *s, int64_t seq, const char *message);
+/* running -> accepted (a drain that ran out of grace). */
+bool srv_store_requeue(srv_store *s, int64_t seq);
+/* Any state -> dismissed; deletes results, series and artifacts. Returns 1
+ * and the previous state, 0 if there is no such job, -1 on error. */
+int srv_store_dismiss(srv_store *s, const char *id, int64_t *seq,
+                      char prev_state[16]);
+/* Crash recovery: running -> accepted, then the accepted jobs in submission
+ * order (malloc'd array, caller frees). Returns 0 or -1. */
+int srv_store_recover(srv_store *s, int64_t **seqs, size_t *n);
+
+/* ---- reads ---------------------------------------------------------------- */
+
+/* Status info of a job (contract JSON), or NULL if unknown. seq/state may be
+ * NULL. */
+cJSON *srv_store_status(srv_store *s, const char *id, int64_t *seq,
+                        char state[16]);
+/* Scene text of a job (malloc'd) or NULL. */
+char *srv_store_scene(srv_store *s, int64_t seq);
+/* The stored result document (without series; parsed) and the series object
+ * {name: {...}} in their original order; NULL if none. */
+cJSON *srv_store_result(srv_store *s, int64_t seq, cJSON **series);
+/* One series as parsed JSON, NULL if absent. */
+cJSON *srv_store_series(srv_store *s, int64_t seq, const char *name);
+/* One artifact: malloc'd bytes and its type. False if absent. */
+bool srv_store_artifact(srv_store *s, int64_t seq, const char *name,
+                        unsigned char **data, size_t *size, char type[48]);
+/* Number of jobs per state, in the order accepted, running, successful,
+ * failed, dismissed. */
+int srv_store_count_states(srv_store *s, long counts[5]);
+
+#define SRV_LIST_MAX_METRICS 16
+typedef struct {
+  char name[64];
+  bool has_min, has_max;
+  double min, max;
+} srv_metric_filter;
+
+typedef struct {
+  const char *states[5];
+  int n_states;
+  const char *engine, *shape, *label;
+  bool has_fill_min, has_fill_max;
+  double fill_min, fill_max;
+  bool has_after, has_before;
+  int64_t after, before;
+  srv_metric_filter metrics[SRV_LIST_MAX_METRICS];
+  int n_metrics;
+  char sort[64]; /* "created", "fill" or a summary metric */
+  bool desc;
+  long limit;
+  bool has_cursor, cur_null; /* keyset position (value, seq); cur_null unused */
+  double cur_val;
+  int64_t cur_seq;
+} srv_list_query;
+
+/* One page: an array of status infos (+ "summary" when finished). Sorting by
+ * fill or a metric lists only the jobs that have a value for it. *more says
+ * whether another page follows; last_* give the keyset of the last row. NULL on
+ * error. */
+cJSON *srv_store_list(srv_store *s, const srv_list_query *q, bool *more,
+                      bool *last_null, double *last_val, int64_t *last_seq);
+/* True if `name` can be a summary metric (letters, digits, '_'). */
+bool srv_store_metric_name_ok(const char *name);
+/* True if `name` is an indexed metric or a number in some stored summary. */
+bool srv_store_metric_known(srv_store *s, const char *name);
+
+
+
+/* Looks up an Idempotency-Key: true (with the job id, seq and the body
+ * fingerprint stored with it) if some job was submitted with it. */
+bool srv_store_idem_lookup(srv_store *s, const char *key, char id[32],
+                           int64_t *seq, char hash[40]);
+#endif

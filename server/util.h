@@ -1,0 +1,46 @@
+/* Small helpers shared by the server modules: wall-clock time in milliseconds
+ * and RFC 3339 text, a capped growable buffer, a 128-bit body hash for
+ * Idempotency-Key matching, constant-time comparison and URL encoding. */
+#ifndef SRV_UTIL_H
+#define SRV_UTIL_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+/* Milliseconds since the Unix epoch (CLOCK_REALTIME). */
+int64_t srv_now_ms(void);
+/* Monotonic seconds. */
+double srv_mono(void);
+/* Writes "YYYY-MM-DDTHH:MM:SS.mmmZ" (always UTC) into out (>= 32 bytes). */
+void srv_rfc3339(int64_t ms, char *out, size_t cap);
+/* Parses an RFC 3339 date-time (fractional seconds and Z or +hh:mm offsets);
+ * returns false on anything else. */
+bool srv_parse_rfc3339(const char *s, int64_t *ms);
+
+/* A growable byte buffer; appends fail (and set `failed`) past `limit`. */
+typedef struct {
+  char *p;
+  size_t len, cap, limit;
+  bool failed;
+} srv_buf;
+bool srv_buf_add(srv_buf *b, const void *data, size_t n);
+bool srv_buf_printf(srv_buf *b, const char *fmt, ...)
+    __attribute__((format(printf, 2, 3)));
+void srv_buf_free(srv_buf *b);
+
+/* Hex digest (32 chars + NUL) of two independent 64-bit FNV-1a variants: a
+ * fingerprint for "same body", not a cryptographic hash. */
+void srv_hash128(const void *data, size_t n, char out[33]);
+
+/* Compares two byte strings in time that depends only on the lengths. */
+bool srv_ct_equal(const char *a, size_t alen, const char *b, size_t blen);
+
+/* Appends s percent-encoded (RFC 3986 unreserved characters kept). */
+bool srv_buf_urlenc(srv_buf *b, const char *s);
+
+/* Number parsing that rejects trailing garbage, NaN and infinities. */
+bool srv_parse_double(const char *s, double *out);
+bool srv_parse_long(const char *s, long *out);
+
+#endif

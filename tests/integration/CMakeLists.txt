@@ -1,0 +1,42 @@
+# Integration tests: each executable starts the REAL `tumbler serve` on a free
+# loopback port with a temporary SQLite file and talks HTTP through libcurl.
+# The daemon binary comes in as argv[1] (TUMBLER_BIN generator expression).
+add_library(tumbler_it_harness STATIC harness.c)
+target_link_libraries(tumbler_it_harness PUBLIC PkgConfig::CURL PkgConfig::CJSON Threads::Threads)
+
+# The long scene used by the cancel and crash tests (seconds of work on this
+# machine); tune here if the engine gets faster or slower.
+set(TUMBLER_TEST_LONG_REVS 2000 CACHE STRING "revolutions of the long integration-test scene")
+set(TUMBLER_TEST_LONG_CELLS 256 CACHE STRING "cells of the long integration-test scene")
+
+# name           timeout(s)  lock (tests that load both cores with long jobs
+#                            do not overlap each other)
+set(tumbler_it_tests
+  "lifecycle|60|"
+  "errors|60|tumbler_long_jobs"
+  "cancel|60|tumbler_long_jobs"
+  "concurrency|90|"
+  "idempotency|40|"
+  "paging|60|"
+  "crash|90|tumbler_long_jobs"
+  "auth|40|"
+  "config|30|")
+foreach(entry ${tumbler_it_tests})
+  string(REPLACE "|" ";" parts "${entry}")
+  list(GET parts 0 name)
+  list(GET parts 1 timeout)
+  list(LENGTH parts np)
+  add_executable(it_${name} test_${name}.c)
+  target_link_libraries(it_${name} PRIVATE tumbler_it_harness)
+  add_dependencies(it_${name} tumbler)
+  add_test(NAME integration_${name} COMMAND it_${name} ${TUMBLER_BIN} ${CMAKE_SOURCE_DIR})
+  set_tests_properties(integration_${name} PROPERTIES
+    LABELS integration TIMEOUT ${timeout}
+    ENVIRONMENT "TUMBLER_TEST_LONG_REVS=${TUMBLER_TEST_LONG_REVS};TUMBLER_TEST_LONG_CELLS=${TUMBLER_TEST_LONG_CELLS}")
+  if(np GREATER 2)
+    list(GET parts 2 lock)
+    if(lock)
+      set_tests_properties(integration_${name} PROPERTIES RESOURCE_LOCK ${lock})
+    endif()
+  endif()
+endforeach()

@@ -1,0 +1,60 @@
+/* The example configuration that deploy/ ships is accepted by the real daemon
+ * and takes effect (workers = 1 in the file shows in /health), command-line
+ * options win over the file, and a bad key is refused at start with a message
+ * naming it. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+
+#include "harness.h"
+
+int main(int argc, char **argv) {
+  if (argc < 3) {
+    fprintf(stderr, "usage: %s TUMBLER_BIN SOURCE_DIR\n", argv[0]);
+    return 2;
+  }
+  char conf[1024];
+  snprintf(conf, sizeof conf, "%s/deploy/tumbler.conf.example", argv[2]);
+  th_daemon d;
+  th_resp r;
+  if (th_daemon_init(&d, argv[1]) != 0) return 1;
+  th_daemon_arg(&d, "--config");
+  th_daemon_arg(&d, conf);
+  if (TH_CHECK(th_daemon_start(&d) == 0, "daemon starts with --config %s", conf)) {
+    th_get(&d, "/health", &r);
+    cJSON *h = th_json(&r);
+    TH_CHECK(th_num(h, "workers", -1) == 1, "workers = 1 from the file (health: %.200s)", r.body);
+    cJSON_Delete(h);
+    th_resp_free(&r);
+    TH_CHECK(th_daemon_stop(&d) == 0, "SIGTERM: exit 0");
+  }
+  /* The command line wins over the file. */
+  th_daemon_arg(&d, "--workers");
+  th_daemon_arg(&d, "3");
+  if (TH_CHECK(th_daemon_start(&d) == 0, "daemon starts with --config and --workers 3")) {
+    th_get(&d, "/health", &r);
+    cJSON *h = th_json(&r);
+    TH_CHECK(th_num(h, "workers", -1) == 3, "--workers 3 beats the file (health: %.200s)", r.body);
+    cJSON_Delete(h);
+    th_resp_free(&r);
+    TH_CHECK(th_daemon_stop(&d) == 0, "SIGTERM: exit 0");
+  }
+  /* A misspelt key is an error at start, not silently ignored. */
+  {
+    char bad[400], cmd[1600];
+    th_write_file(&d, "bad.conf", "workers = 1\nmax-queu = 5\n", bad, sizeof bad);
+    snprintf(cmd, sizeof cmd, "timeout 10 '%s' serve --config '%s' --listen 127.0.0.1:0 --db '%s/x.db' 2>&1 </dev/null",
+             argv[1], bad, d.dir);
+    FILE *p = popen(cmd, "r");
+    char out[2048] = "";
+    size_t n = p ? fread(out, 1, sizeof out - 1, p) : 0;
+    out[n] = 0;
+    int st = p ? pclose(p) : -1;
+    int code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    TH_CHECK(code != 0 && code != -1 && code != 124, "bad config key: exit status %d, want non-zero (124: it kept running)", code);
+    TH_CHECK(strstr(out, "max-queu") != NULL, "bad config key: message names it (%.200s)", out);
+  }
+  th_daemon_cleanup(&d);
+  return th_finish("integration_config");
+}

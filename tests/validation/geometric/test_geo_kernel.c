@@ -1,0 +1,139 @@
+/* The wedge-exchange kernel (engine/geometric/grid.c) on its own: species
+ * counts and the occupied count unchanged over 1,000 avalanches with random
+ * steps, the incrementally kept interface counters equal to a full recount
+ * after every avalanche, the occupied set always the M lowest cells along the
+ * current normal (rank invariant), and a random species field scoring 1.00
+ * +/- 0.02 on the interface measure. */
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_rng.h>
+
+#include "geo_test.h"
+#include "geometric/geo.h"
+
+static void counts(const geo_grid *g, long *occ, long *one) {
+  *occ = *one = 0;
+  for (long k = 0; k < (long)g->nx * g->ny; k++) {
+    if (g->cell[k] >= 0) (*occ)++;
+    if (g->cell[k] == 1) (*one)++;
+  }
+}
+
+/* Every occupied cell ranks at or below every free one along (co, so). */
+static int rank_ok(const geo_grid *g) {
+  double omax = -INFINITY, fmin_ = INFINITY;
+  int32_t oi = -1, fi = -1;
+  for (int j = 0; j < g->ny; j++)
+    for (int i = 0; i < g->nx; i++) {
+      int32_t id = j * g->nx + i;
+      int8_t s = g->cell[id];
+      if (s == GEO_WALL) continue;
+      double k = g->co * i + g->so * j;
+      if (s >= 0 && (k > omax || (k == omax && id > oi))) omax = k, oi = id;
+      if (s == GEO_FREE && (k < fmin_ || (k == fmin_ && id < fi))) fmin_ = k, fi = id;
+    }
+  if (fi < 0) return 1;
+  return omax < fmin_ || (omax == fmin_ && oi < fi);
+}
+
+static void run_shape(const char *name, const tm_shape *s, double level, double bl,
+                      int cells) {
+  geo_config cfg;
+  memset(&cfg, 0, sizeof cfg);
+  cfg.shape = *s;
+  cfg.level = level;
+  cfg.mass_fraction = tm_fill_mass_fraction(s, level);
+  cfg.cells = cells;
+  cfg.layout = GEO_LAYOUT_SIDE;
+  geo_grid g;
+  tm_errors e = {0};
+  CHECK(geo_grid_build(&g, s, cells) == TM_OK, "%s: grid", name);
+  CHECK(geo_grid_fill(&g, &cfg, &e) == TM_OK, "%s: fill", name);
+  long occ0, one0;
+  counts(&g, &occ0, &one0);
+  CHECK(occ0 == g.occupied, "%s: occupied count %ld vs M %ld", name, occ0, g.occupied);
+  CHECK(rank_ok(&g), "%s: initial set is the M lowest", name);
+  gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+  gsl_rng_set(rng, 7);
+  double area = (double)g.occupied / (double)g.inside * s->area;
+  int bad_count = 0, bad_iface = 0, bad_rank = 0;
+  double phi = g.phi;
+  for (int a = 0; a < 1000; a++) {
+    /* steps from 0.1 to 45 degrees, both senses */
+    double d = (0.1 + 44.9 * gsl_rng_uniform(rng)) * M_PI / 180;
+    phi += (a % 7 == 3 ? -1 : 1) * d;
+    double c = tm_shape_cut_for_area(s, phi, area);
+    if (geo_grid_avalanche(&g, phi, bl, c, rng) != TM_OK) {
+      CHECK(0, "%s: avalanche failed", name);
+      break;
+    }
+    long occ, one, p, u;
+    counts(&g, &occ, &one);
+    if (occ != occ0 || one != one0) bad_count++;
+    geo_grid_count(&g, &p, &u);
+    if (p != g.pairs || u != g.unlike) bad_iface++;
+    if (a % 50 == 0 && !rank_ok(&g)) bad_rank++;
+  }
+  CHECK(bad_count == 0, "%s: species/occupied counts changed in %d of 1000 avalanches",
+        name, bad_count);
+  CHECK(bad_iface == 0, "%s: incremental interface differs from a recount %d times", name,
+        bad_iface);
+  CHECK(bad_rank == 0, "%s: rank invariant broken %d times", name, bad_rank);
+  /* After 1000 random avalanches (no core at this fill) the bed is mixed. */
+  if (level < 0.45 && bl == 0)
+    CLOSE(geo_grid_interface(&g), 1.0, 0.05, "mixed bed interface");
+  printf("%s f=%.2f bl=%.1f: M=%ld, interface %.4f, cells moved %.0f\n", name, level, bl,
+         g.occupied, geo_grid_interface(&g), g.wedge_cells);
+  gsl_rng_free(rng);
+  geo_grid_free(&g);
+  tm_errors_free(&e);
+}
+
+int main(void) {
+  gsl_set_error_handler_off();
+  tm_shape c, tri, hex, poly;
+  tm_shape_circle(&c, 0.1);
+  tm_shape_regular(&tri, 3, 0.1);
+  tm_shape_regular(&hex, 6, 0.1);
+  tm_vec2 v[5] = {{0, 0}, {0.2, 0}, {0.25, 0.1}, {0.1, 0.18}, {-0.05, 0.08}};
+  CHECK(tm_shape_polygon(&poly, v, 5), "irregular pentagon");
+  run_shape("circle", &c, 0.3, 0, 96);
+  run_shape("circle", &c, 0.8, 0, 96);
+  run_shape("triangle", &tri, 0.15, 0, 96);
+  run_shape("hexagon", &hex, 0.6, 3.0, 96);
+  run_shape("polygon", &poly, 0.4, 0, 80);
+
+  /* A random field scores 1.00 +/- 0.02: fill a circle, then give every
+   * occupied cell a random species (p = 1/2 and p = 0.2). */
+  for (int t = 0; t < 2; t++) {
+    double p1 = t == 0 ? 0.5 : 0.2;
+    geo_config cfg;
+    memset(&cfg, 0, sizeof cfg);
+    cfg.shape = c;
+    cfg.mass_fraction = 0.6;
+    cfg.cells = 400;
+    geo_grid g;
+    tm_errors e = {0};
+    geo_grid_build(&g, &c, 400);
+    geo_grid_fill(&g, &cfg, &e);
+    gsl_rng *rng = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(rng, 11 + t);
+    long one = 0;
+    for (long k = 0; k < (long)g.nx * g.ny; k++)
+      if (g.cell[k] >= 0) {
+        g.cell[k] = gsl_rng_uniform(rng) < p1;
+        one += g.cell[k];
+      }
+    g.count1 = one;
+    geo_grid_count(&g, &g.pairs, &g.unlike);
+    char w[64];
+    snprintf(w, sizeof w, "random field interface (p=%.1f)", p1);
+    CLOSE(geo_grid_interface(&g), 1.0, 0.02, w);
+    printf("random field p=%.1f: interface %.4f over %ld pairs\n", p1,
+           geo_grid_interface(&g), g.pairs);
+    gsl_rng_free(rng);
+    geo_grid_free(&g);
+    tm_errors_free(&e);
+  }
+  printf("%s: %d failure(s)\n", __FILE__, g_failures);
+  return g_failures ? 1 : 0;
+}
