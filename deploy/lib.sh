@@ -1,6 +1,7 @@
 # Shared by deploy/serve.sh and deploy/test.sh: install the Debian packages
 # that are missing (apt-get update only when something is missing), and
-# configure + build ./build. Sourced, not run.
+# configure + build ./build (RelWithDebInfo: -O2 -g, asserts kept). Sourced,
+# not run.
 
 # need_packages PKG...: installs those of PKG that dpkg does not list as
 # installed. Runs as root, or through sudo when available.
@@ -46,12 +47,12 @@ need_commands() {
 TUMBLER_BUILD_PACKAGES=(build-essential cmake pkg-config libmicrohttpd-dev libcjson-dev
   libsqlite3-dev libgsl-dev libpng-dev libcurl4-openssl-dev)
 
-# build_tumbler [TARGET...]: configure ./build (Release, tests on) and build
+# build_tumbler [TARGET...]: configure ./build (RelWithDebInfo, tests on) and build
 # the targets (all when none is given) with every core.
 build_tumbler() {
   local jobs
   jobs=$(nproc 2>/dev/null || echo 2)
-  cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DTUMBLER_TESTS=ON >build/cmake.log 2>&1 ||
+  cmake -S . -B build -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTUMBLER_TESTS=ON >build/cmake.log 2>&1 ||
     { cat build/cmake.log >&2; return 1; }
   if [ $# -gt 0 ]; then
     local t args=()

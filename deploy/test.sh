@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Quick start 2: install what is missing (Debian 12), build ./build (Release)
+# Quick start 2: install what is missing (Debian 12), build ./build (-O2)
 # and run the whole test suite through ctest: unit, validation, integration
 # (the real daemon on loopback ports), schema (validators from the npm
 # registry). Exits with ctest's status. Extra arguments go to ctest

@@ -6,13 +6,15 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Decodes one pointer token (~0 -> ~, ~1 -> /) into buf. */
+/* Decodes one pointer token (~0 -> ~, ~1 -> /) into buf. Returns NULL if
+ * the token does not fit, so that a long key cannot match a truncated one. */
 static const char *next_token(const char *p, char *buf, size_t n) {
   size_t k = 0;
   while (*p && *p != '/') {
     char c = *p++;
     if (c == '~' && (*p == '0' || *p == '1')) c = (*p++ == '0') ? '~' : '/';
-    if (k + 1 < n) buf[k++] = c;
+    if (k + 1 >= n) return NULL;
+    buf[k++] = c;
   }
   buf[k] = 0;
   return p;
@@ -26,6 +28,7 @@ const cJSON *tm_json_at(const cJSON *doc, const char *pointer) {
   while (*p) {
     if (*p != '/') return NULL;
     p = next_token(p + 1, tok, sizeof tok);
+    if (!p) return NULL;
     if (cJSON_IsArray(cur)) {
       /* RFC 6901: digits only, no sign or leading zero; bounded so that a
        * huge index cannot wrap onto a valid int. */
@@ -205,6 +208,7 @@ bool tm_json_put(cJSON *doc, const char *pointer, const cJSON *value) {
   char tok[128];
   for (;;) {
     p = next_token(p + 1, tok, sizeof tok);
+    if (!p) return false;
     if (*p == 0) break;
     cJSON *next = cJSON_GetObjectItemCaseSensitive(cur, tok);
     if (!next) next = cJSON_AddObjectToObject(cur, tok);

@@ -56,11 +56,12 @@ cJSON *tm_scene_parse(const char *text, size_t len, size_t *error_offset) {
   return doc;
 }
 
-static void check_limit(tm_errors *errs, const tm_estimate *est, double value,
+/* Refuses a run over one limit, naming the scene field that drives it. */
+static void check_limit(tm_errors *errs, const char *pointer, double value,
                         double limit, const char *what, const char *name,
                         const char *unit) {
   if (limit > 0 && value > limit)
-    tm_errors_add(errs, est->driver,
+    tm_errors_add(errs, pointer,
                   "estimated %s %.3g%s exceeds the limit %s = %.3g%s; reduce "
                   "this field or ask the operator to raise the limit",
                   what, value, unit, name, limit, unit);
@@ -97,13 +98,15 @@ tm_status tm_scene_check(const cJSON *scene, const tm_limits *limits,
       return tm_errors_add(errs, "", "the engine could not estimate the cost");
   }
   if (limits) {
-    check_limit(errs, &est, est.elements, limits->max_elements, "size",
+    const char *size_ptr = est.driver_size[0] ? est.driver_size : est.driver;
+    const char *steps_ptr = est.driver_steps[0] ? est.driver_steps : est.driver;
+    check_limit(errs, size_ptr, est.elements, limits->max_elements, "size",
                 "max_elements", " cells/particles");
-    check_limit(errs, &est, est.steps, limits->max_steps, "step count",
+    check_limit(errs, steps_ptr, est.steps, limits->max_steps, "step count",
                 "max_steps", "");
-    check_limit(errs, &est, est.bytes, limits->max_bytes, "memory",
+    check_limit(errs, size_ptr, est.bytes, limits->max_bytes, "memory",
                 "max_bytes", " bytes");
-    check_limit(errs, &est, est.seconds, limits->max_seconds, "run time",
+    check_limit(errs, est.driver, est.seconds, limits->max_seconds, "run time",
                 "max_seconds", " s");
     if (errs->count > before) return TM_ELIMIT;
   }

@@ -18,8 +18,8 @@
 #include "tumbler/json.h"
 
 #define MAX_DOCS 64
-#define MAX_DEPTH 96           /* nested schema applications */
-#define MAX_VISITS 4000000L    /* schema applications per validation */
+#define MAX_DEPTH 96              /* nested schema applications */
+#define MAX_VISITS 4000000L       /* schema applications per validation */
 #define MAX_UNIQUE_PAIRS 4000000L /* pairwise comparisons for uniqueItems */
 #define PTR_MAX 512
 
@@ -134,8 +134,8 @@ static const char *ref_target(const schema_doc *from, const char *ref, char *tar
 }
 
 /* Resolves `ref` from document `from`; on success sets *doc and *node. */
-static bool resolve_ref(const schema_doc *from, const char *ref,
-                        const schema_doc **doc, const cJSON **node) {
+static bool resolve_ref(const schema_doc *from, const char *ref, const schema_doc **doc,
+                        const cJSON **node) {
   char target[512];
   const char *frag = ref_target(from, ref, target, sizeof target);
   if (!frag) return false;
@@ -162,7 +162,8 @@ static void ref_problem(const schema_doc *from, const char *ref, char *buf, size
   else if (!d)
     snprintf(buf, n, "no embedded schema has the URI %.200s", target);
   else if (!d->root)
-    snprintf(buf, n, "the embedded file %.100s is not valid JSON (byte %zu)", d->path, d->bad_offset);
+    snprintf(buf, n, "the embedded file %.100s is not valid JSON (byte %zu)", d->path,
+             d->bad_offset);
   else
     snprintf(buf, n, "%.100s has no node at \"#%.100s\"", d->path, frag);
 }
@@ -171,26 +172,26 @@ static void ref_problem(const schema_doc *from, const char *ref, char *buf, size
 
 typedef struct {
   tm_errors *errs;
-  bool quiet;        /* count violations without recording them (if, not) */
-  long nerr;         /* violations seen so far, recorded or not */
-  int depth;         /* current schema nesting */
-  long visits;       /* work done, bounded by MAX_VISITS */
-  bool exhausted;    /* a guard tripped; stop descending */
+  bool quiet;                 /* count violations without recording them (if, not) */
+  long nerr;                  /* violations seen so far, recorded or not */
+  int depth;                  /* current schema nesting */
+  long visits;                /* work done, bounded by MAX_VISITS */
+  bool exhausted;             /* a guard tripped; stop descending */
   char exhausted_at[PTR_MAX]; /* where, and why (reported even if it */
   char exhausted_why[96];     /* tripped inside a quiet if/not test) */
-  char ptr[PTR_MAX]; /* JSON pointer of the current instance */
+  char ptr[PTR_MAX];          /* JSON pointer of the current instance */
   size_t plen;
-  int ptr_depth;     /* tokens in ptr */
+  int ptr_depth; /* tokens in ptr */
   /* Evidence used to pick the most helpful branch of a failed oneOf/anyOf. */
-  int branch_base;   /* ptr_depth where the branch was entered */
+  int branch_base; /* ptr_depth where the branch was entered */
   /* The "properties" of an enclosing schema applied to the same object, so
    * that a "required" in an if/then or oneOf branch can still say what the
    * missing field accepts. */
   const cJSON *props_hint;
   const schema_doc *props_hint_doc;
   int props_hint_depth;
-  int hard;          /* wrong discriminator: const/enum/type at the branch's top */
-  int evidence;      /* matched const/enum and present required fields */
+  int hard;     /* wrong discriminator: const/enum/type at the branch's top */
+  int evidence; /* matched const/enum and present required fields */
 } vctx;
 
 static bool apply(vctx *c, const schema_doc *doc, const cJSON *s, const cJSON *inst);
@@ -232,7 +233,7 @@ static void fail_at(vctx *c, const char *ptr, const char *fmt, ...)
 static void fail_at(vctx *c, const char *ptr, const char *fmt, ...) {
   c->nerr++;
   if (c->quiet || !c->errs) return;
-  char detail[sizeof ((tm_error_item *)0)->detail];
+  char detail[sizeof((tm_error_item *)0)->detail];
   va_list ap;
   va_start(ap, fmt);
   vsnprintf(detail, sizeof detail, fmt, ap);
@@ -308,7 +309,7 @@ static const char *type_phrase(const char *t) {
 
 static bool known_type(const char *t) {
   static const char *const types[] = {"number", "integer", "string", "boolean",
-                                      "null", "object", "array"};
+                                      "null",   "object",  "array"};
   for (size_t i = 0; i < sizeof types / sizeof types[0]; i++)
     if (strcmp(t, types[i]) == 0) return true;
   return false;
@@ -434,10 +435,13 @@ static bool describe(const schema_doc *doc, const cJSON *s, sbuf *out, int depth
     int i = 0, n = cJSON_GetArraySize(type);
     cJSON_ArrayForEach(t, type) {
       if (!cJSON_IsString(t)) return false;
-      sb_add(out, "%s%s", i == 0 ? "" : (i == n - 1 ? " or " : ", "), type_phrase(t->valuestring));
+      const char *tn = t->valuestring;
+      sb_add(out, "%s%s", i == 0 ? "" : (i == n - 1 ? " or " : ", "), type_phrase(tn));
+      /* Bounds belong to the type they constrain: "a number >= 0 or null". */
+      if (strcmp(tn, "number") == 0 || strcmp(tn, "integer") == 0) range_suffix(s, out);
+      if (strcmp(tn, "string") == 0) length_suffix(s, out, "character");
       i++;
     }
-    range_suffix(s, out);
   } else if (cJSON_IsArray(req)) {
     /* Without a type, "an object with field x" is only true if nothing
      * constrains the fields' values. */
@@ -498,8 +502,7 @@ static bool is_type(const cJSON *v, const char *t) {
   /* JSON has no NaN or infinity; cJSON reads 1e999 as inf: refuse it. */
   if (strcmp(t, "number") == 0) return cJSON_IsNumber(v) && isfinite(v->valuedouble);
   if (strcmp(t, "integer") == 0)
-    return cJSON_IsNumber(v) && isfinite(v->valuedouble) &&
-           floor(v->valuedouble) == v->valuedouble;
+    return cJSON_IsNumber(v) && isfinite(v->valuedouble) && floor(v->valuedouble) == v->valuedouble;
   return false;
 }
 
@@ -507,8 +510,8 @@ static bool at_branch_top(const vctx *c, int extra) {
   return c->ptr_depth - c->branch_base <= extra;
 }
 
-static void check_type(vctx *c, const schema_doc *doc, const cJSON *s,
-                       const cJSON *type, const cJSON *inst) {
+static void check_type(vctx *c, const schema_doc *doc, const cJSON *s, const cJSON *type,
+                       const cJSON *inst) {
   bool ok = false;
   if (cJSON_IsString(type)) {
     ok = is_type(inst, type->valuestring);
@@ -534,10 +537,8 @@ static void check_type(vctx *c, const schema_doc *doc, const cJSON *s,
 static void check_number(vctx *c, const cJSON *s, const cJSON *inst) {
   if (!cJSON_IsNumber(inst) || !isfinite(inst->valuedouble)) return;
   double v = inst->valuedouble, x;
-  bool bad = (num_kw(s, "minimum", &x) && v < x) ||
-             (num_kw(s, "exclusiveMinimum", &x) && v <= x) ||
-             (num_kw(s, "maximum", &x) && v > x) ||
-             (num_kw(s, "exclusiveMaximum", &x) && v >= x);
+  bool bad = (num_kw(s, "minimum", &x) && v < x) || (num_kw(s, "exclusiveMinimum", &x) && v <= x) ||
+             (num_kw(s, "maximum", &x) && v > x) || (num_kw(s, "exclusiveMaximum", &x) && v >= x);
   if (!bad) return;
   char buf[160];
   sbuf b = {buf, sizeof buf, 0};
@@ -634,8 +635,8 @@ static void check_unique(vctx *c, const cJSON *inst) {
     return;
   }
   if ((long)n * (long)n / 2 > MAX_UNIQUE_PAIRS) {
-    fail_at(c, NULL, "has %d structured items; uniqueness can be checked for at most %d",
-            n, (int)sqrt(2.0 * MAX_UNIQUE_PAIRS));
+    fail_at(c, NULL, "has %d structured items; uniqueness can be checked for at most %d", n,
+            (int)sqrt(2.0 * MAX_UNIQUE_PAIRS));
     return;
   }
   int i = 0;
@@ -684,7 +685,8 @@ static void check_array(vctx *c, const schema_doc *doc, const cJSON *s, const cJ
       ps = ps->next;
     } else if (cJSON_IsFalse(items)) {
       push_index(c, i, &saved);
-      fail_at(c, NULL, "unexpected item; the array takes at most %d item%s", np, np == 1 ? "" : "s");
+      fail_at(c, NULL, "unexpected item; the array takes at most %d item%s", np,
+              np == 1 ? "" : "s");
       pop_token(c, saved);
     } else if (items) {
       push_index(c, i, &saved);
@@ -797,8 +799,8 @@ typedef struct {
   int max_rel_depth; /* deepest error pointer below the branch (0 = at it) */
 } branch_run;
 
-static void run_branch(vctx *c, const schema_doc *doc, const cJSON *s,
-                       const cJSON *inst, branch_run *out) {
+static void run_branch(vctx *c, const schema_doc *doc, const cJSON *s, const cJSON *inst,
+                       branch_run *out) {
   memset(out, 0, sizeof *out);
   tm_errors *saved_errs = c->errs;
   long saved_nerr = c->nerr;
@@ -842,7 +844,8 @@ static bool quiet_valid(vctx *c, const schema_doc *doc, const cJSON *s, const cJ
 /* oneOf / anyOf: on failure report the most helpful branch (the one whose
  * discriminating const/required matched); for a scalar with every branch
  * failing right at it, one combined "must be A or B". */
-static void check_alternatives(vctx *c, const schema_doc *doc, const cJSON *alts, const cJSON *inst, bool one) {
+static void check_alternatives(vctx *c, const schema_doc *doc, const cJSON *alts, const cJSON *inst,
+                               bool one) {
   int n = cJSON_GetArraySize(alts);
   if (n <= 0) return;
   if (c->quiet) {
@@ -883,10 +886,10 @@ static void check_alternatives(vctx *c, const schema_doc *doc, const cJSON *alts
   if (one && pass > 1) {
     char d1[160] = "", d2[160] = "";
     sbuf b1 = {d1, sizeof d1, 0}, b2 = {d2, sizeof d2, 0};
-    const cJSON *s1 = cJSON_GetArrayItem(alts, first_pass), *s2 = cJSON_GetArrayItem(alts, second_pass);
+    const cJSON *s1 = cJSON_GetArrayItem(alts, first_pass),
+                *s2 = cJSON_GetArrayItem(alts, second_pass);
     if (describe(doc, s1, &b1, 0) && describe(doc, s2, &b2, 0))
-      fail_at(c, NULL, "must match exactly one alternative, but matches both %s and %s",
-              d1, d2);
+      fail_at(c, NULL, "must match exactly one alternative, but matches both %s and %s", d1, d2);
     else
       fail_at(c, NULL, "must match exactly one alternative, but matches alternatives %d and %d",
               first_pass + 1, second_pass + 1);
@@ -900,15 +903,20 @@ static void check_alternatives(vctx *c, const schema_doc *doc, const cJSON *alts
       is_text(inst, is, sizeof is);
       sb_add(&sb, "%s; must be ", is);
       size_t head = sb.k;
+      char seen[8][160]; /* the same phrase twice reads badly */
+      int nseen = 0;
       cJSON_ArrayForEach(b, alts) {
         char one_desc[160] = "";
         sbuf ob = {one_desc, sizeof one_desc, 0};
-        if (!describe(doc, b, &ob, 0) || !one_desc[0]) {
+        if (!describe(doc, b, &ob, 0) || !one_desc[0] || nseen == 8) {
           combined = false;
           break;
         }
-        if (!strstr(buf + head, one_desc)) /* same phrase twice reads badly */
-          sb_add(&sb, "%s%s", sb.k > head ? " or " : "", one_desc);
+        bool dup = false;
+        for (int k = 0; k < nseen; k++) dup = dup || strcmp(seen[k], one_desc) == 0;
+        if (dup) continue;
+        memcpy(seen[nseen++], one_desc, sizeof one_desc);
+        sb_add(&sb, "%s%s", sb.k > head ? " or " : "", one_desc);
       }
     }
     if (combined) {
@@ -1035,12 +1043,13 @@ static bool apply(vctx *c, const schema_doc *doc, const cJSON *s, const cJSON *i
     const cJSON *n2;
     if (resolve_ref(doc, ref->valuestring, &d2, &n2))
       apply(c, d2, n2, inst);
-    else
-    {
+    else {
       char why[256];
       ref_problem(doc, ref->valuestring, why, sizeof why);
-      fail_at(c, NULL, "cannot be validated: the schema reference \"%.80s\" does not resolve: %s "
-              "(a defect of the embedded schemas)", ref->valuestring, why);
+      fail_at(c, NULL,
+              "cannot be validated: the schema reference \"%.80s\" does not resolve: %s "
+              "(a defect of the embedded schemas)",
+              ref->valuestring, why);
     }
   }
   const cJSON *saved_hint = c->props_hint;
@@ -1069,7 +1078,7 @@ static bool apply(vctx *c, const schema_doc *doc, const cJSON *s, const cJSON *i
   const cJSON *one = kw(s, "oneOf");
   if (cJSON_IsArray(one)) check_alternatives(c, doc, one, inst, true);
   const cJSON *not = kw(s, "not");
-  if (not) check_not(c, doc, not, inst);
+  if (not ) check_not(c, doc, not, inst);
   const cJSON *iff = kw(s, "if");
   if (iff) {
     const cJSON *then = kw(s, "then"), *els = kw(s, "else");
@@ -1090,6 +1099,7 @@ static bool apply(vctx *c, const schema_doc *doc, const cJSON *s, const cJSON *i
 
 static tm_status validate_with(const schema_doc *doc, const cJSON *s, const cJSON *inst,
                                tm_errors *errs) {
+  if (!inst) return tm_errors_add(errs, "", "no document to validate");
   vctx *c = calloc(1, sizeof *c);
   if (!c) {
     tm_errors_add(errs, "", "could not be validated (out of memory)");
@@ -1110,8 +1120,10 @@ static tm_status validate_with(const schema_doc *doc, const cJSON *s, const cJSO
 static bool doc_usable(const schema_doc *d, tm_errors *errs) {
   if (d && d->root) return true;
   if (d)
-    tm_errors_add(errs, "", "cannot be validated: the embedded schema %s is not valid JSON "
-                  "(byte %zu); this is a defect of the build", d->path, d->bad_offset);
+    tm_errors_add(errs, "",
+                  "cannot be validated: the embedded schema %s is not valid JSON "
+                  "(byte %zu); this is a defect of the build",
+                  d->path, d->bad_offset);
   return false;
 }
 
@@ -1172,30 +1184,57 @@ const char *tm_schema_scene_text(void) {
 
 /* ---- lint of the embedded schemas ---------------------------------------- */
 
-typedef enum { K_ANY, K_SCHEMA, K_SCHEMA_ARRAY, K_SCHEMA_MAP, K_NUMBER, K_COUNT,
-               K_BOOL, K_STRING, K_STRING_ARRAY, K_ARRAY, K_TYPE } kw_kind;
+typedef enum {
+  K_ANY,
+  K_SCHEMA,
+  K_SCHEMA_ARRAY,
+  K_SCHEMA_MAP,
+  K_NUMBER,
+  K_COUNT,
+  K_BOOL,
+  K_STRING,
+  K_STRING_ARRAY,
+  K_ARRAY,
+  K_TYPE
+} kw_kind;
 
 static const struct {
   const char *name;
   kw_kind kind;
 } g_keywords[] = {
-    {"$schema", K_STRING},  {"$id", K_STRING},
-    {"$ref", K_STRING},     {"$defs", K_SCHEMA_MAP},
-    {"$comment", K_STRING}, {"title", K_STRING},
-    {"description", K_STRING}, {"default", K_ANY},
-    {"examples", K_ARRAY},  {"deprecated", K_BOOL},
-    {"type", K_TYPE},       {"enum", K_ARRAY},
-    {"const", K_ANY},       {"minimum", K_NUMBER},
-    {"maximum", K_NUMBER},  {"exclusiveMinimum", K_NUMBER},
-    {"exclusiveMaximum", K_NUMBER}, {"minLength", K_COUNT},
-    {"maxLength", K_COUNT}, {"minItems", K_COUNT},
-    {"maxItems", K_COUNT},  {"uniqueItems", K_BOOL},
-    {"required", K_STRING_ARRAY}, {"properties", K_SCHEMA_MAP},
-    {"additionalProperties", K_SCHEMA}, {"items", K_SCHEMA},
-    {"prefixItems", K_SCHEMA_ARRAY}, {"oneOf", K_SCHEMA_ARRAY},
-    {"anyOf", K_SCHEMA_ARRAY}, {"allOf", K_SCHEMA_ARRAY},
-    {"not", K_SCHEMA},      {"if", K_SCHEMA},
-    {"then", K_SCHEMA},     {"else", K_SCHEMA},
+    {"$schema", K_STRING},
+    {"$id", K_STRING},
+    {"$ref", K_STRING},
+    {"$defs", K_SCHEMA_MAP},
+    {"$comment", K_STRING},
+    {"title", K_STRING},
+    {"description", K_STRING},
+    {"default", K_ANY},
+    {"examples", K_ARRAY},
+    {"type", K_TYPE},
+    {"enum", K_ARRAY},
+    {"const", K_ANY},
+    {"minimum", K_NUMBER},
+    {"maximum", K_NUMBER},
+    {"exclusiveMinimum", K_NUMBER},
+    {"exclusiveMaximum", K_NUMBER},
+    {"minLength", K_COUNT},
+    {"maxLength", K_COUNT},
+    {"minItems", K_COUNT},
+    {"maxItems", K_COUNT},
+    {"uniqueItems", K_BOOL},
+    {"required", K_STRING_ARRAY},
+    {"properties", K_SCHEMA_MAP},
+    {"additionalProperties", K_SCHEMA},
+    {"items", K_SCHEMA},
+    {"prefixItems", K_SCHEMA_ARRAY},
+    {"oneOf", K_SCHEMA_ARRAY},
+    {"anyOf", K_SCHEMA_ARRAY},
+    {"allOf", K_SCHEMA_ARRAY},
+    {"not", K_SCHEMA},
+    {"if", K_SCHEMA},
+    {"then", K_SCHEMA},
+    {"else", K_SCHEMA},
 };
 
 typedef struct {
@@ -1218,6 +1257,18 @@ static void lint_fail(lint_ctx *l, const char *fmt, ...) {
 
 static void lint_schema(lint_ctx *l, const cJSON *s, int depth, bool is_property);
 
+static void lint_value(lint_ctx *l, const cJSON *s, const cJSON *v, const char *what) {
+  tm_errors tmp = {0};
+  if (validate_with(l->doc, s, v, &tmp) != TM_OK) {
+    char t[64];
+    value_text(v, t, sizeof t);
+    const tm_error_item *it = tmp.count ? &tmp.items[0] : NULL;
+    lint_fail(l, "%s %s is refused by its own schema: %s%s%.200s", what, t, it ? it->pointer : "",
+              it && it->pointer[0] ? ": " : "", it ? it->detail : "");
+  }
+  tm_errors_free(&tmp);
+}
+
 static void lint_child(lint_ctx *l, const char *tok, const cJSON *s, int depth, bool is_property) {
   size_t n = strlen(l->ptr);
   size_t k = n;
@@ -1239,7 +1290,8 @@ static void lint_schema(lint_ctx *l, const cJSON *s, int depth, bool is_property
   if (depth > MAX_DEPTH) return lint_fail(l, "schema nested too deeply");
   if (cJSON_IsBool(s)) return;
   if (!cJSON_IsObject(s)) return lint_fail(l, "a schema must be an object or a boolean");
-  if (is_property && !l->in_condition && !cJSON_IsString(kw(s, "description")) && !cJSON_IsString(kw(s, "$ref")))
+  if (is_property && !l->in_condition && !cJSON_IsString(kw(s, "description")) &&
+      !cJSON_IsString(kw(s, "$ref")))
     lint_fail(l, "property has no \"description\" (say what it is, with its unit)");
   const cJSON *m;
   cJSON_ArrayForEach(m, s) {
@@ -1256,14 +1308,23 @@ static void lint_schema(lint_ctx *l, const cJSON *s, int depth, bool is_property
     bool ok = true;
     const cJSON *e;
     switch (g_keywords[k].kind) {
-    case K_ANY: break;
-    case K_STRING: ok = cJSON_IsString(m); break;
-    case K_BOOL: ok = cJSON_IsBool(m); break;
-    case K_NUMBER: ok = cJSON_IsNumber(m); break;
+    case K_ANY:
+      break;
+    case K_STRING:
+      ok = cJSON_IsString(m);
+      break;
+    case K_BOOL:
+      ok = cJSON_IsBool(m);
+      break;
+    case K_NUMBER:
+      ok = cJSON_IsNumber(m);
+      break;
     case K_COUNT:
       ok = cJSON_IsNumber(m) && m->valuedouble >= 0 && floor(m->valuedouble) == m->valuedouble;
       break;
-    case K_ARRAY: ok = cJSON_IsArray(m); break;
+    case K_ARRAY:
+      ok = cJSON_IsArray(m);
+      break;
     case K_STRING_ARRAY:
       ok = cJSON_IsArray(m);
       cJSON_ArrayForEach(e, m) ok = ok && cJSON_IsString(e);
@@ -1297,16 +1358,15 @@ static void lint_schema(lint_ctx *l, const cJSON *s, int depth, bool is_property
     }
     case K_SCHEMA_MAP:
       ok = cJSON_IsObject(m);
-      cJSON_ArrayForEach(e, m) lint_child(l, e->string, e, depth,
-                                          strcmp(m->string, "properties") == 0);
+      cJSON_ArrayForEach(e, m)
+          lint_child(l, e->string, e, depth, strcmp(m->string, "properties") == 0);
       break;
     }
     if (!ok) lint_fail(l, "keyword \"%s\" has a value of the wrong type", m->string);
     if (strcmp(m->string, "$ref") == 0 && cJSON_IsString(m)) {
       const schema_doc *d2;
       const cJSON *n2;
-      if (!resolve_ref(l->doc, m->valuestring, &d2, &n2))
-      {
+      if (!resolve_ref(l->doc, m->valuestring, &d2, &n2)) {
         char why[256];
         ref_problem(l->doc, m->valuestring, why, sizeof why);
         lint_fail(l, "reference \"%.80s\" does not resolve: %s", m->valuestring, why);
@@ -1314,6 +1374,10 @@ static void lint_schema(lint_ctx *l, const cJSON *s, int depth, bool is_property
     }
     l->ptr[n] = 0;
   }
+  /* A documented default (or example) must itself be accepted. */
+  const cJSON *dflt = kw(s, "default"), *ex;
+  if (dflt) lint_value(l, s, dflt, "default");
+  cJSON_ArrayForEach(ex, kw(s, "examples")) lint_value(l, s, ex, "example");
   const cJSON *props = kw(s, "properties"), *req = kw(s, "required");
   const cJSON *addl = kw(s, "additionalProperties");
   if (cJSON_IsFalse(addl) && cJSON_IsArray(req)) {

@@ -191,11 +191,18 @@ tm_status tm_sweep_check(const tm_engine_ops *eng, const cJSON *scene,
     }
     tm_errors perr = {0};
     if (eng->validate(pt, &perr) != TM_OK || perr.count > 0) {
-      /* Report each problem of the point at its own pointer, saying which
-       * sweep value caused it. */
-      for (size_t k = 0; k < perr.count; k++)
-        tm_errors_add(errs, perr.items[k].pointer, "at sweep value %s = %g: %s",
-                      pl.param, pl.values[i], perr.items[k].detail);
+      /* Each problem of a point is reported at the swept parameter's pointer
+       * (sweep.h), with the value, and the field at fault when it is another
+       * one (a cross-field rule). */
+      for (size_t k = 0; k < perr.count; k++) {
+        if (strcmp(perr.items[k].pointer, pl.pointer) == 0)
+          tm_errors_add(errs, pl.pointer, "at sweep value %s = %g: %s", pl.param,
+                        pl.values[i], perr.items[k].detail);
+        else
+          tm_errors_add(errs, pl.pointer, "at sweep value %s = %g: %s %s", pl.param,
+                        pl.values[i], perr.items[k].pointer[0] ? perr.items[k].pointer : "the scene",
+                        perr.items[k].detail);
+      }
     } else {
       tm_estimate e = {0};
       if (eng->estimate(pt, &e) == TM_OK) {
@@ -203,7 +210,11 @@ tm_status tm_sweep_check(const tm_engine_ops *eng, const cJSON *scene,
         est->steps += e.steps;
         est->bytes = fmax(est->bytes, e.bytes);
         est->seconds += e.seconds;
-        if (!est->driver[0]) memcpy(est->driver, e.driver, sizeof est->driver);
+        if (!est->driver[0]) {
+          memcpy(est->driver, e.driver, sizeof est->driver);
+          memcpy(est->driver_size, e.driver_size, sizeof est->driver_size);
+          memcpy(est->driver_steps, e.driver_steps, sizeof est->driver_steps);
+        }
       }
     }
     tm_errors_free(&perr);
@@ -295,6 +306,7 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
   cJSON *pts = cJSON_AddArrayToObject(sw, "points");
   double *y = calloc((size_t)n, sizeof *y), *err = calloc((size_t)n, sizeof *err);
   double *core = calloc((size_t)n, sizeof *core);
+  if (!y || !err || !core) st = TM_ENOMEM;
   int have_metric = 0, have_core = 0;
   double steps = 0, moved = 0, cells = 0, cpu = 0;
   for (int i = 0; i < n && y && err && core; i++) {

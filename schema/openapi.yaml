@@ -400,7 +400,7 @@ components:
         application/problem+json:
           schema: {$ref: "#/components/schemas/Problem"}
     InvalidScene:
-      description: The scene is invalid, or its cost exceeds a configured limit (detail names the limit); one error per invalid field
+      description: The scene is invalid (one item in `errors` per invalid field), its cost exceeds a configured limit (detail names the limit), or the Idempotency-Key was used before with a different body
       content:
         application/problem+json:
           schema: {$ref: "#/components/schemas/ValidationProblem"}
@@ -424,10 +424,10 @@ components:
         instance: {type: string}
         offset: {type: integer, minimum: 0, description: Byte offset of a JSON syntax error}
     ValidationProblem:
+      description: A problem whose `errors` lists every invalid field (invalid scene, cost over a limit); a reused Idempotency-Key has no field list.
       allOf:
         - $ref: "#/components/schemas/Problem"
         - type: object
-          required: [errors]
           properties:
             errors:
               type: array
@@ -436,8 +436,12 @@ components:
                 type: object
                 required: [pointer, detail]
                 properties:
-                  pointer: {type: string, description: JSON pointer of the field at fault ("" for the document)}
-                  detail: {type: string, description: What is wrong and what would be accepted}
+                  pointer:
+                    type: string
+                    description: 'JSON pointer of the field at fault ("" for the whole document)'
+                  detail:
+                    type: string
+                    description: What is wrong and what would be accepted
     Link:
       type: object
       required: [href]
@@ -534,7 +538,7 @@ components:
       required: [name, x, y, points]
       properties:
         name: {type: string}
-        x: {type: string, description: Label of the x axis (revolutions, ...)}
+        x: {type: string, description: 'Label of the x axis (revolutions, ...)'}
         y: {type: string}
         points:
           type: array

@@ -30,6 +30,7 @@ static const opt_def options[] = {
     {"db", OPT_STR, F(db), 0, 0, "SQLite database file"},
     {"workers", OPT_LONG, F(workers), 1, 256, "simulation worker threads"},
     {"threads-per-job", OPT_LONG, F(threads_per_job), 1, 256, "OpenMP threads per job"},
+    {"worker-nice", OPT_LONG, F(worker_nice), 0, 19, "nice of worker threads, so HTTP wins the CPU"},
     {"http-threads", OPT_LONG, F(http_threads), 1, 64, "HTTP thread pool size"},
     {"max-queue", OPT_LONG, F(max_queue), 1, 10000000, "accepted jobs before 503"},
     {"max-body", OPT_LONG, F(max_body), 64, 1 << 30, "largest request body, bytes"},
@@ -54,6 +55,7 @@ static void defaults(srv_config *c) {
   long n = sysconf(_SC_NPROCESSORS_ONLN);
   c->workers = n / 2 > 1 ? n / 2 : 1;
   c->threads_per_job = 1;
+  c->worker_nice = 10;
   c->http_threads = 4;
   c->max_queue = 1000;
   c->max_body = 1 << 20;

@@ -11,7 +11,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "metrics.h"
 #include "pipeline.h"
@@ -36,6 +38,7 @@ struct srv_jobs {
   long reserved;
   int busy;
   bool draining;
+  bool hurry; /* skip the rest of the grace */
   worker *w;
   int n_started;
 };
@@ -140,6 +143,11 @@ static void run_job(worker *w, int64_t seq) {
 static void *worker_main(void *arg) {
   worker *w = arg;
   srv_jobs *j = w->owner;
+  /* Linux niceness is per thread and inherited by the OpenMP threads this one
+   * creates: simulations yield the CPU to the HTTP threads, which keeps
+   * request latency low while every worker is busy. */
+  if (j->cfg.nice > 0 && setpriority(PRIO_PROCESS, (id_t)gettid(), j->cfg.nice) != 0)
+    fprintf(stderr, "jobs: cannot lower the worker priority\n");
   pthread_mutex_lock(&j->mu);
   for (;;) {
     while (!j->draining && j->len == 0) pthread_cond_wait(&j->work_cv, &j->mu);
@@ -280,7 +288,7 @@ void srv_jobs_drain(srv_jobs *j, double grace) {
             j->busy);
   struct timespec until;
   deadline_in(&until, grace);
-  while (j->busy > 0)
+  while (j->busy > 0 && !j->hurry)
     if (pthread_cond_timedwait(&j->idle_cv, &j->mu, &until) != 0) break;
   if (j->busy > 0) {
     fprintf(stderr, "jobs: grace over: cancelling %d job(s); they stay accepted\n", j->busy);
@@ -291,6 +299,13 @@ void srv_jobs_drain(srv_jobs *j, double grace) {
   pthread_mutex_unlock(&j->mu);
   for (int i = 0; i < j->n_started; i++) pthread_join(j->w[i].thread, NULL);
   j->n_started = 0;
+}
+
+void srv_jobs_hurry(srv_jobs *j) {
+  pthread_mutex_lock(&j->mu);
+  j->hurry = true;
+  pthread_cond_broadcast(&j->idle_cv);
+  pthread_mutex_unlock(&j->mu);
 }
 
 void srv_jobs_destroy(srv_jobs *j) {

@@ -18,6 +18,7 @@ typedef struct {
   srv_store *store;
   int workers;
   int threads_per_job;
+  int nice; /* niceness of the worker threads (and their OpenMP threads) */
   long max_queue; /* accepted jobs before refusing */
   tm_limits limits;
 } srv_jobs_config;
@@ -40,6 +41,9 @@ int srv_jobs_workers(srv_jobs *j);
 /* Stops taking jobs, waits up to grace seconds for the running ones, cancels
  * the rest and puts them back to accepted, then joins the workers. */
 void srv_jobs_drain(srv_jobs *j, double grace);
+/* Ends a drain now (a second SIGTERM): the running jobs are cancelled and
+ * put back to accepted without waiting for the rest of the grace. */
+void srv_jobs_hurry(srv_jobs *j);
 /* Frees (after srv_jobs_drain). NULL ok. */
 void srv_jobs_destroy(srv_jobs *j);
 

@@ -101,14 +101,20 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
                     .idem_key = key,
                     .body_hash = hash};
   srv_scene_shape(scene, &nj.shape, &nj.shape_name);
-  srv_ins_rc rc = srv_store_insert(app->store, &nj, id, &seq);
+  int64_t created = 0;
+  srv_ins_rc rc = srv_store_insert(app->store, &nj, id, &seq, &created);
+  /* The status of a new job is known without reading it back: accepted at
+   * commit (a worker may have started it since; GET says so). */
+  cJSON *info = rc == SRV_INS_CREATED ? srv_status_info(id, nj.engine, nj.label, "accepted",
+                                                        0, created, -1, -1, 0, NULL)
+                                      : NULL;
   cJSON_Delete(scene);
   switch (rc) {
   case SRV_INS_CREATED:
     srv_jobs_enqueue(app->jobs, seq, true);
     snprintf(loc, sizeof loc, "/jobs/%s", id);
     srv_resp_header(rs, "Location", loc);
-    status_response(rq, rs, 201, id);
+    srv_resp_json(rs, 201, info);
     return;
   case SRV_INS_EXISTING:
     srv_jobs_release(app->jobs);

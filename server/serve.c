@@ -5,16 +5,35 @@
  * no handler runs inside SQLite or an engine. */
 #include <ctype.h>
 #include <gsl/gsl_errno.h>
+#include <pthread.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 
 #include "cli.h"
 #include "config.h"
 #include "http.h"
 #include "jobs.h"
 #include "store.h"
+
+typedef struct {
+  sigset_t sigs;
+  srv_jobs *jobs;
+  atomic_bool done; /* the drain ended; the signal that wakes us is our own */
+} hurry_arg;
+
+/* During a drain, a second SIGTERM/SIGINT ends the grace at once. */
+static void *second_signal(void *p) {
+  hurry_arg *h = p;
+  int sig = 0;
+  if (sigwait(&h->sigs, &sig) == 0 && !atomic_load(&h->done)) {
+    fprintf(stderr, "tumbler serve: second signal: re-queueing the running jobs now\n");
+    srv_jobs_hurry(h->jobs);
+  }
+  return NULL;
+}
 
 static int load_tokens(const char *path, srv_app *app) {
   FILE *f = fopen(path, "r");
@@ -70,6 +89,12 @@ int srv_serve_main(int argc, char **argv) {
   }
   gsl_set_error_handler_off();
   signal(SIGPIPE, SIG_IGN);
+  /* Every connection is a descriptor; take what the hard limit allows. */
+  struct rlimit rl;
+  if (getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur < rl.rlim_max) {
+    rl.rlim_cur = rl.rlim_max;
+    setrlimit(RLIMIT_NOFILE, &rl);
+  }
 
   srv_app app = {.cfg = &cfg};
   atomic_init(&app.draining, false);
@@ -109,6 +134,7 @@ int srv_serve_main(int argc, char **argv) {
   srv_jobs_config jc = {.store = store,
                         .workers = (int)cfg.workers,
                         .threads_per_job = (int)cfg.threads_per_job,
+                        .nice = (int)cfg.worker_nice,
                         .max_queue = cfg.max_queue,
                         .limits = app.limits};
   jobs = srv_jobs_create(&jc);
@@ -138,7 +164,17 @@ int srv_serve_main(int argc, char **argv) {
   fprintf(stderr, "tumbler serve: %s: draining (grace %g s)\n",
           sig == SIGINT ? "SIGINT" : "SIGTERM", cfg.grace);
   atomic_store(&app.draining, true);
+  hurry_arg ha = {.sigs = sigs, .jobs = jobs};
+  atomic_init(&ha.done, false);
+  pthread_t hurry;
+  bool hurry_started = pthread_create(&hurry, NULL, second_signal, &ha) == 0;
   srv_jobs_drain(jobs, cfg.grace);
+  if (hurry_started) {
+    /* Wake the waiter if no second signal came. */
+    atomic_store(&ha.done, true);
+    pthread_kill(hurry, SIGTERM);
+    pthread_join(hurry, NULL);
+  }
   srv_http_stop(http);
   http = NULL;
   status = 0;

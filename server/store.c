@@ -179,6 +179,19 @@ fail:
   return -1;
 }
 
+/* Runs a cached statement without results (BEGIN, SAVEPOINT, ...). */
+static bool step_once(conn *c, const char *sql) {
+  sqlite3_stmt *st = prep(c, sql);
+  if (!st) return false;
+  int rc = sqlite3_step(st);
+  sqlite3_reset(st);
+  if (rc != SQLITE_DONE) {
+    fprintf(stderr, "store: %s: %s\n", sql, sqlite3_errmsg(c->db));
+    return false;
+  }
+  return true;
+}
+
 static void *writer_main(void *arg) {
   srv_store *s = arg;
   pthread_mutex_lock(&s->mu);
@@ -190,18 +203,18 @@ static void *writer_main(void *arg) {
     pthread_mutex_unlock(&s->mu);
 
     /* One transaction for the whole batch, one savepoint per operation. */
-    bool began = exec(s->w->db, "BEGIN IMMEDIATE") == SQLITE_OK;
+    bool began = step_once(s->w, "BEGIN IMMEDIATE");
     for (write_op *op = batch; op; op = op->next) {
       if (!began) {
         op->rc = -1;
         continue;
       }
-      exec(s->w->db, "SAVEPOINT op");
+      step_once(s->w, "SAVEPOINT op");
       op->rc = op->fn(s, op->arg);
-      if (op->rc != 0) exec(s->w->db, "ROLLBACK TO op");
-      exec(s->w->db, "RELEASE op");
+      if (op->rc != 0) step_once(s->w, "ROLLBACK TO op");
+      step_once(s->w, "RELEASE op");
     }
-    if (began && exec(s->w->db, "COMMIT") != SQLITE_OK) {
+    if (began && !step_once(s->w, "COMMIT")) {
       exec(s->w->db, "ROLLBACK");
       for (write_op *op = batch; op; op = op->next) op->rc = -1;
     }
@@ -380,7 +393,7 @@ typedef struct {
   const srv_new_job *job;
   srv_ins_rc rc;
   char id[32];
-  int64_t seq;
+  int64_t seq, created_ms;
 } insert_arg;
 
 static int op_insert(srv_store *s, void *a) {
@@ -430,6 +443,7 @@ static int op_insert(srv_store *s, void *a) {
     return -1;
   }
   s->last_id = id;
+  ia->created_ms = now;
   snprintf(ia->id, sizeof ia->id, "%s", idtxt);
   ia->seq = sqlite3_last_insert_rowid(s->w->db);
   ia->rc = SRV_INS_CREATED;
@@ -437,12 +451,13 @@ static int op_insert(srv_store *s, void *a) {
 }
 
 srv_ins_rc srv_store_insert(srv_store *s, const srv_new_job *job, char id[32],
-                            int64_t *seq) {
+                            int64_t *seq, int64_t *created_ms) {
   insert_arg a = {.job = job, .rc = SRV_INS_ERROR};
   if (write_sync(s, op_insert, &a) != 0) return SRV_INS_ERROR;
   if (a.rc != SRV_INS_ERROR) {
     snprintf(id, 32, "%s", a.id);
     *seq = a.seq;
+    if (created_ms) *created_ms = a.created_ms;
   }
   return a.rc;
 }
@@ -674,38 +689,40 @@ int srv_store_recover(srv_store *s, int64_t **seqs, size_t *n) {
   "j.id, j.engine, j.label, j.state, j.progress, j.created_ms, j.started_ms,"    \
   " j.finished_ms, j.attempts, j.message, j.seq"
 
-static void add_time(cJSON *o, const char *key, sqlite3_stmt *st, int col) {
-  if (sqlite3_column_type(st, col) == SQLITE_NULL) {
+
+static void add_time_ms(cJSON *o, const char *key, int64_t ms) {
+  if (ms < 0) {
     cJSON_AddNullToObject(o, key);
     return;
   }
   char t[40];
-  srv_rfc3339(sqlite3_column_int64(st, col), t, sizeof t);
+  srv_rfc3339(ms, t, sizeof t);
   cJSON_AddStringToObject(o, key, t);
 }
 
-static cJSON *status_from_row(sqlite3_stmt *st) {
+cJSON *srv_status_info(const char *id, const char *engine, const char *label,
+                       const char *state, double progress, int64_t created_ms,
+                       int64_t started_ms, int64_t finished_ms, int attempts,
+                       const char *message) {
   cJSON *o = cJSON_CreateObject();
   if (!o) return NULL;
-  const char *id = (const char *)sqlite3_column_text(st, 0);
   cJSON_AddStringToObject(o, "jobID", id);
   cJSON_AddStringToObject(o, "id", id);
-  cJSON_AddStringToObject(o, "status", (const char *)sqlite3_column_text(st, 3));
-  cJSON_AddStringToObject(o, "engine", (const char *)sqlite3_column_text(st, 1));
-  if (sqlite3_column_type(st, 2) == SQLITE_NULL)
+  cJSON_AddStringToObject(o, "status", state);
+  cJSON_AddStringToObject(o, "engine", engine);
+  if (label)
+    cJSON_AddStringToObject(o, "label", label);
+  else
     cJSON_AddNullToObject(o, "label");
+  cJSON_AddNumberToObject(o, "progress", round(progress * 10) / 10);
+  add_time_ms(o, "created", created_ms);
+  add_time_ms(o, "started", started_ms);
+  add_time_ms(o, "finished", finished_ms);
+  cJSON_AddNumberToObject(o, "attempts", attempts);
+  if (message)
+    cJSON_AddStringToObject(o, "message", message);
   else
-    cJSON_AddStringToObject(o, "label", (const char *)sqlite3_column_text(st, 2));
-  double p = sqlite3_column_double(st, 4);
-  cJSON_AddNumberToObject(o, "progress", round(p * 10) / 10);
-  add_time(o, "created", st, 5);
-  add_time(o, "started", st, 6);
-  add_time(o, "finished", st, 7);
-  cJSON_AddNumberToObject(o, "attempts", sqlite3_column_int(st, 8));
-  if (sqlite3_column_type(st, 9) == SQLITE_NULL)
     cJSON_AddNullToObject(o, "message");
-  else
-    cJSON_AddStringToObject(o, "message", (const char *)sqlite3_column_text(st, 9));
   cJSON *links = cJSON_AddArrayToObject(o, "links");
   char href[96];
   const char *rels[] = {"self", "results"};
@@ -718,6 +735,18 @@ static cJSON *status_from_row(sqlite3_stmt *st) {
     cJSON_AddItemToArray(links, l);
   }
   return o;
+}
+
+static int64_t col_ms(sqlite3_stmt *st, int col) {
+  return sqlite3_column_type(st, col) == SQLITE_NULL ? -1 : sqlite3_column_int64(st, col);
+}
+
+static cJSON *status_from_row(sqlite3_stmt *st) {
+  return srv_status_info(
+      (const char *)sqlite3_column_text(st, 0), (const char *)sqlite3_column_text(st, 1),
+      (const char *)sqlite3_column_text(st, 2), (const char *)sqlite3_column_text(st, 3),
+      sqlite3_column_double(st, 4), col_ms(st, 5), col_ms(st, 6), col_ms(st, 7),
+      sqlite3_column_int(st, 8), (const char *)sqlite3_column_text(st, 9));
 }
 
 cJSON *srv_store_status(srv_store *s, const char *id, int64_t *seq,

@@ -43,7 +43,7 @@ typedef enum {
   SRV_INS_ERROR
 } srv_ins_rc;
 srv_ins_rc srv_store_insert(srv_store *s, const srv_new_job *job,
-                            char id[32], int64_t *seq);
+                            char id[32], int64_t *seq, int64_t *created_ms);
 
 /* accepted -> running (attempts + 1). False if the job is no longer accepted. */
 bool srv_store_start(srv_store *s, int64_t seq);
@@ -82,6 +82,12 @@ int srv_store_recover(srv_store *s, int64_t **seqs, size_t *n);
 
 /* ---- reads ---------------------------------------------------------------- */
 
+/* Builds status info (contract JSON) from its fields; times in Unix ms, -1
+ * for null; label/message may be NULL. */
+cJSON *srv_status_info(const char *id, const char *engine, const char *label,
+                       const char *state, double progress, int64_t created_ms,
+                       int64_t started_ms, int64_t finished_ms, int attempts,
+                       const char *message);
 /* Status info of a job (contract JSON), or NULL if unknown. seq/state may be
  * NULL. */
 cJSON *srv_store_status(srv_store *s, const char *id, int64_t *seq,

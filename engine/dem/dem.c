@@ -119,6 +119,24 @@ static void time_scales(dem_cfg *c, const tm_dem_model *m) {
   c->dt = c->dt_auto ? c->dt_auto_value : c->dt_user;
 }
 
+/* Length of the container wall below height h of the cross-section. */
+static double wetted_perimeter(const tm_shape *sh, double h) {
+  if (sh->kind == TM_SHAPE_CIRCLE) {
+    double R = sh->radius, f = (h + R) / (2 * R);
+    if (f <= 0) return 0;
+    if (f >= 1) return 2 * M_PI * R;
+    return 2 * R * acos(1 - 2 * f);
+  }
+  double p = 0;
+  for (int k = 0; k < sh->n; k++) {
+    tm_vec2 a = sh->v[k], b = sh->v[(k + 1) % sh->n];
+    double l = hypot(b.x - a.x, b.y - a.y);
+    if (a.y <= h && b.y <= h) p += l;
+    else if ((a.y < h) != (b.y < h)) p += l * fabs(h - fmin(a.y, b.y)) / fabs(b.y - a.y);
+  }
+  return p;
+}
+
 static void read_species(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
   const cJSON *arr = tm_json_at(scene, "/species");
   if (!cJSON_IsArray(arr) || cJSON_GetArraySize(arr) < 1) {
@@ -377,10 +395,19 @@ tm_status dem_cfg_read(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
     double level = c->fill_kind == DEM_FILL_MASS ? tm_fill_level(&c->cross, c->fill_value)
                                                  : c->fill_value;
     double h = c->cross.ymin + level * (c->cross.ymax - c->cross.ymin);
-    double vbed = c->length * tm_shape_area_below(&c->cross, M_PI / 2, h);
-    double inv_rho = 0;
-    for (int k = 0; k < c->nspecies; k++) inv_rho += c->sp[k].mass_fraction / c->sp[k].mat.density;
-    double mtot = DEM_PACKING * vbed / inv_rho;
+    double area = tm_shape_area_below(&c->cross, M_PI / 2, h);
+    double vbed = c->length * area;
+    double inv_rho = 0, dvol = 0;
+    for (int k = 0; k < c->nspecies; k++) {
+      inv_rho += c->sp[k].mass_fraction / c->sp[k].mat.density;
+      dvol += c->sp[k].mass_fraction * 2 * c->sp[k].radius;
+    }
+    /* walls loosen the packing within about a radius: discount a layer of
+     * half a diameter on the end walls and on the wetted container wall */
+    double wet = wetted_perimeter(&c->cross, h);
+    double phi = DEM_PACKING * fmax(0.2, 1 - dvol / c->length) *
+                 fmax(0.2, 1 - 0.5 * dvol * wet / fmax(area, 1e-300));
+    double mtot = phi * vbed / inv_rho;
     c->n = 0;
     for (int k = 0; k < c->nspecies; k++) {
       dem_species *s = &c->sp[k];
@@ -467,11 +494,20 @@ typedef struct {
   double lacey, seg, repose, ke;
   double step_wall;       /* seconds spent in the step kernels */
   long particle_steps;
+  double rot_wall;        /* of which while turning */
+  double rot_cpu;         /* process CPU seconds while turning */
+  long rot_particle_steps;
 } dem_state;
 
 static double now_wall(void) {
   struct timespec t;
   clock_gettime(CLOCK_MONOTONIC, &t);
+  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static double now_cpu(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
   return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
@@ -559,10 +595,16 @@ static long snap_step(const dem_state *st, int k) {
 
 static int run_steps(dem_state *st, long n, tm_errors *errs) {
   char why[320] = "";
-  double t0 = now_wall();
+  double t0 = now_wall(), c0 = now_cpu();
   tm_status r = tm_dem_run(st->s, &st->m, n, why, sizeof why);
-  st->step_wall += now_wall() - t0;
+  double w = now_wall() - t0;
+  if (st->phase == 1) st->rot_cpu += now_cpu() - c0;
+  st->step_wall += w;
   st->particle_steps += n * (long)st->s->n;
+  if (st->phase == 1) {
+    st->rot_wall += w;
+    st->rot_particle_steps += n * (long)st->s->n;
+  }
   if (r != TM_OK) {
     tm_errors_add(errs, "", "%s", why[0] ? why : tm_status_message(r));
     return -(int)r;
@@ -783,6 +825,11 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   tm_json_set_num(cost, "step_seconds", st->step_wall);
   tm_json_set_num(cost, "particle_steps_per_second",
                   st->step_wall > 0 ? (double)st->particle_steps / st->step_wall : 0);
+  tm_json_set_num(cost, "rotation_steps", (double)st->rot_done);
+  tm_json_set_num(cost, "rotation_seconds", st->rot_wall);
+  tm_json_set_num(cost, "rotation_cpu_seconds", st->rot_cpu);
+  tm_json_set_num(cost, "rotation_particle_steps_per_second",
+                  st->rot_wall > 0 ? (double)st->rot_particle_steps / st->rot_wall : 0);
   double err, et;
   dt_error(st, &err, &et);
   if (isfinite(err)) {

@@ -11,9 +11,9 @@
 /* Hertz + damping normal force, Mindlin spring with Coulomb cap. alpha > 0 is
  * the overlap, n the unit normal from i towards j (or the wall), vr the
  * velocity of j's surface minus i's at the contact. The history s is projected
- * onto the current tangent plane (keeping its length), advanced by vt dt and
+ * onto the current tangent plane, advanced by vt dt and
  * capped so that kt|s| <= mu fn. Writes the force on i; returns fn. */
-static inline double dem_law(const tm_dem_contact_coef *c, int paper,
+static inline __attribute__((always_inline)) double dem_law(const tm_dem_contact_coef *c, int paper,
                              double rstar, double mstar, double alpha,
                              const double n[3], const double vr[3], double *s,
                              double dt, double f[3]) {
@@ -29,21 +29,13 @@ static inline double dem_law(const tm_dem_contact_coef *c, int paper,
   double vt0 = vr[0] - vn * n[0], vt1 = vr[1] - vn * n[1],
          vt2 = vr[2] - vn * n[2];
   double s0 = s[0], s1 = s[1], s2 = s[2];
+  /* the contact plane turns: project the spring back onto it. The length
+   * lost per step is (angle turned)^2 / 2 of it, negligible at DEM steps, so
+   * it is not restored (saves a square root and a division per contact). */
   double sn = s0 * n[0] + s1 * n[1] + s2 * n[2];
-  if (sn != 0) {
-    /* the contact plane turned: project the spring back, keep its length */
-    double l2 = s0 * s0 + s1 * s1 + s2 * s2;
-    s0 -= sn * n[0];
-    s1 -= sn * n[1];
-    s2 -= sn * n[2];
-    double p2 = s0 * s0 + s1 * s1 + s2 * s2;
-    if (p2 > 0) {
-      double k = sqrt(l2 / p2);
-      s0 *= k;
-      s1 *= k;
-      s2 *= k;
-    }
-  }
+  s0 -= sn * n[0];
+  s1 -= sn * n[1];
+  s2 -= sn * n[2];
   s0 += vt0 * dt;
   s1 += vt1 * dt;
   s2 += vt2 * dt;

@@ -4,6 +4,7 @@
  * seed. Settling is the engine's first phase; the bed height it reaches is
  * measured here from the tops of the particles in the central columns. */
 #include <gsl/gsl_randist.h>
+#include <limits.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -23,6 +24,15 @@ static int inside(const dem_cfg *c, double x, double y, double z, double cl) {
   }
   double r = c->radius - cl;
   return r > 0 && x * x + y * y <= r * r;
+}
+
+static double mean_vol(const dem_species *s) {
+  if (s->dist == DEM_RADIUS_UNIFORM) {
+    double a = s->rmin, b = s->rmax;
+    return (4.0 / 3.0) * M_PI * (b * b * b * b - a * a * a * a) / (4 * (b - a));
+  }
+  double m = s->radius, d = s->dist == DEM_RADIUS_NORMAL ? s->rstd : 0;
+  return (4.0 / 3.0) * M_PI * (m * m * m + 3 * m * d * d);
 }
 
 static double draw_radius(const dem_species *s, gsl_rng *rng) {
@@ -122,6 +132,7 @@ tm_status dem_fill_place(const dem_cfg *c, tm_dem_system *s, gsl_rng *rng,
   for (int q = 0; q < c->nspecies; q++)
     if (c->sp[q].count > 0 && c->sp[q].radius < rsmall) rsmall = c->sp[q].radius;
   int big[TM_DEM_MAX_SPECIES];
+  double ytop_big = INFINITY;
   double rlat = 0, vsolid = 0, rbig = 0;
   long nlat = 0;
   for (int q = 0; q < c->nspecies; q++) {
@@ -145,7 +156,13 @@ tm_status dem_fill_place(const dem_cfg *c, tm_dem_system *s, gsl_rng *rng,
   double jit_v = c->lattice ? 0 : 0.1 * sqrt(c->gravity * 2 * c->rmax_all);
   if (rbig > 0) {
     /* bed region: the bottom of the container holding the solid at 0.45 */
-    double ytop = c->cross.ymin, want = vsolid / 0.45 / c->length;
+    /* region: holds the large ones at a solid fraction of 0.25 at most and
+     * leaves the small ones room on their lattice */
+    double vbig = 0;
+    for (int q = 0; q < c->nspecies; q++)
+      if (big[q]) vbig += c->sp[q].count * mean_vol(&c->sp[q]);
+    double vreg = fmax(vsolid / 0.45, fmax(vbig / 0.25, 1.15 * ((vsolid - vbig) / 0.4 + vbig)));
+    double ytop = c->cross.ymin, want = vreg / c->length;
     double lo = c->cross.ymin, hi = c->cross.ymax;
     for (int it = 0; it < 60; it++) {
       double mid = 0.5 * (lo + hi);
@@ -180,6 +197,7 @@ tm_status dem_fill_place(const dem_cfg *c, tm_dem_system *s, gsl_rng *rng,
         ph_add(&g, s, id);
       }
     }
+    ytop_big = ytop;
   }
   if (nlat > 0) {
     double d = 2 * rlat;
@@ -187,8 +205,9 @@ tm_status dem_fill_place(const dem_cfg *c, tm_dem_system *s, gsl_rng *rng,
     double sp = c->lattice ? dense : loose;
     double jit = c->lattice ? 0 : 0.5 * (sp - d);
     double cl = 1.02 * rlat + jit;
-    /* with large particles in the way, some sites are lost: ask for more */
-    long need = rbig > 0 ? 2 * nlat + 1000 : nlat;
+    /* with large particles in the way, take the sites of the whole
+     * container, and use the ones of the bed region in random order */
+    long need = rbig > 0 ? LONG_MAX : nlat;
     long cap = sites(c, sp, cl, need, NULL);
     if (cap < nlat && !c->lattice) {
       sp = dense;
@@ -202,6 +221,13 @@ tm_status dem_fill_place(const dem_cfg *c, tm_dem_system *s, gsl_rng *rng,
       goto done;
     }
     sites(c, sp, cl, cap, xyz);
+    if (rbig > 0) {
+      long nin = 0;
+      for (long i = 0; i < cap; i++)
+        if (xyz[3 * i + 1] <= ytop_big) nin++;
+      /* region sites come first (bottom-up order), then shuffle them */
+      gsl_ran_shuffle(rng, xyz, (size_t)nin, 3 * sizeof(double));
+    }
     long k = 0;
     for (int q = 0; q < c->nspecies; q++)
       for (long i = 0; !big[q] && i < c->sp[q].count; i++) lab[k++] = q;

@@ -316,7 +316,7 @@ tm_status tm_dem_rebuild(tm_dem_system *s, const tm_dem_model *m) {
     cell3(s, m->lo, inv, xr + 4 * i, c);
     double xi = xr[4 * i], yi = xr[4 * i + 1], zi = xr[4 * i + 2],
            ri = xr[4 * i + 3];
-    int k = cnt[i];
+    int kf = cnt[i], kb = cnt[i + 1];
     int o0 = 0, o1 = 0;
     if (have_old && tag[i] < s->cap) {
       int io = oof[tag[i]];
@@ -336,9 +336,13 @@ tm_status tm_dem_rebuild(tm_dem_system *s, const tm_dem_model *m) {
             if (rj > ri || (rj == ri && tag[j] <= tag[i]) || (fz[i] && fz[j])) continue;
             double dx = xr[4 * j] - xi, dy = xr[4 * j + 1] - yi,
                    dz = xr[4 * j + 2] - zi, rc = ri + rj + skin;
-            if (dx * dx + dy * dy + dz * dz >= rc * rc) continue;
-            nbj[k] = j;
-            double *h = nbs + 3 * (size_t)k;
+            double d2 = dx * dx + dy * dy + dz * dz;
+            if (d2 >= rc * rc) continue;
+            /* touching pairs first, the others from the back: the pair loop's
+             * contact branch then flips about once per particle */
+            int slot = d2 < (ri + rj) * (ri + rj) ? kf++ : --kb;
+            nbj[slot] = j;
+            double *h = nbs + 3 * (size_t)slot;
             h[0] = h[1] = h[2] = 0;
             for (int q = o0; q < o1; q++)
               if (otag[q] == tag[j]) {
@@ -347,7 +351,6 @@ tm_status tm_dem_rebuild(tm_dem_system *s, const tm_dem_model *m) {
                 h[2] = os[3 * (size_t)q + 2];
                 break;
               }
-            k++;
           }
         }
   }

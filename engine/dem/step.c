@@ -3,6 +3,12 @@
  * directly and foreign partners into a private buffer that is reduced over the
  * thin band it touched), analytic walls, blow-up detection. No allocation
  * except at a neighbour rebuild that outgrows its buffers. */
+/* The kernels take square roots of non-negative numbers only: no errno
+ * branch after each sqrtsd (about 10 % of the pair loop). */
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC optimize("O3", "no-math-errno")
+#endif
+
 #include <omp.h>
 #include <stdio.h>
 #include <string.h>
@@ -15,8 +21,8 @@ typedef struct {
   double n[3], d, radius;
 } wall_now;
 
-static int walls_now(const tm_dem_model *m, wall_now *w) {
-  double c = cos(m->angle), sn = sin(m->angle);
+static int walls_at(const tm_dem_model *m, double angle, wall_now *w) {
+  double c = cos(angle), sn = sin(angle);
   for (int k = 0; k < m->nwalls; k++) {
     const tm_dem_wall *W = &m->walls[k];
     w[k].kind = W->kind;
@@ -118,7 +124,7 @@ static void forces_range(tm_dem_system *s, const tm_dem_model *m,
   for (int i = i0; i < i1; i++) {
     const double xi = xr[4 * i], yi = xr[4 * i + 1], zi = xr[4 * i + 2],
                  ri = xr[4 * i + 3];
-    const double mii = fz[i] ? 0 : vm[4 * i + 3];
+    const double mii = vm[4 * i + 3];
     const int si = sp[i];
     double fx = 0, fy = 0, fz_ = 0, tx = 0, ty = 0, tz = 0;
     for (int k = start[i]; k < start[i + 1]; k++) {
@@ -145,9 +151,12 @@ static void forces_range(tm_dem_system *s, const tm_dem_model *m,
       double vr[3] = {vj[0] - vi[0] - (ay * n[2] - az * n[1]),
                       vj[1] - vi[1] - (az * n[0] - ax * n[2]),
                       vj[2] - vi[2] - (ax * n[1] - ay * n[0])};
-      double mjj = fz[j] ? 0 : vm[4 * j + 3];
-      double mstar = 1.0 / (mii + mjj);
-      double rstar = ri * rj / rs;
+      /* m* = 1/(1/mi + 1/mj) and R* = ri rj / (ri + rj) with one division;
+       * a frozen particle has 1/m = 0 in vm (it acts as a wall) */
+      double sm = mii + vm[4 * j + 3];
+      double q = 1.0 / (sm * rs);
+      double mstar = rs * q;
+      double rstar = ri * rj * sm * q;
       double f[3];
       dem_law(&m->pair[si][sp[j]], paper, rstar, mstar, alpha, n, vr, h, dt, f);
       /* torque: l n x f on both (see dem.h) */
@@ -168,7 +177,7 @@ static void forces_range(tm_dem_system *s, const tm_dem_model *m,
 
 static void forces_now(tm_dem_system *s, const tm_dem_model *m) {
   wall_now w[TM_DEM_MAX_WALLS];
-  int nw = walls_now(m, w);
+  int nw = walls_at(m, m->angle, w);
   int n = s->n, T = s->nthreads;
   if (T == 1 || n < 2000) {
     memset(s->ft, 0, 64 * (size_t)n);
@@ -214,108 +223,240 @@ tm_status tm_dem_forces(tm_dem_system *s, const tm_dem_model *m) {
   return TM_OK;
 }
 
+/* Kick-drift over particles [i0, i1): v += k (F/m + g), w += k T/I,
+ * x += dt v for mobile particles (k = dt/2 on the first step of a call, dt
+ * afterwards: the closing half kick of one step fused with the opening one of
+ * the next); frozen ones turn with the container. Returns flags: 1 moved
+ * beyond skin/2, 2 too fast (or NaN), 4 outside the grid box; *worst gets
+ * the offender. */
+static int kick_drift(tm_dem_system *s, const tm_dem_model *m, double k, int i0,
+                      int i1, double *vmax2_out, int *worst) {
+  double *restrict xr = s->xr, *restrict vm = s->vm, *restrict wi = s->wi;
+  const double *restrict ft = s->ft, *restrict x0 = s->x0;
+  const uint8_t *restrict fz = s->frozen;
+  const double dt = m->dt, gx = m->gravity[0], gy = m->gravity[1], gz = m->gravity[2];
+  const double lim2 = 0.25 * m->skin * m->skin;
+  const double vb2 = m->v_bound > 0 ? m->v_bound * m->v_bound : INFINITY;
+  const double om = m->omega, ca = cos(om * dt), sa = sin(om * dt);
+  const double margin = s->cell_size > 0 ? s->cell_size : 0;
+  const double lo0 = m->lo[0] - margin, lo1 = m->lo[1] - margin, lo2 = m->lo[2] - margin;
+  const double hi0 = m->hi[0] + margin, hi1 = m->hi[1] + margin, hi2 = m->hi[2] + margin;
+  int flags = 0, bad = -1;
+  double vmax2 = 0;
+  for (int i = i0; i < i1; i++) {
+    double *p = xr + 4 * i, *v = vm + 4 * i, *w = wi + 4 * i;
+    const double *F = ft + 8 * (size_t)i;
+    if (fz[i]) {
+      double x = ca * p[0] - sa * p[1], y = sa * p[0] + ca * p[1];
+      p[0] = x, p[1] = y;
+      v[0] = -om * y, v[1] = om * x, v[2] = 0;
+      w[0] = w[1] = 0, w[2] = om;
+    } else {
+      double im = v[3], ii = w[3];
+      v[0] += k * (F[0] * im + gx);
+      v[1] += k * (F[1] * im + gy);
+      v[2] += k * (F[2] * im + gz);
+      w[0] += k * F[3] * ii;
+      w[1] += k * F[4] * ii;
+      w[2] += k * F[5] * ii;
+      p[0] += dt * v[0];
+      p[1] += dt * v[1];
+      p[2] += dt * v[2];
+    }
+    double ex = p[0] - x0[3 * i], ey = p[1] - x0[3 * i + 1], ez = p[2] - x0[3 * i + 2];
+    if (ex * ex + ey * ey + ez * ez > lim2) flags |= 1;
+    double v2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    if (v2 > vmax2) vmax2 = v2;
+    if (!(v2 <= vb2)) { /* also catches NaN */
+      flags |= 2;
+      bad = i;
+    }
+    if (p[0] < lo0 || p[0] > hi0 || p[1] < lo1 || p[1] > hi1 || p[2] < lo2 || p[2] > hi2) {
+      flags |= 4;
+      bad = i;
+    }
+  }
+  *vmax2_out = vmax2;
+  *worst = bad;
+  return flags;
+}
+
+/* The closing half kick of the last step of a call, over [i0, i1). */
+static void half_kick(tm_dem_system *s, const tm_dem_model *m, int i0, int i1) {
+  double *restrict vm = s->vm, *restrict wi = s->wi;
+  const double *restrict ft = s->ft;
+  const uint8_t *restrict fz = s->frozen;
+  const double h = 0.5 * m->dt, gx = m->gravity[0], gy = m->gravity[1], gz = m->gravity[2];
+  for (int i = i0; i < i1; i++) {
+    if (fz[i]) continue;
+    double *v = vm + 4 * i, *w = wi + 4 * i;
+    const double *F = ft + 8 * (size_t)i;
+    double im = v[3], ii = w[3];
+    v[0] += h * (F[0] * im + gx);
+    v[1] += h * (F[1] * im + gy);
+    v[2] += h * (F[2] * im + gz);
+    w[0] += h * F[3] * ii;
+    w[1] += h * F[4] * ii;
+    w[2] += h * F[5] * ii;
+  }
+}
+
+static void explain(const tm_dem_system *s, const tm_dem_model *m, int flags,
+                    double vmax2, int bad, char *why, size_t why_len) {
+  if (flags & 2) {
+    snprintf(why, why_len,
+             "kinetic energy grew without input at t = %.6g s (step %ld): a "
+             "particle reached %.3g m/s, above the physical bound %.3g m/s "
+             "for this scene; the time step %.3g s is too large for these "
+             "materials (use dem.dt \"auto\" or a smaller dem.dt_fraction)",
+             s->time, s->steps, sqrt(vmax2), m->v_bound, m->dt);
+  } else {
+    const double *p = s->xr + 4 * (bad >= 0 ? bad : 0);
+    snprintf(why, why_len,
+             "particle %d left the container at t = %.6g s (position %.4g, "
+             "%.4g, %.4g m): the contacts are too soft for this step or the "
+             "time step is too large",
+             s->tag[bad >= 0 ? bad : 0], s->time, p[0], p[1], p[2]);
+  }
+}
+
+/* One thread: the plain loop. */
+static tm_status run_serial(tm_dem_system *s, tm_dem_model *m, long nsteps,
+                            char *why, size_t why_len) {
+  for (long step = 0; step < nsteps; step++) {
+    double vmax2;
+    int bad;
+    int flags = kick_drift(s, m, step == 0 ? 0.5 * m->dt : m->dt, 0, s->n, &vmax2, &bad);
+    m->angle += m->omega * m->dt;
+    s->time += m->dt;
+    s->steps++;
+    if (flags & 6) {
+      explain(s, m, flags, vmax2, bad, why, why_len);
+      return TM_EUNSTABLE;
+    }
+    if (flags & 1) {
+      tm_status st = tm_dem_rebuild(s, m);
+      if (st != TM_OK) {
+        snprintf(why, why_len, "out of memory rebuilding the neighbour list");
+        return st;
+      }
+    }
+    wall_now w[TM_DEM_MAX_WALLS];
+    int nw = walls_at(m, m->angle, w);
+    memset(s->ft, 0, 64 * (size_t)s->n);
+    forces_range(s, m, w, nw, 0, s->n, s->ft);
+  }
+  half_kick(s, m, 0, s->n);
+  return TM_OK;
+}
+
+#define DEM_MAX_THREADS 256
+
+/* Several threads: one parallel region for all the steps of the call, two
+ * barriers a step. Thread t owns particles [n t/T, n (t+1)/T): it kicks and
+ * drifts them, zeroes and accumulates their forces (foreign partners go to its
+ * buffer), and after the pair-loop barrier adds the other threads' buffers
+ * over its range; the next step's first barrier orders that before the
+ * buffers are cleared again. */
+static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
+                              char *why, size_t why_len) {
+  const int T = s->nthreads, n = s->n;
+  int tflags[DEM_MAX_THREADS], tbad[DEM_MAX_THREADS];
+  double tvmax[DEM_MAX_THREADS];
+  const double angle0 = m->angle, time0 = s->time;
+  const long steps0 = s->steps;
+  long done = 0;
+  int fl_end = 0, fewer = 0;
+  tm_status rst = TM_OK;
+#pragma omp parallel num_threads(T)
+  {
+    int t = omp_get_thread_num();
+    if (omp_get_num_threads() != T) {
+#pragma omp single
+      fewer = 1;
+    } else {
+      int i0 = (int)((long)n * t / T), i1 = (int)((long)n * (t + 1) / T);
+      long step;
+      int fl = 0;
+      for (step = 0; step < nsteps; step++) {
+        tflags[t] = kick_drift(s, m, step == 0 ? 0.5 * m->dt : m->dt, i0, i1, &tvmax[t], &tbad[t]);
+#pragma omp barrier
+        fl = 0;
+        for (int u = 0; u < T; u++) fl |= tflags[u];
+        if (fl & 6) break;
+        if (fl & 1) {
+#pragma omp single
+          {
+            /* nested inside this region, the rebuild's own loops run on
+             * one thread */
+            rst = tm_dem_rebuild(s, m);
+          }
+          if (rst != TM_OK) break;
+        }
+        wall_now w[TM_DEM_MAX_WALLS];
+        int nw = walls_at(m, angle0 + (step + 1) * m->omega * m->dt, w);
+        memset(s->ft + 8 * (size_t)i0, 0, 64 * (size_t)(i1 - i0));
+        double *buf = s->fbuf[t];
+        if (s->span_hi[t] >= s->span_lo[t])
+          memset(buf + 8 * (size_t)s->span_lo[t], 0,
+                 64 * (size_t)(s->span_hi[t] - s->span_lo[t] + 1));
+        forces_range(s, m, w, nw, i0, i1, buf);
+#pragma omp barrier
+        for (int u = 0; u < T; u++) {
+          if (u == t || s->span_hi[u] < s->span_lo[u]) continue;
+          int a = s->span_lo[u] > i0 ? s->span_lo[u] : i0;
+          int b = s->span_hi[u] + 1 < i1 ? s->span_hi[u] + 1 : i1;
+          const double *src = s->fbuf[u];
+          double *dst = s->ft;
+          for (int i = a; i < b; i++)
+            for (int q = 0; q < 6; q++) dst[8 * (size_t)i + q] += src[8 * (size_t)i + q];
+        }
+      }
+      if (step == nsteps) half_kick(s, m, i0, i1);
+      if (t == 0) {
+        done = step < nsteps ? step + 1 : nsteps;
+        fl_end = step < nsteps ? fl : 0;
+      }
+    }
+  }
+  if (fewer) return run_serial(s, m, nsteps, why, why_len);
+  m->angle = angle0 + done * m->omega * m->dt;
+  s->time = time0 + done * m->dt;
+  s->steps = steps0 + done;
+  if (rst != TM_OK) {
+    snprintf(why, why_len, "out of memory rebuilding the neighbour list");
+    return rst;
+  }
+  if (fl_end & 6) {
+    double vmax2 = 0;
+    int bad = -1;
+    for (int u = 0; u < T; u++) {
+      if (tvmax[u] > vmax2) vmax2 = tvmax[u];
+      if (tbad[u] > bad) bad = tbad[u];
+    }
+    explain(s, m, fl_end, vmax2, bad, why, why_len);
+    return TM_EUNSTABLE;
+  }
+  return TM_OK;
+}
+
 tm_status tm_dem_run(tm_dem_system *s, tm_dem_model *m, long nsteps,
                      char *why, size_t why_len) {
   if (s->need_rebuild) {
     tm_status st = tm_dem_forces(s, m);
     if (st != TM_OK) return st;
   }
-  const double dt = m->dt, h = 0.5 * dt;
-  const double gx = m->gravity[0], gy = m->gravity[1], gz = m->gravity[2];
-  const double lim2 = 0.25 * m->skin * m->skin;
-  const double vb2 = m->v_bound > 0 ? m->v_bound * m->v_bound : INFINITY;
-  int T = s->nthreads;
-  for (long step = 0; step < nsteps; step++) {
-    int n = s->n;
-    double *restrict xr = s->xr, *restrict vm = s->vm, *restrict wi = s->wi;
-    const double *restrict ft = s->ft, *restrict x0 = s->x0;
-    const uint8_t *restrict fz = s->frozen;
-    double om = m->omega;
-    double ca = cos(om * dt), sa = sin(om * dt);
-    int moved = 0;
-#pragma omp parallel for num_threads(T) if (T > 1 && n >= 2000) schedule(static) reduction(| : moved)
-    for (int i = 0; i < n; i++) {
-      double *p = xr + 4 * i, *v = vm + 4 * i, *w = wi + 4 * i;
-      const double *F = ft + 8 * (size_t)i;
-      if (fz[i]) {
-        double x = ca * p[0] - sa * p[1], y = sa * p[0] + ca * p[1];
-        p[0] = x, p[1] = y;
-        v[0] = -om * y, v[1] = om * x, v[2] = 0;
-        w[0] = w[1] = 0, w[2] = om;
-      } else {
-        double im = v[3], ii = w[3];
-        v[0] += h * (F[0] * im + gx);
-        v[1] += h * (F[1] * im + gy);
-        v[2] += h * (F[2] * im + gz);
-        w[0] += h * F[3] * ii;
-        w[1] += h * F[4] * ii;
-        w[2] += h * F[5] * ii;
-        p[0] += dt * v[0];
-        p[1] += dt * v[1];
-        p[2] += dt * v[2];
-      }
-      double ex = p[0] - x0[3 * i], ey = p[1] - x0[3 * i + 1],
-             ez = p[2] - x0[3 * i + 2];
-      if (ex * ex + ey * ey + ez * ez > lim2) moved = 1;
-    }
-    m->angle += om * dt;
-    s->time += dt;
-    if (moved) {
-      tm_status st = tm_dem_rebuild(s, m);
-      if (st != TM_OK) {
-        snprintf(why, why_len, "out of memory rebuilding the neighbour list");
-        return st;
-      }
-      xr = s->xr, vm = s->vm, wi = s->wi, ft = s->ft, fz = s->frozen;
-    }
-    forces_now(s, m);
-    double vmax2 = 0;
-    int bad = -1, fast = 0;
-    const double *lo = m->lo, *hi = m->hi;
-    double margin = s->cell_size;
-#pragma omp parallel for num_threads(T) if (T > 1 && n >= 2000) schedule(static) reduction(max : vmax2, bad) reduction(| : fast)
-    for (int i = 0; i < n; i++) {
-      double *v = vm + 4 * i, *w = wi + 4 * i;
-      const double *p = xr + 4 * i;
-      if (!fz[i]) {
-        const double *F = ft + 8 * (size_t)i;
-        double im = v[3], ii = w[3];
-        v[0] += h * (F[0] * im + gx);
-        v[1] += h * (F[1] * im + gy);
-        v[2] += h * (F[2] * im + gz);
-        w[0] += h * F[3] * ii;
-        w[1] += h * F[4] * ii;
-        w[2] += h * F[5] * ii;
-      }
-      double v2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-      if (v2 > vmax2) vmax2 = v2;
-      if (!(v2 <= vb2)) fast = 1; /* also catches NaN */
-      if (p[0] < lo[0] - margin || p[0] > hi[0] + margin ||
-          p[1] < lo[1] - margin || p[1] > hi[1] + margin ||
-          p[2] < lo[2] - margin || p[2] > hi[2] + margin)
-        bad = i > bad ? i : bad;
-    }
-    s->steps++;
-    if (fast) {
-      snprintf(why, why_len,
-               "kinetic energy grew without input at t = %.6g s (step %ld): a "
-               "particle reached %.3g m/s, above the physical bound %.3g m/s "
-               "for this scene; the time step %.3g s is too large for these "
-               "materials (use dem.dt \"auto\" or a smaller dem.dt_fraction)",
-               s->time, s->steps, sqrt(vmax2), m->v_bound, dt);
-      return TM_EUNSTABLE;
-    }
-    if (bad >= 0) {
-      snprintf(why, why_len,
-               "particle %d left the container at t = %.6g s (position %.4g, "
-               "%.4g, %.4g m): the contacts are too soft for this step or the "
-               "time step is too large",
-               s->tag[bad], s->time, xr[4 * bad], xr[4 * bad + 1],
-               xr[4 * bad + 2]);
-      return TM_EUNSTABLE;
-    }
-  }
-  return TM_OK;
+  if (nsteps <= 0) return TM_OK;
+  if (s->nthreads > 1 && s->nthreads <= DEM_MAX_THREADS && s->n >= 2000)
+    return run_parallel(s, m, nsteps, why, why_len);
+  return run_serial(s, m, nsteps, why, why_len);
+}
+
+void tm_dem_set_frozen(tm_dem_system *s, int i, int frozen) {
+  if (i < 0 || i >= s->n) return;
+  s->frozen[i] = frozen ? 1 : 0;
+  s->vm[4 * i + 3] = frozen ? 0 : 1.0 / s->mass[i];
+  s->need_rebuild = 1;
 }
 
 void tm_dem_energy(const tm_dem_system *s, const tm_dem_model *m, double *ke,
@@ -346,7 +487,7 @@ void tm_dem_energy(const tm_dem_system *s, const tm_dem_model *m, double *ke,
   }
   /* walls */
   wall_now w[TM_DEM_MAX_WALLS];
-  int nw = walls_now(m, w);
+  int nw = walls_at(m, m->angle, w);
   for (int i = 0; i < s->n; i++) {
     const double *p = s->xr + 4 * i;
     for (int q = 0; q < nw; q++) {

@@ -35,6 +35,8 @@ typedef struct {
   double revolutions, rpm;
   bool has_rpm;
   double wobble_ratio, wobble_amplitude; /* -, rad */
+  bool wobble_swing; /* false: every wobble reverses the tilt; true: the
+                        wobbles after one rotational avalanche make one swing */
   double theta_d, theta_s, delta_spread; /* deg */
   double axial_step;                     /* m */
   bool has_diffusivity;
@@ -81,17 +83,22 @@ typedef struct {
   d3_acc *acc;       /* nb */
   size_t nmark;
   double msum, msum2; /* marker sum z, sum z^2 */
+  double asum, asum0; /* every particle: sum z, and at the start */
   /* clock and protocol */
   double clock;      /* revolutions (time in revolution periods) */
   double next_delta; /* the step of the next rotational avalanche, rad */
   long n_rot, n_wob, moves, fails;
   double wob_credit;
   int wob_pending, wob_sign;
+  int wob_group, wob_index; /* swing: wobbles in this group, done so far */
   double var_added; /* sum over rotational avalanches of p sigma^2 */
   double p_sum;
   /* records (every event) */
   double *rec_t, *rec_c, *rec_v;
+  double *rec_f; /* marker centroid less the bed's own centroid shift (the
+                    wobble tilts the fill profile); what D is fitted to */
   size_t nrec, caprec;
+  long rec_stride, rec_skip; /* thinning of the records (see record()) */
   int prof_done, snap_done;
   double next_iface;
   cJSON *profiles;   /* array, built as times pass */

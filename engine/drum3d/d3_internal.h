@@ -71,7 +71,8 @@ bool d3_region_sample(const d3_region *g, const d3_section *s, gsl_rng *r,
  * number of particle moves, summed over blocks in block order afterwards so
  * that results do not depend on the thread count. */
 typedef struct {
-  double dsum, dsum2;
+  double dsum, dsum2; /* marker */
+  double dall;        /* every particle: change of sum z */
   long moves, fails;
 } d3_acc;
 

@@ -52,6 +52,7 @@ void d3_kernel_avalanche(const d3_avalanche *a, size_t i0, size_t i1,
         acc->dsum += znew - z[i];
         acc->dsum2 += znew * znew - z[i] * z[i];
       }
+      acc->dall += znew - z[i];
       z[i] = znew;
     }
     acc->moves++;
@@ -90,6 +91,7 @@ void d3_kernel_wobble(const d3_wobble *w, size_t i0, size_t i1, double *x,
       acc->dsum += znew - z[i];
       acc->dsum2 += znew * znew - z[i] * z[i];
     }
+    acc->dall += znew - z[i];
     z[i] = znew;
     acc->moves++;
   }

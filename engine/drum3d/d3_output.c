@@ -72,7 +72,7 @@ tm_status d3_interface(const d3_state *st, double *per_slice, double *mean) {
   }
   double *score = pairs + st->ns;
   int bad = 0;
-#pragma omp parallel for schedule(static) reduction(+ : bad)
+#pragma omp parallel for schedule(static) reduction(+ : bad) if (st->ns > 1 && st->n > 50000)
   for (int s = 0; s < st->ns; s++) {
     size_t m = start[s + 1] - start[s];
     per_slice[s] = 0;

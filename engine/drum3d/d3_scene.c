@@ -11,6 +11,7 @@
 static const char *const shapes[] = {"cylinder", "double_cone", "v_blender",
                                      "sphere", NULL};
 static const char *const dirs[] = {"cw", "ccw", NULL};
+static const char *const sequences[] = {"alternate", "swing", NULL};
 static const char *const layouts[] = {"axial_halves", "side_by_side",
                                       "top_bottom", NULL};
 const char *const d3_output_names[D3_OUT_COUNT + 1] = {
@@ -115,6 +116,8 @@ tm_status d3_cfg_read(const cJSON *sc, d3_cfg *c, tm_errors *errs) {
   c->rpm = tm_json_num_range(sc, "/rotation/rpm", 0, 0, true, 1e4, false, errs);
   c->wobble_ratio = tm_json_num_range(sc, "/rotation/wobble/ratio", 0, 0,
                                       false, 64, false, errs);
+  c->wobble_swing =
+      tm_json_enum(sc, "/rotation/wobble/sequence", "swing", sequences, errs) == 1;
   c->theta_d = tm_json_num_range(sc, "/material/dynamic_angle", 60, 0, true,
                                  90, true, errs);
   c->theta_s = tm_json_num_range(sc, "/material/static_angle", 52, 0, false,

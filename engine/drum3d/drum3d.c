@@ -163,10 +163,21 @@ static double draw_delta(d3_state *st) {
 
 /* ---- particles ------------------------------------------------------------ */
 
+/* Threads for a particle loop: at least four blocks (~65k particles, ~0.7 ms
+ * of work per avalanche) a thread, since every avalanche ends in a barrier
+ * that costs more than it saves on a busy machine. The result does not
+ * depend on it (one generator per block). */
+static int team(const d3_state *st) {
+  int t = omp_get_max_threads(), k = (int)(st->nb / 4);
+  if (k < 1) k = 1;
+  return t < k ? t : k;
+}
+
 static void acc_reduce(d3_state *st) {
   for (size_t b = 0; b < st->nb; b++) {
     st->msum += st->acc[b].dsum;
     st->msum2 += st->acc[b].dsum2;
+    st->asum += st->acc[b].dall;
     st->moves += st->acc[b].moves;
     st->fails += st->acc[b].fails;
     memset(&st->acc[b], 0, sizeof st->acc[b]);
@@ -217,7 +228,7 @@ static bool place_particles(d3_state *st) {
   for (int s = 0; s < ns; s++)
     half[s] = d3_section_cut(&st->sec[s], M_PI / 2, 0.5 * st->a_ref[s]);
   int bad = 0;
-#pragma omp parallel for schedule(static) reduction(+ : bad)
+#pragma omp parallel for schedule(static) reduction(+ : bad) num_threads(team(st))
   for (long b = 0; b < (long)st->nb; b++) {
     size_t i0 = (size_t)b * D3_BLOCK, i1 = i0 + D3_BLOCK;
     if (i1 > st->n) i1 = st->n;
@@ -246,7 +257,9 @@ static bool place_particles(d3_state *st) {
   free(half);
   free(cnt);
   st->nmark = 0;
-  st->msum = st->msum2 = 0;
+  st->msum = st->msum2 = st->asum = 0;
+  for (size_t i = 0; i < st->n && st->z; i++) st->asum += st->z[i];
+  st->asum0 = st->asum;
   for (size_t i = 0; i < st->n; i++)
     if (st->sp[i]) {
       st->nmark++;
@@ -260,7 +273,30 @@ static bool place_particles(d3_state *st) {
 
 /* ---- records ---------------------------------------------------------------- */
 
+/* Records every event up to D3_MAX_RECORDS, then thins them: every other
+ * record is dropped and only every 2nd, 4th, ... event is kept from then on,
+ * so that a run of a million revolutions stays within a few MB. */
+#define D3_MAX_RECORDS 262144
+
 static bool record(d3_state *st) {
+  if (st->rec_stride == 0) st->rec_stride = 1;
+  if (st->rec_skip > 0) {
+    st->rec_skip--;
+    return true;
+  }
+  st->rec_skip = st->rec_stride - 1;
+  if (st->nrec == D3_MAX_RECORDS) {
+    size_t k = 0;
+    for (size_t i = 0; i < st->nrec; i += 2, k++) {
+      st->rec_t[k] = st->rec_t[i];
+      st->rec_c[k] = st->rec_c[i];
+      st->rec_v[k] = st->rec_v[i];
+      st->rec_f[k] = st->rec_f[i];
+    }
+    st->nrec = k;
+    st->rec_stride *= 2;
+    st->rec_skip = st->rec_stride - 1;
+  }
   if (st->nrec == st->caprec) {
     size_t cap = st->caprec ? 2 * st->caprec : 1024;
     double *t = realloc(st->rec_t, cap * sizeof *t);
@@ -272,6 +308,9 @@ static bool record(d3_state *st) {
     double *v = realloc(st->rec_v, cap * sizeof *v);
     if (!v) return false;
     st->rec_v = v;
+    double *f = realloc(st->rec_f, cap * sizeof *f);
+    if (!f) return false;
+    st->rec_f = f;
     st->caprec = cap;
   }
   double m = st->nmark ? st->msum / st->nmark : 0.5 * st->L;
@@ -279,6 +318,7 @@ static bool record(d3_state *st) {
   st->rec_t[st->nrec] = st->clock;
   st->rec_c[st->nrec] = m / st->L;
   st->rec_v[st->nrec] = v / (st->L * st->L);
+  st->rec_f[st->nrec] = (m - (st->asum - st->asum0) / st->n) / st->L;
   st->nrec++;
   return true;
 }
@@ -337,6 +377,7 @@ static void destroy(void *p) {
   free(st->rec_t);
   free(st->rec_c);
   free(st->rec_v);
+  free(st->rec_f);
   free(st->iface_last);
   cJSON_Delete(st->profiles);
   cJSON_Delete(st->iface);
@@ -376,12 +417,13 @@ static tm_status estimate(const cJSON *scene, tm_estimate *e) {
   e->steps = events;
   e->bytes = n * (c.axial ? 25.0 : 17.0) + (n / D3_BLOCK + 2) * 5200.0 +
              c.slices * (double)(sizeof(d3_section) + sizeof(d3_region) + 64) +
-             events * 24.0 +
+             fmin(events, 262144.0) * 24.0 +
              (c.want[D3_OUT_INTERFACE] ? n * 12.0 : 0) +
              (c.want[D3_OUT_SNAPSHOTS] ? 4.0 * c.pixels * c.pixels * 3 : 0);
-  /* Measured on this machine: ~2.5 ns per particle and avalanche to find the
-   * wedges, ~60 ns per particle moved (about a tenth of the bed). */
-  e->seconds = n * events * (2.5e-9 + 0.1 * 6e-8) + 0.05;
+  /* Measured on this machine (tests/bench/drum3d.md): ~11 ns of one core
+   * per particle and avalanche at f = 0.25 (4 ns to find the wedge members,
+   * ~80 ns per particle moved, about a tenth of the bed). */
+  e->seconds = n * events * (4e-9 + 0.1 * 8e-8) + 0.05;
   snprintf(e->driver, sizeof e->driver, "/resolution/particles");
   d3_cfg_free(&c);
   return TM_OK;
@@ -484,7 +526,7 @@ static tm_status rotational(d3_state *st, double delta) {
                     .sigma = st->sigma, .n_new = {cos(phi2), sin(phi2)},
                     .c_new = st->c_new, .w = st->w, .lower = st->reg,
                     .sec = st->sec};
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) num_threads(team(st))
   for (long b = 0; b < (long)st->nb; b++) {
     size_t i0 = (size_t)b * D3_BLOCK, i1 = i0 + D3_BLOCK;
     if (i1 > st->n) i1 = st->n;
@@ -502,11 +544,20 @@ static tm_status rotational(d3_state *st, double delta) {
 
 /* Wobbling avalanche: the bed surface turns in the vertical plane through the
  * axis to the axial slope wob_sign * amplitude / 2 (relative to the untilted
- * fill); the top layer of the slices that lose material lands at random in the
+ * fill), or by one step of a swing made of the group's wobbles; the top layer of the slices that lose material lands at random in the
  * layers the other slices gain (volume conserved exactly). */
 static tm_status wobbling(d3_state *st) {
   int ns = st->ns;
-  double tilt = tan(0.5 * st->cfg.wobble_amplitude) * st->wob_sign;
+  double a = st->cfg.wobble_amplitude, slope;
+  if (st->cfg.wobble_swing && st->wob_group > 1) {
+    /* One swing from -a/2 to +a/2 (times wob_sign) in wob_group steps. */
+    slope = st->wob_sign * (-0.5 * a + (st->wob_index + 1) * a / st->wob_group);
+    if (++st->wob_index == st->wob_group) st->wob_sign = -st->wob_sign;
+  } else {
+    slope = st->wob_sign * 0.5 * a;
+    st->wob_sign = -st->wob_sign;
+  }
+  double tilt = tan(slope);
   double *cref = st->c_new, *target = st->w; /* scratch reuse */
   double vol = 0, span = 0;
   for (int s = 0; s < ns; s++) {
@@ -551,7 +602,7 @@ static tm_status wobbling(d3_state *st) {
   for (int s = 0; s < ns; s++) c_to[s] = target[s] < st->c[s] ? target[s] : INFINITY;
   d3_wobble w = {.ns = ns, .dz = st->dz, .n = n, .c_to = c_to, .cdf = st->cdf,
                  .gain = st->reg, .sec = st->sec};
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) num_threads(team(st))
   for (long b = 0; b < (long)st->nb; b++) {
     size_t i0 = (size_t)b * D3_BLOCK, i1 = i0 + D3_BLOCK;
     if (i1 > st->n) i1 = st->n;
@@ -564,7 +615,6 @@ static tm_status wobbling(d3_state *st) {
     st->c[s] = target[s];
     st->a_bed[s] = d3_section_area_below(&st->sec[s], st->phi, target[s]);
   }
-  st->wob_sign = -st->wob_sign;
   st->n_wob++;
   return TM_OK;
 }
@@ -605,6 +655,8 @@ static int step(void *p, double *progress, tm_errors *errs) {
         st->wob_pending++;
         st->wob_credit -= 1;
       }
+      st->wob_group = st->wob_pending;
+      st->wob_index = 0;
     }
   }
   if (s == TM_OK && st->cfg.axial && !record(st)) s = TM_ENOMEM;
@@ -651,6 +703,11 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   const d3_cfg *c = &st->cfg;
   (void)errs;
   cJSON *doc = res->doc;
+  /* The last event may have been thinned out of the records: keep it. */
+  if (c->axial && st->nrec > 0 && st->rec_t[st->nrec - 1] != st->clock) {
+    st->rec_skip = 0;
+    if (!record(st)) return TM_ENOMEM;
+  }
   tm_json_set_num(doc, "fill.level", st->level);
   tm_json_set_num(doc, "fill.mass_fraction", st->mass_fraction);
   cJSON *sum = tm_json_obj(doc, "summary");
@@ -686,7 +743,7 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   }
   double err = NAN;
   const char *err_method = "";
-  if (c->axial && st->nmark > 0 && st->nrec > 0) {
+  if (c->axial && c->layout == D3_AXIAL_HALVES && st->nmark > 0 && st->nrec > 0) {
     double sd = sqrt(fmax(st->rec_v[st->nrec - 1], 0) / st->nmark);
     err = 2 * sd; /* standard error of the centroid, fraction of L/2 */
     err_method = "standard error of the marker centroid (fraction of L/2) "
@@ -722,18 +779,47 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
       if (cyl || tab) {
         /* Fit the rise up to 96 % of the way from 1/4 to 1/2 (at least ten
          * points): beyond it the curve holds little but noise. */
+        /* With wobbling the fill profile tilts back and forth and carries
+         * the marker's centroid with it; fit the centroid relative to the
+         * bed's own centroid shift instead. */
+        const double *y = c->wobble_ratio > 0 ? st->rec_f : st->rec_c;
         int nfit = 0;
-        while (nfit < (int)n && st->rec_c[nfit] < 0.49) nfit++;
+        while (nfit < (int)n && y[nfit] < 0.49) nfit++;
         if (nfit < (int)n) nfit++;
         if (nfit < 10) nfit = (int)n < 10 ? (int)n : 10;
-        d3_fit f = d3_fit_centroid(t, st->rec_c, (int)n, nfit, st->L,
-                                   cyl ? series_model : fd_model,
-                                   cyl ? NULL : &fc);
+        double (*model)(double, const void *) = cyl ? series_model : fd_model;
+        const void *mctx = cyl ? NULL : &fc;
+        d3_fit f = d3_fit_centroid(t, y, (int)n, nfit, st->L, model, mctx);
+        /* A second, shape-free estimate: the D whose diffusion curve reaches
+         * 80 % of the way (centroid 0.45) when the run does. */
+        double d45 = NAN;
+        for (size_t i = 1; i < n; i++)
+          if (y[i] >= 0.45) {
+            double a0 = y[i - 1], a1 = y[i];
+            double t45 = t[i - 1] + (t[i] - t[i - 1]) * (0.45 - a0) / (a1 - a0 > 0 ? a1 - a0 : 1);
+            double lo = 0, hi = 3;
+            for (int it = 0; it < 100; it++) {
+              double mid = 0.5 * (lo + hi);
+              if (model(mid, mctx) < 0.45)
+                lo = mid;
+              else
+                hi = mid;
+            }
+            if (t45 > 0) d45 = 0.5 * (lo + hi) * st->L * st->L / t45;
+            break;
+          }
         tm_json_set_num(sum, "axial_diffusivity_per_rev", f.d);
         if (st->rps > 0) tm_json_set_num(sum, "axial_diffusivity", f.d * st->rps);
         if (d_exp_rev > 0) tm_json_set_num(sum, "axial_diffusivity_ratio", f.d / d_exp_rev);
         if (c->wobble_ratio > 0 && d_exp_rev > 0)
           tm_json_set_num(sum, "wobble_enhancement", f.d / d_exp_rev);
+        if (isfinite(d45)) {
+          tm_json_set_num(sum, "axial_diffusivity_mixing_time_per_rev", d45);
+          if (st->rps > 0)
+            tm_json_set_num(sum, "axial_diffusivity_mixing_time", d45 * st->rps);
+          if (c->wobble_ratio > 0 && d_exp_rev > 0)
+            tm_json_set_num(sum, "wobble_enhancement_mixing_time", d45 / d_exp_rev);
+        }
         cJSON *fit = tm_json_obj(sum, "fit");
         cJSON_AddStringToObject(
             fit, "model",

@@ -125,7 +125,21 @@ void geo_fit_exponential(const double *x, const double *y, int n, double i_cap,
     if (fabs(det) > 0) {
       double inv22 = (A[0][0] * A[1][1] - A[0][1] * A[1][0]) / det;
       double s2 = r / (n - 3);
-      if (inv22 >= 0) fit->k_stderr = sqrt(s2 * inv22);
+      /* Successive avalanches share most of the bed, so the residuals are
+       * serially correlated and the plain formula is far too optimistic:
+       * inflate by the AR(1) factor sqrt((1 + rho) / (1 - rho)). */
+      double num = 0, den = 0, prev = 0;
+      for (int i = 0; i < n; i++) {
+        double e = exp(-k * x[i]);
+        double d = y[i] - (a * (1 - e) + b * e);
+        if (i > 0) num += d * prev;
+        den += d * d;
+        prev = d;
+      }
+      double rho = den > 0 ? num / den : 0;
+      if (rho < 0) rho = 0;
+      if (rho > 0.99) rho = 0.99;
+      if (inv22 >= 0) fit->k_stderr = sqrt(s2 * inv22 * (1 + rho) / (1 - rho));
     }
   }
 }

@@ -56,7 +56,7 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
 typedef struct {
   double key;  /* projection on the new surface normal, in cell units */
   int32_t idx; /* cell index: the deterministic tie-break */
-  int32_t occ; /* 1 if occupied before the avalanche */
+  int32_t occ; /* bit 0: occupied before the avalanche; bit 1: in the new set */
 } geo_cand;
 
 typedef struct {
@@ -87,7 +87,6 @@ typedef struct {
   long n_layer, cap_layer, cap_layer_d;
   double wedge_cells;  /* cells moved so far (upper-wedge cells, summed) */
   int8_t *tmp_species; long cap_tmp;
-  uint8_t *mark;       /* per cell, 0 except while an update runs */
   uint8_t *touched;    /* core tracking (NULL unless wanted): 1 once material
                           from a wedge or the boundary layer sat here */
 } geo_grid;
@@ -119,7 +118,8 @@ int geo_point_in_polygon(const tm_vec2 *v, int n, tm_vec2 p);
 typedef struct {
   double k, i_inf, i0; /* I(n) = i_inf - (i_inf - i0) exp(-k n) */
   double r2, rms;      /* quality over the fitted points */
-  double k_stderr;     /* standard error of k from the Jacobian (NaN if n/a) */
+  double k_stderr;     /* standard error of k from the Jacobian, inflated for
+                          serially correlated residuals (NaN if n/a) */
   int n;               /* points used */
 } geo_fit;
 

@@ -27,15 +27,15 @@ typedef struct {
   double delta_sum_deg;
   double c_old, c_new, phi_old; /* last avalanche's surfaces (metres, rad) */
   double area_bed;              /* continuous area held by the M cells */
-  /* interface record: every avalanche (x in revolutions), used by the fit */
+  /* interface after every avalanche (x in revolutions): the fit's data */
   double *sx, *sy;
   long ns, cap_s;
-  double rev_y[1]; /* placeholder to keep the struct simple (per-rev below) */
+  /* interface at whole revolutions */
   double *px, *py;
   long np, cap_p;
   int next_rev;  /* next integer revolution to record */
   int next_snap; /* next snapshot to take */
-  tm_result *res_snap; /* not used: snapshots are kept until finish */
+  /* PNG snapshots, kept until finish hands them to the result */
   unsigned char *snap_png[GEO_MAX_SNAPSHOTS];
   size_t snap_size[GEO_MAX_SNAPSHOTS];
   double snap_at[GEO_MAX_SNAPSHOTS];
@@ -67,9 +67,9 @@ static tm_status geo_validate(const cJSON *scene, tm_errors *errs) {
 }
 
 /* Cost model (calibrated on this machine, tests/bench/geometric.md): an
- * avalanche costs ~25 ns per cell of its two wedges plus a band of ~8 cells
- * along the surface; building the grid ~20 ns a cell; the core geometry and
- * the fit are milliseconds. */
+ * avalanche costs ~10 ns per cell of its two wedges (under load; ~8 measured)
+ * plus a band of ~8 cells along the surface; building the grid ~20 ns a cell;
+ * the core geometry is milliseconds; the fit ~2.4 us per avalanche. */
 static void estimate_cfg(const geo_config *cfg, tm_estimate *e) {
   double N = cfg->cells;
   double w = cfg->shape.xmax - cfg->shape.xmin, h = cfg->shape.ymax - cfg->shape.ymin;
@@ -91,20 +91,28 @@ static void estimate_cfg(const geo_config *cfg, tm_estimate *e) {
     chord = s / cell;
   }
   double wedge = 0.25 * chord * chord * tan(fmin(delta, 60) * DEG);
-  double per = wedge + 8 * chord + 50;
+  /* the boundary layer adds a band of its depth along the old surface */
+  double bl_cells = fmin(cfg->bl_depth / cell, N);
+  double per = wedge + (8 + 2 * bl_cells) * chord + 50;
   double grid_cells = (w / cell + 2) * (h / cell + 2);
   e->elements = inside;
   e->steps = steps;
-  e->bytes = grid_cells * (2.0 + (cfg->want_core ? 1 : 0)) + per * 60 +
-             (cfg->want_interface ? steps * 64 : steps * 16) + 1e6 +
+  /* every avalanche keeps its interface value (16 B); as a JSON series point
+   * it costs ~250 B more */
+  e->bytes = grid_cells * (1.0 + (cfg->want_core ? 1 : 0)) + per * 60 +
+             (cfg->want_interface ? steps * 270 : steps * 16) + 1e6 +
              (cfg->want_snapshots ? 4.0 * cfg->snap_pixels * cfg->snap_pixels : 0);
-  e->seconds = steps * per * 25e-9 + grid_cells * 20e-9 + 0.02;
+  /* the fit evaluates the model ~240 times over every avalanche's value */
+  e->seconds = steps * per * 10e-9 + grid_cells * 20e-9 + 0.02 +
+               (cfg->want_efficiency ? steps * 240 * 10e-9 : 0);
   /* Name the field that drives the cost: the grid unless the avalanche count
    * dominates (tiny delta, many revolutions). */
   if (steps * (8 * chord + 50) > 4 * grid_cells)
     snprintf(e->driver, sizeof e->driver, "/rotation/revolutions");
   else
     snprintf(e->driver, sizeof e->driver, "/resolution/cells");
+  snprintf(e->driver_size, sizeof e->driver_size, "/resolution/cells");
+  snprintf(e->driver_steps, sizeof e->driver_steps, "/rotation/revolutions");
 }
 
 static tm_status geo_estimate(const cJSON *scene, tm_estimate *e) {
@@ -330,7 +338,10 @@ static tm_status geo_finish(void *state, tm_result *res, tm_errors *errs) {
     double mixed = fmax(0, cfg->mass_fraction - core);
     tm_json_set_num(sum, "efficiency", fit.k * mixed);
     tm_json_set_num(sum, "rate_per_rev", fit.k);
-    if (cfg->rpm > 0) tm_json_set_num(sum, "rate_per_second", fit.k * cfg->rpm / 60.0);
+    if (cfg->rpm > 0) {
+      tm_json_set_num(sum, "rate_per_second", fit.k * cfg->rpm / 60.0);
+      tm_json_set_num(sum, "seconds_per_revolution", 60.0 / cfg->rpm);
+    }
     tm_json_set_num(sum, "mixed_area_fraction", mixed);
     cJSON *f = tm_json_obj(sum, "fit");
     cJSON_AddStringToObject(f, "model", "I(n) = i_inf - (i_inf - i0) exp(-k n), n in revolutions");
@@ -347,9 +358,10 @@ static tm_status geo_finish(void *state, tm_result *res, tm_errors *errs) {
     cJSON_DeleteItemFromObjectCaseSensitive(e, "method");
     cJSON_AddStringToObject(e, "method",
                             "standard error of the fitted rate k (least squares over "
-                            "the per-avalanche interface) times the mixed area "
-                            "fraction; the grid error is not included (see the "
-                            "resolution study in tests/bench)");
+                            "the per-avalanche interface, inflated for serially "
+                            "correlated residuals) times the mixed area fraction; "
+                            "the grid error is not included (see the resolution "
+                            "study in tests/bench/geometric.md)");
     tm_result_mark_output(res, "efficiency");
   }
   if (cfg->want_core) {

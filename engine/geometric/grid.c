@@ -3,8 +3,10 @@
  * the current surface normal" (ranked by key = n.p, ties by cell index), so an
  * avalanche is an exchange between the cells that leave that set (upper wedge)
  * and the cells that join it (lower wedge) — equal counts by construction,
- * mass conserved exactly. Only a band around the two surface lines is scanned,
- * and the interface counters are updated from the changed cells alone. */
+ * mass conserved exactly. Only the region between the old and the new surface
+ * (the two wedges) plus a thin band along the new surface is scanned; only the
+ * cells in that band are ranked (histogram selection); the interface counters
+ * are updated from the changed cells alone. Cost ~ wedge + surface length. */
 #include <gsl/gsl_rng.h>
 #include <math.h>
 #include <stdlib.h>
@@ -26,7 +28,6 @@ void geo_grid_free(geo_grid *g) {
   free(g->layer_d);
   free(g->scratch);
   free(g->tmp_species);
-  free(g->mark);
   free(g->touched);
   memset(g, 0, sizeof *g);
 }
@@ -42,12 +43,11 @@ tm_status geo_grid_build(geo_grid *g, const tm_shape *s, int cells) {
   g->y0 = 0.5 * (s->ymin + s->ymax) - 0.5 * (g->ny - 1) * g->h;
   size_t n = (size_t)g->nx * (size_t)g->ny;
   g->cell = malloc(n);
-  g->mark = calloc(n, 1);
   /* Row ranges for rows and, after them, column ranges (the scan runs along
    * whichever axis the surface crosses more steeply). */
   g->row_lo = malloc(sizeof(int32_t) * (size_t)(g->ny + g->nx));
   g->row_hi = malloc(sizeof(int32_t) * (size_t)(g->ny + g->nx));
-  if (!g->cell || !g->mark || !g->row_lo || !g->row_hi) return TM_ENOMEM;
+  if (!g->cell || !g->row_lo || !g->row_hi) return TM_ENOMEM;
   int32_t *col_lo = g->row_lo + g->ny, *col_hi = g->row_hi + g->ny;
   for (int i = 0; i < g->nx; i++) {
     col_lo[i] = g->ny;
@@ -198,36 +198,68 @@ static long scan_band(geo_grid *g, const scan_lines *L, long *n_occ, long *n_up,
     double dk = by_row ? L->cn : L->sn;
     double k0 = by_row ? L->sn * o : L->cn * o;
     double dko = by_row ? L->co : L->so, k0o = by_row ? L->so * o : L->co * o;
-    int32_t id = by_row ? IDX(g, ilo, o) : IDX(g, o, ilo);
-    for (long in = ilo; in <= ihi; in++, id += stride) {
+    /* Cells more than one cell beyond a band edge are classified from their
+     * state alone (their key is at least |dk| >= 0.38 from the edge, far
+     * beyond rounding): the wedges' interiors need no key. The band and its
+     * one-cell margins take the full test. Without a boundary layer only. */
+    long sure_up_lo = ihi + 1, sure_up_hi = ihi, sure_dn_lo = ihi + 1, sure_dn_hi = ihi;
+    if (L->bl <= 0) {
+      double xh = (hi_band - k0) / dk, xl = (lo_band - k0) / dk;
+      if (dk > 0) {
+        sure_up_lo = (long)ceil(xh) + 1, sure_up_hi = ihi;   /* key' >= hi_band */
+        sure_dn_lo = ilo, sure_dn_hi = (long)floor(xl) - 1; /* key' <= lo_band */
+      } else {
+        sure_up_lo = ilo, sure_up_hi = (long)floor(xh) - 1;
+        sure_dn_lo = (long)ceil(xl) + 1, sure_dn_hi = ihi;
+      }
+    }
+    int32_t id0 = by_row ? IDX(g, ilo, o) : IDX(g, o, ilo);
+    long in = ilo;
+    while (in <= ihi) {
+      int32_t id = id0 + (int32_t)(in - ilo) * stride;
+      if (in >= sure_up_lo && in <= sure_up_hi) {
+        long end = sure_up_hi < ihi ? sure_up_hi : ihi;
+        for (; in <= end; in++, id += stride)
+          if (cell[id] >= 0) g->up[nu++] = id;
+        continue;
+      }
+      if (in >= sure_dn_lo && in <= sure_dn_hi) {
+        long end = sure_dn_hi < ihi ? sure_dn_hi : ihi;
+        for (; in <= end; in++, id += stride)
+          if (cell[id] == GEO_FREE) g->down[nd++] = id;
+        continue;
+      }
+      /* full test for one cell */
       int8_t st = cell[id];
-      if (st == GEO_WALL) continue;
-      double kn = k0 + dk * (double)in;
-      if (st >= 0) {
-        if (kn >= hi_band) {
-          g->up[nu++] = id;
-        } else if (kn > lo_band) {
+      if (st != GEO_WALL) {
+        double kn = k0 + dk * (double)in;
+        if (st >= 0) {
+          if (kn >= hi_band) {
+            g->up[nu++] = id;
+          } else if (kn > lo_band) {
+            geo_cand *c = &g->cand[n++];
+            c->key = kn;
+            c->idx = id;
+            c->occ = 1;
+            no++;
+          }
+          if (L->bl > 0) {
+            double d_old = L->t_old - (k0o + dko * (double)in);
+            if (d_old < L->bl) {
+              g->layer_d[nl] = d_old;
+              g->layer[nl++] = id;
+            }
+          }
+        } else if (kn <= lo_band) {
+          g->down[nd++] = id;
+        } else if (kn < hi_band) {
           geo_cand *c = &g->cand[n++];
           c->key = kn;
           c->idx = id;
-          c->occ = 1;
-          no++;
+          c->occ = 0;
         }
-        if (L->bl > 0) {
-          double d_old = L->t_old - (k0o + dko * (double)in);
-          if (d_old < L->bl) {
-            g->layer_d[nl] = d_old;
-            g->layer[nl++] = id;
-          }
-        }
-      } else if (kn <= lo_band) {
-        g->down[nd++] = id;
-      } else if (kn < hi_band) {
-        geo_cand *c = &g->cand[n++];
-        c->key = kn;
-        c->idx = id;
-        c->occ = 0;
       }
+      in++;
     }
   }
   g->n_layer = nl;
@@ -280,31 +312,6 @@ static tm_status rebalance(geo_grid *g, double co, double so, double t_old,
   return TM_OK;
 }
 
-/* Applies to the counters the change of every pair touching a changed cell,
- * each pair once. mark[c] = old state + 3 for changed cells (0 = unchanged),
- * so one pass sees both the old and the new state of a pair. */
-static void pair_delta(geo_grid *g, const int32_t *list, long n) {
-  const int32_t off[4] = {1, -1, g->nx, -g->nx};
-  const int8_t *cell = g->cell;
-  const uint8_t *mark = g->mark;
-  long dp = 0, du = 0;
-  for (long k = 0; k < n; k++) {
-    int32_t c = list[k];
-    int8_t nc = cell[c], oc = (int8_t)(mark[c] - 3);
-    for (int q = 0; q < 4; q++) {
-      int32_t d = c + off[q];
-      uint8_t md = mark[d];
-      if (md && d < c) continue; /* counted from d */
-      int8_t nd = cell[d], od = md ? (int8_t)(md - 3) : nd;
-      int pn = (nc >= 0) & (nd >= 0), po = (oc >= 0) & (od >= 0);
-      dp += pn - po;
-      du += (pn & (nc != nd)) - (po & (oc != od));
-    }
-  }
-  g->pairs += dp;
-  g->unlike += du;
-}
-
 /* Uniform integer in [0, n) from 32 random bits (Lemire's multiply-shift with
  * rejection: unbiased); mt19937 gives exactly 32 bits per draw. */
 static inline uint32_t rand_below(gsl_rng *rng, uint32_t n) {
@@ -320,6 +327,7 @@ static inline uint32_t rand_below(gsl_rng *rng, uint32_t n) {
   return (uint32_t)(m >> 32);
 }
 
+/* Fisher-Yates shuffle with unbiased bounded draws from the GSL generator. */
 static void shuffle8(int8_t *a, long n, gsl_rng *rng) {
   for (long i = n - 1; i > 0; i--) {
     long j = (long)rand_below(rng, (uint32_t)(i + 1));
@@ -428,10 +436,6 @@ double geo_grid_interface(const geo_grid *g) {
   return den > 0 ? (double)g->unlike / den : 0;
 }
 
-static void mark_list(geo_grid *g, const int32_t *l, long n, uint8_t v) {
-  for (long k = 0; k < n; k++) g->mark[l[k]] = v;
-}
-
 tm_status geo_grid_avalanche(geo_grid *g, double phi_new, double bl_cells,
                              double c_metres, gsl_rng *rng) {
   if (g->occupied >= g->inside) {
@@ -448,52 +452,82 @@ tm_status geo_grid_avalanche(geo_grid *g, double phi_new, double bl_cells,
                            bl_cells, &nd, &tk, &ti);
   if (st != TM_OK) return st;
   g->n_down = nd;
-  /* Boundary layer: cells that stay in the bed, lie within bl of the old
-   * surface and are on the downslope side (the new surface is above the old
-   * one there: new depth >= old depth). */
+  int8_t *cell = g->cell;
+  const int32_t *up = g->up, *down = g->down;
+  long nu = g->n_moved;
+  if (grow((void **)&g->tmp_species, &g->cap_tmp, nu + g->n_layer + 1, 1)) return TM_ENOMEM;
+  int8_t *tmp = g->tmp_species;
+  /* The interface counters are kept exact by taking every changed cell out of
+   * the bed one at a time (its pairs with the cells still occupied vanish:
+   * each pair is counted once, by whichever of its two cells leaves first),
+   * then putting the new contents in one at a time (each new pair counted
+   * once, by whichever cell arrives second). No marks, one pass each way. */
+  long dp = 0, du = 0;
+  const int32_t off[4] = {1, -1, g->nx, -g->nx};
+  for (long k = 0; k < nu; k++) {
+    int32_t c = up[k];
+    int sc = cell[c];
+    tmp[k] = (int8_t)sc;
+    cell[c] = GEO_FREE;
+    for (int q = 0; q < 4; q++) {
+      int sd = cell[c + off[q]];
+      if (sd >= 0) dp--, du -= sd != sc;
+    }
+  }
+  /* Boundary layer: cells that stay in the bed (not just emptied), lie within
+   * bl of the old surface and are on the downslope side (the new surface is
+   * above the old one there: new depth >= old depth). */
   long nl = 0;
   if (bl_cells > 0) {
-    mark_list(g, g->up, g->n_moved, 1);
     for (long k = 0; k < g->n_layer; k++) {
       int32_t id = g->layer[k];
-      if (g->mark[id]) continue;
+      if (cell[id] < 0) continue; /* left with the upper wedge */
       int i = id % g->nx, j = id / g->nx;
-      double key_new = cn * i + sn * j;
-      double d_new = tk - key_new;
+      double d_new = tk - (cn * i + sn * j);
       if (d_new >= g->layer_d[k]) g->layer[nl++] = id;
     }
-    mark_list(g, g->up, g->n_moved, 0);
   }
   g->n_layer = nl;
-  /* Interface: remember the old state of every changed cell in mark (+3),
-   * change, then one pass over the changed cells updates the counters. */
-  for (long k = 0; k < g->n_moved; k++) g->mark[g->up[k]] = (uint8_t)(g->cell[g->up[k]] + 3);
-  for (long k = 0; k < nd; k++) g->mark[g->down[k]] = (uint8_t)(GEO_FREE + 3);
-  for (long k = 0; k < nl; k++) g->mark[g->layer[k]] = (uint8_t)(g->cell[g->layer[k]] + 3);
-  long need = g->n_moved > nl ? g->n_moved : nl;
-  if (grow((void **)&g->tmp_species, &g->cap_tmp, need + 1, 1)) return TM_ENOMEM;
+  const int32_t *layer = g->layer;
+  int8_t *t2 = tmp + nu;
+  for (long k = 0; k < nl; k++) {
+    int32_t c = layer[k];
+    int sc = cell[c];
+    t2[k] = (int8_t)sc;
+    cell[c] = GEO_FREE;
+    for (int q = 0; q < 4; q++) {
+      int sd = cell[c + off[q]];
+      if (sd >= 0) dp--, du -= sd != sc;
+    }
+  }
   /* The random map: the upper wedge's contents land at uniformly random
-   * places of the lower wedge (a random permutation, Fisher-Yates). */
-  for (long k = 0; k < g->n_moved; k++) {
-    g->tmp_species[k] = g->cell[g->up[k]];
-    g->cell[g->up[k]] = GEO_FREE;
+   * places of the lower wedge (a random permutation, Fisher-Yates); the
+   * boundary layer is permuted within itself. */
+  shuffle8(tmp, nu, rng);
+  if (nl > 0) shuffle8(t2, nl, rng);
+  for (long k = 0; k < nd; k++) {
+    int32_t c = down[k];
+    int sc = tmp[k];
+    cell[c] = (int8_t)sc;
+    for (int q = 0; q < 4; q++) {
+      int sd = cell[c + off[q]];
+      if (sd >= 0) dp++, du += sd != sc;
+    }
   }
-  shuffle8(g->tmp_species, g->n_moved, rng);
-  for (long k = 0; k < nd; k++) g->cell[g->down[k]] = g->tmp_species[k];
-  if (nl > 0) {
-    for (long k = 0; k < nl; k++) g->tmp_species[k] = g->cell[g->layer[k]];
-    shuffle8(g->tmp_species, nl, rng);
-    for (long k = 0; k < nl; k++) g->cell[g->layer[k]] = g->tmp_species[k];
+  for (long k = 0; k < nl; k++) {
+    int32_t c = layer[k];
+    int sc = t2[k];
+    cell[c] = (int8_t)sc;
+    for (int q = 0; q < 4; q++) {
+      int sd = cell[c + off[q]];
+      if (sd >= 0) dp++, du += sd != sc;
+    }
   }
-  pair_delta(g, g->up, g->n_moved);
-  pair_delta(g, g->down, nd);
-  pair_delta(g, g->layer, nl);
-  mark_list(g, g->up, g->n_moved, 0);
-  mark_list(g, g->down, nd, 0);
-  mark_list(g, g->layer, nl, 0);
+  g->pairs += dp;
+  g->unlike += du;
   if (g->touched) {
-    for (long k = 0; k < nd; k++) g->touched[g->down[k]] = 1;
-    for (long k = 0; k < nl; k++) g->touched[g->layer[k]] = 1;
+    for (long k = 0; k < nd; k++) g->touched[down[k]] = 1;
+    for (long k = 0; k < nl; k++) g->touched[layer[k]] = 1;
   }
   g->phi = phi_new;
   g->co = cn;

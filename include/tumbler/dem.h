@@ -84,13 +84,13 @@ typedef struct {
 typedef struct {
   int n, cap;
   double *xr;     /* 4n: x, y, z, radius */
-  double *vm;     /* 4n: vx, vy, vz, 1/mass */
+  double *vm;     /* 4n: vx, vy, vz, 1/mass (0 while frozen) */
   double *wi;     /* 4n: wx, wy, wz, 1/moment of inertia */
   double *ft;     /* 8n: fx, fy, fz, tx, ty, tz, -, - (last force evaluation) */
   double *mass;   /* n: kg */
   int32_t *species;
   int32_t *tag;   /* persistent id, 0..n-1; survives reordering */
-  uint8_t *frozen;/* 1: moves with the container, receives no dynamics */
+  uint8_t *frozen;/* 1: moves with the container (tm_dem_set_frozen) */
   int8_t *wslot;  /* TM_DEM_WALL_SLOTS n: wall id of each history slot, -1 free */
   double *whist;  /* 3 TM_DEM_WALL_SLOTS n: tangential displacement per slot */
   double *x0;     /* 3n: positions at the last neighbour build */
@@ -141,6 +141,12 @@ void tm_dem_destroy(tm_dem_system *s);
  * density give mass and inertia 2/5 m a^2. */
 int tm_dem_add(tm_dem_system *s, double x, double y, double z, double radius,
                double density, int species);
+
+/* Freezes (1) or releases (0) particle i: a frozen particle turns with the
+ * container and acts on mobile ones as a moving boundary of infinite mass.
+ * The next step rebuilds the neighbour list (pairs of two frozen ones are
+ * dropped). Use this rather than writing s->frozen. */
+void tm_dem_set_frozen(tm_dem_system *s, int i, int frozen);
 
 /* Dimensionless damping gamma giving restitution e (0 < e <= 1) for the
  * calibrated model; exact for Hertz + alpha^(1/4) damping (independent of

@@ -60,6 +60,9 @@ typedef struct {
   double seconds;  /* wall time on one core, rough */
   char driver[64]; /* JSON pointer of the field that drives the cost most
                       ("/resolution/cells"), named in a limit refusal */
+  char driver_size[64];  /* optional: field driving elements and bytes
+                            (falls back to driver when empty) */
+  char driver_steps[64]; /* optional: field driving the step count */
 } tm_estimate;
 
 /* Limits a run must fit in; 0 means "no limit". The server fills these from its

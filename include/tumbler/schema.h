@@ -49,7 +49,9 @@ const char *tm_schema_text(const char *path);
 
 /* Checks the embedded schemas themselves: every file parses, uses only the
  * keywords listed above with values of the right type, every $ref resolves,
- * and every property has a "description". One error per problem, its pointer
+ * every property has a "description", every "default" and "examples" value
+ * is accepted by its own schema, and every "required" field of a closed
+ * object is among its properties. One error per problem, its pointer
  * written "path#/json/pointer". Returns TM_OK or TM_EINVAL. Thread-safe. */
 tm_status tm_schema_lint(tm_errors *errs);
 /* The same checks on one caller-supplied schema (pointers "(inline)#/..."). */

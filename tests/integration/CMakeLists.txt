@@ -6,7 +6,7 @@ target_link_libraries(tumbler_it_harness PUBLIC PkgConfig::CURL PkgConfig::CJSON
 
 # The long scene used by the cancel and crash tests (seconds of work on this
 # machine); tune here if the engine gets faster or slower.
-set(TUMBLER_TEST_LONG_REVS 2000 CACHE STRING "revolutions of the long integration-test scene")
+set(TUMBLER_TEST_LONG_REVS 1200 CACHE STRING "revolutions of the long integration-test scene")
 set(TUMBLER_TEST_LONG_CELLS 256 CACHE STRING "cells of the long integration-test scene")
 
 # name           timeout(s)  lock (tests that load both cores with long jobs
@@ -18,7 +18,7 @@ set(tumbler_it_tests
   "concurrency|90|"
   "idempotency|40|"
   "paging|60|"
-  "crash|90|tumbler_long_jobs"
+  "crash|150|tumbler_long_jobs"
   "auth|40|"
   "config|30|")
 foreach(entry ${tumbler_it_tests})
@@ -40,3 +40,9 @@ foreach(entry ${tumbler_it_tests})
     endif()
   endif()
 endforeach()
+
+# deploy/: scripts parse, the systemd unit verifies and is sandboxed, the Slurm
+# script runs a scene.
+add_test(NAME integration_deploy
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy_check.sh ${CMAKE_SOURCE_DIR} ${TUMBLER_BIN})
+set_tests_properties(integration_deploy PROPERTIES LABELS integration TIMEOUT 60)

@@ -662,7 +662,7 @@ const char *th_scene_small(const char *label, int seed) {
 
 const char *th_scene_long(const char *label, int seed) {
   const char *e = getenv("TUMBLER_TEST_LONG_REVS");
-  double revs = e && *e ? atof(e) : 2000;
+  double revs = e && *e ? atof(e) : 1200;
   const char *c = getenv("TUMBLER_TEST_LONG_CELLS");
   int cells = c && *c ? atoi(c) : 256;
   return scene(label, seed, cells, revs);

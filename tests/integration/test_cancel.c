@@ -99,8 +99,13 @@ int main(int argc, char **argv) {
   char small_id[128];
   if (TH_CHECK(th_submit(&d, th_scene_small("cancel-after", 3), small_id, sizeof small_id) == 201,
                "small job after cancel accepted")) {
+    /* With one worker, the small job can only run if the cancelled engine
+     * really stopped (the long job had seconds of work left). */
+    double ts = th_now();
     j = th_wait_job(&d, small_id, "successful,failed,dismissed", 30);
     TH_CHECK(is(j, "successful"), "small job after cancel succeeds (got %s)", th_str(j, "status"));
+    TH_CHECK(th_now() - ts < 3.0, "small job after cancel took %.2f s: the worker was not freed",
+             th_now() - ts);
     cJSON_Delete(j);
   }
 
@@ -127,6 +132,13 @@ int main(int argc, char **argv) {
              cJSON_GetArraySize(cJSON_GetObjectItem(l, "jobs")));
     cJSON_Delete(l);
   }
+  th_resp_free(&r);
+
+  th_get(&d, "/metrics", &r);
+  TH_CHECK(r.body && strstr(r.body, "tumbler_jobs{state=\"dismissed\"} 2"),
+           "metrics count the 2 dismissed jobs");
+  TH_CHECK(r.body && strstr(r.body, "tumbler_jobs{state=\"running\"} 0"),
+           "metrics show no running job");
   th_resp_free(&r);
 
 stop:;

@@ -337,6 +337,28 @@ int main(int argc, char **argv) {
                                   series, 1),
              "tumbler run gives the same interface series as the daemon");
     cJSON_Delete(cli);
+    /* Scene on stdin, artifacts written to a directory: the same PNG names
+     * as the daemon's result lists, each a PNG. */
+    {
+      char cmd[2048], adir[400];
+      snprintf(adir, sizeof adir, "%s/artifacts", d.dir);
+      snprintf(cmd, sizeof cmd, "'%s' run --artifacts '%s' - < '%s' > '%s/stdin.out' 2>/dev/null",
+               d.bin, adir, file, d.dir);
+      int st = system(cmd);
+      TH_CHECK(WIFEXITED(st) && WEXITSTATUS(st) == 0, "tumbler run --artifacts DIR - < scene: exit 0");
+      const cJSON *a;
+      int n = 0, good = 0;
+      cJSON_ArrayForEach(a, cJSON_GetObjectItem(res, "artifacts")) {
+        char apath[600];
+        unsigned char magic[8] = {0};
+        snprintf(apath, sizeof apath, "%s/%s", adir, th_str(a, "name") ? th_str(a, "name") : "?");
+        FILE *f = fopen(apath, "rb");
+        n++;
+        if (f && fread(magic, 1, 8, f) == 8 && !memcmp(magic, "\x89PNG\r\n\x1a\n", 8)) good++;
+        if (f) fclose(f);
+      }
+      TH_CHECK(n > 0 && good == n, "--artifacts wrote %d of the %d PNGs the daemon lists", good, n);
+    }
     th_write_file(&d, "bad.json", "{\"engine\":\"geometric\",\"fill\":{\"level\":7}}", file,
                   sizeof file);
     cli = cli_run(d.bin, file, &code, err, sizeof err);

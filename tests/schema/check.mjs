@@ -135,6 +135,26 @@ async function checkOpenApi() {
     const names = (list.parameters || []).map((p) => (p.$ref ? resolveRef(doc, p.$ref) : p).name);
     for (const p of LIST_PARAMS) ok(names.includes(p), `GET /jobs documents the '${p}' parameter`);
   }
+  // Every component schema compiles as strict JSON Schema 2020-12 (the
+  // dialect of OAS 3.1): a YAML slip such as an unquoted comma in a flow
+  // mapping turns into an unknown keyword here.
+  if (String(doc.openapi).startsWith("3.1")) {
+    const a = newAjv();
+    const fix = (s) => JSON.parse(JSON.stringify(s).replace(/"#\/components\/schemas\//g, '"urn:tumbler:openapi#/$defs/'));
+    try {
+      a.addSchema({ $id: "urn:tumbler:openapi", $defs: fix(doc.components?.schemas || {}) });
+      for (const name of Object.keys(doc.components?.schemas || {})) {
+        try {
+          a.compile({ $ref: `urn:tumbler:openapi#/$defs/${name}` });
+          ok(true, `components.schemas.${name} compiles`);
+        } catch (e) {
+          ok(false, `components.schemas.${name} compiles (strict 2020-12)`, e.message);
+        }
+      }
+    } catch (e) {
+      ok(false, "components.schemas compile (strict 2020-12)", e.message);
+    }
+  }
   ok(doc.components?.securitySchemes &&
     Object.values(doc.components.securitySchemes).some((s) => s.type === "http" && /bearer/i.test(s.scheme)),
   "openapi declares a bearer security scheme");

@@ -194,9 +194,81 @@ static void test_clipping(void) {
   CHECK_NEAR(tm_shape_cut_for_area(&sq, 0, 4), 1, 1e-15);
 }
 
+/* The additions of the geometric and drum3d engines: the geometric core and
+ * areas inside a convex polygon. */
+static void test_core_and_convex(void) {
+  tm_shape circ, sq, tri, hex;
+  CHECK(tm_shape_circle(&circ, 1));
+  CHECK(tm_shape_regular(&sq, 4, sqrt(2))); /* [-1, 1]^2 */
+  CHECK(tm_shape_regular(&tri, 3, 1));
+  CHECK(tm_shape_regular(&hex, 6, 1));
+  /* Circle at level f > 1/2: the core is the disk of radius R (2f - 1)
+   * (MODEL.md), shrunk by a boundary layer `offset`. */
+  for (int i = 11; i < 20; i++) {
+    double f = i / 20.0, m = tm_fill_mass_fraction(&circ, f);
+    CHECK_NEAR(tm_shape_core_area(&circ, m, 0, 64, NULL, 0, NULL),
+               M_PI * (2 * f - 1) * (2 * f - 1), 1e-9);
+    double r = fmax(0, 2 * f - 1 - 0.1);
+    CHECK_NEAR(tm_shape_core_area(&circ, m, 0.1, 64, NULL, 0, NULL), M_PI * r * r, 1e-9);
+  }
+  CHECK(tm_shape_core_area(&circ, 0.5, 0, 64, NULL, 0, NULL) == 0);
+  CHECK(tm_shape_core_area(&tri, 0.5, 0, 360, NULL, 0, NULL) == 0);
+  /* Core onset (paper Table 1, MODEL.md): mass fraction 1/2 for the
+   * centrally symmetric square and hexagon; 5/9 for the triangle, at level
+   * 1/3. Polygons are clipped at 720 orientations: ~1e-5 in area. */
+  double level;
+  CHECK_NEAR(tm_shape_core_onset(&sq, 0, 720, 1e-6, &level), 0.5, 1e-3);
+  CHECK_NEAR(level, 0.5, 1e-3);
+  CHECK_NEAR(tm_shape_core_onset(&hex, 0, 720, 1e-6, &level), 0.5, 1e-3);
+  CHECK_NEAR(tm_shape_core_onset(&tri, 0, 720, 1e-6, &level), 5.0 / 9.0, 1e-3);
+  CHECK_NEAR(level, 1.0 / 3.0, 1e-3);
+  /* A boundary layer delays the onset. */
+  CHECK(tm_shape_core_onset(&tri, 0.02, 720, 1e-6, NULL) > 5.0 / 9.0 + 1e-3);
+  /* Square at mass fraction 3/4: the cuts at 0 and 90 degrees alone leave
+   * |x|, |y| <= 1/2, so the core is non-empty and at most that square; the
+   * returned polygon has the returned area. */
+  int np = 0;
+  tm_vec2 poly[1024];
+  double a = tm_shape_core_area(&sq, 0.75, 0, 720, poly, 1024, &np);
+  CHECK(a > 0 && a <= 1.0 + 1e-9);
+  CHECK(np >= 3);
+  CHECK_NEAR(tm_polygon_area(poly, np, NULL), a, 1e-12);
+
+  /* tm_shape_area_in_convex against closed forms. */
+  tm_vec2 big[4] = {{-2, -2}, {2, -2}, {2, 2}, {-2, 2}};
+  tm_vec2 small[4] = {{-0.5, -0.5}, {0.5, -0.5}, {0.5, 0.5}, {-0.5, 0.5}};
+  tm_vec2 right[4] = {{0, -2}, {2, -2}, {2, 2}, {0, 2}};
+  tm_vec2 quad[4] = {{0, 0}, {2, 0}, {2, 2}, {0, 2}};
+  CHECK_NEAR(tm_shape_area_in_convex(&circ, big, 4), M_PI, 1e-12);
+  CHECK_NEAR(tm_shape_area_in_convex(&circ, small, 4), 1, 1e-12);
+  CHECK_NEAR(tm_shape_area_in_convex(&circ, right, 4), M_PI / 2, 1e-12);
+  CHECK_NEAR(tm_shape_area_in_convex(&circ, quad, 4), M_PI / 4, 1e-12);
+  for (int i = -9; i <= 9; i++) { /* below the chord y = c: the segment formula */
+    double c = i / 10.0;
+    tm_vec2 below[4] = {{-5, -5}, {5, -5}, {5, c}, {-5, c}};
+    double seg = M_PI - (acos(c) - c * sqrt(1 - c * c));
+    CHECK_NEAR(tm_shape_area_in_convex(&circ, below, 4), seg, 1e-12);
+  }
+  tm_vec2 t1[3] = {{0, 0}, {2, 0}, {0, 2}};
+  tm_vec2 t2[3] = {{-1, -1}, {1, -1}, {-1, 1}};
+  CHECK_NEAR(tm_shape_area_in_convex(&sq, t1, 3), 1, 1e-12);
+  CHECK_NEAR(tm_shape_area_in_convex(&sq, t2, 3), 2, 1e-12);
+  CHECK_NEAR(tm_shape_area_in_convex(&sq, big, 4), 4, 1e-12);
+  tm_vec2 far[3] = {{10, 10}, {11, 10}, {10, 11}};
+  CHECK(tm_shape_area_in_convex(&sq, far, 3) == 0);
+  CHECK(tm_shape_area_in_convex(&circ, far, 3) == 0);
+  CHECK(tm_shape_area_in_convex(&sq, t1, 2) == 0);
+  tm_vec2 out[64];
+  CHECK(tm_shape_outline(&sq, 0, out) == 4);
+  CHECK(tm_shape_outline(&circ, 64, out) == 64);
+  CHECK_NEAR(hypot(out[17].x, out[17].y), 1, 1e-15);
+  CHECK_NEAR(tm_polygon_area(out, 64, NULL), 32 * sin(2 * M_PI / 64), 1e-12);
+}
+
 int main(void) {
   test_fill_fractions();
   test_polygon_check();
   test_clipping();
+  test_core_and_convex();
   return unit_report("unit_geometry");
 }

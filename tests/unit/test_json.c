@@ -36,6 +36,19 @@ static void test_pointer(const cJSON *d) {
   CHECK(tm_json_at(d, "/species/4294967296") == NULL);
   CHECK(tm_json_at(d, "/species/18446744073709551616") == NULL);
   CHECK(tm_json_at(d, "fill") == NULL); /* must start with '/' */
+  /* A key longer than the token buffer must not match its truncation. */
+  cJSON *keys = cJSON_CreateObject();
+  char k127[128], p128[130];
+  memset(k127, 'k', 127);
+  k127[127] = 0;
+  cJSON_AddNumberToObject(keys, k127, 1);
+  p128[0] = '/';
+  memset(p128 + 1, 'k', 128);
+  p128[129] = 0;
+  CHECK(tm_json_at(keys, p128) == NULL);
+  p128[128] = 0; /* "/" + 127 k: the key itself */
+  CHECK(tm_json_at(keys, p128) != NULL);
+  cJSON_Delete(keys);
   CHECK(tm_json_at(d, "/fill/level/x") == NULL);
   CHECK(tm_json_at(NULL, "/fill") == NULL);
   CHECK(tm_json_has(d, "/flag"));

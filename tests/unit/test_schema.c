@@ -6,9 +6,11 @@
  * documents, and concurrent use. */
 #include <dirent.h>
 #include <pthread.h>
+#include <stdbool.h>
 #include <stdlib.h>
 #include <time.h>
 
+#include "tumbler/engine.h"
 #include "tumbler/schema.h"
 #include "unit.h"
 
@@ -60,6 +62,8 @@ static const vcase cases[] = {
     {"{\"type\": \"integer\", \"minimum\": 3}", "\"a\"", "", "must be an integer >= 3", 1},
     {"{\"type\": [\"number\", \"null\"]}", "null", NULL, NULL, 0},
     {"{\"type\": [\"number\", \"null\"]}", "true", "", "is true; must be a number or null", 1},
+    {"{\"type\": [\"number\", \"null\"], \"minimum\": 0}", "\"x\"", "", "is \"x\"; must be a number >= 0 or null", 1},
+    {"{\"type\": [\"number\", \"null\"], \"minimum\": 0}", "-2", "", "is -2; must be a number >= 0", 1},
     {"{\"type\": \"boolean\"}", "0", "", "is 0; must be true or false", 1},
     {"{\"type\": \"object\"}", "[]", "", "is an array; must be an object", 1},
     {"{\"type\": \"number\"}", "1e999", "", "is not a finite number", 1},
@@ -120,6 +124,10 @@ static const vcase cases[] = {
     {DT, "\"fast\"", "", "is \"fast\"; must be a number > 0 or \"auto\"", 1},
     {DT, "-1", "", "is -1; must be a number > 0 or \"auto\"", 1},
     {DT, "\"auto\"", NULL, NULL, 0},
+    {"{\"anyOf\": [{\"type\": \"object\", \"properties\": {\"a\": {}}}, {\"type\": \"object\"}]}",
+     "3", "", "is 3; must be an object", 1}, /* the same phrase once */
+    {"{\"anyOf\": [{\"type\": \"number\", \"minimum\": 0}, {\"type\": \"number\"}]}", "\"x\"", "",
+     "is \"x\"; must be a number >= 0 or a number", 1},
     {DT, "0.5", NULL, NULL, 0},
     {SHAPES, "{\"shape\": \"regular_polygon\", \"sides\": 20}", "/sides",
      "is 20; must be an integer in [3, 12]", 1},
@@ -329,6 +337,8 @@ static void test_lint(void) {
       "{\"type\": \"object\", \"properties\": {\"a\": {\"type\": \"string\", \"pattern\": \"x\","
       "\"description\": \"d\"}, \"b\": {\"type\": \"nmber\"}, \"c\": {\"$ref\": \"#/$defs/none\"}},"
       "\"required\": [\"z\"], \"additionalProperties\": false, \"minItems\": -1,"
+      "\"$defs\": {\"n\": {\"type\": \"integer\", \"minimum\": 4, \"default\": 2, \"examples\": [5]},"
+      "\"m\": {\"type\": \"string\", \"examples\": [\"ok\", 3]}},"
       "\"if\": {\"properties\": {\"a\": {\"const\": 1}}}}");
   CHECK(tm_schema_lint_with(bad, &e) == TM_EINVAL);
   const char *expect[][2] = {
@@ -338,6 +348,8 @@ static void test_lint(void) {
       {"(inline)#/properties/c/$ref", "does not resolve"},
       {"(inline)#/minItems", "wrong type"},
       {"(inline)#", "required field \"z\" is not among the properties"},
+      {"(inline)#/$defs/n", "default 2 is refused by its own schema: is 2; must be an integer >= 4"},
+      {"(inline)#/$defs/m", "example 3 is refused by its own schema: is 3; must be a string"},
   };
   for (size_t i = 0; i < sizeof expect / sizeof expect[0]; i++) {
     const char *d = find_error(&e, expect[i][0]);
@@ -368,8 +380,9 @@ static char *read_text(const char *path) {
 }
 
 /* schema/examples/NAME.json are ready-to-submit scenes; schema/examples/results/
- * holds result documents. Each must pass its schema. */
-static int check_examples(const char *dir, const char *ref) {
+ * holds result documents. Each must pass its schema; each file in
+ * schema/examples/invalid/ must be refused (want_valid false). */
+static int check_examples(const char *dir, const char *ref, bool want_valid) {
   DIR *d = opendir(dir);
   int n = 0;
   if (!d) return 0;
@@ -384,7 +397,15 @@ static int check_examples(const char *dir, const char *ref) {
     CHECK(doc != NULL);
     tm_errors e = {0};
     tm_status st = ref ? tm_schema_validate_ref(ref, doc, &e) : tm_schema_validate(doc, &e);
-    CHECK(st == TM_OK);
+    CHECK((st == TM_OK) == want_valid);
+    if (!want_valid) {
+      if (st == TM_OK) fprintf(stderr, "  invalid example %s was accepted\n", path);
+      n++;
+      cJSON_Delete(doc);
+      free(text);
+      tm_errors_free(&e);
+      continue;
+    }
     /* Cost of one validation (reported for tests/bench/schema.md). */
     struct timespec t0, t1;
     clock_gettime(CLOCK_MONOTONIC, &t0);
@@ -413,9 +434,107 @@ static int check_examples(const char *dir, const char *ref) {
 }
 
 static void test_examples(void) {
-  int scenes = check_examples(TUMBLER_SOURCE_DIR "/schema/examples", NULL);
-  int results = check_examples(TUMBLER_SOURCE_DIR "/schema/examples/results", "result.schema.json");
-  printf("examples: %d scenes, %d results validated\n", scenes, results);
+  int scenes = check_examples(TUMBLER_SOURCE_DIR "/schema/examples", NULL, true);
+  int results = check_examples(TUMBLER_SOURCE_DIR "/schema/examples/results", "result.schema.json", true);
+  int invalid = check_examples(TUMBLER_SOURCE_DIR "/schema/examples/invalid", NULL, false);
+  printf("examples: %d scenes, %d results validated, %d invalid scenes refused\n", scenes, results,
+         invalid);
+}
+
+/* Every object of an engine schema is closed, so that a misspelt field is
+ * refused (if/not tests excepted: they only test). Writes offenders. */
+static int open_objects(const cJSON *s, char *path, size_t cap, bool in_test, bool report) {
+  if (!cJSON_IsObject(s)) return 0;
+  int bad = 0;
+  const cJSON *addl = cJSON_GetObjectItemCaseSensitive(s, "additionalProperties");
+  if (!in_test && cJSON_GetObjectItemCaseSensitive(s, "properties") && !cJSON_IsFalse(addl)) {
+    if (report)
+      fprintf(stderr, "  open object (no \"additionalProperties\": false) at %s\n", path);
+    bad++;
+  }
+  size_t n = strlen(path);
+  const cJSON *k;
+  cJSON_ArrayForEach(k, s) {
+    bool test = in_test || strcmp(k->string, "if") == 0 || strcmp(k->string, "not") == 0;
+    if (strcmp(k->string, "properties") == 0 || strcmp(k->string, "$defs") == 0) {
+      const cJSON *m;
+      cJSON_ArrayForEach(m, k) {
+        snprintf(path + n, cap - n, "/%s/%s", k->string, m->string);
+        bad += open_objects(m, path, cap, test, report);
+      }
+    } else if (cJSON_IsArray(k) && (strcmp(k->string, "oneOf") == 0 || strcmp(k->string, "anyOf") == 0 ||
+                                    strcmp(k->string, "allOf") == 0 || strcmp(k->string, "prefixItems") == 0)) {
+      int i = 0;
+      const cJSON *m;
+      cJSON_ArrayForEach(m, k) {
+        snprintf(path + n, cap - n, "/%s/%d", k->string, i++);
+        bad += open_objects(m, path, cap, test, report);
+      }
+    } else if (cJSON_IsObject(k)) {
+      snprintf(path + n, cap - n, "/%s", k->string);
+      bad += open_objects(k, path, cap, test, report);
+    }
+    path[n] = 0;
+  }
+  return bad;
+}
+
+/* The rules every engine schema follows (the brief of the engine schemas):
+ * one file per registered engine, closed objects, the common top-level
+ * fields listed, outputs restricted to the engine's names. */
+static void test_engine_schemas(void) {
+  /* The checker itself finds open objects: the result schema is open on
+   * purpose (engines add fields). */
+  cJSON *res = cJSON_Parse(tm_schema_text("result.schema.json"));
+  char rpath[512] = "result.schema.json#";
+  CHECK(open_objects(res, rpath, sizeof rpath, false, false) > 5);
+  cJSON_Delete(res);
+  for (const tm_engine_ops *const *p = tm_engines(); *p; p++) {
+    char name[128];
+    snprintf(name, sizeof name, "engines/%s.schema.json", (*p)->name);
+    const char *text = tm_schema_text(name);
+    CHECK(text != NULL);
+    if (!text) {
+      fprintf(stderr, "  no %s embedded\n", name);
+      continue;
+    }
+    cJSON *s = cJSON_Parse(text);
+    CHECK(s != NULL);
+    char path[512];
+    snprintf(path, sizeof path, "%s#", name);
+    CHECK(open_objects(s, path, sizeof path, false, true) == 0);
+    const cJSON *props = cJSON_GetObjectItemCaseSensitive(s, "properties");
+    const char *common[] = {"engine", "label", "seed", "outputs", "sweep"};
+    for (size_t i = 0; i < 5; i++) CHECK(cJSON_GetObjectItemCaseSensitive(props, common[i]) != NULL);
+    const cJSON *outs = cJSON_GetObjectItemCaseSensitive(props, "outputs");
+    const cJSON *items = cJSON_GetObjectItemCaseSensitive(outs, "items");
+    CHECK(cJSON_IsArray(cJSON_GetObjectItemCaseSensitive(items, "enum")));
+    /* A misspelt field at the top level and an output the engine does not
+     * have are refused by name. */
+    char doc[256];
+    snprintf(doc, sizeof doc, "{\"engine\": \"%s\", \"sed\": 2, \"outputs\": [\"nonesuch\"]}", (*p)->name);
+    cJSON *d = cJSON_Parse(doc);
+    tm_errors e = {0};
+    CHECK(tm_schema_validate(d, &e) == TM_EINVAL);
+    const char *sed = find_error(&e, "/sed");
+    CHECK(sed != NULL);
+    if (sed) CHECK_HAS(sed, "unknown field; did you mean \"seed\"?");
+    const char *out = find_error(&e, "/outputs/0");
+    CHECK(out != NULL);
+    if (out) CHECK_HAS(out, "must be one of");
+    if (!sed || !out) dump(name, &e);
+    /* The bare engine is refused only for fields that have no default and
+     * say so (dem: species); everything else has a default. */
+    tm_errors_clear(&e);
+    snprintf(doc, sizeof doc, "{\"engine\": \"%s\"}", (*p)->name);
+    cJSON *bare = cJSON_Parse(doc);
+    tm_schema_validate(bare, &e);
+    for (size_t i = 0; i < e.count; i++) CHECK_HAS(e.items[i].detail, "required field missing");
+    tm_errors_free(&e);
+    cJSON_Delete(bare);
+    cJSON_Delete(d);
+    cJSON_Delete(s);
+  }
 }
 
 /* Hostile documents: deep nesting, reference cycles, large arrays. */
@@ -525,6 +644,7 @@ int main(void) {
   test_scene_common();
   test_lint();
   test_examples();
+  test_engine_schemas();
   test_guards();
   return unit_report("unit_schema");
 }

@@ -5,7 +5,8 @@
 #   tests/bench/http/run.sh [build/tumbler]
 # Environment: DURATION (10s), CONNS (32), THREADS (2), WORKERS (2),
 #   SYNCHRONOUS (normal | full: the daemon's SQLite synchronous mode),
-#   LONG_REVS / LONG_CELLS (the busy jobs; default 100000 revolutions, 256 cells).
+#   LONG_REVS / LONG_CELLS (the busy jobs; default 20000 revolutions at 256
+#   cells, about 100 s each on the reference machine: longer than the phase).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 bin=$(realpath "${1:-build/tumbler}")
@@ -14,7 +15,7 @@ CONNS=${CONNS:-32}
 THREADS=${THREADS:-2}
 WORKERS=${WORKERS:-2}
 SYNCHRONOUS=${SYNCHRONOUS:-normal}
-LONG_REVS=${LONG_REVS:-100000}
+LONG_REVS=${LONG_REVS:-20000}
 LONG_CELLS=${LONG_CELLS:-256}
 [ -x "$bin" ] || { echo "no tumbler binary at $bin" >&2; exit 2; }
 if ! command -v wrk >/dev/null; then
@@ -55,8 +56,8 @@ start() { # start NAME: a fresh daemon on a fresh database
   base="http://127.0.0.1:$port"
 }
 
-scene() { # scene LABEL REVS CELLS
-  printf '{"engine":"geometric","label":"%s","container":{"shape":"circle","radius":0.1},"fill":{"level":0.3},"material":{"dynamic_angle":60,"static_angle":52},"rotation":{"direction":"cw","revolutions":%s},"resolution":{"cells":%s},"initial":{"layout":"side_by_side"},"outputs":["interface","efficiency"],"seed":1}' "$1" "$2" "$3"
+scene() { # scene LABEL REVS CELLS [OUTPUTS]
+  printf '{"engine":"geometric","label":"%s","container":{"shape":"circle","radius":0.1},"fill":{"level":0.3},"material":{"dynamic_angle":60,"static_angle":52},"rotation":{"direction":"cw","revolutions":%s},"resolution":{"cells":%s},"initial":{"layout":"side_by_side"},"outputs":%s,"seed":1}' "$1" "$2" "$3" "${4:-[\"interface\",\"efficiency\"]}"
 }
 
 submit() { # submit JSON -> prints the job id
@@ -109,7 +110,7 @@ cleanup
 start busy
 id=$(seed)
 long=()
-for w in $(seq "$WORKERS"); do long+=("$(submit "$(scene "bench-long-$w" "$LONG_REVS" "$LONG_CELLS")")"); done
+for w in $(seq "$WORKERS"); do long+=("$(submit "$(scene "bench-long-$w" "$LONG_REVS" "$LONG_CELLS" '["efficiency"]')")"); done
 for l in "${long[@]}"; do wait_state "$l" running 30; done
 health
 bench busy "GET /jobs/{id}" "$base/jobs/$id" -s "$REPORT_LUA"

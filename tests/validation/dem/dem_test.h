@@ -22,7 +22,7 @@ static int dem_failures;
   } while (0)
 
 /* A model of one species of material `mat`, no walls, no gravity. */
-static void dem_test_model(tm_dem_model *m, const tm_dem_material *mat,
+static inline void dem_test_model(tm_dem_model *m, const tm_dem_material *mat,
                            tm_dem_damping damping) {
   memset(m, 0, sizeof *m);
   m->damping = damping;

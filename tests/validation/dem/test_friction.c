@@ -103,9 +103,111 @@ static double slope(double theta_deg, double mu, double *omega_ratio) {
   return acc;
 }
 
+/* Tangential history across neighbour-list rebuilds and reordering: two
+ * overlapping spheres sheared at constant speed, once with the list built
+ * once and once rebuilt (and re-sorted: the spheres are added out of cell
+ * order) before every step; the tangential forces must agree to round-off. */
+static void history_rebuilds(void) {
+  tm_dem_material mat = {.density = 2500, .youngs = 1e7, .poisson = 0.3,
+                         .friction = 0.5, .wall_friction = 0.5, .restitution = 0.5};
+  double a = 1e-3, f[2][3];
+  for (int run = 0; run < 2; run++) {
+    tm_dem_model m;
+    dem_test_model(&m, &mat, TM_DEM_DAMP_CALIBRATED);
+    m.dt = 1e-6;
+    /* run 0: a skin wide enough that the first list serves throughout; run 1:
+     * a rebuild before every step */
+    m.skin = run == 0 ? 1e-3 : 1e-9;
+    tm_dem_system *s = tm_dem_create(2, 1);
+    tm_dem_add(s, 0.02, 0, 0, a, mat.density, 0);          /* tag 0: far cell */
+    tm_dem_add(s, 0.02 - 2 * a + 2e-6, 0, 0, a, mat.density, 0); /* tag 1 */
+    tm_dem_forces(s, &m);
+    char why[256];
+    for (int k = 0; k < 50; k++) {
+      /* keep the overlap, shear along z at 1 cm/s (stays below mu fn) */
+      for (int i = 0; i < 2; i++) {
+        double *v = s->vm + 4 * i, *w = s->wi + 4 * i;
+        v[0] = v[1] = 0;
+        v[2] = s->tag[i] == 0 ? 0.01 : 0;
+        w[0] = w[1] = w[2] = 0;
+        s->xr[4 * i + 1] = 0;
+        s->xr[4 * i] = s->tag[i] == 0 ? 0.02 : 0.02 - 2 * a + 2e-6;
+      }
+      if (run == 1) tm_dem_rebuild(s, &m);
+      tm_dem_run(s, &m, 1, why, sizeof why);
+    }
+    int i0 = s->tag[0] == 0 ? 0 : 1;
+    for (int q = 0; q < 3; q++) f[run][q] = s->ft[8 * i0 + q];
+    printf("history %s: %ld rebuilds, force on tag 0 (%.9g, %.9g, %.9g) N, first index %d\n",
+           run ? "rebuilt every step" : "built once", s->rebuilds, f[run][0], f[run][1],
+           f[run][2], s->tag[0]);
+    CHECK(run == 0 ? s->rebuilds == 1 : s->rebuilds >= 50, "rebuild count %ld", s->rebuilds);
+    tm_dem_destroy(s);
+  }
+  /* the spring holds the whole shear: kt u dt steps (kt = 8 G* sqrt(R* alpha)) */
+  tm_dem_contact_coef c;
+  tm_dem_coef_init(&c, &mat, &mat, TM_DEM_DAMP_CALIBRATED, 0);
+  double kt = 8 * c.gstar * sqrt(0.5 * a * 2e-6);
+  printf("history: spring force %.9g N expected (kt u dt steps)\n", kt * 0.01 * 1e-6 * 50);
+  CHECK(fabs(fabs(f[0][2]) - kt * 0.01 * 1e-6 * 50) < 0.02 * kt * 0.01 * 1e-6 * 50,
+        "the shear should load the tangential spring to kt u t (%g N)", f[0][2]);
+  CHECK(fabs(f[1][2] - f[0][2]) <= 1e-9 * fabs(f[0][2]),
+        "tangential force with rebuilds %.12g vs without %.12g", f[1][2], f[0][2]);
+}
+
+/* A frozen particle is a boundary of infinite mass that turns with the
+ * container: a mobile sphere bouncing on it gets the calibrated restitution,
+ * and the frozen one stays on its circle. */
+static void frozen_subset(void) {
+  tm_dem_material mat = {.density = 2500, .youngs = 1e7, .poisson = 0.3,
+                         .friction = 0.5, .wall_friction = 0.5, .restitution = 0.6};
+  tm_dem_model m;
+  dem_test_model(&m, &mat, TM_DEM_DAMP_CALIBRATED);
+  double a = 1e-3, mass = mat.density * 4.0 / 3.0 * M_PI * a * a * a, v = 0.5;
+  double tc = tm_dem_hertz_time(mass, 0.5 * a, m.pair[0][0].ystar, v);
+  m.dt = tc / 2000;
+  tm_dem_system *s = tm_dem_create(3, 1);
+  int f = tm_dem_add(s, 0, 0, 0, a, mat.density, 0);
+  tm_dem_add(s, -2 * a - 1e-5, 0, 0, a, mat.density, 0);
+  tm_dem_set_frozen(s, f, 1);
+  int r = tm_dem_add(s, 0.03, 0, 0, a, mat.density, 0); /* frozen, turning */
+  tm_dem_set_frozen(s, r, 1);
+  s->vm[4 * 1] = v;
+  m.omega = 0; /* the impact first, without rotation */
+  char why[256];
+  tm_dem_forces(s, &m);
+  tm_dem_run(s, &m, 4 * (long)(tc / m.dt), why, sizeof why);
+  double vm = 0, x0 = 0;
+  for (int i = 0; i < 3; i++) {
+    if (s->tag[i] == 1) vm = s->vm[4 * i];
+    if (s->tag[i] == 0) x0 = s->xr[4 * i];
+  }
+  printf("frozen partner: rebound %.6f m/s of %.3f (e = %.6f, calibrated %.3f), frozen x %.3g\n",
+         -vm, v, -vm / v, mat.restitution, x0);
+  CHECK(fabs(-vm / v - mat.restitution) < 2e-3, "e on a frozen sphere %.6f, want %.3f", -vm / v,
+        mat.restitution);
+  CHECK(x0 == 0, "the frozen sphere moved (x = %g)", x0);
+  /* now turn a quarter revolution: the frozen sphere at (0.03, 0) goes to (0, 0.03) */
+  for (int i = 0; i < 3; i++)
+    if (!s->frozen[i]) s->vm[4 * i] = 0; /* park the mobile sphere */
+  m.omega = 2 * M_PI;
+  m.dt = 1e-4;
+  tm_status st = tm_dem_run(s, &m, 2500, why, sizeof why);
+  CHECK(st == TM_OK, "turning run failed: %s", why);
+  for (int i = 0; i < 3; i++)
+    if (s->tag[i] == 2) {
+      printf("frozen sphere after a quarter turn: (%.9f, %.9f)\n", s->xr[4 * i], s->xr[4 * i + 1]);
+      CHECK(fabs(s->xr[4 * i]) < 1e-9 && fabs(s->xr[4 * i + 1] - 0.03) < 1e-9,
+            "frozen sphere not on its circle");
+    }
+  tm_dem_destroy(s);
+}
+
 int main(void) {
   gsl_set_error_handler_off();
   coulomb();
+  history_rebuilds();
+  frozen_subset();
   double mu = 0.4; /* rolling while tan(theta) <= 7 mu / 2 = 1.4: theta <= 54.46 deg */
   double th[6] = {20, 45, 52, 57, 60, 75};
   for (int k = 0; k < 6; k++) {

@@ -7,6 +7,8 @@ foreach(t models centroid conservation wobble)
   target_include_directories(test_d3_${t} PRIVATE ${CMAKE_SOURCE_DIR}/engine
                              ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(test_d3_${t} PRIVATE tumbler_lib)
+  target_compile_definitions(test_d3_${t} PRIVATE
+                             D3_EXAMPLES_DIR="${CMAKE_SOURCE_DIR}/schema/examples")
   add_test(NAME drum3d_${t} COMMAND test_d3_${t})
   set_tests_properties(drum3d_${t} PROPERTIES LABELS validation TIMEOUT 240)
 endforeach()

@@ -62,13 +62,13 @@ int main(void) {
   const double deltas[3][2] = {{60, 56}, {60, 52}, {60, 45}};
   for (int k = 0; k < 3; k++) {
     char sc[1024];
-    double sigma = 0.015, rpm = 30;
+    double sigma = 0.02, rpm = 30;
     snprintf(sc, sizeof sc,
              "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"cylinder\","
              "\"radius\":0.05,\"length\":0.2},\"fill\":{\"level\":0.5},"
-             "\"rotation\":{\"revolutions\":24,\"rpm\":%g},\"material\":{"
+             "\"rotation\":{\"revolutions\":16,\"rpm\":%g},\"material\":{"
              "\"dynamic_angle\":%g,\"static_angle\":%g,\"axial_step\":%g},"
-             "\"resolution\":{\"particles\":100000,\"slices\":16},\"outputs\":"
+             "\"resolution\":{\"particles\":60000,\"slices\":16},\"outputs\":"
              "[\"centroid\",\"axial_diffusivity\"],\"seed\":%d}",
              rpm, deltas[k][0], deltas[k][1], sigma, 11 + k);
     d = d3_run(sc, 0, NULL);

@@ -7,7 +7,10 @@
  * - a 2-D scene allocates no axial state and its interface grows toward 1;
  * - outputs appear only when asked; invalid scenes are refused naming the
  *   field; a cost limit names /resolution/particles. */
+#include <glob.h>
+
 #include "d3_test.h"
+#include "tumbler/schema.h"
 
 /* Area of the disk of radius r below the line y = h. */
 static double seg_below(double r, double h) {
@@ -109,15 +112,17 @@ int main(void) {
     cJSON_Delete(d);
   }
 
-  /* Determinism across thread counts, with every output and wobbling. */
+  /* Determinism across thread counts, with every output and wobbling; 140k
+   * particles are 9 generator blocks, enough for the engine to use both
+   * threads (it gives each thread at least four blocks). */
   const char *all =
       "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"double_cone\","
       "\"radius\":0.05,\"length\":0.15,\"end_radius\":0.01},\"fill\":{"
-      "\"level\":0.35},\"rotation\":{\"revolutions\":3,\"rpm\":10,\"wobble\":"
+      "\"level\":0.35},\"rotation\":{\"revolutions\":2,\"rpm\":10,\"wobble\":"
       "{\"ratio\":0.5,\"amplitude\":2}},\"material\":{\"axial_step\":0.005,"
-      "\"delta_spread\":2},\"resolution\":{\"particles\":40000,\"slices\":16},"
+      "\"delta_spread\":2},\"resolution\":{\"particles\":140000,\"slices\":16},"
       "\"outputs\":[\"centroid\",\"axial_variance\",\"profiles\",\"interface\","
-      "\"axial_diffusivity\",\"snapshots\"],\"snapshots\":{\"revolutions\":[3],"
+      "\"axial_diffusivity\",\"snapshots\"],\"snapshots\":{\"revolutions\":[2],"
       "\"pixels\":64},\"seed\":9}";
   tm_result r1, r2;
   cJSON *d1 = d3_run(all, 1, &r1), *d2 = d3_run(all, 2, &r2);
@@ -136,6 +141,11 @@ int main(void) {
     CHECK(same, "4 PNG snapshots (3 cross-sections, 1 axial section), identical bytes");
     CHECK(cJSON_GetArraySize(tm_json_at(d1, "/outputs")) == 6, "all six outputs reported");
     CHECK(d3_num(d1, "/cost/placement_failures") == 0, "no failed placements");
+    tm_errors e = {0};
+    CHECK(tm_schema_validate_ref("result.schema.json", d1, &e) == TM_OK,
+          "the result validates against schema/result.schema.json (%s)",
+          e.count ? e.items[0].detail : "no errors");
+    tm_errors_free(&e);
     CHECK(d3_num(d1, "/summary/wobbling_avalanches") > 0, "wobbling avalanches ran (%g)",
           d3_num(d1, "/summary/wobbling_avalanches"));
   }
@@ -193,6 +203,28 @@ int main(void) {
     CHECK(n > 0 && named, "refused: %s (%zu error(s), first at \"%s\": %s)", bad[i].what, n,
           n ? e.items[0].pointer : "", n ? e.items[0].detail : "");
     tm_errors_free(&e);
+  }
+  /* The shipped example scenes are valid. */
+  {
+    glob_t g;
+    int n = 0;
+    if (glob(D3_EXAMPLES_DIR "/drum3d-*.json", 0, NULL, &g) == 0) {
+      for (size_t i = 0; i < g.gl_pathc; i++) {
+        FILE *f = fopen(g.gl_pathv[i], "rb");
+        static char buf[1 << 16];
+        size_t len = f ? fread(buf, 1, sizeof buf - 1, f) : 0;
+        if (f) fclose(f);
+        buf[len] = 0;
+        tm_errors e = {0};
+        size_t ne = d3_check_errors(buf, &e);
+        CHECK(len > 0 && ne == 0, "example %s is a valid scene%s%s", g.gl_pathv[i],
+              ne ? ": " : "", ne ? e.items[0].detail : "");
+        tm_errors_free(&e);
+        n++;
+      }
+      globfree(&g);
+    }
+    CHECK(n >= 5, "%d drum3d example scenes checked", n);
   }
   /* Cost limit. */
   {

@@ -1,46 +1,47 @@
-/* A cheap check of the wobbling protocol (the full curve is in tests/bench):
- * cylinder of aspect ratio 2:1 at f = 0.4, amplitude 1 deg, axial step 4 mm.
- * The model's enhancement D_eff(wobble) / D(no wobble) grows from r = 1/8 to
- * r = 1/2, stays on a plateau to r = 1 (the paper's peak is at r = 1/2), and
- * collapses at r = 2, where each pair of consecutive wobbles (opposite tilts)
- * carries the same top layer there and back (tests/bench/drum3d.md). Time is
- * counted in avalanches of either kind, as in the paper's protocol. */
+/* A cheap check of wobbling (the full curves are in tests/bench/drum3d.md):
+ * cylinder of aspect ratio 2:1 at f = 0.4, the default amplitude (one
+ * wobbling avalanche turns the surface along the axis by delta, as a
+ * rotational one does across it) and an axial step of 15 mm. The paper
+ * (Figure 12) puts the peak of D_eff(wobble) / D(no wobble) at one wobbling
+ * avalanche per two rotational ones and reports enhancements up to 25x; the
+ * model must peak at r = 1/2 among 1/4, 1/2, 1 with a peak of 15x to 40x.
+ * With the "alternate" sequence two wobbles in a row carry the same top
+ * layer there and back, so r = 2 must collapse. Time counts avalanches of
+ * both kinds, as in the paper's protocol. */
 #include "d3_test.h"
 
-static double enhancement(double ratio, double *r2) {
+static double enhancement(double ratio, const char *seq, double *r2) {
   char sc[1024];
   snprintf(sc, sizeof sc,
            "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"cylinder\","
            "\"radius\":0.05,\"length\":0.2},\"fill\":{\"level\":0.4},"
-           "\"rotation\":{\"revolutions\":30,\"rpm\":60,\"wobble\":{\"ratio\":"
-           "%g,\"amplitude\":1}},\"material\":{\"axial_step\":0.004},"
+           "\"rotation\":{\"revolutions\":4,\"rpm\":60,\"wobble\":{\"ratio\":"
+           "%g,\"sequence\":\"%s\"}},\"material\":{\"axial_step\":0.015},"
            "\"resolution\":{\"particles\":30000,\"slices\":32},\"outputs\":"
            "[\"axial_diffusivity\"],\"seed\":21}",
-           ratio);
+           ratio, seq);
   cJSON *d = d3_run(sc, 0, NULL);
   if (!d) return NAN;
-  double D = d3_num(d, "/summary/axial_diffusivity");
-  double D0 = d3_num(d, "/summary/axial_diffusivity_expected");
+  double e = d3_num(d, "/summary/wobble_enhancement");
   *r2 = d3_num(d, "/summary/fit/r2");
   cJSON_Delete(d);
-  return D / D0;
+  return e;
 }
 
 int main(void) {
   gsl_set_error_handler_off();
-  const double r[5] = {0, 0.125, 0.5, 1, 2};
-  double e[5], q[5];
-  for (int k = 0; k < 5; k++) {
-    e[k] = enhancement(r[k], &q[k]);
-    printf("      ratio %-5g enhancement %8.2f  (fit r2 %.4f)\n", r[k], e[k], q[k]);
+  const double r[3] = {0.25, 0.5, 1};
+  double e[3], q[3];
+  for (int k = 0; k < 3; k++) {
+    e[k] = enhancement(r[k], "swing", &q[k]);
+    printf("      ratio %-5g enhancement %7.2f  (fit r2 %.4f)\n", r[k], e[k], q[k]);
   }
-  CHECK(fabs(e[0] - 1) < 0.1, "no wobbling: fitted D is the step's D (%.3f)", e[0]);
-  CHECK(e[1] > 3, "r = 1/8 already enhances axial transport (%.1fx)", e[1]);
-  CHECK(e[2] > 1.5 * e[1], "r = 1/2 beats r = 1/8 (%.1fx vs %.1fx)", e[2], e[1]);
-  CHECK(e[3] > 0.8 * e[2] && e[3] < 1.6 * e[2],
-        "r = 1 on the plateau of r = 1/2 (%.1fx vs %.1fx)", e[3], e[2]);
-  CHECK(e[4] < 0.25 * e[2], "r = 2 collapses: paired wobbles cancel (%.1fx vs %.1fx)", e[4],
-        e[2]);
+  CHECK(e[1] > 1.1 * e[0] && e[1] > 1.1 * e[2],
+        "peak at r = 1/2 (paper Figure 12): %.1fx vs %.1fx (1/4) and %.1fx (1)", e[1], e[0], e[2]);
+  CHECK(e[1] > 15 && e[1] < 40, "peak enhancement %.1fx (paper: up to 25x)", e[1]);
+  CHECK(q[1] > 0.98, "diffusion fit at the peak r2 = %.4f", q[1]);
+  double qa, ea = enhancement(2, "alternate", &qa);
+  CHECK(ea < 0.3 * e[1], "alternate sequence, r = 2: paired wobbles cancel (%.1fx)", ea);
   printf("%s\n", d3_failures ? "FAILED" : "all passed");
   return d3_failures ? 1 : 0;
 }

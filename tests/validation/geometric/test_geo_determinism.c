@@ -20,6 +20,35 @@ static const char *k_sweep =
     "\"outputs\":[\"efficiency\",\"core\"],"
     "\"sweep\":{\"parameter\":\"fill.level\",\"from\":0.1,\"to\":0.9,\"step\":0.1}}";
 
+static int g_calls = 0;
+/* Cancels after 40 checks; called from the sweep's worker threads. */
+static int cancel_after(void *user) {
+  (void)user;
+  int n;
+#pragma omp atomic capture
+  n = ++g_calls;
+  return n > 40;
+}
+
+static void check_cancel(const char *text, const char *what) {
+  cJSON *sc = cJSON_Parse(text);
+  tm_result r;
+  tm_result_init(&r);
+  tm_errors e = {0};
+  tm_run_opts o = {0};
+  o.threads = 2;
+  o.cancelled = cancel_after;
+  g_calls = 0;
+  tm_status st = tm_run(sc, &o, &r, &e);
+  CHECK(st == TM_ECANCELED, "%s: cancelled run returns TM_ECANCELED (got %d)", what, st);
+  const cJSON *status = tm_json_at(r.doc, "/status");
+  CHECK(cJSON_IsString(status) && strcmp(status->valuestring, "dismissed") == 0,
+        "%s: status dismissed", what);
+  tm_result_free(&r);
+  tm_errors_free(&e);
+  cJSON_Delete(sc);
+}
+
 int main(void) {
   gsl_set_error_handler_off();
   char scene[1024];
@@ -63,6 +92,34 @@ int main(void) {
   CHECK(st1 && st2 && strcmp(st1, st2) == 0, "sweep differs between 1 and 2 threads");
   free(st1);
   free(st2);
+  /* Any numeric parameter can be swept: the dynamic angle sets each point's
+   * avalanche step (dynamic - static). */
+  {
+    tm_result rr;
+    tm_errors e = {0};
+    tm_status st = geo_run_text(
+        "{\"engine\":\"geometric\",\"resolution\":{\"cells\":48},\"rotation\":"
+        "{\"revolutions\":1},\"material\":{\"static_angle\":50},\"sweep\":{\"parameter\":"
+        "\"material.dynamic_angle\",\"from\":54,\"to\":62,\"step\":4}}",
+        2, &rr, &e);
+    CHECK(st == TM_OK, "sweep over material.dynamic_angle");
+    geo_print_errors(&e);
+    const cJSON *pts = tm_json_at(rr.doc, "/sweep/points");
+    CHECK(cJSON_GetArraySize(pts) == 3, "3 points (54, 58, 62)");
+    const cJSON *p;
+    cJSON_ArrayForEach(p, pts) {
+      double v = tm_json_at(p, "/value")->valuedouble;
+      const cJSON *d = tm_json_at(p, "/summary/delta_mean_deg");
+      CHECK(d && fabs(d->valuedouble - (v - 50)) < 1e-12, "point %g: delta %g", v,
+            d ? d->valuedouble : NAN);
+    }
+    tm_result_free(&rr);
+    tm_errors_free(&e);
+  }
+  /* Cancellation is honoured between avalanches, also inside sweep points. */
+  snprintf(scene, sizeof scene, k_single, 1);
+  check_cancel(scene, "single run");
+  check_cancel(k_sweep, "sweep");
   printf("%s: %d failure(s)\n", __FILE__, g_failures);
   return g_failures ? 1 : 0;
 }

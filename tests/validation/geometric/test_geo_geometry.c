@@ -111,6 +111,64 @@ int main(void) {
   CLOSE(geo_num(&r, "/fill/level"), 0.15, 1e-6, "triangle level from mass fraction");
   tm_result_free(&r);
   tm_errors_free(&e);
+  /* The wedges output: after exactly one avalanche (8 deg of 8 deg) the upper
+   * and lower wedge polygons hold equal areas (the same material), and that
+   * area is the cells moved times the cell area (to the grid's resolution). */
+  for (int dir = 0; dir < 2; dir++) {
+    char sc[512];
+    snprintf(sc, sizeof sc,
+             "{\"engine\":\"geometric\",\"container\":{\"shape\":\"regular_polygon\","
+             "\"sides\":3},\"fill\":{\"level\":0.3},\"rotation\":{\"direction\":\"%s\","
+             "\"revolutions\":%.17g},\"material\":{\"delta\":8},\"resolution\":{\"cells\":512},"
+             "\"outputs\":[\"wedges\"]}",
+             dir ? "ccw" : "cw", 8.0 / 360.0);
+    tm_status st3 = geo_run_text(sc, 1, &r, &e);
+    CHECK(st3 == TM_OK, "one-avalanche run");
+    geo_print_errors(&e);
+    double area[2];
+    for (int w = 0; w < 2; w++) {
+      const cJSON *poly = tm_json_at(r.doc, w ? "/wedges/lower" : "/wedges/upper");
+      tm_vec2 v[400];
+      int n = 0;
+      const cJSON *pt;
+      cJSON_ArrayForEach(pt, poly) if (n < 400) {
+        v[n].x = cJSON_GetArrayItem(pt, 0)->valuedouble;
+        v[n].y = cJSON_GetArrayItem(pt, 1)->valuedouble;
+        n++;
+      }
+      area[w] = n >= 3 ? fabs(tm_polygon_area(v, n, NULL)) : 0;
+    }
+    double h = geo_num(&r, "/cost/cell_size_m"), moved = geo_num(&r, "/cost/wedge_cells_moved");
+    CHECK(geo_num(&r, "/summary/avalanches") == 1, "exactly one avalanche");
+    CLOSE(area[0] / area[1], 1.0, 1e-9, "upper and lower wedge areas");
+    CLOSE(moved * h * h / area[0], 1.0, 0.05, "cells moved x cell area vs wedge area");
+    tm_result_free(&r);
+    tm_errors_free(&e);
+  }
+
+  /* A 6-diameter boundary layer (1 mm particles) shrinks the core: both the
+   * geometric core (offset by the depth) and the cells never reached. */
+  double never[2], geo_core[2];
+  for (int b = 0; b < 2; b++) {
+    char sc[512];
+    snprintf(sc, sizeof sc,
+             "{\"engine\":\"geometric\",\"container\":{\"shape\":\"regular_polygon\","
+             "\"sides\":4},\"fill\":{\"level\":0.7},\"rotation\":{\"revolutions\":2},"
+             "\"resolution\":{\"cells\":128},\"outputs\":[\"core\"]%s}",
+             b ? ",\"boundary_layer\":{\"depth\":6,\"particle_diameter\":0.001}" : "");
+    tm_status st2 = geo_run_text(sc, 1, &r, &e);
+    CHECK(st2 == TM_OK, "square f=0.7 run (boundary layer %d)", b);
+    never[b] = geo_num(&r, "/summary/cells_never_in_wedge_fraction");
+    geo_core[b] = geo_num(&r, "/summary/core_fraction");
+    tm_result_free(&r);
+    tm_errors_free(&e);
+  }
+  printf("square f=0.7: core %.4f -> %.4f with the layer; never in a wedge %.4f -> %.4f\n",
+         geo_core[0], geo_core[1], never[0], never[1]);
+  CHECK(geo_core[1] < 0.8 * geo_core[0], "boundary layer shrinks the geometric core");
+  CHECK(never[1] < 0.8 * never[0], "boundary layer shrinks the unmixed core");
+  CHECK(fabs(never[1] - geo_core[1]) < 0.02, "unmixed core %.4f near the offset core %.4f",
+        never[1], geo_core[1]);
   printf("%s: %d failure(s)\n", __FILE__, g_failures);
   return g_failures ? 1 : 0;
 }

@@ -102,6 +102,47 @@ int main(void) {
   run_shape("hexagon", &hex, 0.6, 3.0, 96);
   run_shape("polygon", &poly, 0.4, 0, 80);
 
+  /* Layouts: top_bottom puts half the bed (by count) at the bottom; region
+   * marks exactly the cells whose centres lie in the polygon. */
+  for (int lay = 1; lay <= 2; lay++) {
+    geo_config cfg;
+    memset(&cfg, 0, sizeof cfg);
+    cfg.shape = c;
+    cfg.mass_fraction = 0.5;
+    cfg.level = 0.5;
+    cfg.cells = 100;
+    cfg.layout = lay;
+    tm_vec2 reg[4] = {{-0.05, -0.1}, {0.05, -0.1}, {0.05, -0.02}, {-0.05, -0.02}};
+    memcpy(cfg.region, reg, sizeof reg);
+    cfg.n_region = 4;
+    geo_grid g;
+    tm_errors e = {0};
+    geo_grid_build(&g, &c, 100);
+    CHECK(geo_grid_fill(&g, &cfg, &e) == TM_OK, "layout %d fill", lay);
+    long want = 0, lowest_blue_row = g.ny, highest_blue_row = -1, top_red_row = -1;
+    for (int j = 0; j < g.ny; j++)
+      for (int i = 0; i < g.nx; i++) {
+        int8_t st = g.cell[j * g.nx + i];
+        if (st < 0) continue;
+        tm_vec2 p = {g.x0 + i * g.h, g.y0 + j * g.h};
+        if (lay == 2) want += geo_point_in_polygon(reg, 4, p);
+        if (st == 1) {
+          if (j < lowest_blue_row) lowest_blue_row = j;
+          if (j > highest_blue_row) highest_blue_row = j;
+        } else if (j > top_red_row) {
+          top_red_row = j;
+        }
+      }
+    if (lay == 1) {
+      CHECK(g.count1 == g.occupied / 2, "top_bottom: half blue (%ld of %ld)", g.count1, g.occupied);
+      CHECK(highest_blue_row <= top_red_row, "top_bottom: blue below red");
+    } else {
+      CHECK(g.count1 == want && want > 0, "region: %ld blue cells, %ld centres inside", g.count1, want);
+    }
+    geo_grid_free(&g);
+    tm_errors_free(&e);
+  }
+
   /* A random field scores 1.00 +/- 0.02: fill a circle, then give every
    * occupied cell a random species (p = 1/2 and p = 0.2). */
   for (int t = 0; t < 2; t++) {
