@@ -807,6 +807,19 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   tm_json_set_num(sm, "particles", (double)st->s->n);
   tm_json_set_num(sm, "kinetic_energy_final", ke);
   tm_json_set_num(sm, "neighbor_rebuilds", (double)st->s->rebuilds);
+  {
+    /* neighbour pairs and touching pairs per particle (the step's cost) */
+    const tm_dem_system *S = st->s;
+    long pairs = S->nb_start && S->n ? S->nb_start[S->n] : 0, touch = 0;
+    for (int i = 0; i < S->n; i++)
+      for (int k = S->nb_start[i]; k < S->nb_start[i + 1]; k++) {
+        const double *a = S->xr + 4 * i, *b = S->xr + 4 * S->nb_j[k];
+        double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2], rs = a[3] + b[3];
+        if (dx * dx + dy * dy + dz * dz < rs * rs) touch++;
+      }
+    tm_json_set_num(sm, "pairs_per_particle", S->n ? (double)pairs / S->n : 0);
+    tm_json_set_num(sm, "contacts_per_particle", S->n ? 2.0 * touch / S->n : 0);
+  }
   cJSON_AddStringToObject(sm, "damping_model",
                           c->damping == TM_DEM_DAMP_PAPER ? "paper" : "calibrated");
   cJSON *spa = cJSON_AddArrayToObject(sm, "species");

@@ -63,9 +63,19 @@ typedef struct {
   double *a_ref;     /* ns: bed area at rest (the fill), m^2 */
   double *a_bed;     /* ns: current bed area, m^2 */
   double *c;         /* ns: current surface offsets */
-  double *c_new, *w; /* ns scratch: new offsets, upper-wedge areas */
-  d3_region *reg;    /* ns scratch: lower wedges / gained layers */
-  double *cdf;       /* ns scratch (wobble) */
+  d3_region *reg;    /* ns scratch: bed regions at rest */
+  double *tmp_a, *tmp_b; /* ns scratch (wobble planning) */
+  /* A batch of planned events. The geometry of every avalanche depends only
+   * on the bed's surfaces, never on where the particles are, so a batch of
+   * events is planned serially and then applied block by block in one
+   * parallel sweep (one barrier per batch, and each block stays in cache). */
+  int batch, nev;      /* capacity, events planned */
+  uint8_t *ev_kind;    /* batch: 0 rotational, 1 wobbling */
+  tm_vec2 *ev_n;       /* batch: new surface normal (rotational) or normal */
+  double *ev_t;        /* batch: clock after the event, revolutions */
+  double *ev_c;        /* batch x ns: new offsets, or c_to (wobbling) */
+  double *ev_w;        /* batch x ns: upper-wedge areas, or gained cdf */
+  d3_region *ev_reg;   /* batch x ns: lower wedges, or gained layers */
   double level, mass_fraction;
   double phi;        /* current surface normal angle, container frame */
   int sgn;           /* +1: phi grows at each avalanche (cw), -1 (ccw) */
@@ -80,7 +90,7 @@ typedef struct {
   size_t nb;
   gsl_rng **rng;     /* nb block generators */
   gsl_rng *grng;     /* avalanche-level draws (delta spread) */
-  d3_acc *acc;       /* nb */
+  d3_acc *acc;       /* nb x batch */
   size_t nmark;
   double msum, msum2; /* marker sum z, sum z^2 */
   double asum, asum0; /* every particle: sum z, and at the start */
@@ -92,6 +102,7 @@ typedef struct {
   int wob_pending, wob_sign;
   int wob_group, wob_index; /* swing: wobbles in this group, done so far */
   double var_added; /* sum over rotational avalanches of p sigma^2 */
+  double *w_sum;    /* ns: upper-wedge area summed over rotational avalanches */
   double p_sum;
   /* records (every event) */
   double *rec_t, *rec_c, *rec_v;

@@ -26,37 +26,36 @@ double d3_centroid_series(double tau) {
   return 0.5 - 8.0 / (M_PI * M_PI * M_PI) * s;
 }
 
-bool d3_fd_table(const double *a, int ns, double dtau, int nt, double *tab) {
+bool d3_fd_table(const double *a, const double *k, int ns, double dtau,
+                 int nt, double *tab) {
   /* Finite volumes of width h = 1/ns (length scaled to 1): the marker amount
-   * in cell j is A_j c_j h; face conductance A_f = harmonic mean. Crank-
-   * Nicolson, sub-stepped so that the early, steep profile is resolved. */
+   * in cell j is a_j c_j h; the flux through a face is the harmonic mean of
+   * the neighbours' conductances times the gradient. Crank-Nicolson,
+   * sub-stepped so that the early, steep profile is resolved. */
   double *c = malloc(6 * (size_t)ns * sizeof *c);
   if (!c) return false;
   double *lo = c + ns, *di = lo + ns, *up = di + ns, *rhs = up + ns,
          *cp = rhs + ns;
-  double h = 1.0 / ns, vol = 0;
-  for (int j = 0; j < ns; j++) {
-    c[j] = (j + 0.5) * h < 0.5 ? 1.0 : 0.0;
-    vol += a[j];
-  }
+  double h = 1.0 / ns;
+  for (int j = 0; j < ns; j++) c[j] = (j + 0.5) * h < 0.5 ? 1.0 : 0.0;
   int sub = 8;
   double dt = dtau / sub;
-  for (int k = 0; k < nt; k++) {
+  for (int q = 0; q < nt; q++) {
     double num = 0, den = 0;
     for (int j = 0; j < ns; j++) {
       num += a[j] * c[j] * (j + 0.5) * h;
       den += a[j] * c[j];
     }
-    tab[k] = den > 0 ? num / den : 0.5;
-    if (k == nt - 1) break;
-    for (int q = 0; q < sub; q++) {
+    tab[q] = den > 0 ? num / den : 0.5;
+    if (q == nt - 1) break;
+    for (int r = 0; r < sub; r++) {
       for (int j = 0; j < ns; j++) {
-        double aw = 0, ae = 0, aj = a[j] > 0 ? a[j] : 1e-300;
-        if (j > 0 && a[j - 1] > 0 && a[j] > 0)
-          aw = 2 * a[j - 1] * a[j] / (a[j - 1] + a[j]);
-        if (j < ns - 1 && a[j + 1] > 0 && a[j] > 0)
-          ae = 2 * a[j + 1] * a[j] / (a[j + 1] + a[j]);
-        double rw = 0.5 * dt * aw / (aj * h * h), re = 0.5 * dt * ae / (aj * h * h);
+        double kw = 0, ke = 0, aj = a[j] > 0 ? a[j] : 1e-300;
+        if (j > 0 && k[j - 1] > 0 && k[j] > 0)
+          kw = 2 * k[j - 1] * k[j] / (k[j - 1] + k[j]);
+        if (j < ns - 1 && k[j + 1] > 0 && k[j] > 0)
+          ke = 2 * k[j + 1] * k[j] / (k[j + 1] + k[j]);
+        double rw = 0.5 * dt * kw / (aj * h * h), re = 0.5 * dt * ke / (aj * h * h);
         lo[j] = -rw;
         up[j] = -re;
         di[j] = 1 + rw + re;
@@ -75,7 +74,6 @@ bool d3_fd_table(const double *a, int ns, double dtau, int nt, double *tab) {
       for (int j = ns - 2; j >= 0; j--) c[j] = rhs[j] - cp[j] * c[j + 1];
     }
   }
-  (void)vol;
   free(c);
   return true;
 }

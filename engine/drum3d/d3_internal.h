@@ -124,12 +124,15 @@ static inline int d3_slice_of(double z, double dz, int ns) {
  * 0 < x < L/2, at dimensionless time tau = D t / L^2 (series to 1e-15). */
 double d3_centroid_series(double tau);
 
-/* Centroid (fraction of L) of the area-weighted diffusion equation
- * d(A c)/dt = d/dz(A D dc/dz) on ns slices of areas a[], marker initially in
- * the slices below L/2, tabulated once on a tau grid: d3_fd_table fills
- * tab[0..nt) at tau_k = k * dtau. Crank-Nicolson, no-flux ends. Returns false
- * on allocation failure. */
-bool d3_fd_table(const double *a, int ns, double dtau, int nt, double *tab);
+/* Centroid (fraction of L) of the marker under d(A c)/dt = d/dz(D K dc/dz)
+ * on ns equal cells of capacity A = cap[] (the bed's cross-section) and
+ * conductance K = cond[] (cond = cap for plain diffusion in a varying
+ * section), marker initially in the cells below L/2, tabulated once on a
+ * tau = D t / L^2 grid: fills tab[0..nt) at tau_k = k * dtau. Crank-Nicolson,
+ * no-flux ends, face conductance the harmonic mean. Returns false on
+ * allocation failure. */
+bool d3_fd_table(const double *cap, const double *cond, int ns, double dtau,
+                 int nt, double *tab);
 
 typedef struct {
   double d;        /* fitted D in m^2 per revolution */

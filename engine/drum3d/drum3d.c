@@ -1,8 +1,10 @@
 /* The drum3d engine (MODEL.md §2): a 3-D tumbler cut into slices along its
  * axis, each slice avalanching with its own 2-D wedge (shared geometry),
  * particles re-placed at random in the lower wedge and stepped along the axis
- * by a Gaussian, optional wobbling avalanches along the axis. One step() is one
- * avalanche; results are byte-identical at any thread count for one seed. */
+ * by a Gaussian, optional wobbling avalanches along the axis. One step() plans
+ * a batch of avalanches (their geometry never depends on the particles) and
+ * applies it block by block; results are byte-identical at any thread count
+ * for one seed (one GSL generator per fixed block of particles). */
 #include <gsl/gsl_randist.h>
 #include <math.h>
 #include <omp.h>
@@ -119,28 +121,30 @@ static void set_fill(d3_state *st) {
 /* ---- wedges ----------------------------------------------------------------- */
 
 /* New offsets, upper-wedge areas and lower wedges of every slice for an
- * avalanche from the surface at phi to the one at phi2. */
-static double wedges(d3_state *st, double phi2) {
+ * avalanche from the surface at st->phi to the one at phi2 (written to
+ * c_new, w, reg; ns each). Returns the wedge fraction of the bed. */
+static double wedges(d3_state *st, double phi2, double *c_new, double *w,
+                     d3_region *reg) {
   tm_vec2 n1 = {cos(st->phi), sin(st->phi)}, n2 = {cos(phi2), sin(phi2)};
   double wsum = 0, asum = 0;
   for (int s = 0; s < st->ns; s++) {
     if (st->same_prev[s] && st->a_bed[s] == st->a_bed[s - 1] &&
         st->c[s] == st->c[s - 1]) {
-      st->c_new[s] = st->c_new[s - 1];
-      st->w[s] = st->w[s - 1];
-      st->reg[s] = st->reg[s - 1];
+      c_new[s] = c_new[s - 1];
+      w[s] = w[s - 1];
+      reg[s] = reg[s - 1];
     } else if (st->a_bed[s] <= 0) {
-      st->c_new[s] = d3_section_cut(&st->sec[s], phi2, 0);
-      st->w[s] = 0;
-      memset(&st->reg[s], 0, sizeof st->reg[s]);
+      c_new[s] = d3_section_cut(&st->sec[s], phi2, 0);
+      w[s] = 0;
+      memset(&reg[s], 0, sizeof reg[s]);
     } else {
-      st->c_new[s] = d3_section_cut(&st->sec[s], phi2, st->a_bed[s]);
+      c_new[s] = d3_section_cut(&st->sec[s], phi2, st->a_bed[s]);
       d3_region up;
-      d3_region_build(&up, &st->sec[s], n1, st->c[s], n2, st->c_new[s]);
-      st->w[s] = up.area;
-      d3_region_build(&st->reg[s], &st->sec[s], n2, st->c_new[s], n1, st->c[s]);
+      d3_region_build(&up, &st->sec[s], n1, st->c[s], n2, c_new[s]);
+      w[s] = up.area;
+      d3_region_build(&reg[s], &st->sec[s], n2, c_new[s], n1, st->c[s]);
     }
-    wsum += st->w[s];
+    wsum += w[s];
     asum += st->a_bed[s];
   }
   return asum > 0 ? wsum / asum : 0;
@@ -173,14 +177,16 @@ static int team(const d3_state *st) {
   return t < k ? t : k;
 }
 
-static void acc_reduce(d3_state *st) {
+/* Sums event k's accumulators over the blocks, in block order. */
+static void acc_reduce(d3_state *st, int k) {
   for (size_t b = 0; b < st->nb; b++) {
-    st->msum += st->acc[b].dsum;
-    st->msum2 += st->acc[b].dsum2;
-    st->asum += st->acc[b].dall;
-    st->moves += st->acc[b].moves;
-    st->fails += st->acc[b].fails;
-    memset(&st->acc[b], 0, sizeof st->acc[b]);
+    d3_acc *a = &st->acc[b * (size_t)st->batch + k];
+    st->msum += a->dsum;
+    st->msum2 += a->dsum2;
+    st->asum += a->dall;
+    st->moves += a->moves;
+    st->fails += a->fails;
+    memset(a, 0, sizeof *a);
   }
 }
 
@@ -225,8 +231,13 @@ static bool place_particles(d3_state *st) {
     free(cnt);
     return false;
   }
-  for (int s = 0; s < ns; s++)
+  tm_vec2 up = {0, 1};
+  for (int s = 0; s < ns; s++) {
     half[s] = d3_section_cut(&st->sec[s], M_PI / 2, 0.5 * st->a_ref[s]);
+    /* The bed of every slice at rest, as a sampling region (scratch). */
+    d3_region_build(&st->reg[s], &st->sec[s], up, st->c[s], up,
+                    st->sec[s].ymin - 1);
+  }
   int bad = 0;
 #pragma omp parallel for schedule(static) reduction(+ : bad) num_threads(team(st))
   for (long b = 0; b < (long)st->nb; b++) {
@@ -237,12 +248,8 @@ static bool place_particles(d3_state *st) {
     while (s < ns - 1 && cnt[s + 1] <= (long)i0) s++;
     for (size_t i = i0; i < i1; i++) {
       while (s < ns - 1 && cnt[s + 1] <= (long)i) s++;
-      d3_region g;
-      tm_vec2 up = {0, 1};
-      d3_region_build(&g, &st->sec[s], up, st->c[s], up,
-                      st->sec[s].ymin - 1);
       tm_vec2 p = {0, 0};
-      if (!d3_region_sample(&g, &st->sec[s], r, &p)) bad++;
+      if (!d3_region_sample(&st->reg[s], &st->sec[s], r, &p)) bad++;
       st->x[i] = p.x;
       st->y[i] = p.y;
       double z = (s + gsl_rng_uniform(r)) * st->dz;
@@ -278,7 +285,7 @@ static bool place_particles(d3_state *st) {
  * so that a run of a million revolutions stays within a few MB. */
 #define D3_MAX_RECORDS 262144
 
-static bool record(d3_state *st) {
+static bool record(d3_state *st, double t) {
   if (st->rec_stride == 0) st->rec_stride = 1;
   if (st->rec_skip > 0) {
     st->rec_skip--;
@@ -315,7 +322,7 @@ static bool record(d3_state *st) {
   }
   double m = st->nmark ? st->msum / st->nmark : 0.5 * st->L;
   double v = st->nmark ? st->msum2 / st->nmark - m * m : 0;
-  st->rec_t[st->nrec] = st->clock;
+  st->rec_t[st->nrec] = t;
   st->rec_c[st->nrec] = m / st->L;
   st->rec_v[st->nrec] = v / (st->L * st->L);
   st->rec_f[st->nrec] = (m - (st->asum - st->asum0) / st->n) / st->L;
@@ -366,10 +373,16 @@ static void destroy(void *p) {
   free(st->a_ref);
   free(st->a_bed);
   free(st->c);
-  free(st->c_new);
-  free(st->w);
   free(st->reg);
-  free(st->cdf);
+  free(st->tmp_a);
+  free(st->tmp_b);
+  free(st->w_sum);
+  free(st->ev_kind);
+  free(st->ev_n);
+  free(st->ev_t);
+  free(st->ev_c);
+  free(st->ev_w);
+  free(st->ev_reg);
   free(st->x);
   free(st->y);
   free(st->z);
@@ -419,7 +432,11 @@ static tm_status estimate(const cJSON *scene, tm_estimate *e) {
              c.slices * (double)(sizeof(d3_section) + sizeof(d3_region) + 64) +
              fmin(events, 262144.0) * 24.0 +
              (c.want[D3_OUT_INTERFACE] ? n * 12.0 : 0) +
-             (c.want[D3_OUT_SNAPSHOTS] ? 4.0 * c.pixels * c.pixels * 3 : 0);
+             /* snapshots: one raw image at a time, and the PNGs kept until
+              * the end (4 a time; mostly flat, ~0.5 byte a pixel) */
+             (c.want[D3_OUT_SNAPSHOTS]
+                  ? 4.0 * c.pixels * c.pixels * 3 + c.nsnap * 4.0 * c.pixels * c.pixels * 0.5
+                  : 0);
   /* Measured on this machine (tests/bench/drum3d.md): ~11 ns of one core
    * per particle and avalanche at f = 0.25 (4 ns to find the wedge members,
    * ~80 ns per particle moved, about a tenth of the bed). */
@@ -445,12 +462,24 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   st->a_ref = calloc(ns, sizeof(double));
   st->a_bed = calloc(ns, sizeof(double));
   st->c = calloc(ns, sizeof(double));
-  st->c_new = calloc(ns, sizeof(double));
-  st->w = calloc(ns, sizeof(double));
   st->reg = calloc(ns, sizeof *st->reg);
-  st->cdf = calloc(ns, sizeof(double));
+  st->tmp_a = calloc(ns, sizeof(double));
+  st->tmp_b = calloc(ns, sizeof(double));
+  st->w_sum = calloc(ns, sizeof(double));
+  /* Batch size: up to 64 events, the per-slice plans within ~8 MB. */
+  st->batch = (int)(53000 / ns);
+  if (st->batch > 64) st->batch = 64;
+  if (st->batch < 1) st->batch = 1;
+  size_t nbs = (size_t)st->batch * ns;
+  st->ev_kind = calloc((size_t)st->batch, 1);
+  st->ev_n = calloc((size_t)st->batch, sizeof *st->ev_n);
+  st->ev_t = calloc((size_t)st->batch, sizeof(double));
+  st->ev_c = calloc(nbs, sizeof(double));
+  st->ev_w = calloc(nbs, sizeof(double));
+  st->ev_reg = calloc(nbs, sizeof *st->ev_reg);
   if (!st->sec || !st->same_prev || !st->a_ref || !st->a_bed || !st->c ||
-      !st->c_new || !st->w || !st->reg || !st->cdf)
+      !st->reg || !st->tmp_a || !st->tmp_b || !st->w_sum || !st->ev_kind || !st->ev_n ||
+      !st->ev_t || !st->ev_c || !st->ev_w || !st->ev_reg)
     return TM_ENOMEM;
   if (!build_sections(st)) {
     tm_errors_add(errs, "/container", "the container's cross-sections are "
@@ -466,7 +495,7 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   if (!st->x || !st->y || (c->axial && !st->z) || !st->sp) return TM_ENOMEM;
   st->nb = (st->n + D3_BLOCK - 1) / D3_BLOCK;
   st->rng = calloc(st->nb, sizeof *st->rng);
-  st->acc = calloc(st->nb, sizeof *st->acc);
+  st->acc = calloc(st->nb * (size_t)st->batch, sizeof *st->acc);
   if (!st->rng || !st->acc) return TM_ENOMEM;
   for (size_t b = 0; b < st->nb; b++) {
     st->rng[b] = gsl_rng_alloc(gsl_rng_mt19937);
@@ -483,7 +512,8 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   st->rps = c->has_rpm ? c->rpm / 60 : 0;
   /* Wedge fraction of one avalanche at the initial fill: gives the axial step
    * from a requested diffusivity, D = p sigma^2 omega / (2 delta). */
-  st->wedge_p0 = wedges(st, st->phi + st->sgn * st->delta);
+  st->wedge_p0 = wedges(st, st->phi + st->sgn * st->delta, st->ev_c, st->ev_w,
+                        st->ev_reg);
   if (c->has_diffusivity) {
     if (!(st->wedge_p0 > 0)) {
       tm_errors_add(errs, "/fill",
@@ -515,39 +545,46 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
     st->snaps = calloc(1, sizeof *st->snaps);
     if (!st->snaps || tm_result_init(st->snaps) != TM_OK) return TM_ENOMEM;
   }
-  if (c->axial && !record(st)) return TM_ENOMEM;
+  if (c->axial && !record(st, 0)) return TM_ENOMEM;
   return TM_OK;
 }
 
-static tm_status rotational(d3_state *st, double delta) {
-  double phi2 = st->phi + st->sgn * delta;
-  double p = wedges(st, phi2);
-  d3_avalanche a = {.ns = st->ns, .dz = st->dz, .L = st->L,
-                    .sigma = st->sigma, .n_new = {cos(phi2), sin(phi2)},
-                    .c_new = st->c_new, .w = st->w, .lower = st->reg,
-                    .sec = st->sec};
-#pragma omp parallel for schedule(static) num_threads(team(st))
-  for (long b = 0; b < (long)st->nb; b++) {
-    size_t i0 = (size_t)b * D3_BLOCK, i1 = i0 + D3_BLOCK;
-    if (i1 > st->n) i1 = st->n;
-    d3_kernel_avalanche(&a, i0, i1, st->x, st->y, st->z, st->sp, st->rng[b],
-                        &st->acc[b]);
-  }
-  acc_reduce(st);
+/* Plans rotational avalanche k of the batch: its wedges, and the bed's
+ * surfaces after it. */
+static void plan_rotational(d3_state *st, int k) {
+  double phi2 = st->phi + st->sgn * st->next_delta;
+  size_t o = (size_t)k * st->ns;
+  double p = wedges(st, phi2, st->ev_c + o, st->ev_w + o, st->ev_reg + o);
+  st->ev_kind[k] = 0;
+  st->ev_n[k] = (tm_vec2){cos(phi2), sin(phi2)};
   st->phi = phi2;
-  for (int s = 0; s < st->ns; s++) st->c[s] = st->c_new[s];
+  for (int s = 0; s < st->ns; s++) {
+    st->c[s] = st->ev_c[o + s];
+    st->w_sum[s] += st->ev_w[o + s];
+  }
   st->p_sum += p;
   st->var_added += p * st->sigma * st->sigma;
   st->n_rot++;
-  return TM_OK;
+  st->next_delta = draw_delta(st);
+  if (st->cfg.wobble_ratio > 0) {
+    st->wob_credit += st->cfg.wobble_ratio;
+    while (st->wob_credit >= 1 - 1e-9) {
+      st->wob_pending++;
+      st->wob_credit -= 1;
+    }
+    st->wob_group = st->wob_pending;
+    st->wob_index = 0;
+  }
 }
 
-/* Wobbling avalanche: the bed surface turns in the vertical plane through the
- * axis to the axial slope wob_sign * amplitude / 2 (relative to the untilted
- * fill), or by one step of a swing made of the group's wobbles; the top layer of the slices that lose material lands at random in the
+/* Plans wobbling avalanche k: the bed surface turns in the vertical plane
+ * through the axis to the axial slope wob_sign * amplitude / 2 (relative to
+ * the untilted fill), or by one step of a swing made of the group's wobbles;
+ * the top layer of the slices that lose material will land at random in the
  * layers the other slices gain (volume conserved exactly). */
-static tm_status wobbling(d3_state *st) {
+static void plan_wobble(d3_state *st, int k) {
   int ns = st->ns;
+  size_t o = (size_t)k * ns;
   double a = st->cfg.wobble_amplitude, slope;
   if (st->cfg.wobble_swing && st->wob_group > 1) {
     /* One swing from -a/2 to +a/2 (times wob_sign) in wob_group steps. */
@@ -558,13 +595,13 @@ static tm_status wobbling(d3_state *st) {
     st->wob_sign = -st->wob_sign;
   }
   double tilt = tan(slope);
-  double *cref = st->c_new, *target = st->w; /* scratch reuse */
-  double vol = 0, span = 0;
+  double *cref = st->tmp_a, *target = st->tmp_b;
+  double vol = 0;
   for (int s = 0; s < ns; s++) {
     cref[s] = d3_section_cut(&st->sec[s], st->phi, st->a_ref[s]);
     vol += st->a_bed[s];
   }
-  span = 4 * st->rmax + fabs(tilt) * st->L;
+  double span = 4 * st->rmax + fabs(tilt) * st->L;
   double lo = -span, hi = span;
   for (int it = 0; it < 200 && hi - lo > 1e-14 * span; it++) {
     double h = 0.5 * (lo + hi), v = 0;
@@ -579,44 +616,62 @@ static tm_status wobbling(d3_state *st) {
   }
   double h = 0.5 * (lo + hi);
   tm_vec2 n = {cos(st->phi), sin(st->phi)};
-  double cum = 0;
+  double cum = 0, *c_to = st->ev_c + o, *cdf = st->ev_w + o;
+  d3_region *gain = st->ev_reg + o;
   for (int s = 0; s < ns; s++) {
+    memset(&gain[s], 0, sizeof gain[s]);
     if (!(st->a_ref[s] > 0)) {
       target[s] = st->c[s];
-      memset(&st->reg[s], 0, sizeof st->reg[s]);
-      st->cdf[s] = cum;
-      continue;
-    }
-    double ct = cref[s] + ((s + 0.5) * st->dz - 0.5 * st->L) * tilt + h;
-    target[s] = ct;
-    if (ct > st->c[s]) {
-      d3_region_build(&st->reg[s], &st->sec[s], n, ct, n, st->c[s]);
     } else {
-      memset(&st->reg[s], 0, sizeof st->reg[s]);
+      target[s] = cref[s] + ((s + 0.5) * st->dz - 0.5 * st->L) * tilt + h;
+      if (target[s] > st->c[s])
+        d3_region_build(&gain[s], &st->sec[s], n, target[s], n, st->c[s]);
     }
-    cum += st->reg[s].area;
-    st->cdf[s] = cum;
+    cum += gain[s].area;
+    cdf[s] = cum;
+    /* A particle leaves slice s if it is above a lowered surface. */
+    c_to[s] = target[s] < st->c[s] ? target[s] : INFINITY;
   }
-  /* c_to: a particle leaves slice s if it is above min(target, current). */
-  double *c_to = cref;
-  for (int s = 0; s < ns; s++) c_to[s] = target[s] < st->c[s] ? target[s] : INFINITY;
-  d3_wobble w = {.ns = ns, .dz = st->dz, .n = n, .c_to = c_to, .cdf = st->cdf,
-                 .gain = st->reg, .sec = st->sec};
-#pragma omp parallel for schedule(static) num_threads(team(st))
-  for (long b = 0; b < (long)st->nb; b++) {
-    size_t i0 = (size_t)b * D3_BLOCK, i1 = i0 + D3_BLOCK;
-    if (i1 > st->n) i1 = st->n;
-    d3_kernel_wobble(&w, i0, i1, st->x, st->y, st->z, st->sp, st->rng[b],
-                     &st->acc[b]);
-  }
-  acc_reduce(st);
+  st->ev_kind[k] = 1;
+  st->ev_n[k] = n;
   for (int s = 0; s < ns; s++) {
     if (!(st->a_ref[s] > 0)) continue;
     st->c[s] = target[s];
     st->a_bed[s] = d3_section_area_below(&st->sec[s], st->phi, target[s]);
   }
   st->n_wob++;
-  return TM_OK;
+  st->wob_pending--;
+}
+
+/* Applies the planned batch to every block (one parallel sweep), then sums
+ * each event's accumulators in block order and records it. */
+static bool run_batch(d3_state *st) {
+  const int ns = st->ns, m = st->nev;
+#pragma omp parallel for schedule(static) num_threads(team(st))
+  for (long b = 0; b < (long)st->nb; b++) {
+    size_t i0 = (size_t)b * D3_BLOCK, i1 = i0 + D3_BLOCK;
+    if (i1 > st->n) i1 = st->n;
+    for (int k = 0; k < m; k++) {
+      size_t o = (size_t)k * ns;
+      d3_acc *acc = &st->acc[(size_t)b * st->batch + k];
+      if (st->ev_kind[k] == 0) {
+        d3_avalanche a = {.ns = ns, .dz = st->dz, .L = st->L, .sigma = st->sigma,
+                          .n_new = st->ev_n[k], .c_new = st->ev_c + o,
+                          .w = st->ev_w + o, .lower = st->ev_reg + o, .sec = st->sec};
+        d3_kernel_avalanche(&a, i0, i1, st->x, st->y, st->z, st->sp, st->rng[b], acc);
+      } else {
+        d3_wobble w = {.ns = ns, .dz = st->dz, .n = st->ev_n[k], .c_to = st->ev_c + o,
+                       .cdf = st->ev_w + o, .gain = st->ev_reg + o, .sec = st->sec};
+        d3_kernel_wobble(&w, i0, i1, st->x, st->y, st->z, st->sp, st->rng[b], acc);
+      }
+    }
+  }
+  for (int k = 0; k < m; k++) {
+    acc_reduce(st, k);
+    if (st->cfg.axial && !record(st, st->ev_t[k])) return false;
+  }
+  st->nev = 0;
+  return true;
 }
 
 /* Time of the next event (revolutions): a pending wobble takes as long as a
@@ -629,10 +684,25 @@ static double next_time(const d3_state *st) {
   return st->clock + st->next_delta / (2 * M_PI);
 }
 
+/* The earliest output time still to be recorded (INFINITY if none). */
+static double next_due(const d3_state *st) {
+  const d3_cfg *c = &st->cfg;
+  double t = INFINITY;
+  if (c->want[D3_OUT_PROFILES] && st->prof_done < c->nprof)
+    t = fmin(t, c->prof_t[st->prof_done]);
+  if (c->want[D3_OUT_SNAPSHOTS] && st->snap_done < c->nsnap)
+    t = fmin(t, c->snap_t[st->snap_done]);
+  if (c->want[D3_OUT_INTERFACE]) t = fmin(t, st->next_iface);
+  return t;
+}
+
+/* One step: a batch of up to st->batch events, stopping early where an
+ * output is due (its state is the one before the first later event). */
 static int step(void *p, double *progress, tm_errors *errs) {
   d3_state *st = p;
+  const double end = st->cfg.revolutions * (1 + 1e-12);
   double tn = next_time(st);
-  bool done = tn > st->cfg.revolutions * (1 + 1e-12);
+  bool done = tn > end;
   tm_status s = emit_due(st, done ? INFINITY : tn);
   if (s != TM_OK) {
     tm_errors_add(errs, "", "recording an output failed (out of memory)");
@@ -642,27 +712,21 @@ static int step(void *p, double *progress, tm_errors *errs) {
     *progress = 1;
     return TM_STEP_DONE;
   }
-  st->clock = tn;
-  if (st->wob_pending > 0) {
-    s = wobbling(st);
-    st->wob_pending--;
-  } else {
-    s = rotational(st, st->next_delta);
-    st->next_delta = draw_delta(st);
-    if (st->cfg.wobble_ratio > 0) {
-      st->wob_credit += st->cfg.wobble_ratio;
-      while (st->wob_credit >= 1 - 1e-9) {
-        st->wob_pending++;
-        st->wob_credit -= 1;
-      }
-      st->wob_group = st->wob_pending;
-      st->wob_index = 0;
-    }
+  double due = next_due(st);
+  st->nev = 0;
+  while (st->nev < st->batch) {
+    tn = next_time(st);
+    if (tn > end || (st->nev > 0 && tn > due)) break;
+    st->clock = tn;
+    if (st->wob_pending > 0)
+      plan_wobble(st, st->nev);
+    else
+      plan_rotational(st, st->nev);
+    st->ev_t[st->nev++] = tn;
   }
-  if (s == TM_OK && st->cfg.axial && !record(st)) s = TM_ENOMEM;
-  if (s != TM_OK) {
+  if (!run_batch(st)) {
     tm_errors_add(errs, "", "the avalanche step failed (out of memory)");
-    return -(int)s;
+    return -(int)TM_ENOMEM;
   }
   *progress = fmin(1, st->clock / st->cfg.revolutions);
   return TM_STEP_MORE;
@@ -706,7 +770,7 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   /* The last event may have been thinned out of the records: keep it. */
   if (c->axial && st->nrec > 0 && st->rec_t[st->nrec - 1] != st->clock) {
     st->rec_skip = 0;
-    if (!record(st)) return TM_ENOMEM;
+    if (!record(st, st->clock)) return TM_ENOMEM;
   }
   tm_json_set_num(doc, "fill.level", st->level);
   tm_json_set_num(doc, "fill.mass_fraction", st->mass_fraction);
@@ -763,15 +827,29 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
       if (!cyl) {
         fc.nt = 6001;
         fc.dtau = 3.0 / (fc.nt - 1);
+        /* Capacity: the bed's section; conductance: the mean wedge area over
+         * the wedge fraction (Metropolis moves between slices s and s' at
+         * the rate of the smaller wedge), so that D is the step's D. */
         int nf = st->ns * 4;
-        double *a = malloc((size_t)nf * sizeof *a);
+        double *a = malloc(2 * (size_t)nf * sizeof *a), *kk = a ? a + nf : NULL;
         tab = malloc((size_t)fc.nt * sizeof *tab);
-        if (a && tab) {
-          for (int j = 0; j < nf; j++) a[j] = st->a_ref[j / 4];
-          if (!d3_fd_table(a, nf, fc.dtau, fc.nt, tab)) {
+        double wsum = 0, asum = 0;
+        for (int j = 0; j < st->ns; j++) {
+          wsum += st->w_sum[j];
+          asum += st->a_ref[j];
+        }
+        if (a && tab && wsum > 0) {
+          for (int j = 0; j < nf; j++) {
+            a[j] = st->a_ref[j / 4];
+            kk[j] = st->w_sum[j / 4] * asum / wsum;
+          }
+          if (!d3_fd_table(a, kk, nf, fc.dtau, fc.nt, tab)) {
             free(tab);
             tab = NULL;
           }
+        } else {
+          free(tab);
+          tab = NULL;
         }
         free(a);
         fc.tab = tab;
@@ -824,8 +902,9 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
         cJSON_AddStringToObject(
             fit, "model",
             cyl ? "centroid of 1-D diffusion, no-flux ends (MODEL.md series)"
-                : "centroid of area-weighted 1-D diffusion (Crank-Nicolson "
-                  "over the slice bed areas)");
+                : "centroid of 1-D diffusion through a varying section: "
+                  "capacity the slice bed areas, conductance the mean wedge "
+                  "areas (Crank-Nicolson)");
         tm_json_set_num(fit, "r2", f.r2);
         tm_json_set_num(fit, "rms_deviation", f.rms);
         tm_json_set_num(fit, "max_deviation", f.max_dev);

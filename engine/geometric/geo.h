@@ -59,6 +59,12 @@ typedef struct {
   int32_t occ; /* bit 0: occupied before the avalanche; bit 1: in the new set */
 } geo_cand;
 
+/* A run of cells along one row (ids id .. id+n-1) that all leave or all join
+ * the bed: copied with memcpy, their neighbour pairs counted 16 at a time. */
+typedef struct {
+  int32_t id, n;
+} geo_run;
+
 typedef struct {
   int nx, ny;          /* grid incl. border */
   double h;            /* cell size, m */
@@ -80,8 +86,14 @@ typedef struct {
   /* Scratch, sized once. */
   geo_cand *cand, *scratch;
   long cap_cand, cap_scratch;
-  int32_t *up, *down;  /* leaving / joining cells of the last avalanche */
+  /* Leaving / joining cells of the last avalanche: the wedges' interiors as
+   * row runs, the cells near the surfaces one by one in up[] / down[].
+   * n_moved / n_down count both (runs and single cells). */
+  int32_t *up, *down;
+  long n_up1, n_down1;  /* single cells in up[] / down[] */
   long n_moved, n_down, cap_moved, cap_down;
+  geo_run *up_run, *down_run;
+  long n_up_run, n_down_run, cap_up_run, cap_down_run;
   int32_t *layer;      /* boundary-layer cells of the last avalanche */
   double *layer_d;     /* their depth below the old surface (cells) */
   long n_layer, cap_layer, cap_layer_d;

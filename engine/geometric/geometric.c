@@ -181,7 +181,7 @@ static tm_status geo_init(const cJSON *scene, void **state, tm_errors *errs) {
   }
   st = geo_grid_fill(&s->g, &s->cfg, errs);
   if (st != TM_OK) return st;
-  s->rng = gsl_rng_alloc(gsl_rng_mt19937);
+  s->rng = gsl_rng_alloc(gsl_rng_taus2);
   if (!s->rng) return TM_ENOMEM;
   gsl_rng_set(s->rng, s->cfg.seed);
   s->total_deg = s->cfg.revolutions * 360.0;

@@ -9,6 +9,9 @@
  * are updated from the changed cells alone. Cost ~ wedge + surface length. */
 #include <gsl/gsl_rng.h>
 #include <math.h>
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 #include <stdlib.h>
 #include <string.h>
 
@@ -29,6 +32,8 @@ void geo_grid_free(geo_grid *g) {
   free(g->scratch);
   free(g->tmp_species);
   free(g->touched);
+  free(g->up_run);
+  free(g->down_run);
   memset(g, 0, sizeof *g);
 }
 
@@ -148,132 +153,226 @@ typedef struct {
   double m, bl;         /* band half width, boundary-layer depth (cells) */
 } scan_lines;
 
-/* Scans the region between the old and the new surface. Occupied cells above
- * the band (key' >= c + m) go straight to up[], free cells below it (key' <=
- * c - m) straight to down[]; cells inside the band (|key' - c| < m) become
- * candidates for the exact rank selection; occupied cells within bl of the old
- * surface become boundary-layer candidates (old depth in layer_d). Returns
- * the candidate count (occupied ones in *n_occ), or -1 (no memory). */
-static long scan_band(geo_grid *g, const scan_lines *L, long *n_occ, long *n_up,
-                      long *n_down) {
-  long n = 0, nu = 0, nd = 0, no = 0, nl = 0;
-  double cm = 0.5 * (L->co + L->cn), sm = 0.5 * (L->so + L->sn);
-  bool by_row = fabs(cm) >= fabs(sm);
-  int outer_n = by_row ? g->ny : g->nx;
-  const int32_t *olo = by_row ? g->row_lo : g->row_lo + g->ny;
-  const int32_t *ohi = by_row ? g->row_hi : g->row_hi + g->ny;
-  /* inner coordinate where a*inner + b*outer = t */
-  double a_o = by_row ? L->co : L->so, b_o = by_row ? L->so : L->co;
-  double a_n = by_row ? L->cn : L->sn, b_n = by_row ? L->sn : L->cn;
-  const double lo_band = L->c - L->m, hi_band = L->c + L->m;
+/* The cells i of [lo0, hi0] with a*i + b <= t, as an interval widened by w
+ * cells (w > 0: a superset for the caller's key tolerance; w < 0: a first
+ * guess of a subset, checked exactly by the caller). Empty: *lo > *hi. The
+ * division can be huge or infinite when the line runs almost along the row:
+ * everything is clamped in floating point before it becomes an index. */
+static void interval_le(double a, double inv_a, double b, double t, long lo0, long hi0,
+                        long w, long *lo, long *hi) {
+  *lo = lo0;
+  *hi = hi0;
+  if (a == 0) {
+    if (!(b <= t)) *hi = lo0 - 1;
+    return;
+  }
+  /* a reciprocal instead of a division: the result is widened or checked */
+  double x = (t - b) * inv_a;
+  if (isnan(x)) {
+    if (w < 0) *hi = lo0 - 1; /* no guess: the caller scans it fully */
+    return;
+  }
+  /* clamp first, then floor/ceil by hand (no libm call per row) */
+  double cl0 = (double)lo0 - 4, cl1 = (double)hi0 + 4;
+  x = x < cl0 ? cl0 : x > cl1 ? cl1 : x;
+  long k = (long)x; /* truncation toward zero */
+  if (a > 0) {
+    if ((double)k > x) k--; /* floor */
+    k += w;
+    *hi = k >= hi0 ? hi0 : k < lo0 ? lo0 - 1 : k;
+  } else {
+    if ((double)k < x) k++; /* ceil */
+    k -= w;
+    *lo = k <= lo0 ? lo0 : k > hi0 ? hi0 + 1 : k;
+  }
+}
+
+static inline void isect(long *lo, long *hi, long lo2, long hi2) {
+  if (lo2 > *lo) *lo = lo2;
+  if (hi2 < *hi) *hi = hi2;
+}
+
+typedef struct {
+  long n, no, nu1, nd1, nl, nur, ndr, nu, nd;
+} scan_count;
+
+/* Full test of the occupied cells of row j, columns [x0, x1]: above the band
+ * they leave (up[]), inside it they are candidates. */
+static inline void test_occupied(geo_grid *g, const scan_lines *L, int j, long x0, long x1,
+                                 scan_count *s) {
+  const double lo_band = L->c - L->m, hi_band = L->c + L->m, snj = L->sn * (double)j;
   const int8_t *cell = g->cell;
-  const int32_t stride = by_row ? 1 : g->nx;
-  for (int o = 0; o < outer_n; o++) {
-    if (olo[o] > ohi[o]) continue;
-    double xa = (L->t_old - b_o * o) / a_o;
-    double x1 = (lo_band - b_n * o) / a_n;
-    double x2 = (hi_band - b_n * o) / a_n;
-    double lo = xa < x1 ? xa : x1, hi = xa > x1 ? xa : x1;
-    lo = lo < x2 ? lo : x2;
-    hi = hi > x2 ? hi : x2;
-    if (L->bl > 0) {
-      double xb = (L->t_old - L->bl - b_o * o) / a_o;
-      lo = lo < xb ? lo : xb;
-      hi = hi > xb ? hi : xb;
-    }
-    long ilo = (long)floor(lo) - 1, ihi = (long)ceil(hi) + 1;
-    if (ilo < olo[o]) ilo = olo[o];
-    if (ihi > ohi[o]) ihi = ohi[o];
-    if (ilo > ihi) continue;
-    long span = ihi - ilo + 1;
-    if (grow((void **)&g->cand, &g->cap_cand, n + span, sizeof *g->cand) ||
-        grow((void **)&g->up, &g->cap_moved, nu + span, sizeof *g->up) ||
-        grow((void **)&g->down, &g->cap_down, nd + span, sizeof *g->down))
-      return -1;
-    if (L->bl > 0 && (grow((void **)&g->layer, &g->cap_layer, nl + span, sizeof *g->layer) ||
-                      grow((void **)&g->layer_d, &g->cap_layer_d, nl + span,
-                           sizeof *g->layer_d)))
-      return -1;
-    /* key' along the line: k0 + dk * inner */
-    double dk = by_row ? L->cn : L->sn;
-    double k0 = by_row ? L->sn * o : L->cn * o;
-    double dko = by_row ? L->co : L->so, k0o = by_row ? L->so * o : L->co * o;
-    /* Cells more than one cell beyond a band edge are classified from their
-     * state alone (their key is at least |dk| >= 0.38 from the edge, far
-     * beyond rounding): the wedges' interiors need no key. The band and its
-     * one-cell margins take the full test. Without a boundary layer only. */
-    long sure_up_lo = ihi + 1, sure_up_hi = ihi, sure_dn_lo = ihi + 1, sure_dn_hi = ihi;
-    if (L->bl <= 0) {
-      double xh = (hi_band - k0) / dk, xl = (lo_band - k0) / dk;
-      if (dk > 0) {
-        sure_up_lo = (long)ceil(xh) + 1, sure_up_hi = ihi;   /* key' >= hi_band */
-        sure_dn_lo = ilo, sure_dn_hi = (long)floor(xl) - 1; /* key' <= lo_band */
-      } else {
-        sure_up_lo = ilo, sure_up_hi = (long)floor(xh) - 1;
-        sure_dn_lo = (long)ceil(xl) + 1, sure_dn_hi = ihi;
-      }
-    }
-    int32_t id0 = by_row ? IDX(g, ilo, o) : IDX(g, o, ilo);
-    long in = ilo;
-    while (in <= ihi) {
-      int32_t id = id0 + (int32_t)(in - ilo) * stride;
-      if (in >= sure_up_lo && in <= sure_up_hi) {
-        long end = sure_up_hi < ihi ? sure_up_hi : ihi;
-        for (; in <= end; in++, id += stride)
-          if (cell[id] >= 0) g->up[nu++] = id;
-        continue;
-      }
-      if (in >= sure_dn_lo && in <= sure_dn_hi) {
-        long end = sure_dn_hi < ihi ? sure_dn_hi : ihi;
-        for (; in <= end; in++, id += stride)
-          if (cell[id] == GEO_FREE) g->down[nd++] = id;
-        continue;
-      }
-      /* full test for one cell */
-      int8_t st = cell[id];
-      if (st != GEO_WALL) {
-        double kn = k0 + dk * (double)in;
-        if (st >= 0) {
-          if (kn >= hi_band) {
-            g->up[nu++] = id;
-          } else if (kn > lo_band) {
-            geo_cand *c = &g->cand[n++];
-            c->key = kn;
-            c->idx = id;
-            c->occ = 1;
-            no++;
-          }
-          if (L->bl > 0) {
-            double d_old = L->t_old - (k0o + dko * (double)in);
-            if (d_old < L->bl) {
-              g->layer_d[nl] = d_old;
-              g->layer[nl++] = id;
-            }
-          }
-        } else if (kn <= lo_band) {
-          g->down[nd++] = id;
-        } else if (kn < hi_band) {
-          geo_cand *c = &g->cand[n++];
-          c->key = kn;
-          c->idx = id;
-          c->occ = 0;
-        }
-      }
-      in++;
+  int32_t row = (int32_t)j * g->nx;
+  for (long i = x0; i <= x1; i++) {
+    int32_t id = row + (int32_t)i;
+    if (cell[id] < 0) continue;
+    double kn = L->cn * (double)i + snj;
+    if (kn >= hi_band) {
+      g->up[s->nu1++] = id;
+      s->nu++;
+    } else if (kn > lo_band) {
+      geo_cand *c = &g->cand[s->n++];
+      c->key = kn;
+      c->idx = id;
+      c->occ = 1;
+      s->no++;
     }
   }
-  g->n_layer = nl;
-  *n_occ = no;
-  *n_up = nu;
-  *n_down = nd;
-  return n;
+}
+
+/* Full test of the free cells of row j, columns [x0, x1]: below the band
+ * they join (down[]), inside it they are candidates. */
+static inline void test_free(geo_grid *g, const scan_lines *L, int j, long x0, long x1,
+                             scan_count *s) {
+  const double lo_band = L->c - L->m, hi_band = L->c + L->m, snj = L->sn * (double)j;
+  const int8_t *cell = g->cell;
+  int32_t row = (int32_t)j * g->nx;
+  for (long i = x0; i <= x1; i++) {
+    int32_t id = row + (int32_t)i;
+    if (cell[id] != GEO_FREE) continue;
+    double kn = L->cn * (double)i + snj;
+    if (kn <= lo_band) {
+      g->down[s->nd1++] = id;
+      s->nd++;
+    } else if (kn < hi_band) {
+      geo_cand *c = &g->cand[s->n++];
+      c->key = kn;
+      c->idx = id;
+      c->occ = 0;
+    }
+  }
+}
+
+/* Shrinks [*lo, *hi] until both ends satisfy the (monotone along the row)
+ * predicate "old key < t and new key >= hi_band" (up) or "old key > t and new
+ * key <= lo_band" (down), with the keys computed exactly as the full tests and
+ * the rank test compute them: then every cell between does too. */
+static void sure_fix(const scan_lines *L, int j, int up, long *lo, long *hi) {
+  const double lo_band = L->c - L->m, hi_band = L->c + L->m;
+  const double soj = L->so * (double)j, snj = L->sn * (double)j;
+  for (int end = 0; end < 2; end++)
+    while (*lo <= *hi) {
+      double i = (double)(end ? *hi : *lo);
+      double ko = L->co * i + soj, kn = L->cn * i + snj;
+      int ok = up ? (ko < L->t_old && kn >= hi_band) : (ko > L->t_old && kn <= lo_band);
+      if (ok) break;
+      if (end) (*hi)--;
+      else (*lo)++;
+    }
+}
+
+/* Scans, row by row (cache order), the cells that can change: occupied cells
+ * below the old surface with a new key above the band's lower edge (they
+ * leave or become candidates), free cells above the old surface with a new
+ * key below the band's upper edge (they join or become candidates), and with
+ * a boundary layer the occupied cells within bl of the old surface. Cells
+ * surely in the upper wedge (occupied: old key < t; leaving: new key >=
+ * c + m) and surely in the lower wedge become row runs without a per-cell
+ * test; the rest take the full test, candidates (|key' - c| < m) go to the
+ * exact rank selection. Returns the candidate count (occupied ones in *n_occ),
+ * or -1 (no memory). */
+static long scan_band(geo_grid *g, const scan_lines *L, long *n_occ, long *n_up,
+                      long *n_down) {
+  scan_count s = {0};
+  const double lo_band = L->c - L->m, hi_band = L->c + L->m, t = L->t_old;
+  /* key tolerance of the supersets: far above the rounding of a key (~1e-12)
+   * and far below a cell's key step along the steeper axis */
+  const double tol = 1e-6 * (1 + fabs(t) + fabs(L->c) + L->m + L->bl);
+  const double co = L->co, cn = L->cn;
+  const double ico = co != 0 ? 1 / co : 0, icn = cn != 0 ? 1 / cn : 0;
+  for (int j = 1; j < g->ny - 1; j++) {
+    long r0 = g->row_lo[j], r1 = g->row_hi[j];
+    if (r0 > r1) continue;
+    double soj = L->so * (double)j, snj = L->sn * (double)j;
+    long span = r1 - r0 + 1;
+    if (grow((void **)&g->cand, &g->cap_cand, s.n + span, sizeof *g->cand) ||
+        grow((void **)&g->up, &g->cap_moved, s.nu1 + span, sizeof *g->up) ||
+        grow((void **)&g->down, &g->cap_down, s.nd1 + span, sizeof *g->down) ||
+        grow((void **)&g->up_run, &g->cap_up_run, s.nur + 1, sizeof *g->up_run) ||
+        grow((void **)&g->down_run, &g->cap_down_run, s.ndr + 1, sizeof *g->down_run))
+      return -1;
+    int32_t row = (int32_t)j * g->nx;
+    long a0, a1, b0, b1, lo2, hi2;
+    /* occupied side: old key <= t, new key > lo_band (superset) */
+    interval_le(co, ico, soj, t + tol, r0, r1, 2, &a0, &a1);
+    interval_le(-cn, -icn, -snj, -lo_band + tol, r0, r1, 2, &lo2, &hi2);
+    isect(&a0, &a1, lo2, hi2);
+    if (a0 <= a1) {
+      /* surely leaving: old key < t, new key >= hi_band (inside the superset) */
+      long u0, u1;
+      interval_le(co, ico, soj, t - tol, r0, r1, -1, &u0, &u1);
+      interval_le(-cn, -icn, -snj, -hi_band - tol, r0, r1, -1, &lo2, &hi2);
+      isect(&u0, &u1, lo2, hi2);
+      sure_fix(L, j, 1, &u0, &u1);
+      if (u0 <= u1) {
+        test_occupied(g, L, j, a0, a1 < u0 - 1 ? a1 : u0 - 1, &s);
+        test_occupied(g, L, j, a0 > u1 + 1 ? a0 : u1 + 1, a1, &s);
+        g->up_run[s.nur].id = row + (int32_t)u0;
+        g->up_run[s.nur++].n = (int32_t)(u1 - u0 + 1);
+        s.nu += u1 - u0 + 1;
+      } else {
+        test_occupied(g, L, j, a0, a1, &s);
+      }
+    }
+    /* free side: old key >= t, new key < hi_band (superset) */
+    interval_le(-co, -ico, -soj, -t + tol, r0, r1, 2, &b0, &b1);
+    interval_le(cn, icn, snj, hi_band + tol, r0, r1, 2, &lo2, &hi2);
+    isect(&b0, &b1, lo2, hi2);
+    if (b0 <= b1) {
+      /* surely joining: old key > t, new key <= lo_band */
+      long d0, d1;
+      interval_le(-co, -ico, -soj, -t - tol, r0, r1, -1, &d0, &d1);
+      interval_le(cn, icn, snj, lo_band - tol, r0, r1, -1, &lo2, &hi2);
+      isect(&d0, &d1, lo2, hi2);
+      sure_fix(L, j, 0, &d0, &d1);
+      if (d0 <= d1) {
+        test_free(g, L, j, b0, b1 < d0 - 1 ? b1 : d0 - 1, &s);
+        test_free(g, L, j, b0 > d1 + 1 ? b0 : d1 + 1, b1, &s);
+        g->down_run[s.ndr].id = row + (int32_t)d0;
+        g->down_run[s.ndr++].n = (int32_t)(d1 - d0 + 1);
+        s.nd += d1 - d0 + 1;
+      } else {
+        test_free(g, L, j, b0, b1, &s);
+      }
+    }
+    /* boundary layer: occupied, old depth t - key < bl */
+    if (L->bl > 0) {
+      long c0, c1;
+      interval_le(co, ico, soj, t + tol, r0, r1, 2, &c0, &c1);
+      interval_le(-co, -ico, -soj, -(t - L->bl) + tol, r0, r1, 2, &lo2, &hi2);
+      isect(&c0, &c1, lo2, hi2);
+      if (c0 <= c1 &&
+          (grow((void **)&g->layer, &g->cap_layer, s.nl + span, sizeof *g->layer) ||
+           grow((void **)&g->layer_d, &g->cap_layer_d, s.nl + span, sizeof *g->layer_d)))
+        return -1;
+      for (long i = c0; i <= c1; i++) {
+        int32_t id = row + (int32_t)i;
+        if (g->cell[id] < 0) continue;
+        double d_old = t - (L->co * (double)i + soj);
+        if (d_old < L->bl) {
+          g->layer_d[s.nl] = d_old;
+          g->layer[s.nl++] = id;
+        }
+      }
+    }
+  }
+  g->n_layer = s.nl;
+  g->n_up1 = s.nu1;
+  g->n_down1 = s.nd1;
+  g->n_up_run = s.nur;
+  g->n_down_run = s.ndr;
+  *n_occ = s.no;
+  *n_up = s.nu;
+  *n_down = s.nd;
+  return s.n;
 }
 
 /* Core of both init and avalanche: makes the occupied set the M lowest cells
  * along phi_new, starting from a set of `current` cells that is the lowest
- * along (co, so) up to the exact threshold t_old. On return up[0..n_moved)
- * lists the occupied cells that leave, down[0..n_down) the free cells that
- * join, layer[] the boundary-layer candidates (filtered by the caller), and
+ * along (co, so) up to the exact threshold t_old. On return the occupied
+ * cells that leave are up_run[] plus up[0..n_up1), the free cells that join
+ * down_run[] plus down[0..n_down1) (n_moved and *n_down count each side),
+ * layer[] holds the boundary-layer candidates (filtered by the caller), and
  * (tk, ti) the new exact threshold. */
 static tm_status rebalance(geo_grid *g, double co, double so, double t_old,
                            double phi_new, double c_cells, long current,
@@ -299,42 +398,162 @@ static tm_status rebalance(geo_grid *g, double co, double so, double t_old,
     }
     L.m *= 2;
   }
-  if (grow((void **)&g->up, &g->cap_moved, nu + n, sizeof *g->up) ||
-      grow((void **)&g->down, &g->cap_down, nd + n, sizeof *g->down))
+  long nu1 = g->n_up1, nd1 = g->n_down1;
+  if (grow((void **)&g->up, &g->cap_moved, nu1 + n, sizeof *g->up) ||
+      grow((void **)&g->down, &g->cap_down, nd1 + n, sizeof *g->down))
     return TM_ENOMEM;
   for (long k = 0; k < n; k++) {
     int f = g->cand[k].occ;
-    if (f == 1) g->up[nu++] = g->cand[k].idx;        /* occupied, now out */
-    else if (f == 2) g->down[nd++] = g->cand[k].idx; /* free, now in */
+    if (f == 1) g->up[nu1++] = g->cand[k].idx, nu++;          /* occupied, now out */
+    else if (f == 2) g->down[nd1++] = g->cand[k].idx, nd++;   /* free, now in */
   }
+  g->n_up1 = nu1;
+  g->n_down1 = nd1;
   g->n_moved = nu;
   *n_down = nd;
   return TM_OK;
 }
 
-/* Uniform integer in [0, n) from 32 random bits (Lemire's multiply-shift with
- * rejection: unbiased); mt19937 gives exactly 32 bits per draw. */
-static inline uint32_t rand_below(gsl_rng *rng, uint32_t n) {
-  uint64_t m = (uint64_t)(uint32_t)gsl_rng_get(rng) * n;
-  uint32_t l = (uint32_t)m;
-  if (l < n) {
-    uint32_t t = (uint32_t)(-n) % n;
-    while (l < t) {
-      m = (uint64_t)(uint32_t)gsl_rng_get(rng) * n;
-      l = (uint32_t)m;
-    }
+/* Uniform integers from a full 32-bit GSL generator (mt19937, taus2, ...),
+ * its get function called through a cached pointer (no gsl_rng_get call).
+ * below1: one integer in [0, b) (Lemire's multiply-shift with rejection:
+ * unbiased). below2: j1 in [0, b) and j2 in [0, b - 1) from ONE draw while
+ * b (b - 1) < 2^32 (b <= 65,535): x b = j1 2^32 + l, l (b - 1) = j2 2^32 +
+ * l2, the pair rejected when l2 < 2^32 mod (b (b - 1)) — the batched form of
+ * the same method, after which every (j1, j2) has exactly as many accepted
+ * x as any other. */
+typedef struct {
+  unsigned long (*get)(void *);
+  void *st;
+} fast_rng;
+
+static inline uint32_t below1(fast_rng r, uint32_t b) {
+  uint64_t m = (uint64_t)(uint32_t)r.get(r.st) * b;
+  if ((uint32_t)m < b) {
+    uint32_t thr = (uint32_t)(-b) % b;
+    while ((uint32_t)m < thr) m = (uint64_t)(uint32_t)r.get(r.st) * b;
   }
   return (uint32_t)(m >> 32);
 }
 
-/* Fisher-Yates shuffle with unbiased bounded draws from the GSL generator. */
+static inline void below2(fast_rng r, uint32_t b, uint32_t *j1, uint32_t *j2) {
+  uint32_t b2 = b - 1, p = b * b2;
+  uint64_t m1, m2;
+  for (;;) {
+    m1 = (uint64_t)(uint32_t)r.get(r.st) * b;
+    m2 = (uint64_t)(uint32_t)m1 * b2;
+    uint32_t l2 = (uint32_t)m2;
+    if (l2 >= p) break;
+    /* 2^32 mod p: p is mostly > 2^32 / 4 when this is reached, so a few
+     * subtractions replace the division */
+    uint32_t thr = (uint32_t)(-p);
+    if (thr >= p) thr -= p;
+    if (thr >= p) thr -= p;
+    if (thr >= p) thr %= p;
+    if (l2 >= thr) break;
+  }
+  *j1 = (uint32_t)(m1 >> 32);
+  *j2 = (uint32_t)(m2 >> 32);
+}
+
+static int full32(const gsl_rng *rng) {
+  return rng->type->min == 0 && rng->type->max == 0xffffffffUL;
+}
+
+/* Fisher-Yates shuffle with unbiased bounded draws: the general random map
+ * (any species values, any GSL generator). */
 static void shuffle8(int8_t *a, long n, gsl_rng *rng) {
+  if (!full32(rng)) {
+    for (long i = n - 1; i > 0; i--) {
+      long j = (long)gsl_rng_uniform_int(rng, (unsigned long)i + 1);
+      int8_t t = a[i];
+      a[i] = a[j];
+      a[j] = t;
+    }
+    return;
+  }
+  fast_rng r = {rng->type->get, rng->state};
   for (long i = n - 1; i > 0; i--) {
-    long j = (long)rand_below(rng, (uint32_t)(i + 1));
+    long j = (long)below1(r, (uint32_t)i + 1);
     int8_t t = a[i];
     a[i] = a[j];
     a[j] = t;
   }
+}
+
+/* Counts the 1s of a[0..n) and reports (returns nonzero) whether any byte is
+ * not 0 or 1. */
+static int count_ones(const int8_t *a, long n, long *ones) {
+  long k = 0, on = 0;
+  int bad = 0;
+#ifdef __SSE2__
+  const __m128i zero = _mm_setzero_si128(), hi7 = _mm_set1_epi8((char)0xfe);
+  __m128i acc = zero, or = zero;
+  for (; k + 16 <= n; k += 16) {
+    __m128i v = _mm_loadu_si128((const __m128i *)(a + k));
+    or = _mm_or_si128(or, _mm_and_si128(v, hi7));
+    acc = _mm_add_epi64(acc, _mm_sad_epu8(v, zero));
+  }
+  bad = _mm_movemask_epi8(_mm_cmpeq_epi8(or, zero)) != 0xffff;
+  on = _mm_cvtsi128_si64(acc) + _mm_cvtsi128_si64(_mm_unpackhi_epi64(acc, acc));
+#endif
+  for (; k < n; k++) {
+    on += a[k] == 1;
+    bad |= (uint8_t)a[k] > 1;
+  }
+  *ones = on;
+  return bad;
+}
+
+/* The random map of the wedge: its n contents (species 0 and 1) rearranged
+ * uniformly at random, i.e. distributed exactly as a uniformly random
+ * permutation would leave them. Built front to back without moving anything
+ * around: position k takes a uniformly random one of the rem = n - k contents
+ * still to place, which is a 1 with probability on / rem (on: 1s left). That
+ * Bernoulli draw is exact and takes 8 random bits almost always: with r the
+ * next 8 bits of a uniform u in [0, 1), u < on / rem is certain when
+ * (r + 1) rem <= 256 on, impossible when r rem >= 256 on, and otherwise
+ * (probability < 1/256) it is a fresh Bernoulli(D / rem), D = 256 on - r rem,
+ * on the following bits. So one 32-bit draw places ~4 cells. Other species
+ * values, or a generator without 32 full bits, fall back to Fisher-Yates. */
+static void random_map(int8_t *a, long n, gsl_rng *rng) {
+  if (n < 2) return;
+  long ones = 0;
+  if (count_ones(a, n, &ones) || !full32(rng)) {
+    shuffle8(a, n, rng);
+    return;
+  }
+  unsigned long (*get)(void *) = rng->type->get;
+  void *st = rng->state;
+  uint64_t on = (uint64_t)ones, rem = (uint64_t)n;
+  long k = 0;
+  while (on > 0 && on < rem) {
+    uint32_t w = (uint32_t)get(st);
+    for (int c = 0; c < 4; c++, w >>= 8) {
+      uint64_t target = on << 8, t = (uint64_t)(w & 0xffu) * rem;
+      uint64_t bit = t + rem <= target, d = target - t;
+      /* branch-free but for the rare undecided case 0 < d < rem (one
+       * unsigned compare: d - 1 wraps when t >= target), resolved on fresh
+       * 32-bit draws (the same comparison, 32 bits at a time) */
+      if (__builtin_expect(d - 1 < rem - 1, 0)) {
+        for (;;) {
+          uint64_t tt = (uint64_t)(uint32_t)get(st) * rem, tg = d << 32;
+          if (tt + rem <= tg) {
+            bit = 1;
+            break;
+          }
+          if (tt >= tg) break;
+          d = tg - tt;
+        }
+      }
+      a[k++] = (int8_t)bit;
+      on -= bit;
+      rem--;
+      if (on == 0 || on == rem) break;
+    }
+  }
+  /* what is left is all of one species */
+  memset(a + k, on > 0 ? 1 : 0, (size_t)(n - k));
 }
 
 tm_status geo_grid_fill(geo_grid *g, const geo_config *cfg, tm_errors *errs) {
@@ -373,8 +592,12 @@ tm_status geo_grid_fill(geo_grid *g, const geo_config *cfg, tm_errors *errs) {
     int32_t ti;
     tm_status st = rebalance(g, c, s, cc, g->phi, cc, cur, 0, &nd, &tk, &ti);
     if (st != TM_OK) return st;
-    for (long k = 0; k < g->n_moved; k++) g->cell[g->up[k]] = GEO_FREE;
-    for (long k = 0; k < nd; k++) g->cell[g->down[k]] = 0;
+    for (long r = 0; r < g->n_up_run; r++)
+      memset(g->cell + g->up_run[r].id, GEO_FREE, (size_t)g->up_run[r].n);
+    for (long k = 0; k < g->n_up1; k++) g->cell[g->up[k]] = GEO_FREE;
+    for (long r = 0; r < g->n_down_run; r++)
+      memset(g->cell + g->down_run[r].id, 0, (size_t)g->down_run[r].n);
+    for (long k = 0; k < g->n_down1; k++) g->cell[g->down[k]] = 0;
     g->t_key = tk;
     g->t_idx = ti;
   }
@@ -436,11 +659,54 @@ double geo_grid_interface(const geo_grid *g) {
   return den > 0 ? (double)g->unlike / den : 0;
 }
 
+/* Pairs and unlike pairs between the occupied run cell[id .. id+n) and its
+ * occupied 4-neighbours as the grid holds them now; the pairs inside the run
+ * are counted once (each cell counts its right, upper and lower neighbour;
+ * the run's first cell also its left one). The run cells are species 0/1, so
+ * "occupied and different" is (a ^ b) == 1 (free -1 and wall -2 never give
+ * 1 against 0 or 1). The border of WALL cells keeps every read in the grid. */
+static void count_run(const int8_t *cell, int32_t id, long n, int32_t nx, long *pairs,
+                      long *unlike) {
+  const int8_t *c = cell + id;
+  long p = c[-1] >= 0, u = (c[-1] ^ c[0]) == 1;
+  long k = 0;
+#ifdef __SSE2__
+  const __m128i none = _mm_set1_epi8(-1), one = _mm_set1_epi8(1), zero = _mm_setzero_si128();
+  __m128i ap = zero, au = zero;
+  for (; k + 16 <= n; k += 16) {
+    __m128i a = _mm_loadu_si128((const __m128i *)(c + k));
+    __m128i r = _mm_loadu_si128((const __m128i *)(c + k + 1));
+    __m128i t = _mm_loadu_si128((const __m128i *)(c + k + nx));
+    __m128i b = _mm_loadu_si128((const __m128i *)(c + k - nx));
+    /* per byte 0..3 (masks are -1) */
+    __m128i cp = _mm_sub_epi8(_mm_sub_epi8(_mm_sub_epi8(zero, _mm_cmpgt_epi8(r, none)),
+                                           _mm_cmpgt_epi8(t, none)),
+                              _mm_cmpgt_epi8(b, none));
+    __m128i cu = _mm_sub_epi8(
+        _mm_sub_epi8(_mm_sub_epi8(zero, _mm_cmpeq_epi8(_mm_xor_si128(a, r), one)),
+                     _mm_cmpeq_epi8(_mm_xor_si128(a, t), one)),
+        _mm_cmpeq_epi8(_mm_xor_si128(a, b), one));
+    ap = _mm_add_epi64(ap, _mm_sad_epu8(cp, zero));
+    au = _mm_add_epi64(au, _mm_sad_epu8(cu, zero));
+  }
+  p += _mm_cvtsi128_si64(ap) + _mm_cvtsi128_si64(_mm_unpackhi_epi64(ap, ap));
+  u += _mm_cvtsi128_si64(au) + _mm_cvtsi128_si64(_mm_unpackhi_epi64(au, au));
+#endif
+  for (; k < n; k++) {
+    int a = c[k], r = c[k + 1], t = c[k + nx], b = c[k - nx];
+    p += (r >= 0) + (t >= 0) + (b >= 0);
+    u += ((a ^ r) == 1) + ((a ^ t) == 1) + ((a ^ b) == 1);
+  }
+  *pairs += p;
+  *unlike += u;
+}
+
 tm_status geo_grid_avalanche(geo_grid *g, double phi_new, double bl_cells,
                              double c_metres, gsl_rng *rng) {
   if (g->occupied >= g->inside) {
     g->phi = phi_new;
     g->n_moved = g->n_down = g->n_layer = 0;
+    g->n_up1 = g->n_down1 = g->n_up_run = g->n_down_run = 0;
     return TM_OK;
   }
   double cn = cos(phi_new), sn = sin(phi_new);
@@ -454,24 +720,36 @@ tm_status geo_grid_avalanche(geo_grid *g, double phi_new, double bl_cells,
   g->n_down = nd;
   int8_t *cell = g->cell;
   const int32_t *up = g->up, *down = g->down;
-  long nu = g->n_moved;
+  const geo_run *ur = g->up_run, *dr = g->down_run;
+  long nu = g->n_moved, nu1 = g->n_up1, nd1 = g->n_down1;
+  long nur = g->n_up_run, ndr = g->n_down_run;
   if (grow((void **)&g->tmp_species, &g->cap_tmp, nu + g->n_layer + 1, 1)) return TM_ENOMEM;
   int8_t *tmp = g->tmp_species;
-  /* The interface counters are kept exact by taking every changed cell out of
-   * the bed one at a time (its pairs with the cells still occupied vanish:
-   * each pair is counted once, by whichever of its two cells leaves first),
-   * then putting the new contents in one at a time (each new pair counted
-   * once, by whichever cell arrives second). No marks, one pass each way. */
-  long dp = 0, du = 0;
+  /* The interface counters are kept exact by taking every changed cell (or
+   * run) out of the bed one at a time (its pairs with the cells still
+   * occupied vanish: each pair is counted once, by whichever of its two cells
+   * leaves first), then putting the new contents in one at a time (each new
+   * pair counted once, by whichever cell arrives second). No marks. */
+  long dp = 0, du = 0, pos = 0;
   const int32_t off[4] = {1, -1, g->nx, -g->nx};
-  for (long k = 0; k < nu; k++) {
+  for (long r = 0; r < nur; r++) {
+    memcpy(tmp + pos, cell + ur[r].id, (size_t)ur[r].n);
+    long p = 0, u = 0;
+    count_run(cell, ur[r].id, ur[r].n, g->nx, &p, &u);
+    dp -= p;
+    du -= u;
+    memset(cell + ur[r].id, GEO_FREE, (size_t)ur[r].n);
+    pos += ur[r].n;
+  }
+  for (long k = 0; k < nu1; k++) {
     int32_t c = up[k];
     int sc = cell[c];
-    tmp[k] = (int8_t)sc;
+    tmp[pos++] = (int8_t)sc;
     cell[c] = GEO_FREE;
     for (int q = 0; q < 4; q++) {
       int sd = cell[c + off[q]];
-      if (sd >= 0) dp--, du -= sd != sc;
+      dp -= sd >= 0;
+      du -= (sd ^ sc) == 1;
     }
   }
   /* Boundary layer: cells that stay in the bed (not just emptied), lie within
@@ -497,21 +775,29 @@ tm_status geo_grid_avalanche(geo_grid *g, double phi_new, double bl_cells,
     cell[c] = GEO_FREE;
     for (int q = 0; q < 4; q++) {
       int sd = cell[c + off[q]];
-      if (sd >= 0) dp--, du -= sd != sc;
+      dp -= sd >= 0;
+      du -= (sd ^ sc) == 1;
     }
   }
   /* The random map: the upper wedge's contents land at uniformly random
    * places of the lower wedge (a random permutation, Fisher-Yates); the
    * boundary layer is permuted within itself. */
-  shuffle8(tmp, nu, rng);
-  if (nl > 0) shuffle8(t2, nl, rng);
-  for (long k = 0; k < nd; k++) {
+  random_map(tmp, nu, rng);
+  if (nl > 0) random_map(t2, nl, rng);
+  pos = 0;
+  for (long r = 0; r < ndr; r++) {
+    memcpy(cell + dr[r].id, tmp + pos, (size_t)dr[r].n);
+    count_run(cell, dr[r].id, dr[r].n, g->nx, &dp, &du);
+    pos += dr[r].n;
+  }
+  for (long k = 0; k < nd1; k++) {
     int32_t c = down[k];
-    int sc = tmp[k];
+    int sc = tmp[pos++];
     cell[c] = (int8_t)sc;
     for (int q = 0; q < 4; q++) {
       int sd = cell[c + off[q]];
-      if (sd >= 0) dp++, du += sd != sc;
+      dp += sd >= 0;
+      du += (sd ^ sc) == 1;
     }
   }
   for (long k = 0; k < nl; k++) {
@@ -520,13 +806,15 @@ tm_status geo_grid_avalanche(geo_grid *g, double phi_new, double bl_cells,
     cell[c] = (int8_t)sc;
     for (int q = 0; q < 4; q++) {
       int sd = cell[c + off[q]];
-      if (sd >= 0) dp++, du += sd != sc;
+      dp += sd >= 0;
+      du += (sd ^ sc) == 1;
     }
   }
   g->pairs += dp;
   g->unlike += du;
   if (g->touched) {
-    for (long k = 0; k < nd; k++) g->touched[down[k]] = 1;
+    for (long r = 0; r < ndr; r++) memset(g->touched + dr[r].id, 1, (size_t)dr[r].n);
+    for (long k = 0; k < nd1; k++) g->touched[down[k]] = 1;
     for (long k = 0; k < nl; k++) g->touched[layer[k]] = 1;
   }
   g->phi = phi_new;

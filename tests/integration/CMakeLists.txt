@@ -4,10 +4,15 @@
 add_library(tumbler_it_harness STATIC harness.c)
 target_link_libraries(tumbler_it_harness PUBLIC PkgConfig::CURL PkgConfig::CJSON Threads::Threads)
 
-# The long scene used by the cancel and crash tests (seconds of work on this
-# machine); tune here if the engine gets faster or slower.
-set(TUMBLER_TEST_LONG_REVS 1200 CACHE STRING "revolutions of the long integration-test scene")
-set(TUMBLER_TEST_LONG_CELLS 256 CACHE STRING "cells of the long integration-test scene")
+# The long scene used by the cancel, crash and full-queue tests: 4000
+# revolutions at 256 cells ran 5.8 s on this machine; tune here if the engine
+# gets faster or slower (it must run for seconds, not milliseconds).
+if(NOT DEFINED TUMBLER_TEST_LONG_REVS)
+  set(TUMBLER_TEST_LONG_REVS 4000)
+endif()
+if(NOT DEFINED TUMBLER_TEST_LONG_CELLS)
+  set(TUMBLER_TEST_LONG_CELLS 256)
+endif()
 
 # name           timeout(s)  lock (tests that load both cores with long jobs
 #                            do not overlap each other)

@@ -641,7 +641,8 @@ void th_check_status_info(const cJSON *info, const char *what) {
 
 static _Thread_local char scene_buf[2048];
 
-static const char *scene(const char *label, int seed, int cells, double revs) {
+static const char *scene(const char *label, int seed, int cells, double revs,
+                         const char *outputs) {
   snprintf(scene_buf, sizeof scene_buf,
            "{\"engine\":\"geometric\",\"label\":\"%s\","
            "\"container\":{\"shape\":\"circle\",\"radius\":0.1},"
@@ -650,22 +651,24 @@ static const char *scene(const char *label, int seed, int cells, double revs) {
            "\"rotation\":{\"direction\":\"cw\",\"revolutions\":%g},"
            "\"resolution\":{\"cells\":%d},"
            "\"initial\":{\"layout\":\"side_by_side\"},"
-           "\"outputs\":[\"interface\",\"efficiency\",\"snapshots\"],"
+           "\"outputs\":%s,"
            "\"seed\":%d}",
-           label, revs, cells, seed);
+           label, revs, cells, outputs, seed);
   return scene_buf;
 }
 
 const char *th_scene_small(const char *label, int seed) {
-  return scene(label, seed, 64, 5);
+  return scene(label, seed, 64, 5, "[\"interface\",\"efficiency\",\"snapshots\"]");
 }
 
 const char *th_scene_long(const char *label, int seed) {
   const char *e = getenv("TUMBLER_TEST_LONG_REVS");
-  double revs = e && *e ? atof(e) : 1200;
+  double revs = e && *e ? atof(e) : 4000;
   const char *c = getenv("TUMBLER_TEST_LONG_CELLS");
   int cells = c && *c ? atoi(c) : 256;
-  return scene(label, seed, cells, revs);
+  /* Only the efficiency output: the per-avalanche interface series of
+   * thousands of revolutions would make a results document of ~70 MB. */
+  return scene(label, seed, cells, revs, "[\"efficiency\"]");
 }
 
 int th_write_file(const th_daemon *d, const char *name, const char *text,

@@ -137,8 +137,9 @@ int th_is_rfc3339(const char *s);
 /* A small geometric scene (runs in well under a second) with the given label
  * and seed; returns a static buffer per thread. */
 const char *th_scene_small(const char *label, int seed);
-/* A long geometric scene for cancel / crash tests: 1200 revolutions at 256
- * cells, about 6 s on the reference machine (300 revolutions took 1.6 s);
+/* A long geometric scene for cancel / crash tests: 4000 revolutions at 256
+ * cells with only the efficiency output, 5.8 s of `tumbler run` on the
+ * reference machine (measured 2026-12-12, load average 3.7);
  * TUMBLER_TEST_LONG_REVS / TUMBLER_TEST_LONG_CELLS override it. */
 const char *th_scene_long(const char *label, int seed);
 /* Writes text to DIR/name and returns the path in out. */

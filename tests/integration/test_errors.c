@@ -284,6 +284,10 @@ int main(int argc, char **argv) {
         th_get(&d, path, &r);
         cJSON_Delete(th_check_problem(&r, 409, 404, "GET results of a running job"));
         th_resp_free(&r);
+        snprintf(path, sizeof path, "/jobs/%s/series/interface", ids[0]);
+        th_get(&d, path, &r);
+        cJSON_Delete(th_check_problem(&r, 409, 404, "GET a series of a running job"));
+        th_resp_free(&r);
       }
       for (int i = 0; i < n_ok; i++) {
         char path[256];
@@ -302,6 +306,8 @@ int main(int argc, char **argv) {
     if (th_daemon_init(&d2, argv[1]) == 0) {
       th_daemon_arg(&d2, "--max-elements");
       th_daemon_arg(&d2, "1000");
+      th_daemon_arg(&d2, "--max-seconds");
+      th_daemon_arg(&d2, "1");
       if (TH_CHECK(th_daemon_start(&d2) == 0, "daemon with --max-elements starts")) {
         char s[2048];
         snprintf(s, sizeof s,
@@ -316,6 +322,31 @@ int main(int argc, char **argv) {
         TH_CHECK(p && has_pointer(p, "/resolution/cells"),
                  "cost refusal does not point at /resolution/cells: %.300s", r.body);
         cJSON_Delete(p);
+        th_resp_free(&r);
+        /* A small grid (31 cells, under the elements limit) but 100 000
+         * revolutions: over --max-seconds 1. */
+        snprintf(s, sizeof s,
+                 "{\"engine\":\"geometric\",\"container\":{\"shape\":\"circle\",\"radius\":0.1},"
+                 "\"fill\":{\"level\":0.3},\"rotation\":{\"direction\":\"cw\",\"revolutions\":100000},"
+                 "\"resolution\":{\"cells\":31},%s",
+                 VALID_TAIL);
+        post_raw(&d2, s, "application/json", &r);
+        p = th_check_problem(&r, 422, 0, "POST over --max-seconds");
+        TH_CHECK(p && mentions(p, "second"), "time refusal does not name the seconds limit: %.300s",
+                 r.body);
+        TH_CHECK(p && has_pointer(p, "/rotation/revolutions"),
+                 "time refusal does not point at /rotation/revolutions: %.300s", r.body);
+        cJSON_Delete(p);
+        th_resp_free(&r);
+        /* Within both limits: accepted. */
+        snprintf(s, sizeof s,
+                 "{\"engine\":\"geometric\",\"container\":{\"shape\":\"circle\",\"radius\":0.1},"
+                 "\"fill\":{\"level\":0.3},\"rotation\":{\"direction\":\"cw\",\"revolutions\":2},"
+                 "\"resolution\":{\"cells\":16},%s",
+                 VALID_TAIL);
+        post_raw(&d2, s, "application/json", &r);
+        TH_CHECK(r.status == 201, "a scene within the limits is accepted (got %ld: %.200s)", r.status,
+                 r.body);
         th_resp_free(&r);
         th_daemon_stop(&d2);
       }

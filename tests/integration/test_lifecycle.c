@@ -285,6 +285,29 @@ int main(int argc, char **argv) {
     TH_CHECK(cJSON_GetArraySize(cJSON_GetObjectItem(l, "jobs")) == 0,
              "shape=triangle does not list a circle job");
     cJSON_Delete(l);
+    /* Shape filters by name and by number of sides: a triangle job. */
+    {
+      char tri[128];
+      const char *ts =
+          "{\"engine\":\"geometric\",\"label\":\"lifecycle-triangle\","
+          "\"container\":{\"shape\":\"regular_polygon\",\"sides\":3,\"radius\":0.1},"
+          "\"fill\":{\"level\":0.15},\"rotation\":{\"direction\":\"cw\",\"revolutions\":2},"
+          "\"resolution\":{\"cells\":32},\"outputs\":[\"efficiency\"],\"seed\":3}";
+      if (TH_CHECK(th_submit(&d, ts, tri, sizeof tri) == 201, "triangle job accepted")) {
+        const char *q[] = {"/jobs?shape=triangle", "/jobs?shape=regular_polygon", "/jobs?shape=square",
+                           "/jobs?shape=circle"};
+        const int want[] = {1, 1, 0, 0};
+        for (int k = 0; k < 4; k++) {
+          l = get_json(&d, q[k], 200, NULL);
+          int has = 0;
+          cJSON_ArrayForEach(j, cJSON_GetObjectItem(l, "jobs")) if (th_str(j, "jobID") &&
+                                                                   !strcmp(th_str(j, "jobID"), tri)) has = 1;
+          TH_CHECK(has == want[k], "GET %s %s the triangle job", q[k], want[k] ? "lists" : "does not list");
+          cJSON_Delete(l);
+        }
+        cJSON_Delete(th_wait_job(&d, tri, "successful,failed,dismissed", 30));
+      }
+    }
     l = get_json(&d, "/jobs?fill_min=0.5", 200, NULL);
     TH_CHECK(cJSON_GetArraySize(cJSON_GetObjectItem(l, "jobs")) == 0,
              "fill_min=0.5 excludes the 0.3 job");
@@ -292,13 +315,15 @@ int main(int argc, char **argv) {
     char q[128];
     snprintf(q, sizeof q, "/jobs?efficiency_min=%.17g", eff + 1e-9);
     l = get_json(&d, q, 200, NULL);
-    TH_CHECK(cJSON_GetArraySize(cJSON_GetObjectItem(l, "jobs")) == 0,
-             "efficiency_min just above its efficiency excludes the job");
+    found = 0;
+    cJSON_ArrayForEach(j, cJSON_GetObjectItem(l, "jobs")) if (th_str(j, "jobID") &&
+                                                             !strcmp(th_str(j, "jobID"), id)) found = 1;
+    TH_CHECK(!found, "efficiency_min just above its efficiency excludes the job");
     cJSON_Delete(l);
     l = get_json(&d, "/jobs?created_after=2000-01-01T00:00:00Z&created_before=2999-01-01T00:00:00Z",
                  200, NULL);
-    TH_CHECK(cJSON_GetArraySize(cJSON_GetObjectItem(l, "jobs")) == 1,
-             "created_after/created_before window lists the one job");
+    TH_CHECK(cJSON_GetArraySize(cJSON_GetObjectItem(l, "jobs")) == 2,
+             "created_after/created_before window lists the two jobs");
     cJSON_Delete(l);
     l = get_json(&d, "/jobs?created_after=2999-01-01T00:00:00Z", 200, NULL);
     TH_CHECK(cJSON_GetArraySize(cJSON_GetObjectItem(l, "jobs")) == 0,
@@ -313,11 +338,11 @@ int main(int argc, char **argv) {
     th_header(&r, "Content-Type", ct, sizeof ct);
     TH_CHECK(r.status == 200 && strncmp(ct, "text/plain", 10) == 0, "GET /metrics -> %ld %s",
              r.status, ct);
-    TH_CHECK(r.body && strstr(r.body, "tumbler_jobs{state=\"successful\"} 1"),
-             "metrics: tumbler_jobs{state=\"successful\"} 1");
+    TH_CHECK(r.body && strstr(r.body, "tumbler_jobs{state=\"successful\"} 2"),
+             "metrics: tumbler_jobs{state=\"successful\"} 2");
     TH_CHECK(r.body && strstr(r.body, "tumbler_job_duration_seconds_bucket") &&
-                 strstr(r.body, "tumbler_job_duration_seconds_count 1"),
-             "metrics: tumbler_job_duration_seconds histogram with count 1");
+                 strstr(r.body, "tumbler_job_duration_seconds_count 2"),
+             "metrics: tumbler_job_duration_seconds histogram with count 2");
     TH_CHECK(r.body && strstr(r.body, "tumbler_http_requests_total{") &&
                  strstr(r.body, "code=\"201\""),
              "metrics: tumbler_http_requests_total with code=\"201\"");

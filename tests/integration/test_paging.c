@@ -12,7 +12,7 @@
 enum { N = 60 };
 
 static char ids[N][128];
-static double effs[N];
+static double effs[N], rates[N];
 
 static int index_of(const char *id) {
   for (int i = 0; id && i < N; i++)
@@ -213,6 +213,7 @@ int main(int argc, char **argv) {
     th_get(&d, path, &r);
     cJSON *res = th_json(&r);
     effs[i] = th_num(cJSON_GetObjectItem(res, "summary"), "efficiency", -1);
+    rates[i] = th_num(cJSON_GetObjectItem(res, "summary"), "rate_per_rev", -1);
     cJSON_Delete(res);
     th_resp_free(&r);
   }
@@ -227,6 +228,19 @@ int main(int argc, char **argv) {
       prev = effs[order[i]];
     }
     TH_CHECK(bad == 0, "sort=-efficiency: %d of our jobs out of order across pages", bad);
+  }
+  /* Any metric sorts: rate_per_rev ascending, pages of 11. */
+  n = walk(&d, "/jobs?sort=rate_per_rev&limit=11", order, N + 40, &pages, NULL);
+  check_complete(order, n, "sort=rate_per_rev&limit=11");
+  {
+    double prev = -1e300;
+    int bad = 0;
+    for (int i = 0; i < n; i++) {
+      if (order[i] < 0) continue;
+      if (rates[order[i]] < prev) bad++;
+      prev = rates[order[i]];
+    }
+    TH_CHECK(bad == 0, "sort=rate_per_rev: %d of our jobs out of order across pages", bad);
   }
   /* efficiency_min = the median: exactly the jobs at or above it. */
   {

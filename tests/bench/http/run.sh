@@ -5,8 +5,8 @@
 #   tests/bench/http/run.sh [build/tumbler]
 # Environment: DURATION (10s), CONNS (32), THREADS (2), WORKERS (2),
 #   SYNCHRONOUS (normal | full: the daemon's SQLite synchronous mode),
-#   LONG_REVS / LONG_CELLS (the busy jobs; default 20000 revolutions at 256
-#   cells, about 100 s each on the reference machine: longer than the phase).
+#   LONG_REVS / LONG_CELLS (the busy jobs; default 100000 revolutions at 256
+#   cells, about 145 s each on the reference machine: longer than the phase).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 bin=$(realpath "${1:-build/tumbler}")
@@ -15,7 +15,7 @@ CONNS=${CONNS:-32}
 THREADS=${THREADS:-2}
 WORKERS=${WORKERS:-2}
 SYNCHRONOUS=${SYNCHRONOUS:-normal}
-LONG_REVS=${LONG_REVS:-20000}
+LONG_REVS=${LONG_REVS:-100000}
 LONG_CELLS=${LONG_CELLS:-256}
 [ -x "$bin" ] || { echo "no tumbler binary at $bin" >&2; exit 2; }
 if ! command -v wrk >/dev/null; then

@@ -102,6 +102,27 @@ int main(void) {
     CHECK(tm_json_at(d, "/series") == NULL, "no series when only axial_diffusivity is asked");
     cJSON_Delete(d);
   }
+  /* Varying section: a double cone. Its centroid must follow the diffusion
+   * model with the slices' bed areas as capacity and their wedge areas as
+   * conductance; with a step of L/40 the fitted D is within 12 % of the
+   * step's D (Metropolis takes the smaller of two wedges, so a longer step
+   * across the cone's waist makes D smaller: tests/bench/drum3d.md). */
+  const char *cone =
+      "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"double_cone\","
+      "\"radius\":0.05,\"length\":0.2},\"fill\":{\"level\":0.4},\"rotation\":"
+      "{\"revolutions\":40,\"rpm\":60},\"material\":{\"axial_step\":0.005},"
+      "\"resolution\":{\"particles\":60000,\"slices\":32},\"outputs\":"
+      "[\"axial_diffusivity\"],\"seed\":4}";
+  d = d3_run(cone, 0, NULL);
+  CHECK(d != NULL, "double cone runs");
+  if (d) {
+    double r = d3_num(d, "/summary/axial_diffusivity_ratio");
+    CHECK(d3_num(d, "/summary/fit/r2") > 0.999 && d3_num(d, "/summary/fit/max_deviation") < 0.01,
+          "double cone: centroid follows the varying-section diffusion model (r2 %.5f, max dev %.4f)",
+          d3_num(d, "/summary/fit/r2"), d3_num(d, "/summary/fit/max_deviation"));
+    CHECK(r > 0.88 && r < 1.02, "double cone, step L/40: fitted D / step's D = %.3f", r);
+    cJSON_Delete(d);
+  }
   printf("%s\n", d3_failures ? "FAILED" : "all passed");
   return d3_failures ? 1 : 0;
 }

@@ -65,7 +65,7 @@ int main(void) {
   double dtau = 0.2 / (nt - 1);
   double *a = malloc((size_t)nc * sizeof *a), *tab = malloc((size_t)nt * sizeof *tab);
   for (int j = 0; j < nc; j++) a[j] = 1.0;
-  CHECK(d3_fd_table(a, nc, dtau, nt, tab), "Crank-Nicolson table built");
+  CHECK(d3_fd_table(a, a, nc, dtau, nt, tab), "Crank-Nicolson table built");
   double worst = 0;
   for (int k = 25; k < nt; k++) /* from tau = 0.005 on */
     worst = fmax(worst, fabs(tab[k] - d3_centroid_series(k * dtau)));

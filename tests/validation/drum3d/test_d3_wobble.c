@@ -4,7 +4,8 @@
  * rotational one does across it) and an axial step of 15 mm. The paper
  * (Figure 12) puts the peak of D_eff(wobble) / D(no wobble) at one wobbling
  * avalanche per two rotational ones and reports enhancements up to 25x; the
- * model must peak at r = 1/2 among 1/4, 1/2, 1 with a peak of 15x to 40x.
+ * model must peak at r = 1/2 among 1/8 ... 2, 10 % above the next ratio, with
+ * a peak of 15x to 40x.
  * With the "alternate" sequence two wobbles in a row carry the same top
  * layer there and back, so r = 2 must collapse. Time counts avalanches of
  * both kinds, as in the paper's protocol. */
@@ -30,18 +31,24 @@ static double enhancement(double ratio, const char *seq, double *r2) {
 
 int main(void) {
   gsl_set_error_handler_off();
-  const double r[3] = {0.25, 0.5, 1};
-  double e[3], q[3];
-  for (int k = 0; k < 3; k++) {
+  const double r[6] = {0.125, 0.25, 0.5, 0.75, 1, 2};
+  double e[6], q[6];
+  int best = 0;
+  for (int k = 0; k < 6; k++) {
     e[k] = enhancement(r[k], "swing", &q[k]);
     printf("      ratio %-5g enhancement %7.2f  (fit r2 %.4f)\n", r[k], e[k], q[k]);
+    if (e[k] > e[best]) best = k;
   }
-  CHECK(e[1] > 1.1 * e[0] && e[1] > 1.1 * e[2],
-        "peak at r = 1/2 (paper Figure 12): %.1fx vs %.1fx (1/4) and %.1fx (1)", e[1], e[0], e[2]);
-  CHECK(e[1] > 15 && e[1] < 40, "peak enhancement %.1fx (paper: up to 25x)", e[1]);
-  CHECK(q[1] > 0.98, "diffusion fit at the peak r2 = %.4f", q[1]);
+  double second = 0;
+  for (int k = 0; k < 6; k++)
+    if (k != best) second = fmax(second, e[k]);
+  CHECK(best == 2 && e[2] > 1.1 * second,
+        "peak at r = 1/2 (paper Figure 12): %.1fx, next best %.1fx", e[2], second);
+  CHECK(e[2] > 15 && e[2] < 40, "peak enhancement %.1fx (paper: up to 25x)", e[2]);
+  CHECK(q[2] > 0.98, "diffusion fit at the peak r2 = %.4f", q[2]);
+  CHECK(e[5] < 0.6 * e[2], "r = 2 well below the peak (%.1fx)", e[5]);
   double qa, ea = enhancement(2, "alternate", &qa);
-  CHECK(ea < 0.3 * e[1], "alternate sequence, r = 2: paired wobbles cancel (%.1fx)", ea);
+  CHECK(ea < 0.3 * e[2], "alternate sequence, r = 2: paired wobbles cancel (%.1fx)", ea);
   printf("%s\n", d3_failures ? "FAILED" : "all passed");
   return d3_failures ? 1 : 0;
 }
