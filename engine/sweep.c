@@ -2,7 +2,9 @@
  * many values, over any engine. Points are independent runs, executed in
  * parallel with OpenMP (schedule(dynamic)); each point runs single-threaded
  * and writes only its own result slot, so the sweep result is byte-identical
- * at any thread count. The driver then reports every point's summary, the
+ * at any thread count. With sweep.replicates R each point runs R times (seeds
+ * seed .. seed+R-1) and its summary is the replicate mean with standard errors.
+ * The driver then reports every point's summary, the
  * optimum, the local maxima and minima of the metric (with a prominence rule
  * against noise), and for fill sweeps the core-onset fill. */
 #include <math.h>
@@ -18,6 +20,18 @@
  * share of the metric's range over the sweep (and above the points' own error
  * estimates): one noisy point does not make a maximum. */
 #define SWEEP_PROMINENCE 0.05
+
+/* With replicates (sweep.replicates >= 2) the noise is measured, not
+ * modelled: an extremum is real when its prominence is at least
+ * SWEEP_REP_SIGMAS standard errors of the difference between its replicate
+ * mean and the mean at its key col (one-sided false-alarm rate ~0.1 % per
+ * candidate). It must still matter: the same 5 % share of the range as
+ * without replicates. Measured (tests/bench/geomax.md "Pentagon maxima"):
+ * the maxima Table 1 counts are 20-89 % of their curve's range, the real but
+ * minor turning points of the model 0.2-5.3 % (the pentagon's f = 0.8 bump
+ * 0.2-0.3 %), so statistics alone would count those too. */
+#define SWEEP_REP_SIGMAS 3.0
+#define SWEEP_REP_FLOOR SWEEP_PROMINENCE
 
 bool tm_sweep_present(const cJSON *scene) { return tm_json_has(scene, "/sweep"); }
 
@@ -48,6 +62,7 @@ typedef struct {
   const char *metric;
   double *values;
   int n;
+  int replicates; /* runs per point, seeds seed, seed+1, ... */
 } sweep_plan;
 
 /* Reads the sweep block; adds errors naming its fields. */
@@ -61,7 +76,8 @@ static tm_status plan_read(const cJSON *scene, sweep_plan *pl, tm_errors *errs) 
                          "\"values\": [...]} or {\"parameter\", \"from\", \"to\", \"step\"}");
   const cJSON *m;
   cJSON_ArrayForEach(m, sw) {
-    static const char *const ok[] = {"parameter", "values", "from", "to", "step", "metric", NULL};
+    static const char *const ok[] = {"parameter", "values", "from", "to", "step", "metric",
+                                     "replicates", NULL};
     bool known = false;
     for (int i = 0; ok[i]; i++)
       if (m->string && strcmp(m->string, ok[i]) == 0) known = true;
@@ -69,7 +85,7 @@ static tm_status plan_read(const cJSON *scene, sweep_plan *pl, tm_errors *errs) 
       char p[128];
       snprintf(p, sizeof p, "/sweep/%.60s", m->string ? m->string : "");
       tm_errors_add(errs, p, "unknown field; sweep accepts parameter, values, from, "
-                    "to, step, metric");
+                    "to, step, metric, replicates");
     }
   }
   pl->param = tm_json_str(scene, "/sweep/parameter", NULL, errs);
@@ -86,6 +102,17 @@ static tm_status plan_read(const cJSON *scene, sweep_plan *pl, tm_errors *errs) 
   pl->metric = tm_json_str(scene, "/sweep/metric", "efficiency", errs);
   if (pl->metric && (!*pl->metric || strlen(pl->metric) > 60))
     tm_errors_add(errs, "/sweep/metric", "must be the name of a summary value, e.g. \"efficiency\"");
+  pl->replicates = 1;
+  const cJSON *rep = tm_json_at(scene, "/sweep/replicates");
+  if (rep) {
+    if (!cJSON_IsNumber(rep) || rep->valuedouble != floor(rep->valuedouble) ||
+        rep->valuedouble < 1 || rep->valuedouble > TM_SWEEP_MAX_REPLICATES)
+      tm_errors_add(errs, "/sweep/replicates",
+                    "must be an integer from 1 to %d (runs per point, with seeds "
+                    "seed, seed+1, ...)", TM_SWEEP_MAX_REPLICATES);
+    else
+      pl->replicates = (int)rep->valuedouble;
+  }
   const cJSON *vals = tm_json_at(scene, "/sweep/values");
   bool range = tm_json_has(scene, "/sweep/from") || tm_json_has(scene, "/sweep/to") ||
                tm_json_has(scene, "/sweep/step");
@@ -151,7 +178,36 @@ static tm_status plan_read(const cJSON *scene, sweep_plan *pl, tm_errors *errs) 
   } else {
     tm_errors_add(errs, "/sweep", "needs values: [..] or from, to and step");
   }
+  if (pl->n > 0 && (double)pl->n * pl->replicates > TM_SWEEP_MAX_RUNS)
+    tm_errors_add(errs, "/sweep/replicates",
+                  "%d points x %d replicates is %d runs; a sweep has at most %d "
+                  "(fewer points or replicates)", pl->n, pl->replicates,
+                  pl->n * pl->replicates, TM_SWEEP_MAX_RUNS);
   return errs->count > before ? TM_EINVAL : TM_OK;
+}
+
+/* The seed of replicate 0: the scene's own, else 1 (the engines' documented
+ * default). */
+static double base_seed(const cJSON *scene) {
+  const cJSON *s = tm_json_at(scene, "/seed");
+  return cJSON_IsNumber(s) ? s->valuedouble : 1;
+}
+
+/* The point scene of replicate r: replicate 0 is the scene as given (so a
+ * sweep without replicates is unchanged); replicate r >= 1 sets seed + r. */
+static cJSON *replicate_scene(const cJSON *scene, double value, int r) {
+  cJSON *pt = tm_sweep_point_scene(scene, value);
+  if (!pt || r == 0) return pt;
+  cJSON *sd = cJSON_CreateNumber(base_seed(scene) + r);
+  if (!sd) {
+    cJSON_Delete(pt);
+    return NULL;
+  }
+  if (cJSON_GetObjectItemCaseSensitive(pt, "seed"))
+    cJSON_ReplaceItemInObjectCaseSensitive(pt, "seed", sd);
+  else
+    cJSON_AddItemToObject(pt, "seed", sd);
+  return pt;
 }
 
 cJSON *tm_sweep_point_scene(const cJSON *scene, double value) {
@@ -220,27 +276,48 @@ tm_status tm_sweep_check(const tm_engine_ops *eng, const cJSON *scene,
     tm_errors_free(&perr);
     cJSON_Delete(pt);
   }
-  /* Points run concurrently: peak memory is one point's times the threads. */
+  /* Replicates: the same point scenes with seeds seed+1 .. seed+R-1; only the
+   * seed changes, so checking the largest seed on one point suffices. */
+  if (pl.replicates > 1 && pl.n > 0 && errs->count == before) {
+    cJSON *pt = replicate_scene(scene, pl.values[0], pl.replicates - 1);
+    tm_errors perr = {0};
+    if (pt && (eng->validate(pt, &perr) != TM_OK || perr.count > 0))
+      for (size_t k = 0; k < perr.count; k++)
+        tm_errors_add(errs, "/sweep/replicates", "replicate %d runs with seed %.0f: %s %s",
+                      pl.replicates - 1, base_seed(scene) + pl.replicates - 1,
+                      perr.items[k].pointer[0] ? perr.items[k].pointer : "the scene",
+                      perr.items[k].detail);
+    tm_errors_free(&perr);
+    cJSON_Delete(pt);
+    est->steps *= pl.replicates;
+    est->seconds *= pl.replicates;
+  }
+  /* Runs go concurrently: peak memory is one run's times the threads. */
   int th = omp_get_max_threads();
-  est->bytes *= th < pl.n ? th : pl.n;
+  int runs = pl.n * pl.replicates;
+  est->bytes *= th < runs ? th : runs;
   free(pl.values);
   return errs->count > before ? TM_EINVAL : TM_OK;
 }
 
-/* Prominence of extremum i in y (sign +1 for maxima, -1 for minima). */
-static double prominence(const double *y, int n, int i, int sign) {
+/* Prominence of extremum i in y (sign +1 for maxima, -1 for minima); *col
+ * gets the index of its key col (the higher of the two lowest points on the
+ * way to higher ground, or the sweep's end). */
+static double prominence(const double *y, int n, int i, int sign, int *col) {
   double p = sign * y[i];
   double lmin = p, rmin = p;
+  int li = i, ri = i;
   for (int j = i - 1; j >= 0; j--) {
     double v = sign * y[j];
     if (v > p) break;
-    lmin = fmin(lmin, v);
+    if (v < lmin) lmin = v, li = j;
   }
   for (int j = i + 1; j < n; j++) {
     double v = sign * y[j];
     if (v > p) break;
-    rmin = fmin(rmin, v);
+    if (v < rmin) rmin = v, ri = j;
   }
+  *col = lmin >= rmin ? li : ri;
   return p - fmax(lmin, rmin);
 }
 
@@ -250,11 +327,47 @@ typedef struct {
   tm_status st;
 } point_run;
 
-typedef struct {
-  const tm_run_opts *outer;
-  int *done;
-  int n;
-} progress_ctx;
+/* The replicate mean of every numeric summary value, and for R >= 2 its
+ * standard error as "<key>_stderr" (sample standard deviation / sqrt(R));
+ * other values are taken from replicate 0. Accumulated in replicate order, so
+ * the result does not depend on the thread count. */
+static cJSON *summary_mean(point_run *rr, int R) {
+  const cJSON *s0 = rr[0].res.doc ? tm_json_at(rr[0].res.doc, "/summary") : NULL;
+  if (!s0) return NULL;
+  cJSON *out = cJSON_CreateObject();
+  if (!out) return NULL;
+  const cJSON *it;
+  cJSON_ArrayForEach(it, s0) {
+    if (!it->string) continue;
+    if (!cJSON_IsNumber(it) || R < 2) {
+      cJSON_AddItemToObject(out, it->string, cJSON_Duplicate(it, 1));
+      continue;
+    }
+    double sum = 0, sq = 0;
+    int m = 0;
+    for (int r = 0; r < R; r++) {
+      const cJSON *s = rr[r].res.doc ? tm_json_at(rr[r].res.doc, "/summary") : NULL;
+      const cJSON *v = s ? cJSON_GetObjectItemCaseSensitive(s, it->string) : NULL;
+      if (cJSON_IsNumber(v) && isfinite(v->valuedouble)) {
+        sum += v->valuedouble;
+        m++;
+      }
+    }
+    double mean = m ? sum / m : NAN;
+    for (int r = 0; r < R && m; r++) {
+      const cJSON *s = rr[r].res.doc ? tm_json_at(rr[r].res.doc, "/summary") : NULL;
+      const cJSON *v = s ? cJSON_GetObjectItemCaseSensitive(s, it->string) : NULL;
+      if (cJSON_IsNumber(v) && isfinite(v->valuedouble))
+        sq += (v->valuedouble - mean) * (v->valuedouble - mean);
+    }
+    tm_json_set_num(out, it->string, mean);
+    char key[96];
+    snprintf(key, sizeof key, "%.80s_stderr", it->string);
+    if (!cJSON_GetObjectItemCaseSensitive(s0, key))
+      tm_json_set_num(out, key, m >= 2 ? sqrt(sq / (m - 1) / m) : 0);
+  }
+  return out;
+}
 
 tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
                        const tm_run_opts *opts, tm_result *out, tm_errors *errs) {
@@ -264,26 +377,27 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
     free(pl.values);
     return st;
   }
-  int n = pl.n;
-  point_run *runs = calloc((size_t)n, sizeof *runs);
-  cJSON **scenes = calloc((size_t)n, sizeof *scenes);
+  int n = pl.n, R = pl.replicates, nr = n * R;
+  point_run *runs = calloc((size_t)nr, sizeof *runs);
+  cJSON **scenes = calloc((size_t)nr, sizeof *scenes);
   if (!runs || !scenes) {
     free(runs);
     free(scenes);
     free(pl.values);
     return TM_ENOMEM;
   }
-  for (int i = 0; i < n; i++) scenes[i] = tm_sweep_point_scene(scene, pl.values[i]);
+  /* Run k is point k / R, replicate k % R. */
+  for (int k = 0; k < nr; k++) scenes[k] = replicate_scene(scene, pl.values[k / R], k % R);
   tm_run_opts po = {0};
   if (opts) po = *opts;
   po.threads = 1;
-  po.progress = NULL; /* the sweep reports progress per finished point */
+  po.progress = NULL; /* the sweep reports progress per finished run */
   int done = 0;
   int threads = opts && opts->threads > 0 ? opts->threads : omp_get_max_threads();
 #pragma omp parallel for schedule(dynamic) num_threads(threads)
-  for (int i = 0; i < n; i++) {
-    point_run *r = &runs[i];
-    if (tm_result_init(&r->res) != TM_OK || !scenes[i]) {
+  for (int k = 0; k < nr; k++) {
+    point_run *r = &runs[k];
+    if (tm_result_init(&r->res) != TM_OK || !scenes[k]) {
       r->st = TM_ENOMEM;
       continue;
     }
@@ -291,11 +405,11 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
       r->st = TM_ECANCELED;
       continue;
     }
-    r->st = tm_run_single(eng, scenes[i], &po, &r->res, &r->errs);
+    r->st = tm_run_single(eng, scenes[k], &po, &r->res, &r->errs);
 #pragma omp critical(tm_sweep_progress)
     {
       done++;
-      if (opts && opts->progress) opts->progress(opts->user, (double)done / n);
+      if (opts && opts->progress) opts->progress(opts->user, (double)done / nr);
     }
   }
   /* Collect in point order (independent of which thread ran what). */
@@ -303,6 +417,12 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
   cJSON *sw = cJSON_AddObjectToObject(out->doc, "sweep");
   cJSON_AddStringToObject(sw, "parameter", pl.param);
   cJSON_AddStringToObject(sw, "metric", pl.metric);
+  if (R > 1) {
+    cJSON_AddNumberToObject(sw, "replicates", R);
+    cJSON *sd = cJSON_AddArrayToObject(sw, "seeds");
+    cJSON_AddItemToArray(sd, cJSON_CreateNumber(base_seed(scene)));
+    cJSON_AddItemToArray(sd, cJSON_CreateNumber(base_seed(scene) + R - 1));
+  }
   cJSON *pts = cJSON_AddArrayToObject(sw, "points");
   double *y = calloc((size_t)n, sizeof *y), *err = calloc((size_t)n, sizeof *err);
   double *core = calloc((size_t)n, sizeof *core);
@@ -310,41 +430,70 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
   int have_metric = 0, have_core = 0;
   double steps = 0, moved = 0, cells = 0, cpu = 0;
   for (int i = 0; i < n && y && err && core; i++) {
-    point_run *r = &runs[i];
-    if (r->st != TM_OK && st == TM_OK) {
-      st = r->st;
-      for (size_t k = 0; k < r->errs.count; k++)
-        tm_errors_add(errs, r->errs.items[k].pointer, "at sweep value %s = %g: %s",
-                      pl.param, pl.values[i], r->errs.items[k].detail);
+    point_run *rr = &runs[i * R];
+    tm_status pst = TM_OK;
+    for (int r = 0; r < R; r++) {
+      if (rr[r].st != TM_OK && pst == TM_OK) pst = rr[r].st;
+      if (rr[r].st != TM_OK && st == TM_OK) {
+        st = rr[r].st;
+        for (size_t k = 0; k < rr[r].errs.count; k++)
+          tm_errors_add(errs, rr[r].errs.items[k].pointer, "at sweep value %s = %g%s: %s",
+                        pl.param, pl.values[i], R > 1 ? " (a replicate)" : "",
+                        rr[r].errs.items[k].detail);
+      }
+      const cJSON *c = rr[r].res.doc ? tm_json_at(rr[r].res.doc, "/cost") : NULL;
+      const cJSON *t;
+      if ((t = tm_json_at(c, "/steps")) && cJSON_IsNumber(t)) steps += t->valuedouble;
+      if ((t = tm_json_at(c, "/wedge_cells_moved")) && cJSON_IsNumber(t)) moved += t->valuedouble;
+      if ((t = tm_json_at(c, "/cells")) && cJSON_IsNumber(t)) cells = fmax(cells, t->valuedouble);
+      if ((t = tm_json_at(c, "/cpu_seconds")) && cJSON_IsNumber(t)) cpu += t->valuedouble;
     }
     cJSON *p = cJSON_CreateObject();
     cJSON_AddNumberToObject(p, "value", pl.values[i]);
-    cJSON_AddStringToObject(p, "status", r->st == TM_OK ? "successful"
-                                         : r->st == TM_ECANCELED ? "dismissed" : "failed");
-    const cJSON *sum = r->res.doc ? tm_json_at(r->res.doc, "/summary") : NULL;
-    const cJSON *fill = r->res.doc ? tm_json_at(r->res.doc, "/fill") : NULL;
-    if (sum) cJSON_AddItemToObject(p, "summary", cJSON_Duplicate(sum, 1));
+    cJSON_AddStringToObject(p, "status", pst == TM_OK ? "successful"
+                                         : pst == TM_ECANCELED ? "dismissed" : "failed");
+    /* A failed replicate makes the point's mean meaningless: no summary. */
+    cJSON *sum = pst == TM_OK ? summary_mean(rr, R) : NULL;
+    const cJSON *fill = rr[0].res.doc ? tm_json_at(rr[0].res.doc, "/fill") : NULL;
+    if (sum) cJSON_AddItemToObject(p, "summary", sum);
     if (fill) cJSON_AddItemToObject(p, "fill", cJSON_Duplicate(fill, 1));
-    const cJSON *e = r->res.doc ? tm_json_at(r->res.doc, "/error") : NULL;
-    if (e) cJSON_AddItemToObject(p, "error", cJSON_Duplicate(e, 1));
-    cJSON_AddItemToArray(pts, p);
     const cJSON *mv = sum ? cJSON_GetObjectItemCaseSensitive(sum, pl.metric) : NULL;
     y[i] = cJSON_IsNumber(mv) ? mv->valuedouble : NAN;
-    have_metric += cJSON_IsNumber(mv);
+    have_metric += cJSON_IsNumber(mv) && isfinite(mv->valuedouble);
+    const cJSON *e = rr[0].res.doc ? tm_json_at(rr[0].res.doc, "/error") : NULL;
     const cJSON *ev = e ? cJSON_GetObjectItemCaseSensitive(e, "estimate") : NULL;
-    err[i] = cJSON_IsNumber(ev) ? ev->valuedouble : 0;
+    if (R == 1) {
+      if (e) cJSON_AddItemToObject(p, "error", cJSON_Duplicate(e, 1));
+      err[i] = cJSON_IsNumber(ev) ? ev->valuedouble : 0;
+    } else {
+      /* The measured scatter of the replicates replaces the per-run model of
+       * the error; the runs' own mean estimate is kept next to it. */
+      char key[96];
+      snprintf(key, sizeof key, "%.80s_stderr", pl.metric);
+      const cJSON *se = sum ? cJSON_GetObjectItemCaseSensitive(sum, key) : NULL;
+      err[i] = cJSON_IsNumber(se) ? se->valuedouble : 0;
+      double run_est = 0;
+      for (int r = 0; r < R; r++) {
+        const cJSON *er = rr[r].res.doc ? tm_json_at(rr[r].res.doc, "/error/estimate") : NULL;
+        run_est += cJSON_IsNumber(er) ? er->valuedouble / R : 0;
+      }
+      cJSON *eo = cJSON_AddObjectToObject(p, "error");
+      cJSON_AddNumberToObject(eo, "estimate", err[i]);
+      cJSON_AddNumberToObject(eo, "run_estimate", run_est);
+      char m[200];
+      snprintf(m, sizeof m, "standard error of the mean of %s over %d replicates (seeds "
+               "%.0f..%.0f); run_estimate: the runs' own mean error estimate", pl.metric, R,
+               base_seed(scene), base_seed(scene) + R - 1);
+      cJSON_AddStringToObject(eo, "method", m);
+    }
+    cJSON_AddItemToArray(pts, p);
     const cJSON *cv = sum ? cJSON_GetObjectItemCaseSensitive(sum, "core_fraction") : NULL;
     core[i] = cJSON_IsNumber(cv) ? cv->valuedouble : NAN;
     have_core += cJSON_IsNumber(cv);
-    const cJSON *c = r->res.doc ? tm_json_at(r->res.doc, "/cost") : NULL;
-    const cJSON *t;
-    if ((t = tm_json_at(c, "/steps")) && cJSON_IsNumber(t)) steps += t->valuedouble;
-    if ((t = tm_json_at(c, "/wedge_cells_moved")) && cJSON_IsNumber(t)) moved += t->valuedouble;
-    if ((t = tm_json_at(c, "/cells")) && cJSON_IsNumber(t)) cells = fmax(cells, t->valuedouble);
-    if ((t = tm_json_at(c, "/cpu_seconds")) && cJSON_IsNumber(t)) cpu += t->valuedouble;
   }
   cJSON *cost = tm_json_obj(out->doc, "cost");
   tm_json_set_num(cost, "points", n);
+  if (R > 1) tm_json_set_num(cost, "runs", nr);
   tm_json_set_num(cost, "cells", cells);
   tm_json_set_num(cost, "steps", steps);
   if (moved > 0) tm_json_set_num(cost, "wedge_cells_moved", moved);
@@ -375,23 +524,53 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
       }
     }
     /* Interior local extrema only (a sweep's end is not a turning point),
-     * kept when prominent: >= 5 % of the range and >= 2x the larger error
-     * estimate of the point. */
+     * kept when prominent. One run per point: >= 5 % of the range and >= 2x
+     * the point's error estimate. Replicates: >= SWEEP_REP_SIGMAS standard
+     * errors of (extremum - key col), both replicate means, and >= the floor
+     * share of the range. Every turning point is listed with its numbers. */
     cJSON *mx = cJSON_AddArrayToObject(sw, "maxima");
     cJSON *mn = cJSON_AddArrayToObject(sw, "minima");
+    cJSON *tp = cJSON_AddArrayToObject(sw, "turning_points");
     for (int sign = 1; sign >= -1; sign -= 2)
       for (int i = 1; i < n - 1; i++) {
         bool ext = sign > 0 ? (y[i] > y[i - 1] && y[i] >= y[i + 1])
                             : (y[i] < y[i - 1] && y[i] <= y[i + 1]);
         if (!ext) continue;
-        double thr = fmax(SWEEP_PROMINENCE * (hi - lo), 2 * err[i]);
-        if (prominence(y, n, i, sign) >= thr && hi > lo)
-          cJSON_AddItemToArray(sign > 0 ? mx : mn, cJSON_CreateNumber(pl.values[i]));
+        int col = i;
+        double prom = prominence(y, n, i, sign, &col);
+        double noise, thr;
+        if (R > 1) {
+          noise = sqrt(err[i] * err[i] + err[col] * err[col]);
+          thr = fmax(SWEEP_REP_FLOOR * (hi - lo), SWEEP_REP_SIGMAS * noise);
+        } else {
+          noise = err[i];
+          thr = fmax(SWEEP_PROMINENCE * (hi - lo), 2 * err[i]);
+        }
+        bool kept = prom >= thr && hi > lo;
+        if (kept) cJSON_AddItemToArray(sign > 0 ? mx : mn, cJSON_CreateNumber(pl.values[i]));
+        cJSON *t = cJSON_CreateObject();
+        cJSON_AddStringToObject(t, "kind", sign > 0 ? "maximum" : "minimum");
+        cJSON_AddNumberToObject(t, "value", pl.values[i]);
+        tm_json_set_num(t, pl.metric, y[i]);
+        cJSON_AddNumberToObject(t, "prominence", prom);
+        cJSON_AddNumberToObject(t, "col", pl.values[col]);
+        cJSON_AddNumberToObject(t, "noise", noise);
+        if (noise > 0) cJSON_AddNumberToObject(t, "sigmas", prom / noise);
+        cJSON_AddNumberToObject(t, "share_of_range", hi > lo ? prom / (hi - lo) : 0);
+        cJSON_AddBoolToObject(t, "kept", kept);
+        cJSON_AddItemToArray(tp, t);
       }
-    char rule[160];
-    snprintf(rule, sizeof rule,
-             "interior local extrema with prominence >= %g of the metric's range "
-             "and >= 2 error estimates", SWEEP_PROMINENCE);
+    char rule[320];
+    if (R > 1)
+      snprintf(rule, sizeof rule,
+               "interior local extrema with prominence >= %g standard errors of the "
+               "difference between the extremum and its key col (replicate means over "
+               "%d seeds) and >= %g of the metric's range", SWEEP_REP_SIGMAS, R,
+               SWEEP_REP_FLOOR);
+    else
+      snprintf(rule, sizeof rule,
+               "interior local extrema with prominence >= %g of the metric's range "
+               "and >= 2 error estimates", SWEEP_PROMINENCE);
     cJSON_AddStringToObject(sw, "extrema_rule", rule);
   }
   /* Core onset for fill sweeps. Preferred: the engine's own geometric value
@@ -436,7 +615,7 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
       cJSON_AddStringToObject(sw, "core_onset_method", method);
     }
   }
-  for (int i = 0; i < n; i++) {
+  for (int i = 0; i < nr; i++) {
     tm_result_free(&runs[i].res);
     tm_errors_free(&runs[i].errs);
     cJSON_Delete(scenes[i]);

@@ -31,6 +31,8 @@ static const opt_def options[] = {
     {"workers", OPT_LONG, F(workers), 1, 256, "simulation worker threads"},
     {"threads-per-job", OPT_LONG, F(threads_per_job), 1, 256, "OpenMP threads per job"},
     {"worker-nice", OPT_LONG, F(worker_nice), 0, 19, "nice of worker threads, so HTTP wins the CPU"},
+    {"worker-sched", OPT_STR, F(worker_sched), 0, 0,
+     "worker scheduling policy: batch, idle or other (Linux)"},
     {"http-threads", OPT_LONG, F(http_threads), 1, 64, "HTTP thread pool size"},
     {"max-queue", OPT_LONG, F(max_queue), 1, 10000000, "accepted jobs before 503"},
     {"max-body", OPT_LONG, F(max_body), 64, 1 << 30, "largest request body, bytes"},
@@ -41,7 +43,7 @@ static const opt_def options[] = {
     {"max-steps", OPT_DOUBLE, F(max_steps), 0, 1e18, "per-job steps (0 = none)"},
     {"max-bytes", OPT_DOUBLE, F(max_bytes), 0, 1e15, "per-job memory, bytes (0 = none)"},
     {"max-seconds", OPT_DOUBLE, F(max_seconds), 0, 1e9, "per-job estimated seconds (0 = none)"},
-    {"synchronous", OPT_STR, F(synchronous), 0, 0, "SQLite synchronous: normal or full"},
+    {"synchronous", OPT_STR, F(synchronous), 0, 0, "SQLite synchronous: full (fsync per group commit) or normal"},
     {"connection-timeout", OPT_DOUBLE, F(conn_timeout), 1, 3600, "idle connection timeout, s"},
     {"config", OPT_STR, F(config), 0, 0, "key = value file with these names"},
 };
@@ -56,6 +58,7 @@ static void defaults(srv_config *c) {
   c->workers = n / 2 > 1 ? n / 2 : 1;
   c->threads_per_job = 1;
   c->worker_nice = 10;
+  snprintf(c->worker_sched, sizeof c->worker_sched, "batch");
   c->http_threads = 4;
   c->max_queue = 1000;
   c->max_body = 1 << 20;
@@ -65,7 +68,9 @@ static void defaults(srv_config *c) {
   c->max_steps = l.max_steps;
   c->max_bytes = l.max_bytes;
   c->max_seconds = l.max_seconds;
-  snprintf(c->synchronous, sizeof c->synchronous, "normal");
+  /* FULL: a 201 means the job is on disk (fsync'ed), also across a power
+   * loss; the group commit makes it cheap enough (store.c). */
+  snprintf(c->synchronous, sizeof c->synchronous, "full");
   c->conn_timeout = 30;
 }
 
@@ -231,6 +236,11 @@ int srv_config_load(srv_config *c, int argc, char **argv, char *err,
       n_cors_file = 0;
     }
     if (set(c, o, val, err, errlen)) return -1;
+  }
+  if (strcmp(c->worker_sched, "batch") != 0 && strcmp(c->worker_sched, "idle") != 0 &&
+      strcmp(c->worker_sched, "other") != 0) {
+    snprintf(err, errlen, "--worker-sched: expected batch, idle or other");
+    return -1;
   }
   if (strcmp(c->synchronous, "normal") != 0 && strcmp(c->synchronous, "full") != 0) {
     snprintf(err, errlen, "--synchronous: expected normal or full");

@@ -14,6 +14,7 @@ typedef struct {
   long workers;           /* simulation threads (jobs at once) */
   long threads_per_job;   /* OpenMP threads per job */
   long worker_nice;       /* nice value of worker threads (HTTP stays at 0) */
+  char worker_sched[8];    /* worker threads' policy: batch | idle | other */
   long http_threads;      /* libmicrohttpd pool size */
   long max_queue;         /* accepted jobs before 503 */
   long max_body;          /* bytes of a request body before 413 */

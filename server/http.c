@@ -23,12 +23,61 @@
 #include "routes.h"
 #include "util.h"
 
+struct srv_defer {
+  struct MHD_Connection *conn;
+  srv_req rq; /* as the handler saw it (its pointers live in req_ctx / MHD) */
+  srv_resp rs;
+  srv_defer_finish finish;
+  void (*free_state)(void *);
+  void *state;
+};
+
 typedef struct {
   srv_buf body;
   bool too_big;
   bool responded;
+  srv_defer *defer; /* set while a deferred answer is pending */
   char path[2048];
 } req_ctx;
+
+/* Connections suspended and not yet resumed: srv_http_stop waits for them,
+ * because libmicrohttpd must not be stopped with suspended connections. */
+static atomic_int n_suspended;
+
+srv_defer *srv_req_defer(srv_req *rq, srv_resp *rs, srv_defer_finish finish,
+                         void (*free_state)(void *state), void *state) {
+  req_ctx *ctx = rq->priv;
+  srv_defer *d = calloc(1, sizeof *d);
+  if (!d) return NULL;
+  d->conn = rq->conn;
+  d->rq = *rq;
+  d->rs = *rs; /* headers (CORS) so far; the body is set by finish */
+  d->rs.body = NULL;
+  d->finish = finish;
+  d->free_state = free_state;
+  d->state = state;
+  ctx->defer = d;
+  atomic_fetch_add(&n_suspended, 1);
+  /* Before the handler hands d to another thread, so that a resume can never
+   * come before the suspend. The suspension takes effect when the access
+   * handler returns. */
+  MHD_suspend_connection(d->conn);
+  return d;
+}
+
+void srv_defer_resume(srv_defer *d) {
+  struct MHD_Connection *c = d->conn;
+  /* d belongs to the HTTP thread from here on: touch only c. */
+  MHD_resume_connection(c);
+  atomic_fetch_sub(&n_suspended, 1);
+}
+
+static void defer_free(srv_defer *d) {
+  if (!d) return;
+  if (d->free_state) d->free_state(d->state);
+  free(d->rs.body);
+  free(d);
+}
 
 const char *srv_req_header(const srv_req *rq, const char *name) {
   return MHD_lookup_connection_value(rq->conn, MHD_HEADER_KIND, name);
@@ -296,6 +345,15 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
     *upload_size = 0;
     return MHD_YES;
   }
+  if (ctx->defer) { /* called again after srv_defer_resume */
+    srv_defer *d = ctx->defer;
+    d->finish(&d->rq, &d->rs, d->state);
+    ctx->responded = true;
+    enum MHD_Result ret = send_resp(c, &d->rs);
+    ctx->defer = NULL;
+    defer_free(d);
+    return ret;
+  }
   if (*upload_size > 0 && !ctx->too_big) {
     if (!srv_buf_add(&ctx->body, upload, *upload_size)) ctx->too_big = true;
     *upload_size = 0;
@@ -311,9 +369,14 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
                 .method = strcmp(method, "HEAD") == 0 ? "GET" : method,
                 .path = url,
                 .body = ctx->body.p ? ctx->body.p : "",
-                .body_len = ctx->body.len};
+                .body_len = ctx->body.len,
+                .priv = ctx};
   srv_resp rs = {.status = 500};
   dispatch(&rq, &rs, ctx, ctx->too_big);
+  if (ctx->defer) { /* suspended: answered when resumed */
+    free(rs.body);
+    return MHD_YES;
+  }
   ctx->responded = true;
   return send_resp(c, &rs);
 }
@@ -325,6 +388,7 @@ static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
   (void)toe;
   req_ctx *ctx = *con_cls;
   if (!ctx) return;
+  defer_free(ctx->defer); /* the client left after the resume */
   srv_buf_free(&ctx->body);
   free(ctx);
   *con_cls = NULL;
@@ -378,7 +442,8 @@ static int listen_socket(const char *spec, int *port, char *err, size_t errlen) 
 void *srv_http_start(srv_app *app, int *port, char *err, size_t errlen) {
   int fd = listen_socket(app->cfg->listen, port, err, errlen);
   if (fd < 0) return NULL;
-  unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_USE_ERROR_LOG;
+  unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_USE_ERROR_LOG |
+                   MHD_ALLOW_SUSPEND_RESUME;
   struct MHD_Daemon *d = MHD_start_daemon(
       flags, 0, NULL, NULL, on_request, app, MHD_OPTION_LISTEN_SOCKET, fd,
       MHD_OPTION_THREAD_POOL_SIZE, (unsigned)app->cfg->http_threads,
@@ -395,5 +460,8 @@ void *srv_http_start(srv_app *app, int *port, char *err, size_t errlen) {
 
 void srv_http_stop(void *daemon) {
   if (!daemon) return;
+  /* Deferred POSTs are waiting for a commit the store's writer (still
+   * running) will make within milliseconds; let them be answered. */
+  for (int i = 0; i < 1000 && atomic_load(&n_suspended) > 0; i++) usleep(10000);
   MHD_stop_daemon(daemon);
 }

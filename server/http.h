@@ -38,6 +38,7 @@ typedef struct {
   int nseg;
   const char *body;
   size_t body_len;
+  void *priv; /* http.c's per-request state */
 } srv_req;
 
 typedef struct {
@@ -66,6 +67,20 @@ void srv_resp_problem(srv_resp *rs, int status, const char *slug, const char *ti
 void srv_resp_bytes(srv_resp *rs, int status, const char *ctype, char *body,
                     size_t len);
 void srv_resp_header(srv_resp *rs, const char *name, const char *value);
+
+/* Deferred answers. A handler that must wait for something slow that is not
+ * CPU work (POST /jobs waits for the group commit) calls srv_req_defer
+ * instead of answering: the connection is suspended and the HTTP thread goes
+ * on serving other connections. Later any thread calls srv_defer_resume(d)
+ * exactly once; then finish(rq, rs, state) runs on an HTTP thread and builds
+ * the answer in rs (which keeps the headers set before the defer). free_state
+ * (may be NULL) frees state afterwards — also when the client went away and
+ * finish never ran. Call srv_req_defer at most once, from the handler. */
+typedef struct srv_defer srv_defer;
+typedef void (*srv_defer_finish)(srv_req *rq, srv_resp *rs, void *state);
+srv_defer *srv_req_defer(srv_req *rq, srv_resp *rs, srv_defer_finish finish,
+                         void (*free_state)(void *state), void *state);
+void srv_defer_resume(srv_defer *d);
 
 /* Listens on cfg->listen (port 0 picks one) with a pool of cfg->http_threads.
  * Returns the daemon (struct MHD_Daemon *) and the bound port, or NULL with a

@@ -7,6 +7,7 @@
 
 #include <math.h>
 #include <pthread.h>
+#include <sched.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -140,14 +141,39 @@ static void run_job(worker *w, int64_t seq) {
   tm_result_free(&res);
 }
 
+/* Makes the calling worker thread yield the CPU to the HTTP threads. Linux
+ * niceness and scheduling policy are per thread and inherited by the OpenMP
+ * threads this one creates (glibc's default is PTHREAD_INHERIT_SCHED).
+ * - nice 10 gives a worker ~1/10 of the CPU weight of an HTTP thread when
+ *   both are runnable on one core;
+ * - SCHED_BATCH (default) marks the thread CPU-bound: the scheduler never
+ *   lets it preempt a running HTTP thread when it wakes, and gives it no
+ *   wakeup bonus; a cheap, safe hint on top of nice (its effect on the POST
+ *   p99 was within the noise of the shared machine, tests/bench/http.md);
+ * - SCHED_IDLE runs the worker only when nothing else wants the core (weight
+ *   3 against 1024), and any waking normal thread preempts it at once. Best
+ *   for latency in principle, but on a machine shared with other
+ *   CPU-bound work the simulations crawl, so it is opt-in. Niceness is
+ *   ignored under SCHED_IDLE. */
+static void worker_lower_priority(const srv_jobs_config *cfg) {
+  if (cfg->nice > 0 && setpriority(PRIO_PROCESS, (id_t)gettid(), cfg->nice) != 0)
+    fprintf(stderr, "jobs: cannot lower the worker priority\n");
+  int policy = -1;
+  if (cfg->sched && strcmp(cfg->sched, "batch") == 0) policy = SCHED_BATCH;
+  if (cfg->sched && strcmp(cfg->sched, "idle") == 0) policy = SCHED_IDLE;
+  if (policy < 0) return;
+  struct sched_param sp = {.sched_priority = 0};
+  int rc = pthread_setschedparam(pthread_self(), policy, &sp);
+  if (rc != 0)
+    fprintf(stderr, "jobs: cannot set the worker scheduling policy %s: %s\n", cfg->sched,
+            strerror(rc));
+}
+
 static void *worker_main(void *arg) {
   worker *w = arg;
   srv_jobs *j = w->owner;
-  /* Linux niceness is per thread and inherited by the OpenMP threads this one
-   * creates: simulations yield the CPU to the HTTP threads, which keeps
-   * request latency low while every worker is busy. */
-  if (j->cfg.nice > 0 && setpriority(PRIO_PROCESS, (id_t)gettid(), j->cfg.nice) != 0)
-    fprintf(stderr, "jobs: cannot lower the worker priority\n");
+  pthread_setname_np(pthread_self(), "tm-worker");
+  worker_lower_priority(&j->cfg);
   pthread_mutex_lock(&j->mu);
   for (;;) {
     while (!j->draining && j->len == 0) pthread_cond_wait(&j->work_cv, &j->mu);

@@ -19,6 +19,9 @@ typedef struct {
   int workers;
   int threads_per_job;
   int nice; /* niceness of the worker threads (and their OpenMP threads) */
+  /* Linux scheduling policy of the worker threads (inherited by their OpenMP
+   * threads): "batch" (SCHED_BATCH), "idle" (SCHED_IDLE) or "other". */
+  const char *sched;
   long max_queue; /* accepted jobs before refusing */
   tm_limits limits;
 } srv_jobs_config;

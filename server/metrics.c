@@ -1,4 +1,4 @@
-/* Prometheus counters. The histogram buckets span a quick geometric run
+/* Prometheus counters. The job histogram's buckets span a quick geometric run
  * (0.1 s) to the default cost limit (one hour). */
 #include "metrics.h"
 
@@ -24,7 +24,38 @@ void srv_metrics_job_duration(double seconds) {
   }
 }
 
+/* Group commits of the store's writer: how many, how many operations they
+ * carried, and how long each took (BEGIN to COMMIT, fsync included). */
+static const double commit_buckets[] = {0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 1};
+#define N_COMMIT_BUCKETS (sizeof commit_buckets / sizeof commit_buckets[0])
+static atomic_ulong commit_bucket_counts[N_COMMIT_BUCKETS];
+static atomic_ulong commit_count, commit_ops;
+static _Atomic double commit_sum;
+
+void srv_metrics_commit(unsigned long ops, double seconds) {
+  for (size_t i = 0; i < N_COMMIT_BUCKETS; i++)
+    if (seconds <= commit_buckets[i]) atomic_fetch_add(&commit_bucket_counts[i], 1);
+  atomic_fetch_add(&commit_count, 1);
+  atomic_fetch_add(&commit_ops, ops);
+  double old = atomic_load(&commit_sum);
+  while (!atomic_compare_exchange_weak(&commit_sum, &old, old + seconds)) {
+  }
+}
+
 void srv_metrics_render(srv_buf *b) {
+  srv_buf_printf(b, "# HELP tumbler_store_commit_seconds Wall time of the writer's group commits.\n"
+                    "# TYPE tumbler_store_commit_seconds histogram\n");
+  for (size_t i = 0; i < N_COMMIT_BUCKETS; i++)
+    srv_buf_printf(b, "tumbler_store_commit_seconds_bucket{le=\"%g\"} %lu\n",
+                   commit_buckets[i], atomic_load(&commit_bucket_counts[i]));
+  unsigned long nc = atomic_load(&commit_count);
+  srv_buf_printf(b, "tumbler_store_commit_seconds_bucket{le=\"+Inf\"} %lu\n", nc);
+  srv_buf_printf(b, "tumbler_store_commit_seconds_sum %.6f\n", atomic_load(&commit_sum));
+  srv_buf_printf(b, "tumbler_store_commit_seconds_count %lu\n", nc);
+  srv_buf_printf(b, "# HELP tumbler_store_commit_ops_total Writes carried by the group commits.\n"
+                    "# TYPE tumbler_store_commit_ops_total counter\n"
+                    "tumbler_store_commit_ops_total %lu\n",
+                 atomic_load(&commit_ops));
   srv_buf_printf(b, "# HELP tumbler_job_duration_seconds Wall time of finished job runs.\n"
                     "# TYPE tumbler_job_duration_seconds histogram\n");
   for (size_t i = 0; i < N_BUCKETS; i++)

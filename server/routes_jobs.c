@@ -35,6 +35,74 @@ static bool json_content_type(const char *ct) {
           strncasecmp(ct, "application/", 12) == 0);
 }
 
+/* A POST between its validation and its answer. The scene stays parsed
+ * because nj's strings point into it; the body stays with the connection. */
+typedef struct {
+  srv_app *app;
+  cJSON *scene;
+  srv_new_job nj;
+  char key[256], hash[33];
+  srv_defer *d;
+  srv_ins_rc rc; /* set by post_committed */
+  char id[32];
+  int64_t seq, created;
+} post_state;
+
+static void post_free(void *p) {
+  post_state *ps = p;
+  if (!ps) return;
+  cJSON_Delete(ps->scene);
+  free(ps);
+}
+
+/* Writer thread, right after the commit: queue the job at once (also if the
+ * client has gone meanwhile), then wake the connection. */
+static void post_committed(void *user, srv_ins_rc rc, const char *id, int64_t seq,
+                           int64_t created_ms) {
+  post_state *ps = user;
+  ps->rc = rc;
+  snprintf(ps->id, sizeof ps->id, "%s", rc == SRV_INS_ERROR ? "" : id);
+  ps->seq = seq;
+  ps->created = created_ms;
+  if (rc == SRV_INS_CREATED)
+    srv_jobs_enqueue(ps->app->jobs, seq, true);
+  else
+    srv_jobs_release(ps->app->jobs);
+  srv_defer_resume(ps->d);
+}
+
+/* HTTP thread, after the resume: the answer. */
+static void post_finish(srv_req *rq, srv_resp *rs, void *p) {
+  post_state *ps = p;
+  char loc[64];
+  switch (ps->rc) {
+  case SRV_INS_CREATED: {
+    /* The status of a new job is known without reading it back: accepted at
+     * commit (a worker may have started it since; GET says so). */
+    cJSON *info = srv_status_info(ps->id, ps->nj.engine, ps->nj.label, "accepted", 0,
+                                  ps->created, -1, -1, 0, NULL);
+    snprintf(loc, sizeof loc, "/jobs/%s", ps->id);
+    srv_resp_header(rs, "Location", loc);
+    srv_resp_json(rs, 201, info);
+    return;
+  }
+  case SRV_INS_EXISTING:
+    snprintf(loc, sizeof loc, "/jobs/%s", ps->id);
+    srv_resp_header(rs, "Location", loc);
+    status_response(rq, rs, 200, ps->id);
+    return;
+  case SRV_INS_CONFLICT:
+    srv_resp_problem(rs, 422, "idempotency-key-reused", "Idempotency-Key reused",
+                     "the Idempotency-Key was used with a different body (job %s)", ps->id);
+    return;
+  case SRV_INS_ERROR:
+    break;
+  }
+  srv_resp_problem(rs, 503, "storage", "Storage unavailable",
+                   "the job could not be committed; retry later");
+  srv_resp_header(rs, "Retry-After", "1");
+}
+
 void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
   srv_app *app = rq->app;
   if (atomic_load(&app->draining)) {
@@ -101,39 +169,36 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
                     .idem_key = key,
                     .body_hash = hash};
   srv_scene_shape(scene, &nj.shape, &nj.shape_name);
-  int64_t created = 0;
-  srv_ins_rc rc = srv_store_insert(app->store, &nj, id, &seq, &created);
-  /* The status of a new job is known without reading it back: accepted at
-   * commit (a worker may have started it since; GET says so). */
-  cJSON *info = rc == SRV_INS_CREATED ? srv_status_info(id, nj.engine, nj.label, "accepted",
-                                                        0, created, -1, -1, 0, NULL)
-                                      : NULL;
-  cJSON_Delete(scene);
-  switch (rc) {
-  case SRV_INS_CREATED:
-    srv_jobs_enqueue(app->jobs, seq, true);
-    snprintf(loc, sizeof loc, "/jobs/%s", id);
-    srv_resp_header(rs, "Location", loc);
-    srv_resp_json(rs, 201, info);
-    return;
-  case SRV_INS_EXISTING:
+  /* The commit is waited for without holding this HTTP thread: the insert
+   * joins the writer's next group commit and the connection is suspended
+   * until that commit is on disk (post_committed, writer thread), then
+   * answered (post_finish, HTTP thread). */
+  post_state *ps = calloc(1, sizeof *ps);
+  if (!ps) {
+    cJSON_Delete(scene);
     srv_jobs_release(app->jobs);
-    snprintf(loc, sizeof loc, "/jobs/%s", id);
-    srv_resp_header(rs, "Location", loc);
-    status_response(rq, rs, 200, id);
+    srv_resp_problem(rs, 500, "internal", "Internal error", "out of memory");
     return;
-  case SRV_INS_CONFLICT:
-    srv_jobs_release(app->jobs);
-    srv_resp_problem(rs, 422, "idempotency-key-reused", "Idempotency-Key reused",
-                     "the Idempotency-Key was used with a different body (job %s)", id);
-    return;
-  case SRV_INS_ERROR:
-    break;
   }
-  srv_jobs_release(app->jobs);
-  srv_resp_problem(rs, 503, "storage", "Storage unavailable",
-                   "the job could not be committed; retry later");
-  srv_resp_header(rs, "Retry-After", "1");
+  ps->app = app;
+  ps->scene = scene;
+  ps->nj = nj;
+  if (key) snprintf(ps->key, sizeof ps->key, "%s", key);
+  ps->nj.idem_key = key ? ps->key : NULL;
+  memcpy(ps->hash, hash, sizeof hash);
+  ps->nj.body_hash = ps->hash;
+  ps->d = srv_req_defer(rq, rs, post_finish, post_free, ps);
+  if (!ps->d) {
+    post_free(ps);
+    srv_jobs_release(app->jobs);
+    srv_resp_problem(rs, 500, "internal", "Internal error", "out of memory");
+    return;
+  }
+  if (!srv_store_insert_async(app->store, &ps->nj, post_committed, ps)) {
+    ps->rc = SRV_INS_ERROR;
+    srv_jobs_release(app->jobs);
+    srv_defer_resume(ps->d);
+  }
 }
 
 void srv_route_job_get(srv_req *rq, srv_resp *rs) {

@@ -135,6 +135,7 @@ int srv_serve_main(int argc, char **argv) {
                         .workers = (int)cfg.workers,
                         .threads_per_job = (int)cfg.threads_per_job,
                         .nice = (int)cfg.worker_nice,
+                        .sched = cfg.worker_sched,
                         .max_queue = cfg.max_queue,
                         .limits = app.limits};
   jobs = srv_jobs_create(&jc);

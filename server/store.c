@@ -1,13 +1,20 @@
 /* SQLite store: migrations, the single writer thread with group commit, and
  * per-thread read-only connections with cached statements.
  *
- * Durability: the database is in WAL mode. With synchronous=NORMAL (default)
- * a commit is written to the WAL before the writer returns, so it survives the
- * death of the process (kill -9) — which is what "no accepted job is lost"
- * needs — but the last commits before an OS crash or power loss may roll back
- * because the WAL is fsync'ed only at checkpoints. synchronous=FULL
- * (--synchronous full) fsyncs the WAL on every commit; the group commit keeps
- * that to one fsync per batch of POSTs. */
+ * Durability (what a 201 from POST /jobs promises), the database being in WAL
+ * mode:
+ * - synchronous=FULL (the default, --synchronous full): every commit fsyncs
+ *   the WAL before the writer reports it, so an acknowledged job survives the
+ *   death of the process, an OS crash and a power loss (as far as the disk
+ *   honours fsync). The group commit pays one fsync (~4 ms here) per batch,
+ *   not per POST: 3 500-6 000 POST/s measured (tests/bench/http.md).
+ * - synchronous=NORMAL (--synchronous normal): the commit is written to the
+ *   WAL (the OS page cache) but fsync'ed only at checkpoints, so it survives
+ *   a killed process (kill -9) — "no accepted job lost" when only the daemon
+ *   dies — but the last commits before an OS crash or a power loss may roll
+ *   back: a 201 then does not mean "on disk". Never corrupts the database.
+ * Checkpoints run on a thread of their own (see ckpt_main), not inside a
+ * group commit. */
 #include "store.h"
 
 #include <errno.h>
@@ -18,7 +25,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 
+#include "metrics.h"
 #include "tumbler/embedded.h"
 #include "util.h"
 
@@ -100,6 +109,9 @@ typedef struct write_op {
   int rc;
   bool done;
   bool async; /* the writer frees op and arg */
+  /* Async ops only: called on the writer thread after the commit (or its
+   * failure), outside the queue lock, with the op's rc; it owns arg then. */
+  void (*complete)(void *arg, int rc);
   struct write_op *next;
 } write_op;
 
@@ -111,7 +123,16 @@ struct srv_store {
   pthread_cond_t work_cv, done_cv;
   write_op *head, *tail;
   bool stopping;
+  bool sync_full;
+  size_t queued; /* ops in head..tail */
   pthread_key_t reader_key;
+  /* The checkpointer: its own connection and thread, woken by the writer's
+   * WAL hook (under ckpt_mu). */
+  sqlite3 *ckpt_db;
+  pthread_t ckpt;
+  bool ckpt_started, ckpt_due, ckpt_stop;
+  pthread_mutex_t ckpt_mu;
+  pthread_cond_t ckpt_cv;
   int64_t last_id; /* id generator: ms * 4096 + counter, strictly increasing */
 };
 
@@ -192,17 +213,48 @@ static bool step_once(conn *c, const char *sql) {
   return true;
 }
 
+/* Group commit. Whatever is queued when the writer comes round goes into one
+ * transaction with one commit (one WAL fsync with synchronous=FULL), and only
+ * after that commit is every waiting caller answered. While a commit (and its
+ * fsync) is in progress the HTTP threads keep queueing inserts: POST /jobs does
+ * not hold an HTTP thread while it waits (http.c suspends the connection), so
+ * the next batch holds every POST that arrived meanwhile — as many as there
+ * are clients, not as many as there are HTTP threads. On top of that, when the
+ * last commit was a large group (the sign of a steady stream of POSTs), the
+ * writer lingers up to GROUP_WINDOW_US for stragglers before it commits a
+ * small group, because one fsync costs ~4 ms here and a lone insert would pay
+ * it alone. The window is bounded and adds at most that much to a POST. */
+#define GROUP_WINDOW_US 1000
+#define GROUP_BUSY 8 /* a previous group at least this large means "streaming" */
+
 static void *writer_main(void *arg) {
   srv_store *s = arg;
+  pthread_setname_np(pthread_self(), "tm-writer"); /* for top -H and perf */
+  size_t last_group = 0;
   pthread_mutex_lock(&s->mu);
   for (;;) {
     while (!s->head && !s->stopping) pthread_cond_wait(&s->work_cv, &s->mu);
     if (!s->head && s->stopping) break;
+    if (s->sync_full && last_group >= GROUP_BUSY && s->queued < last_group / 2 &&
+        !s->stopping) {
+      struct timespec until;
+      clock_gettime(CLOCK_REALTIME, &until);
+      until.tv_nsec += GROUP_WINDOW_US * 1000L;
+      if (until.tv_nsec >= 1000000000L) {
+        until.tv_sec++;
+        until.tv_nsec -= 1000000000L;
+      }
+      while (s->queued < last_group / 2 && !s->stopping)
+        if (pthread_cond_timedwait(&s->work_cv, &s->mu, &until) != 0) break;
+    }
     write_op *batch = s->head;
+    last_group = s->queued;
     s->head = s->tail = NULL;
+    s->queued = 0;
     pthread_mutex_unlock(&s->mu);
 
     /* One transaction for the whole batch, one savepoint per operation. */
+    double t0 = srv_mono();
     bool began = step_once(s->w, "BEGIN IMMEDIATE");
     for (write_op *op = batch; op; op = op->next) {
       if (!began) {
@@ -218,7 +270,16 @@ static void *writer_main(void *arg) {
       exec(s->w->db, "ROLLBACK");
       for (write_op *op = batch; op; op = op->next) op->rc = -1;
     }
+    srv_metrics_commit((unsigned long)last_group, srv_mono() - t0);
 
+    /* Completions first, outside the lock: they resume HTTP connections. */
+    for (write_op *op = batch, *next; op; op = next) {
+      next = op->next;
+      if (op->async && op->complete) {
+        op->complete(op->arg, op->rc);
+        op->arg = NULL;
+      }
+    }
     pthread_mutex_lock(&s->mu);
     for (write_op *op = batch, *next; op; op = next) {
       next = op->next;
@@ -242,6 +303,7 @@ static void enqueue(srv_store *s, write_op *op) {
   else
     s->head = op;
   s->tail = op;
+  s->queued++;
   pthread_cond_signal(&s->work_cv);
 }
 
@@ -280,6 +342,81 @@ static void write_async(srv_store *s, write_fn fn, void *arg) {
   pthread_mutex_unlock(&s->mu);
 }
 
+/* Checkpoints off the writer thread. SQLite's automatic checkpoint runs
+ * inside the COMMIT that crosses 1000 WAL pages, on the committing thread:
+ * that commit then copies the WAL into the database file and (FULL) fsyncs
+ * both, and every POST of that group — and of the groups queued behind it —
+ * waits tens of milliseconds. Here the writer's WAL hook only signals, and a
+ * thread of its own runs PASSIVE checkpoints (the same kind SQLite would run:
+ * they never block the writer or the readers) on its own connection. */
+#define CKPT_PAGES 1000
+
+static int wal_hook(void *arg, sqlite3 *db, const char *name, int pages) {
+  (void)db;
+  (void)name;
+  srv_store *s = arg;
+  if (pages >= CKPT_PAGES) {
+    pthread_mutex_lock(&s->ckpt_mu);
+    s->ckpt_due = true;
+    pthread_cond_signal(&s->ckpt_cv);
+    pthread_mutex_unlock(&s->ckpt_mu);
+  }
+  return SQLITE_OK;
+}
+
+static void *ckpt_main(void *arg) {
+  srv_store *s = arg;
+  pthread_setname_np(pthread_self(), "tm-checkpoint");
+  pthread_mutex_lock(&s->ckpt_mu);
+  for (;;) {
+    while (!s->ckpt_due && !s->ckpt_stop) pthread_cond_wait(&s->ckpt_cv, &s->ckpt_mu);
+    if (s->ckpt_stop) break;
+    s->ckpt_due = false;
+    pthread_mutex_unlock(&s->ckpt_mu);
+    int log = 0, done = 0;
+    int rc = sqlite3_wal_checkpoint_v2(s->ckpt_db, NULL, SQLITE_CHECKPOINT_PASSIVE, &log,
+                                       &done);
+    if (rc != SQLITE_OK && rc != SQLITE_BUSY)
+      fprintf(stderr, "store: checkpoint failed: %s\n", sqlite3_errmsg(s->ckpt_db));
+    pthread_mutex_lock(&s->ckpt_mu);
+  }
+  pthread_mutex_unlock(&s->ckpt_mu);
+  return NULL;
+}
+
+/* Starts the checkpointer; on failure SQLite's automatic checkpoint stays. */
+static void ckpt_start(srv_store *s, bool sync_full) {
+  pthread_mutex_init(&s->ckpt_mu, NULL);
+  pthread_cond_init(&s->ckpt_cv, NULL);
+  if (sqlite3_open_v2(s->path, &s->ckpt_db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX,
+                      NULL) != SQLITE_OK ||
+      exec(s->ckpt_db, sync_full ? "PRAGMA synchronous = FULL"
+                                 : "PRAGMA synchronous = NORMAL") != SQLITE_OK ||
+      pthread_create(&s->ckpt, NULL, ckpt_main, s) != 0) {
+    fprintf(stderr, "store: no checkpoint thread; checkpoints run in the commits\n");
+    sqlite3_close(s->ckpt_db);
+    s->ckpt_db = NULL;
+    return;
+  }
+  s->ckpt_started = true;
+  sqlite3_wal_hook(s->w->db, wal_hook, s); /* replaces the automatic checkpoint */
+}
+
+static void ckpt_stop(srv_store *s) {
+  if (s->ckpt_started) {
+    pthread_mutex_lock(&s->ckpt_mu);
+    s->ckpt_stop = true;
+    pthread_cond_signal(&s->ckpt_cv);
+    pthread_mutex_unlock(&s->ckpt_mu);
+    pthread_join(s->ckpt, NULL);
+    s->ckpt_started = false;
+  }
+  sqlite3_close(s->ckpt_db);
+  s->ckpt_db = NULL;
+  pthread_mutex_destroy(&s->ckpt_mu);
+  pthread_cond_destroy(&s->ckpt_cv);
+}
+
 static int mkdirs_for(const char *path) {
   char dir[1024];
   snprintf(dir, sizeof dir, "%s", path);
@@ -301,6 +438,7 @@ srv_store *srv_store_open(const char *path, bool sync_full, char *err,
   srv_store *s = calloc(1, sizeof *s);
   if (!s) return NULL;
   snprintf(s->path, sizeof s->path, "%s", path);
+  s->sync_full = sync_full;
   if (mkdirs_for(path) != 0) {
     snprintf(err, errlen, "cannot create the directory of %s: %s", path, strerror(errno));
     free(s);
@@ -342,8 +480,10 @@ srv_store *srv_store_open(const char *path, bool sync_full, char *err,
   pthread_cond_init(&s->work_cv, NULL);
   pthread_cond_init(&s->done_cv, NULL);
   pthread_key_create(&s->reader_key, reader_free);
+  ckpt_start(s, sync_full);
   if (pthread_create(&s->writer, NULL, writer_main, s) != 0) {
     snprintf(err, errlen, "cannot start the writer thread");
+    ckpt_stop(s);
     conn_close(s->w);
     free(s);
     return NULL;
@@ -358,6 +498,7 @@ void srv_store_close(srv_store *s) {
   pthread_cond_broadcast(&s->work_cv);
   pthread_mutex_unlock(&s->mu);
   pthread_join(s->writer, NULL);
+  ckpt_stop(s);
   conn *r = pthread_getspecific(s->reader_key);
   if (r) {
     pthread_setspecific(s->reader_key, NULL);
@@ -460,6 +601,47 @@ srv_ins_rc srv_store_insert(srv_store *s, const srv_new_job *job, char id[32],
     if (created_ms) *created_ms = a.created_ms;
   }
   return a.rc;
+}
+
+typedef struct {
+  insert_arg a;
+  srv_insert_cb cb;
+  void *user;
+} insert_async_arg;
+
+static int op_insert_async(srv_store *s, void *arg) {
+  return op_insert(s, &((insert_async_arg *)arg)->a);
+}
+
+static void insert_complete(void *arg, int rc) {
+  insert_async_arg *x = arg;
+  srv_ins_rc r = rc != 0 ? SRV_INS_ERROR : x->a.rc;
+  x->cb(x->user, r, x->a.id, x->a.seq, x->a.created_ms);
+  free(x);
+}
+
+bool srv_store_insert_async(srv_store *s, const srv_new_job *job, srv_insert_cb cb,
+                            void *user) {
+  insert_async_arg *x = calloc(1, sizeof *x);
+  write_op *op = calloc(1, sizeof *op);
+  if (!x || !op) {
+    free(x);
+    free(op);
+    return false;
+  }
+  x->a = (insert_arg){.job = job, .rc = SRV_INS_ERROR};
+  x->cb = cb;
+  x->user = user;
+  *op = (write_op){.fn = op_insert_async, .arg = x, .async = true, .complete = insert_complete};
+  pthread_mutex_lock(&s->mu);
+  bool ok = !s->stopping;
+  if (ok) enqueue(s, op);
+  pthread_mutex_unlock(&s->mu);
+  if (!ok) {
+    free(x);
+    free(op);
+  }
+  return ok;
 }
 
 typedef struct {

@@ -19,7 +19,9 @@
 typedef struct srv_store srv_store;
 
 /* Opens (creating the file and its directory) and migrates. sync_full selects
- * synchronous=FULL instead of NORMAL. NULL with a message in err on failure. */
+ * synchronous=FULL (durable across power loss) instead of NORMAL (durable
+ * across a process crash only); see store.c. NULL with a message in err on
+ * failure. */
 srv_store *srv_store_open(const char *path, bool sync_full, char *err,
                           size_t errlen);
 /* Stops the writer (after committing what is queued) and closes. NULL ok. */
@@ -44,6 +46,17 @@ typedef enum {
 } srv_ins_rc;
 srv_ins_rc srv_store_insert(srv_store *s, const srv_new_job *job,
                             char id[32], int64_t *seq, int64_t *created_ms);
+
+/* The same as srv_store_insert without blocking: cb(user, ...) is called
+ * once, on the writer thread, after the group commit that holds the insert
+ * (or its failure: SRV_INS_ERROR). *job and its strings must stay valid until
+ * then. cb must be quick and must not call back into the store's writes.
+ * Returns false (cb never called) when the store is stopping or out of
+ * memory. */
+typedef void (*srv_insert_cb)(void *user, srv_ins_rc rc, const char *id, int64_t seq,
+                              int64_t created_ms);
+bool srv_store_insert_async(srv_store *s, const srv_new_job *job, srv_insert_cb cb,
+                            void *user);
 
 /* accepted -> running (attempts + 1). False if the job is no longer accepted. */
 bool srv_store_start(srv_store *s, int64_t seq);

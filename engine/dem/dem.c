@@ -533,8 +533,9 @@ static tm_status validate(const cJSON *scene, tm_errors *errs) {
   return st;
 }
 
-/* Bytes per particle of the system (arrays, two pair lists of ~8 pairs, cells). */
-#define DEM_BYTES_PER_PARTICLE 800.0
+/* Bytes per particle of the system as measured (864 for a dense fcc bed with
+ * its two pair lists, tests/validation/dem/test_engine.c), rounded up. */
+#define DEM_BYTES_PER_PARTICLE 900.0
 
 static tm_status estimate(const cJSON *scene, tm_estimate *est) {
   dem_cfg *c = malloc(sizeof *c);

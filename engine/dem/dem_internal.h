@@ -8,6 +8,11 @@
 
 #include "tumbler/dem.h"
 
+/* The kernels' square roots (of non-negative numbers; a NaN from a blow-up
+ * passes through and is caught by the speed check). Plain sqrt: an SSE2
+ * intrinsic version without libm's errno branch measured 10 % slower. */
+static inline __attribute__((always_inline)) double dem_sqrt(double x) { return sqrt(x); }
+
 /* Hertz + damping normal force, Mindlin spring with Coulomb cap. alpha > 0 is
  * the overlap, n the unit normal from i towards j (or the wall), vr the
  * velocity of j's surface minus i's at the contact. The history s is projected
@@ -17,13 +22,13 @@ static inline __attribute__((always_inline)) double dem_law(const tm_dem_contact
                              double rstar, double mstar, double alpha,
                              const double n[3], const double vr[3], double *s,
                              double dt, double f[3]) {
-  double sra = sqrt(rstar * alpha);
+  double sra = dem_sqrt(rstar * alpha);
   double ys = c->ystar;
   double fel = (4.0 / 3.0) * ys * sra * alpha;
   double vn = vr[0] * n[0] + vr[1] * n[1] + vr[2] * n[2];
-  /* calibrated: gamma sqrt(m* kn) alpha^(1/4) with kn = 4/3 Y* sqrt(R*) */
+  /* calibrated: gamma dem_sqrt(m* kn) alpha^(1/4) with kn = 4/3 Y* dem_sqrt(R*) */
   double cd = paper ? c->damp * alpha
-                    : c->damp * sqrt((4.0 / 3.0) * ys * mstar * sra);
+                    : c->damp * dem_sqrt((4.0 / 3.0) * ys * mstar * sra);
   double fn = fel - cd * vn;
   if (fn < 0) fn = 0; /* no attraction: the dashpot cannot pull */
   double vt0 = vr[0] - vn * n[0], vt1 = vr[1] - vn * n[1],
@@ -44,7 +49,7 @@ static inline __attribute__((always_inline)) double dem_law(const tm_dem_contact
   double lim = c->mu * fn;
   if (t2 > lim * lim) {
     /* sliding: the spring stretches no further than the Coulomb limit */
-    double k = lim / sqrt(t2);
+    double k = lim / dem_sqrt(t2);
     s0 *= k;
     s1 *= k;
     s2 *= k;

@@ -3,12 +3,10 @@
  * directly and foreign partners into a private buffer that is reduced over the
  * thin band it touched), analytic walls, blow-up detection. No allocation
  * except at a neighbour rebuild that outgrows its buffers. */
-/* The kernels take square roots of non-negative numbers only: no errno
- * branch after each sqrtsd (about 10 % of the pair loop). */
+/* -O3 for the kernels: measured 5-10 % faster than the project's -O2 here. */
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC optimize("O3", "no-math-errno")
 #endif
-
 #include <omp.h>
 #include <stdio.h>
 #include <string.h>
@@ -58,7 +56,7 @@ static inline void wall_forces(tm_dem_system *s, const tm_dem_model *m,
       double rp2 = p[0] * p[0] + p[1] * p[1];
       double lim = w[k].radius - r;
       if (lim > 0 && rp2 <= lim * lim) goto nocontact;
-      double rp = sqrt(rp2);
+      double rp = dem_sqrt(rp2);
       dist = w[k].radius - rp;
       if (dist >= r || rp <= 0) goto nocontact;
       nc[0] = p[0] / rp, nc[1] = p[1] / rp, nc[2] = 0;
@@ -105,148 +103,14 @@ static inline void wall_forces(tm_dem_system *s, const tm_dem_model *m,
   }
 }
 
-/* One contact (the scalar path): force from the law, torques l n x f on both
- * (see dem.h), accumulated on i (acc) and j (Fj). */
-static inline __attribute__((always_inline)) void one_contact(
-    const tm_dem_contact_coef *c, int paper, double dt, double ri, double mii,
-    const double *vi, const double *oi, double dx, double dy, double dz,
-    double d2, double rj, double mjj, const double *vj, const double *oj,
-    double *h, double *acc, double *Fj) {
-  double rs = ri + rj;
-  double dist = sqrt(d2), id = 1.0 / dist;
-  double n[3] = {dx * id, dy * id, dz * id};
-  double alpha = rs - dist;
-  double li = ri - 0.5 * alpha, lj = rj - 0.5 * alpha;
-  /* (li wi + lj wj) x n */
-  double ax = li * oi[0] + lj * oj[0], ay = li * oi[1] + lj * oj[1],
-         az = li * oi[2] + lj * oj[2];
-  double vr[3] = {vj[0] - vi[0] - (ay * n[2] - az * n[1]),
-                  vj[1] - vi[1] - (az * n[0] - ax * n[2]),
-                  vj[2] - vi[2] - (ax * n[1] - ay * n[0])};
-  /* m* = 1/(1/mi + 1/mj) and R* = ri rj / (ri + rj) with one division; a
-   * frozen particle has 1/m = 0 in vm (it acts as a wall) */
-  double sm = mii + mjj;
-  double q = 1.0 / (sm * rs);
-  double mstar = rs * q;
-  double rstar = ri * rj * sm * q;
-  double f[3];
-  dem_law(c, paper, rstar, mstar, alpha, n, vr, h, dt, f);
-  double cx = n[1] * f[2] - n[2] * f[1], cy = n[2] * f[0] - n[0] * f[2],
-         cz = n[0] * f[1] - n[1] * f[0];
-  acc[0] += f[0], acc[1] += f[1], acc[2] += f[2];
-  acc[3] += li * cx, acc[4] += li * cy, acc[5] += li * cz;
-  Fj[0] -= f[0], Fj[1] -= f[1], Fj[2] -= f[2];
-  Fj[3] += lj * cx, Fj[4] += lj * cy, Fj[5] += lj * cz;
-}
-
-#if defined(__SSE2__)
-#include <emmintrin.h>
-typedef __m128d v2;
-#define V2(a, b) _mm_set_pd((b), (a))
-#define LO(x) _mm_cvtsd_f64(x)
-#define HI(x) _mm_cvtsd_f64(_mm_unpackhi_pd((x), (x)))
-
-/* Two contacts of particle i at once: the same arithmetic as one_contact and
- * dem_law, two lanes wide (SSE2 is the x86-64 baseline), so the square roots
- * and divisions of both overlap. Results are bitwise those of the scalar
- * path (same operations in the same order, IEEE lanes). */
-static inline __attribute__((always_inline)) void two_contacts(
-    const tm_dem_contact_coef *ca, const tm_dem_contact_coef *cb, int paper,
-    double dt, double ri, double mii, const double *vi, const double *oi,
-    const double *g /* 2 x {dx, dy, dz, d2, rj, mjj} */, const double *vja,
-    const double *vjb, const double *oja, const double *ojb, double *ha,
-    double *hb, double *acc, double *Fa, double *Fb) {
-  const v2 half = _mm_set1_pd(0.5), one = _mm_set1_pd(1.0), zero = _mm_setzero_pd();
-  v2 RI = _mm_set1_pd(ri), RJ = V2(g[4], g[10]);
-  v2 RS = _mm_add_pd(RI, RJ);
-  v2 DIST = _mm_sqrt_pd(V2(g[3], g[9]));
-  v2 ID = _mm_div_pd(one, DIST);
-  v2 N0 = _mm_mul_pd(V2(g[0], g[6]), ID), N1 = _mm_mul_pd(V2(g[1], g[7]), ID),
-     N2 = _mm_mul_pd(V2(g[2], g[8]), ID);
-  v2 AL = _mm_sub_pd(RS, DIST);
-  v2 LI = _mm_sub_pd(RI, _mm_mul_pd(half, AL)), LJ = _mm_sub_pd(RJ, _mm_mul_pd(half, AL));
-  v2 AX = _mm_add_pd(_mm_mul_pd(LI, _mm_set1_pd(oi[0])), _mm_mul_pd(LJ, V2(oja[0], ojb[0])));
-  v2 AY = _mm_add_pd(_mm_mul_pd(LI, _mm_set1_pd(oi[1])), _mm_mul_pd(LJ, V2(oja[1], ojb[1])));
-  v2 AZ = _mm_add_pd(_mm_mul_pd(LI, _mm_set1_pd(oi[2])), _mm_mul_pd(LJ, V2(oja[2], ojb[2])));
-  v2 VR0 = _mm_sub_pd(_mm_sub_pd(V2(vja[0], vjb[0]), _mm_set1_pd(vi[0])),
-                      _mm_sub_pd(_mm_mul_pd(AY, N2), _mm_mul_pd(AZ, N1)));
-  v2 VR1 = _mm_sub_pd(_mm_sub_pd(V2(vja[1], vjb[1]), _mm_set1_pd(vi[1])),
-                      _mm_sub_pd(_mm_mul_pd(AZ, N0), _mm_mul_pd(AX, N2)));
-  v2 VR2 = _mm_sub_pd(_mm_sub_pd(V2(vja[2], vjb[2]), _mm_set1_pd(vi[2])),
-                      _mm_sub_pd(_mm_mul_pd(AX, N1), _mm_mul_pd(AY, N0)));
-  v2 SM = _mm_add_pd(_mm_set1_pd(mii), V2(g[5], g[11]));
-  v2 Q = _mm_div_pd(one, _mm_mul_pd(SM, RS));
-  v2 MS = _mm_mul_pd(RS, Q);
-  v2 RSTAR = _mm_mul_pd(_mm_mul_pd(_mm_mul_pd(RI, RJ), SM), Q);
-  /* dem_law, both lanes */
-  v2 SRA = _mm_sqrt_pd(_mm_mul_pd(RSTAR, AL));
-  v2 YS = V2(ca->ystar, cb->ystar);
-  v2 FEL = _mm_mul_pd(_mm_mul_pd(_mm_mul_pd(_mm_set1_pd(4.0 / 3.0), YS), SRA), AL);
-  v2 VN = _mm_add_pd(_mm_add_pd(_mm_mul_pd(VR0, N0), _mm_mul_pd(VR1, N1)), _mm_mul_pd(VR2, N2));
-  v2 DAMP = V2(ca->damp, cb->damp);
-  v2 CD = paper ? _mm_mul_pd(DAMP, AL)
-                : _mm_mul_pd(DAMP, _mm_sqrt_pd(_mm_mul_pd(
-                                       _mm_mul_pd(_mm_mul_pd(_mm_set1_pd(4.0 / 3.0), YS), MS), SRA)));
-  v2 FN = _mm_sub_pd(FEL, _mm_mul_pd(CD, VN));
-  FN = _mm_max_pd(FN, zero);
-  v2 VT0 = _mm_sub_pd(VR0, _mm_mul_pd(VN, N0)), VT1 = _mm_sub_pd(VR1, _mm_mul_pd(VN, N1)),
-     VT2 = _mm_sub_pd(VR2, _mm_mul_pd(VN, N2));
-  v2 S0 = V2(ha[0], hb[0]), S1 = V2(ha[1], hb[1]), S2 = V2(ha[2], hb[2]);
-  v2 SN = _mm_add_pd(_mm_add_pd(_mm_mul_pd(S0, N0), _mm_mul_pd(S1, N1)), _mm_mul_pd(S2, N2));
-  S0 = _mm_sub_pd(S0, _mm_mul_pd(SN, N0));
-  S1 = _mm_sub_pd(S1, _mm_mul_pd(SN, N1));
-  S2 = _mm_sub_pd(S2, _mm_mul_pd(SN, N2));
-  v2 DT = _mm_set1_pd(dt);
-  S0 = _mm_add_pd(S0, _mm_mul_pd(VT0, DT));
-  S1 = _mm_add_pd(S1, _mm_mul_pd(VT1, DT));
-  S2 = _mm_add_pd(S2, _mm_mul_pd(VT2, DT));
-  v2 KT = _mm_mul_pd(_mm_mul_pd(_mm_set1_pd(8.0), V2(ca->gstar, cb->gstar)), SRA);
-  v2 SS = _mm_add_pd(_mm_add_pd(_mm_mul_pd(S0, S0), _mm_mul_pd(S1, S1)), _mm_mul_pd(S2, S2));
-  v2 T2 = _mm_mul_pd(_mm_mul_pd(KT, KT), SS);
-  v2 LIM = _mm_mul_pd(V2(ca->mu, cb->mu), FN);
-  v2 SL = _mm_cmpgt_pd(T2, _mm_mul_pd(LIM, LIM));
-  if (_mm_movemask_pd(SL)) {
-    /* sliding lanes: scale the spring back to the Coulomb limit */
-    v2 K = _mm_div_pd(LIM, _mm_sqrt_pd(_mm_max_pd(T2, _mm_set1_pd(1e-300))));
-    K = _mm_or_pd(_mm_and_pd(SL, K), _mm_andnot_pd(SL, one));
-    S0 = _mm_mul_pd(S0, K);
-    S1 = _mm_mul_pd(S1, K);
-    S2 = _mm_mul_pd(S2, K);
-  }
-  v2 F0 = _mm_add_pd(_mm_sub_pd(zero, _mm_mul_pd(FN, N0)), _mm_mul_pd(KT, S0));
-  v2 F1 = _mm_add_pd(_mm_sub_pd(zero, _mm_mul_pd(FN, N1)), _mm_mul_pd(KT, S1));
-  v2 F2 = _mm_add_pd(_mm_sub_pd(zero, _mm_mul_pd(FN, N2)), _mm_mul_pd(KT, S2));
-  v2 CX = _mm_sub_pd(_mm_mul_pd(N1, F2), _mm_mul_pd(N2, F1));
-  v2 CY = _mm_sub_pd(_mm_mul_pd(N2, F0), _mm_mul_pd(N0, F2));
-  v2 CZ = _mm_sub_pd(_mm_mul_pd(N0, F1), _mm_mul_pd(N1, F0));
-  ha[0] = LO(S0), ha[1] = LO(S1), ha[2] = LO(S2);
-  hb[0] = HI(S0), hb[1] = HI(S1), hb[2] = HI(S2);
-  /* accumulate on i in contact order a then b, as the scalar path would */
-  v2 TX = _mm_mul_pd(LI, CX), TY = _mm_mul_pd(LI, CY), TZ = _mm_mul_pd(LI, CZ);
-  acc[0] += LO(F0), acc[1] += LO(F1), acc[2] += LO(F2);
-  acc[3] += LO(TX), acc[4] += LO(TY), acc[5] += LO(TZ);
-  acc[0] += HI(F0), acc[1] += HI(F1), acc[2] += HI(F2);
-  acc[3] += HI(TX), acc[4] += HI(TY), acc[5] += HI(TZ);
-  v2 UX = _mm_mul_pd(LJ, CX), UY = _mm_mul_pd(LJ, CY), UZ = _mm_mul_pd(LJ, CZ);
-  Fa[0] -= LO(F0), Fa[1] -= LO(F1), Fa[2] -= LO(F2);
-  Fa[3] += LO(UX), Fa[4] += LO(UY), Fa[5] += LO(UZ);
-  Fb[0] -= HI(F0), Fb[1] -= HI(F1), Fb[2] -= HI(F2);
-  Fb[3] += HI(UX), Fb[4] += HI(UY), Fb[5] += HI(UZ);
-}
-#endif
-
-#define DEM_CBUF 64
-
-/* Pair and wall forces for particles [i0, i1) of thread t. For each particle
- * the touching pairs are picked out first (and stale histories cleared), then
- * computed two at a time. */
+/* Pair and wall forces for particles [i0, i1) of thread t. */
 static void forces_range(tm_dem_system *s, const tm_dem_model *m,
                          const wall_now *w, int nw, int i0, int i1,
                          double *restrict buf) {
   const double *restrict xr = s->xr;
   const double *restrict vm = s->vm;
   const double *restrict wi = s->wi;
-  double *ft = s->ft;
+  double *restrict ft = s->ft;
   const int32_t *restrict start = s->nb_start;
   const int32_t *restrict nbj = s->nb_j;
   double *restrict hist = s->nb_s;
@@ -255,64 +119,56 @@ static void forces_range(tm_dem_system *s, const tm_dem_model *m,
   const int paper = m->damping == TM_DEM_DAMP_PAPER;
   const double dt = m->dt;
   const unsigned span = (unsigned)(i1 - i0);
-  int ck[DEM_CBUF];
-  double cg[6 * DEM_CBUF];
   for (int i = i0; i < i1; i++) {
     const double xi = xr[4 * i], yi = xr[4 * i + 1], zi = xr[4 * i + 2],
                  ri = xr[4 * i + 3];
     const double mii = vm[4 * i + 3];
-    const double *vi = vm + 4 * i, *oi = wi + 4 * i;
-    const tm_dem_contact_coef *crow = m->pair[sp[i]];
-    double acc[6] = {0, 0, 0, 0, 0, 0};
-    int k = start[i], kend = start[i + 1];
-    if (i + 2 < i1)
-      for (int q = start[i + 2]; q < start[i + 3]; q++) {
-        /* the partners two particles ahead: their lines arrive meanwhile */
-        int j = nbj[q];
-        __builtin_prefetch(xr + 4 * j);
-        __builtin_prefetch(vm + 4 * j);
-        __builtin_prefetch(wi + 4 * j);
-        __builtin_prefetch(ft + 8 * (size_t)j, 1);
+    const int si = sp[i];
+    double fx = 0, fy = 0, fz_ = 0, tx = 0, ty = 0, tz = 0;
+    for (int k = start[i]; k < start[i + 1]; k++) {
+      int j = nbj[k];
+      double dx = xr[4 * j] - xi, dy = xr[4 * j + 1] - yi,
+             dz = xr[4 * j + 2] - zi;
+      double rs = ri + xr[4 * j + 3];
+      double d2 = dx * dx + dy * dy + dz * dz;
+      double *h = hist + 3 * (size_t)k;
+      if (d2 >= rs * rs) {
+        if (h[0] != 0 || h[1] != 0 || h[2] != 0) h[0] = h[1] = h[2] = 0;
+        continue;
       }
-    while (k < kend) {
-      /* gather up to DEM_CBUF touching pairs */
-      int nc = 0;
-      for (; k < kend && nc < DEM_CBUF; k++) {
-        int j = nbj[k];
-        double dx = xr[4 * j] - xi, dy = xr[4 * j + 1] - yi, dz = xr[4 * j + 2] - zi;
-        double rj = xr[4 * j + 3], rs = ri + rj;
-        double d2 = dx * dx + dy * dy + dz * dz;
-        if (d2 >= rs * rs) {
-          double *h = hist + 3 * (size_t)k;
-          if (h[0] != 0 || h[1] != 0 || h[2] != 0) h[0] = h[1] = h[2] = 0;
-          continue;
-        }
-        double *g = cg + 6 * nc;
-        g[0] = dx, g[1] = dy, g[2] = dz, g[3] = d2, g[4] = rj, g[5] = vm[4 * j + 3];
-        ck[nc++] = k;
-      }
-      int c = 0;
-#if defined(__SSE2__)
-      for (; c + 1 < nc; c += 2) {
-        int ka = ck[c], kb = ck[c + 1], ja = nbj[ka], jb = nbj[kb];
-        double *Fa = ((unsigned)(ja - i0) < span ? ft : buf) + 8 * (size_t)ja;
-        double *Fb = ((unsigned)(jb - i0) < span ? ft : buf) + 8 * (size_t)jb;
-        two_contacts(&crow[sp[ja]], &crow[sp[jb]], paper, dt, ri, mii, vi, oi, cg + 6 * c,
-                     vm + 4 * ja, vm + 4 * jb, wi + 4 * ja, wi + 4 * jb,
-                     hist + 3 * (size_t)ka, hist + 3 * (size_t)kb, acc, Fa, Fb);
-      }
-#endif
-      for (; c < nc; c++) {
-        int kk = ck[c], j = nbj[kk];
-        const double *g = cg + 6 * c;
-        double *Fj = ((unsigned)(j - i0) < span ? ft : buf) + 8 * (size_t)j;
-        one_contact(&crow[sp[j]], paper, dt, ri, mii, vi, oi, g[0], g[1], g[2], g[3], g[4],
-                    g[5], vm + 4 * j, wi + 4 * j, hist + 3 * (size_t)kk, acc, Fj);
-      }
+      double dist = dem_sqrt(d2), id = 1.0 / dist;
+      double n[3] = {dx * id, dy * id, dz * id};
+      double rj = xr[4 * j + 3];
+      double alpha = rs - dist;
+      double li = ri - 0.5 * alpha, lj = rj - 0.5 * alpha;
+      const double *vi = vm + 4 * i, *vj = vm + 4 * j;
+      const double *oi = wi + 4 * i, *oj = wi + 4 * j;
+      /* (li wi + lj wj) x n */
+      double ax = li * oi[0] + lj * oj[0], ay = li * oi[1] + lj * oj[1],
+             az = li * oi[2] + lj * oj[2];
+      double vr[3] = {vj[0] - vi[0] - (ay * n[2] - az * n[1]),
+                      vj[1] - vi[1] - (az * n[0] - ax * n[2]),
+                      vj[2] - vi[2] - (ax * n[1] - ay * n[0])};
+      /* m* = 1/(1/mi + 1/mj) and R* = ri rj / (ri + rj) with one division;
+       * a frozen particle has 1/m = 0 in vm (it acts as a wall) */
+      double sm = mii + vm[4 * j + 3];
+      double q = 1.0 / (sm * rs);
+      double mstar = rs * q;
+      double rstar = ri * rj * sm * q;
+      double f[3];
+      dem_law(&m->pair[si][sp[j]], paper, rstar, mstar, alpha, n, vr, h, dt, f);
+      /* torque: l n x f on both (see dem.h) */
+      double cx = n[1] * f[2] - n[2] * f[1], cy = n[2] * f[0] - n[0] * f[2],
+             cz = n[0] * f[1] - n[1] * f[0];
+      fx += f[0], fy += f[1], fz_ += f[2];
+      tx += li * cx, ty += li * cy, tz += li * cz;
+      double *Fj = ((unsigned)(j - i0) < span ? ft : buf) + 8 * (size_t)j;
+      Fj[0] -= f[0], Fj[1] -= f[1], Fj[2] -= f[2];
+      Fj[3] += lj * cx, Fj[4] += lj * cy, Fj[5] += lj * cz;
     }
     double *Fi = ft + 8 * (size_t)i;
-    Fi[0] += acc[0], Fi[1] += acc[1], Fi[2] += acc[2];
-    Fi[3] += acc[3], Fi[4] += acc[4], Fi[5] += acc[5];
+    Fi[0] += fx, Fi[1] += fy, Fi[2] += fz_;
+    Fi[3] += tx, Fi[4] += ty, Fi[5] += tz;
     if (nw && !fz[i]) wall_forces(s, m, w, nw, i, Fi);
   }
 }

@@ -23,7 +23,8 @@ enum {
 extern const char *const d3_output_names[D3_OUT_COUNT + 1];
 
 #define D3_MAX_TIMES 1000
-#define D3_BLOCK 16384 /* particles per generator block (fixed: determinism) */
+#define D3_BLOCK 16384 /* particles per generator block (fixed: determinism)   \
+                        */
 
 typedef struct {
   int shape;
@@ -58,39 +59,39 @@ typedef struct {
   d3_cfg cfg;
   int ns;
   double dz, L;
-  d3_section *sec;   /* ns cross-sections */
-  bool *same_prev;   /* ns: section identical to the previous slice's */
-  double *a_ref;     /* ns: bed area at rest (the fill), m^2 */
-  double *a_bed;     /* ns: current bed area, m^2 */
-  double *c;         /* ns: current surface offsets */
-  d3_region *reg;    /* ns scratch: bed regions at rest */
+  d3_section *sec;       /* ns cross-sections */
+  bool *same_prev;       /* ns: section identical to the previous slice's */
+  double *a_ref;         /* ns: bed area at rest (the fill), m^2 */
+  double *a_bed;         /* ns: current bed area, m^2 */
+  double *c;             /* ns: current surface offsets */
+  d3_region *reg;        /* ns scratch: bed regions at rest */
   double *tmp_a, *tmp_b; /* ns scratch (wobble planning) */
   /* A batch of planned events. The geometry of every avalanche depends only
    * on the bed's surfaces, never on where the particles are, so a batch of
    * events is planned serially and then applied block by block in one
    * parallel sweep (one barrier per batch, and each block stays in cache). */
-  int batch, nev;      /* capacity, events planned */
-  uint8_t *ev_kind;    /* batch: 0 rotational, 1 wobbling */
-  tm_vec2 *ev_n;       /* batch: new surface normal (rotational) or normal */
-  double *ev_t;        /* batch: clock after the event, revolutions */
-  double *ev_c;        /* batch x ns: new offsets, or c_to (wobbling) */
-  double *ev_w;        /* batch x ns: upper-wedge areas, or gained cdf */
-  d3_region *ev_reg;   /* batch x ns: lower wedges, or gained layers */
+  int batch, nev;    /* capacity, events planned */
+  uint8_t *ev_kind;  /* batch: 0 rotational, 1 wobbling */
+  tm_vec2 *ev_n;     /* batch: new surface normal (rotational) or normal */
+  double *ev_t;      /* batch: clock after the event, revolutions */
+  double *ev_c;      /* batch x ns: new offsets, or c_to (wobbling) */
+  double *ev_w;      /* batch x ns: upper-wedge areas, or gained cdf */
+  d3_region *ev_reg; /* batch x ns: lower wedges, or gained layers */
   double level, mass_fraction;
-  double phi;        /* current surface normal angle, container frame */
-  int sgn;           /* +1: phi grows at each avalanche (cw), -1 (ccw) */
-  double delta;      /* mean avalanche step, rad */
-  double sigma;      /* axial step, m */
-  double rps;        /* revolutions per second (0 without rpm) */
-  double wedge_p0;   /* wedge fraction of the first avalanche */
+  double phi;      /* current surface normal angle, container frame */
+  int sgn;         /* +1: phi grows at each avalanche (cw), -1 (ccw) */
+  double delta;    /* mean avalanche step, rad */
+  double sigma;    /* axial step, m */
+  double rps;      /* revolutions per second (0 without rpm) */
+  double wedge_p0; /* wedge fraction of the first avalanche */
   /* particles */
   size_t n;
   double *x, *y, *z; /* z == NULL in a 2-D run */
   uint8_t *sp;       /* 1 = marker */
   size_t nb;
-  gsl_rng **rng;     /* nb block generators */
-  gsl_rng *grng;     /* avalanche-level draws (delta spread) */
-  d3_acc *acc;       /* nb x batch */
+  gsl_rng **rng; /* nb block generators */
+  gsl_rng *grng; /* avalanche-level draws (delta spread) */
+  d3_acc *acc;   /* nb x batch */
   size_t nmark;
   double msum, msum2; /* marker sum z, sum z^2 */
   double asum, asum0; /* every particle: sum z, and at the start */
@@ -101,8 +102,8 @@ typedef struct {
   double wob_credit;
   int wob_pending, wob_sign;
   int wob_group, wob_index; /* swing: wobbles in this group, done so far */
-  double var_added; /* sum over rotational avalanches of p sigma^2 */
-  double *w_sum;    /* ns: upper-wedge area summed over rotational avalanches */
+  double var_added;         /* sum over rotational avalanches of p sigma^2 */
+  double *w_sum; /* ns: upper-wedge area summed over rotational avalanches */
   double p_sum;
   /* records (every event) */
   double *rec_t, *rec_c, *rec_v;
@@ -112,11 +113,11 @@ typedef struct {
   long rec_stride, rec_skip; /* thinning of the records (see record()) */
   int prof_done, snap_done;
   double next_iface;
-  cJSON *profiles;   /* array, built as times pass */
-  cJSON *iface;      /* series points [rev, mean interface] */
+  cJSON *profiles;    /* array, built as times pass */
+  cJSON *iface;       /* series points [rev, mean interface] */
   double *iface_last; /* ns, last per-slice interface */
-  tm_result *snaps;  /* artifacts are kept here until finish */
-  double rmax;       /* radius of the container about its axis, m */
+  tm_result *snaps;   /* artifacts are kept here until finish */
+  double rmax;        /* radius of the container about its axis, m */
 } d3_state;
 
 /* Outputs (d3_output.c). */

@@ -81,10 +81,10 @@ typedef struct {
   int ns;
   double dz, L, sigma;
   tm_vec2 n_new;
-  const double *c_new;      /* ns: new (static) surface offsets */
-  const double *w;          /* ns: upper-wedge areas (Metropolis weights) */
-  const d3_region *lower;   /* ns: lower wedges */
-  const d3_section *sec;    /* ns */
+  const double *c_new;    /* ns: new (static) surface offsets */
+  const double *w;        /* ns: upper-wedge areas (Metropolis weights) */
+  const d3_region *lower; /* ns: lower wedges */
+  const d3_section *sec;  /* ns */
 } d3_avalanche;
 
 /* One rotational avalanche for particles [i0, i1): every particle above the
@@ -92,9 +92,9 @@ typedef struct {
  * at the end walls, accepted with probability min(1, w[s']/w[s]) so that the
  * particle density follows the bed's cross-section) and lands uniformly in
  * the lower wedge of its (new) slice. z may be NULL (no axial state). */
-void d3_kernel_avalanche(const d3_avalanche *a, size_t i0, size_t i1,
-                         double *x, double *y, double *z, const uint8_t *sp,
-                         gsl_rng *r, d3_acc *acc);
+void d3_kernel_avalanche(const d3_avalanche *a, size_t i0, size_t i1, double *x,
+                         double *y, double *z, const uint8_t *sp, gsl_rng *r,
+                         d3_acc *acc);
 
 /* One wobbling avalanche: particles above their slice's target surface
  * (offsets c_to[s] < c_from[s]) land uniformly in the gained layers of the
@@ -104,8 +104,8 @@ typedef struct {
   double dz;
   tm_vec2 n;
   const double *c_to;
-  const double *cdf;        /* ns, cumulative gained area (m^2) */
-  const d3_region *gain;    /* ns */
+  const double *cdf;     /* ns, cumulative gained area (m^2) */
+  const d3_region *gain; /* ns */
   const d3_section *sec;
 } d3_wobble;
 
@@ -135,10 +135,10 @@ bool d3_fd_table(const double *cap, const double *cond, int ns, double dtau,
                  int nt, double *tab);
 
 typedef struct {
-  double d;        /* fitted D in m^2 per revolution */
-  double r2;       /* coefficient of determination of the centroid fit */
-  double rms;      /* rms residual as a fraction of L/2 */
-  double max_dev;  /* largest |residual| as a fraction of L/2 */
+  double d;       /* fitted D in m^2 per revolution */
+  double r2;      /* coefficient of determination of the centroid fit */
+  double rms;     /* rms residual as a fraction of L/2 */
+  double max_dev; /* largest |residual| as a fraction of L/2 */
   int points;
   bool ok;
 } d3_fit;

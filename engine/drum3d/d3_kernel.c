@@ -14,20 +14,22 @@ static inline double reflect(double z, double L) {
   return p > L ? 2 * L - p : p;
 }
 
-void d3_kernel_avalanche(const d3_avalanche *a, size_t i0, size_t i1,
-                         double *x, double *y, double *z, const uint8_t *sp,
-                         gsl_rng *r, d3_acc *acc) {
+void d3_kernel_avalanche(const d3_avalanche *a, size_t i0, size_t i1, double *x,
+                         double *y, double *z, const uint8_t *sp, gsl_rng *r,
+                         d3_acc *acc) {
   const double nx = a->n_new.x, ny = a->n_new.y;
   for (size_t i = i0; i < i1; i++) {
     int s = z ? d3_slice_of(z[i], a->dz, a->ns) : 0;
-    if (!(nx * x[i] + ny * y[i] > a->c_new[s])) continue;
+    if (!(nx * x[i] + ny * y[i] > a->c_new[s]))
+      continue;
     double ws = a->w[s];
-    if (!(ws > 0)) continue; /* rounding at an empty wedge: nothing moves */
+    if (!(ws > 0))
+      continue; /* rounding at an empty wedge: nothing moves */
     int s2 = s;
     double znew = z ? z[i] : 0;
     if (z && a->sigma > 0) {
-      double zt = reflect(z[i] + a->sigma * gsl_ran_gaussian_ziggurat(r, 1.0),
-                          a->L);
+      double zt =
+          reflect(z[i] + a->sigma * gsl_ran_gaussian_ziggurat(r, 1.0), a->L);
       int st = d3_slice_of(zt, a->dz, a->ns);
       double wt = a->w[st];
       /* Metropolis on the wedge areas: detailed balance with a density
@@ -64,10 +66,12 @@ void d3_kernel_wobble(const d3_wobble *w, size_t i0, size_t i1, double *x,
                       d3_acc *acc) {
   const double nx = w->n.x, ny = w->n.y;
   const double total = w->cdf[w->ns - 1];
-  if (!(total > 0)) return;
+  if (!(total > 0))
+    return;
   for (size_t i = i0; i < i1; i++) {
     int s = d3_slice_of(z[i], w->dz, w->ns);
-    if (!(nx * x[i] + ny * y[i] > w->c_to[s])) continue;
+    if (!(nx * x[i] + ny * y[i] > w->c_to[s]))
+      continue;
     /* Random map within the axial wedge: a uniform place in the gained
      * layers, slice chosen by gained volume (binary search on the cdf). */
     double u = gsl_rng_uniform(r) * total;

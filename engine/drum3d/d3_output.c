@@ -13,12 +13,14 @@
 cJSON *d3_profile(const d3_state *st, double rev) {
   int nb = st->cfg.prof_bins;
   double *cnt = calloc(2 * (size_t)nb + 1, sizeof *cnt);
-  if (!cnt) return NULL;
+  if (!cnt)
+    return NULL;
   double *mk = cnt + nb, *zc = cnt;
   for (size_t i = 0; i < st->n; i++) {
     int b = st->z ? d3_slice_of(st->z[i], st->L / nb, nb) : 0;
     cnt[b] += 1;
-    if (st->sp[i]) mk[b] += 1;
+    if (st->sp[i])
+      mk[b] += 1;
   }
   cJSON *o = cJSON_CreateObject();
   if (!o) {
@@ -28,9 +30,11 @@ cJSON *d3_profile(const d3_state *st, double rev) {
   cJSON_AddNumberToObject(o, "revolutions", rev);
   cJSON_AddNumberToObject(o, "at_revolutions", st->clock);
   cJSON_AddItemToObject(o, "particles", cJSON_CreateDoubleArray(cnt, nb));
-  for (int b = 0; b < nb; b++) mk[b] = cnt[b] > 0 ? mk[b] / cnt[b] : 0;
+  for (int b = 0; b < nb; b++)
+    mk[b] = cnt[b] > 0 ? mk[b] / cnt[b] : 0;
   cJSON_AddItemToObject(o, "marker_fraction", cJSON_CreateDoubleArray(mk, nb));
-  for (int b = 0; b < nb; b++) zc[b] = (b + 0.5) / nb;
+  for (int b = 0; b < nb; b++)
+    zc[b] = (b + 0.5) / nb;
   cJSON_AddItemToObject(o, "z", cJSON_CreateDoubleArray(zc, nb));
   free(cnt);
   return o;
@@ -39,11 +43,13 @@ cJSON *d3_profile(const d3_state *st, double rev) {
 /* Particle indices grouped by slice (counting sort, stable: index order). */
 static size_t *group_by_slice(const d3_state *st, size_t *start) {
   size_t *idx = malloc(st->n * sizeof *idx);
-  if (!idx) return NULL;
+  if (!idx)
+    return NULL;
   memset(start, 0, ((size_t)st->ns + 1) * sizeof *start);
   for (size_t i = 0; i < st->n; i++)
     start[(st->z ? d3_slice_of(st->z[i], st->dz, st->ns) : 0) + 1]++;
-  for (int s = 0; s < st->ns; s++) start[s + 1] += start[s];
+  for (int s = 0; s < st->ns; s++)
+    start[s + 1] += start[s];
   size_t *fill = malloc(((size_t)st->ns + 1) * sizeof *fill);
   if (!fill) {
     free(idx);
@@ -58,7 +64,8 @@ static size_t *group_by_slice(const d3_state *st, size_t *start) {
 
 tm_status d3_interface(const d3_state *st, double *per_slice, double *mean) {
   size_t *start = malloc(((size_t)st->ns + 1) * sizeof *start);
-  if (!start) return TM_ENOMEM;
+  if (!start)
+    return TM_ENOMEM;
   size_t *idx = group_by_slice(st, start);
   if (!idx) {
     free(start);
@@ -76,7 +83,8 @@ tm_status d3_interface(const d3_state *st, double *per_slice, double *mean) {
   for (int s = 0; s < st->ns; s++) {
     size_t m = start[s + 1] - start[s];
     per_slice[s] = 0;
-    if (m < 2 || !(st->a_bed[s] > 0)) continue;
+    if (m < 2 || !(st->a_bed[s] > 0))
+      continue;
     const d3_section *q = &st->sec[s];
     /* About one particle per cell, so that a random mixture scores 1: each
      * cell shows one particle (the lowest index) and only occupied
@@ -84,9 +92,12 @@ tm_status d3_interface(const d3_state *st, double *per_slice, double *mean) {
     double hcell = sqrt(st->a_bed[s] / (double)m);
     int gx = (int)ceil((q->xmax - q->xmin) / hcell) + 1;
     int gy = (int)ceil((q->ymax - q->ymin) / hcell) + 1;
-    if (gx > 4096) gx = 4096;
-    if (gy > 4096) gy = 4096;
-    double hx = (q->xmax - q->xmin) / (gx - 1), hy = (q->ymax - q->ymin) / (gy - 1);
+    if (gx > 4096)
+      gx = 4096;
+    if (gy > 4096)
+      gy = 4096;
+    double hx = (q->xmax - q->xmin) / (gx - 1),
+           hy = (q->ymax - q->ymin) / (gy - 1);
     signed char *g = malloc((size_t)gx * gy);
     if (!g) {
       bad++;
@@ -95,16 +106,20 @@ tm_status d3_interface(const d3_state *st, double *per_slice, double *mean) {
     memset(g, -1, (size_t)gx * gy);
     for (size_t k = start[s]; k < start[s + 1]; k++) {
       size_t i = idx[k];
-      int cx = (int)((st->x[i] - q->xmin) / hx), cy = (int)((st->y[i] - q->ymin) / hy);
-      if (cx < 0 || cy < 0 || cx >= gx || cy >= gy) continue;
+      int cx = (int)((st->x[i] - q->xmin) / hx),
+          cy = (int)((st->y[i] - q->ymin) / hy);
+      if (cx < 0 || cy < 0 || cx >= gx || cy >= gy)
+        continue;
       signed char *cell = &g[(size_t)cy * gx + cx];
-      if (*cell < 0) *cell = (signed char)st->sp[i];
+      if (*cell < 0)
+        *cell = (signed char)st->sp[i];
     }
     double np = 0, unlike = 0, occ = 0, mk = 0;
     for (int y = 0; y < gy; y++)
       for (int x = 0; x < gx; x++) {
         signed char a = g[(size_t)y * gx + x];
-        if (a < 0) continue;
+        if (a < 0)
+          continue;
         occ++;
         mk += a;
         if (x + 1 < gx) {
@@ -124,7 +139,8 @@ tm_status d3_interface(const d3_state *st, double *per_slice, double *mean) {
       }
     free(g);
     double p = occ > 0 ? mk / occ : 0;
-    if (np > 0 && p > 0 && p < 1) per_slice[s] = unlike / (2 * p * (1 - p) * np);
+    if (np > 0 && p > 0 && p < 1)
+      per_slice[s] = unlike / (2 * p * (1 - p) * np);
     pairs[s] = np;
     score[s] = per_slice[s] * np;
   }
@@ -142,7 +158,8 @@ tm_status d3_interface(const d3_state *st, double *per_slice, double *mean) {
 
 /* Rotation from the container frame to the lab frame (gravity -y). */
 static double lab_angle(const d3_state *st) {
-  if (st->n_rot == 0) return 0;
+  if (st->n_rot == 0)
+    return 0;
   double lab_normal = M_PI / 2 - st->sgn * st->cfg.theta_s * M_PI / 180;
   return lab_normal - st->phi;
 }
@@ -152,7 +169,8 @@ static void put(uint8_t *img, int w, int h, int px, int py, int k,
   for (int dy = 0; dy < k; dy++)
     for (int dx = 0; dx < k; dx++) {
       int x = px + dx, y = py + dy;
-      if (x < 0 || y < 0 || x >= w || y >= h) continue;
+      if (x < 0 || y < 0 || x >= w || y >= h)
+        continue;
       memcpy(&img[3 * ((size_t)y * w + x)], col, 3);
     }
 }
@@ -162,7 +180,8 @@ static tm_status add_png(tm_result *res, const char *name, const uint8_t *img,
   unsigned char *png = NULL;
   size_t size = 0;
   tm_status s = tm_png_encode_rgb(img, w, h, &png, &size);
-  if (s != TM_OK) return s;
+  if (s != TM_OK)
+    return s;
   return tm_result_add_artifact(res, name, "image/png", png, size);
 }
 
@@ -172,7 +191,8 @@ static tm_status section_png(const d3_state *st, int s, double rho,
                              const char *name, tm_result *res) {
   int P = st->cfg.pixels;
   uint8_t *img = malloc(3 * (size_t)P * P);
-  if (!img) return TM_ENOMEM;
+  if (!img)
+    return TM_ENOMEM;
   double R = st->rmax * 1.02, hp = 2 * R / P;
   for (int py = 0; py < P; py++)
     for (int px = 0; px < P; px++) {
@@ -184,12 +204,14 @@ static tm_status section_png(const d3_state *st, int s, double rho,
   size_t m = i1 - i0;
   double bedpx = st->a_bed[s] / (hp * hp);
   int k = m > 0 ? (int)ceil(sqrt(bedpx / (double)m)) : 1;
-  if (k < 1) k = 1;
+  if (k < 1)
+    k = 1;
   /* Paint in reverse index order so that the lowest index shows on top. */
   for (size_t q = i1; q > i0; q--) {
     size_t i = idx[q - 1];
     tm_vec2 lab = tm_vec2_rot((tm_vec2){st->x[i], st->y[i]}, rho);
-    int px = (int)((lab.x + R) / hp) - k / 2, py = (int)((R - lab.y) / hp) - k / 2;
+    int px = (int)((lab.x + R) / hp) - k / 2,
+        py = (int)((R - lab.y) / hp) - k / 2;
     uint8_t col[3];
     tm_palette_species(st->sp[i] ? 1 : 0, col);
     put(img, P, P, px, py, k, col);
@@ -202,7 +224,8 @@ static tm_status section_png(const d3_state *st, int s, double rho,
 tm_status d3_snapshot(const d3_state *st, double rev, tm_result *res) {
   double rho = lab_angle(st);
   size_t *start = malloc(((size_t)st->ns + 1) * sizeof *start);
-  if (!start) return TM_ENOMEM;
+  if (!start)
+    return TM_ENOMEM;
   size_t *idx = group_by_slice(st, start);
   if (!idx) {
     free(start);
@@ -225,30 +248,39 @@ tm_status d3_snapshot(const d3_state *st, double rev, tm_result *res) {
     int W = st->cfg.pixels;
     double R = st->rmax * 1.02;
     int H = (int)lround(W * 2 * R / st->L);
-    if (H < 16) H = 16;
-    if (H > 4 * W) H = 4 * W;
+    if (H < 16)
+      H = 16;
+    if (H > 4 * W)
+      H = 4 * W;
     double hz = st->L / W, hy = 2 * R / H;
     uint8_t *img = malloc(3 * (size_t)W * H);
-    if (!img) r = TM_ENOMEM;
+    if (!img)
+      r = TM_ENOMEM;
     if (img) {
       for (int py = 0; py < H; py++)
         for (int px = 0; px < W; px++) {
           int s = d3_slice_of((px + 0.5) * hz, st->dz, st->ns);
           tm_vec2 lab = {0, R - (py + 0.5) * hy};
-          uint8_t v = d3_section_contains(&st->sec[s], tm_vec2_rot(lab, -rho)) ? 225 : 255;
+          uint8_t v = d3_section_contains(&st->sec[s], tm_vec2_rot(lab, -rho))
+                          ? 225
+                          : 255;
           memset(&img[3 * ((size_t)py * W + px)], v, 3);
         }
       /* A slab |x_lab| < t holding about three particles per pixel. */
       double vol = 0;
-      for (int s = 0; s < st->ns; s++) vol += st->a_bed[s] * st->dz;
+      for (int s = 0; s < st->ns; s++)
+        vol += st->a_bed[s] * st->dz;
       double t = 1.5 * vol / ((double)st->n * hz * hy);
-      if (t > 0.25 * R) t = 0.25 * R;
+      if (t > 0.25 * R)
+        t = 0.25 * R;
       for (size_t i = st->n; i > 0; i--) {
         tm_vec2 lab = tm_vec2_rot((tm_vec2){st->x[i - 1], st->y[i - 1]}, rho);
-        if (fabs(lab.x) > t) continue;
+        if (fabs(lab.x) > t)
+          continue;
         uint8_t col[3];
         tm_palette_species(st->sp[i - 1] ? 1 : 0, col);
-        put(img, W, H, (int)(st->z[i - 1] / hz), (int)((R - lab.y) / hy), 1, col);
+        put(img, W, H, (int)(st->z[i - 1] / hz), (int)((R - lab.y) / hy), 1,
+            col);
       }
       snprintf(name, sizeof name, "axial-rev%g.png", rev);
       r = add_png(res, name, img, W, H);

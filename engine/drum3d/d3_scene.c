@@ -15,15 +15,16 @@ static const char *const sequences[] = {"alternate", "swing", NULL};
 static const char *const layouts[] = {"axial_halves", "side_by_side",
                                       "top_bottom", NULL};
 const char *const d3_output_names[D3_OUT_COUNT + 1] = {
-    "centroid", "axial_variance", "profiles", "interface",
-    "axial_diffusivity", "snapshots", NULL};
+    "centroid",          "axial_variance", "profiles", "interface",
+    "axial_diffusivity", "snapshots",      NULL};
 
 /* Reads a list of times in revolutions at `ptr` into a malloc'd array. */
 static int read_times(const cJSON *scene, const char *ptr, double revs,
                       double **out, tm_errors *errs) {
   const cJSON *a = tm_json_at(scene, ptr);
   *out = NULL;
-  if (!a) return -1; /* absent: caller applies its default */
+  if (!a)
+    return -1; /* absent: caller applies its default */
   if (!cJSON_IsArray(a) || cJSON_GetArraySize(a) < 1 ||
       cJSON_GetArraySize(a) > D3_MAX_TIMES) {
     tm_errors_add(errs, ptr,
@@ -34,7 +35,8 @@ static int read_times(const cJSON *scene, const char *ptr, double revs,
   }
   int n = cJSON_GetArraySize(a), k = 0;
   double *t = malloc((size_t)n * sizeof *t);
-  if (!t) return 0;
+  if (!t)
+    return 0;
   const cJSON *it;
   cJSON_ArrayForEach(it, a) {
     char p[160];
@@ -60,7 +62,8 @@ static int read_times(const cJSON *scene, const char *ptr, double revs,
 }
 
 void d3_cfg_free(d3_cfg *c) {
-  if (!c) return;
+  if (!c)
+    return;
   free(c->prof_t);
   free(c->snap_t);
   c->prof_t = c->snap_t = NULL;
@@ -76,8 +79,8 @@ tm_status d3_cfg_read(const cJSON *sc, d3_cfg *c, tm_errors *errs) {
   c->radius = tm_json_num_range(sc, "/container/radius", 0.1, 0, true, 100,
                                 false, errs);
   bool has_len = tm_json_has(sc, "/container/length");
-  c->length = tm_json_num_range(sc, "/container/length", 4 * c->radius, 0,
-                                true, 1000, false, errs);
+  c->length = tm_json_num_range(sc, "/container/length", 4 * c->radius, 0, true,
+                                1000, false, errs);
   c->end_radius = tm_json_num_range(sc, "/container/end_radius", 0, 0, false,
                                     inf, false, errs);
   c->angle = tm_json_num_range(sc, "/container/angle", 75, 10, false, 170,
@@ -96,32 +99,35 @@ tm_status d3_cfg_read(const cJSON *sc, d3_cfg *c, tm_errors *errs) {
     tm_errors_add(errs, "/container/end_radius",
                   "is %g m; must be smaller than container.radius (%g m)",
                   c->end_radius, c->radius);
-  if (c->shape == D3_SPHERE) c->length = 2 * c->radius;
+  if (c->shape == D3_SPHERE)
+    c->length = 2 * c->radius;
   /* The axial extent: the V-blender's slices run across the arms' thickness. */
   c->L = c->shape == D3_VEE ? 2 * c->radius : c->length;
 
-  bool hl = tm_json_has(sc, "/fill/level"), hm = tm_json_has(sc, "/fill/mass_fraction");
+  bool hl = tm_json_has(sc, "/fill/level"),
+       hm = tm_json_has(sc, "/fill/mass_fraction");
   if (hl && hm)
     tm_errors_add(errs, "/fill/mass_fraction",
                   "give either fill.level or fill.mass_fraction, not both");
   c->by_level = !hm;
-  c->level = tm_json_num_range(sc, "/fill/level", 0.25, 0, true, 1, false, errs);
-  c->mass_fraction = tm_json_num_range(sc, "/fill/mass_fraction", 0.25, 0,
-                                       true, 1, false, errs);
+  c->level =
+      tm_json_num_range(sc, "/fill/level", 0.25, 0, true, 1, false, errs);
+  c->mass_fraction = tm_json_num_range(sc, "/fill/mass_fraction", 0.25, 0, true,
+                                       1, false, errs);
 
   c->direction = tm_json_enum(sc, "/rotation/direction", "cw", dirs, errs);
   c->revolutions = tm_json_num_range(sc, "/rotation/revolutions", 10, 0, true,
                                      1e6, false, errs);
   c->has_rpm = tm_json_has(sc, "/rotation/rpm");
   c->rpm = tm_json_num_range(sc, "/rotation/rpm", 0, 0, true, 1e4, false, errs);
-  c->wobble_ratio = tm_json_num_range(sc, "/rotation/wobble/ratio", 0, 0,
-                                      false, 64, false, errs);
-  c->wobble_swing =
-      tm_json_enum(sc, "/rotation/wobble/sequence", "swing", sequences, errs) == 1;
-  c->theta_d = tm_json_num_range(sc, "/material/dynamic_angle", 60, 0, true,
-                                 90, true, errs);
-  c->theta_s = tm_json_num_range(sc, "/material/static_angle", 52, 0, false,
-                                 90, true, errs);
+  c->wobble_ratio = tm_json_num_range(sc, "/rotation/wobble/ratio", 0, 0, false,
+                                      64, false, errs);
+  c->wobble_swing = tm_json_enum(sc, "/rotation/wobble/sequence", "swing",
+                                 sequences, errs) == 1;
+  c->theta_d = tm_json_num_range(sc, "/material/dynamic_angle", 60, 0, true, 90,
+                                 true, errs);
+  c->theta_s = tm_json_num_range(sc, "/material/static_angle", 52, 0, false, 90,
+                                 true, errs);
   if (!(c->theta_s < c->theta_d))
     tm_errors_add(errs, "/material/static_angle",
                   "is %g deg; must be smaller than material.dynamic_angle "
@@ -136,28 +142,30 @@ tm_status d3_cfg_read(const cJSON *sc, d3_cfg *c, tm_errors *errs) {
     tm_errors_add(errs, "/rotation/wobble",
                   "wobbling is modelled for axisymmetric containers only "
                   "(cylinder, double_cone, sphere)");
-  c->delta_spread = tm_json_num_range(sc, "/material/delta_spread", 0, 0,
-                                      false, 30, false, errs);
+  c->delta_spread = tm_json_num_range(sc, "/material/delta_spread", 0, 0, false,
+                                      30, false, errs);
   bool hs = tm_json_has(sc, "/material/axial_step"),
        hd = tm_json_has(sc, "/material/axial_diffusivity");
   if (hs && hd)
     tm_errors_add(errs, "/material/axial_diffusivity",
                   "give either material.axial_step or "
                   "material.axial_diffusivity, not both");
-  c->axial_step = tm_json_num_range(sc, "/material/axial_step",
-                                    0.1 * c->radius, 0, false, inf, false, errs);
+  c->axial_step = tm_json_num_range(sc, "/material/axial_step", 0.1 * c->radius,
+                                    0, false, inf, false, errs);
   c->has_diffusivity = hd;
-  c->axial_diffusivity = tm_json_num_range(sc, "/material/axial_diffusivity",
-                                           0, 0, false, inf, false, errs);
+  c->axial_diffusivity = tm_json_num_range(sc, "/material/axial_diffusivity", 0,
+                                           0, false, inf, false, errs);
   if (hd && !c->has_rpm)
     tm_errors_add(errs, "/material/axial_diffusivity",
                   "needs rotation.rpm (a diffusivity in m^2/s needs a time "
                   "axis); or give material.axial_step in metres");
 
-  c->layout = tm_json_enum(sc, "/initial/layout", "axial_halves", layouts, errs);
+  c->layout =
+      tm_json_enum(sc, "/initial/layout", "axial_halves", layouts, errs);
   c->particles = tm_json_int_range(sc, "/resolution/particles", 200000, 100,
                                    200000000L, errs);
-  c->slices = (int)tm_json_int_range(sc, "/resolution/slices", 64, 1, 4096, errs);
+  c->slices =
+      (int)tm_json_int_range(sc, "/resolution/slices", 64, 1, 4096, errs);
   const cJSON *seed = tm_json_at(sc, "/seed");
   c->seed = cJSON_IsNumber(seed) && seed->valuedouble >= 0
                 ? (unsigned long)seed->valuedouble
@@ -176,7 +184,8 @@ tm_status d3_cfg_read(const cJSON *sc, d3_cfg *c, tm_errors *errs) {
       snprintf(p, sizeof p, "/outputs/%d", k++);
       int i = -1;
       for (int j = 0; cJSON_IsString(o) && j < D3_OUT_COUNT; j++)
-        if (strcmp(o->valuestring, d3_output_names[j]) == 0) i = j;
+        if (strcmp(o->valuestring, d3_output_names[j]) == 0)
+          i = j;
       if (i < 0)
         tm_errors_add(errs, p,
                       "must be one of \"centroid\", \"axial_variance\", "
@@ -197,7 +206,8 @@ tm_status d3_cfg_read(const cJSON *sc, d3_cfg *c, tm_errors *errs) {
                   "is 0 and nothing wobbles: there is no axial transport to "
                   "fit; give a positive step or drop \"axial_diffusivity\"");
 
-  int n = read_times(sc, "/profiles/revolutions", c->revolutions, &c->prof_t, errs);
+  int n =
+      read_times(sc, "/profiles/revolutions", c->revolutions, &c->prof_t, errs);
   if (n < 0) {
     c->prof_t = malloc(2 * sizeof *c->prof_t);
     if (c->prof_t) {
@@ -209,13 +219,14 @@ tm_status d3_cfg_read(const cJSON *sc, d3_cfg *c, tm_errors *errs) {
     }
   }
   c->nprof = n;
-  c->prof_bins = (int)tm_json_int_range(sc, "/profiles/bins", c->slices, 1,
-                                        4096, errs);
+  c->prof_bins =
+      (int)tm_json_int_range(sc, "/profiles/bins", c->slices, 1, 4096, errs);
   if (tm_json_has(sc, "/profiles") && !c->want[D3_OUT_PROFILES])
     tm_errors_add(errs, "/profiles",
                   "is given but \"profiles\" is not in outputs; add it or "
                   "drop this block");
-  n = read_times(sc, "/snapshots/revolutions", c->revolutions, &c->snap_t, errs);
+  n = read_times(sc, "/snapshots/revolutions", c->revolutions, &c->snap_t,
+                 errs);
   if (n < 0) {
     c->snap_t = malloc(2 * sizeof *c->snap_t);
     if (c->snap_t) {
@@ -227,7 +238,8 @@ tm_status d3_cfg_read(const cJSON *sc, d3_cfg *c, tm_errors *errs) {
     }
   }
   c->nsnap = n;
-  c->pixels = (int)tm_json_int_range(sc, "/snapshots/pixels", 256, 16, 4096, errs);
+  c->pixels =
+      (int)tm_json_int_range(sc, "/snapshots/pixels", 256, 16, 4096, errs);
   if (tm_json_has(sc, "/snapshots") && !c->want[D3_OUT_SNAPSHOTS])
     tm_errors_add(errs, "/snapshots",
                   "is given but \"snapshots\" is not in outputs; add it or "

@@ -31,7 +31,8 @@ static void section_finish(d3_section *s) {
 bool d3_section_circle(d3_section *s, double r) {
   memset(s, 0, sizeof *s);
   s->np = 1;
-  if (!tm_shape_circle(&s->part[0].shape, r)) return false;
+  if (!tm_shape_circle(&s->part[0].shape, r))
+    return false;
   section_finish(s);
   return true;
 }
@@ -53,7 +54,8 @@ static int dedupe(tm_vec2 *v, int n, double eps) {
 
 bool d3_section_vee(d3_section *s, double w, double len, double half_angle) {
   memset(s, 0, sizeof *s);
-  if (!(w > 0) || !(len > 0)) return false;
+  if (!(w > 0) || !(len > 0))
+    return false;
   s->np = 2;
   for (int k = 0; k < 2; k++) {
     double sg = k == 0 ? 1.0 : -1.0;
@@ -78,8 +80,10 @@ bool d3_section_vee(d3_section *s, double w, double len, double half_angle) {
     int m = tm_polygon_clip(rect, 4, nrm, 0, out);
     m = dedupe(out, m, 1e-12 * (w + len));
     tm_vec2 c;
-    if (m < 3 || tm_polygon_area(out, m, &c) <= 0) return false;
-    if (!tm_shape_polygon(&s->part[k].shape, out, m)) return false;
+    if (m < 3 || tm_polygon_area(out, m, &c) <= 0)
+      return false;
+    if (!tm_shape_polygon(&s->part[k].shape, out, m))
+      return false;
     s->part[k].off = c;
   }
   section_finish(s);
@@ -116,8 +120,10 @@ double d3_section_cut(const d3_section *s, double phi, double area) {
     return tm_shape_cut_for_area(&s->part[0].shape, phi, area);
   double lo, hi;
   d3_section_support(s, phi, &lo, &hi);
-  if (area <= 0) return lo;
-  if (area >= s->area) return hi;
+  if (area <= 0)
+    return lo;
+  if (area >= s->area)
+    return hi;
   for (int it = 0; it < 200 && hi - lo > 1e-15 * (fabs(lo) + fabs(hi)); it++) {
     double mid = 0.5 * (lo + hi);
     if (d3_section_area_below(s, phi, mid) < area)
@@ -131,7 +137,8 @@ double d3_section_cut(const d3_section *s, double phi, double area) {
 bool d3_section_contains(const d3_section *s, tm_vec2 p) {
   for (int i = 0; i < s->np; i++) {
     tm_vec2 q = {p.x - s->part[i].off.x, p.y - s->part[i].off.y};
-    if (tm_shape_contains(&s->part[i].shape, q)) return true;
+    if (tm_shape_contains(&s->part[i].shape, q))
+      return true;
   }
   return false;
 }
@@ -139,7 +146,8 @@ bool d3_section_contains(const d3_section *s, tm_vec2 p) {
 double d3_section_area_in_convex(const d3_section *s, const tm_vec2 *poly,
                                  int n) {
   tm_vec2 q[TM_POLY_MAX];
-  if (n > TM_POLY_MAX) return 0;
+  if (n > TM_POLY_MAX)
+    return 0;
   double a = 0;
   for (int i = 0; i < s->np; i++) {
     for (int k = 0; k < n; k++) {
@@ -154,7 +162,8 @@ double d3_section_area_in_convex(const d3_section *s, const tm_vec2 *poly,
 /* A square around the section, large enough to stand for the whole plane. */
 static int big_square(const d3_section *s, tm_vec2 *v) {
   double e = 4 * fmax(fmax(fabs(s->xmin), fabs(s->xmax)),
-                      fmax(fabs(s->ymin), fabs(s->ymax))) + 1e-9;
+                      fmax(fabs(s->ymin), fabs(s->ymax))) +
+             1e-9;
   v[0] = (tm_vec2){-e, -e};
   v[1] = (tm_vec2){e, -e};
   v[2] = (tm_vec2){e, e};
@@ -162,13 +171,15 @@ static int big_square(const d3_section *s, tm_vec2 *v) {
   return 4;
 }
 
-/* Polygon of the plane region n1.p <= c1, n2.p >= c2 (clipped to the square). */
+/* Polygon of the plane region n1.p <= c1, n2.p >= c2 (clipped to the square).
+ */
 static int band_polygon(const d3_section *s, tm_vec2 n1, double c1, tm_vec2 n2,
                         double c2, tm_vec2 *out) {
   tm_vec2 a[8], b[8];
   int m = big_square(s, a);
   m = tm_polygon_clip(a, m, n1, c1, b);
-  if (m < 3) return 0;
+  if (m < 3)
+    return 0;
   tm_vec2 m2 = {-n2.x, -n2.y};
   m = tm_polygon_clip(b, m, m2, -c2, out);
   return m >= 3 ? m : 0;
@@ -185,7 +196,8 @@ void d3_region_build(d3_region *g, const d3_section *s, tm_vec2 n1, double c1,
   g->ev = n1;
   tm_vec2 band[8];
   int m = band_polygon(s, n1, c1, n2, c2, band);
-  if (m < 3) return;
+  if (m < 3)
+    return;
   g->area = d3_section_area_in_convex(s, band, m);
   if (!(g->area > 0)) {
     g->area = 0;
@@ -214,7 +226,8 @@ void d3_region_build(d3_region *g, const d3_section *s, tm_vec2 n1, double c1,
       }
     }
     int k1 = tm_polygon_clip(outer, no, n1, c1, tmp);
-    if (k1 < 3) continue;
+    if (k1 < 3)
+      continue;
     tm_vec2 m2 = {-n2.x, -n2.y};
     int k2 = tm_polygon_clip(tmp, k1, m2, -c2, outer);
     for (int k = 0; k < k2; k++) {
@@ -226,19 +239,24 @@ void d3_region_build(d3_region *g, const d3_section *s, tm_vec2 n1, double c1,
       g->v1 = fmax(g->v1, v);
     }
   }
-  if (!(g->u1 > g->u0) || !(g->v1 > g->v0)) g->area = 0;
+  if (!(g->u1 > g->u0) || !(g->v1 > g->v0))
+    g->area = 0;
 }
 
 bool d3_region_sample(const d3_region *g, const d3_section *s, gsl_rng *r,
                       tm_vec2 *out) {
-  if (!(g->area > 0)) return false;
+  if (!(g->area > 0))
+    return false;
   for (int tries = 0; tries < 20000; tries++) {
     double u = g->u0 + (g->u1 - g->u0) * gsl_rng_uniform(r);
     double v = g->v0 + (g->v1 - g->v0) * gsl_rng_uniform(r);
     tm_vec2 p = {u * g->eu.x + v * g->ev.x, u * g->eu.y + v * g->ev.y};
-    if (g->n1.x * p.x + g->n1.y * p.y > g->c1) continue;
-    if (!(g->n2.x * p.x + g->n2.y * p.y > g->c2)) continue;
-    if (!d3_section_contains(s, p)) continue;
+    if (g->n1.x * p.x + g->n1.y * p.y > g->c1)
+      continue;
+    if (!(g->n2.x * p.x + g->n2.y * p.y > g->c2))
+      continue;
+    if (!d3_section_contains(s, p))
+      continue;
     *out = p;
     return true;
   }

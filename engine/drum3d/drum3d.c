@@ -14,7 +14,8 @@
 #include "d3_engine.h"
 #include "tumbler/json.h"
 
-/* ---- seeding -------------------------------------------------------------- */
+/* ---- seeding --------------------------------------------------------------
+ */
 
 static unsigned long mix64(unsigned long long x) {
   x += 0x9E3779B97F4A7C15ULL;
@@ -24,7 +25,8 @@ static unsigned long mix64(unsigned long long x) {
   return (unsigned long)(x & 0xffffffffUL) | 1UL; /* never 0 (GSL's default) */
 }
 
-/* ---- geometry of the container -------------------------------------------- */
+/* ---- geometry of the container --------------------------------------------
+ */
 
 static bool build_sections(d3_state *st) {
   const d3_cfg *c = &st->cfg;
@@ -54,7 +56,8 @@ static bool build_sections(d3_state *st) {
     default:
       ok = d3_section_circle(&st->sec[s], c->radius);
     }
-    if (!ok) return false;
+    if (!ok)
+      return false;
     st->same_prev[s] =
         s > 0 && memcmp(&st->sec[s], &st->sec[s - 1], sizeof st->sec[s]) == 0;
   }
@@ -63,7 +66,8 @@ static bool build_sections(d3_state *st) {
     const d3_section *q = &st->sec[s];
     double xs[2] = {q->xmin, q->xmax}, ys[2] = {q->ymin, q->ymax};
     for (int i = 0; i < 2; i++)
-      for (int j = 0; j < 2; j++) st->rmax = fmax(st->rmax, hypot(xs[i], ys[j]));
+      for (int j = 0; j < 2; j++)
+        st->rmax = fmax(st->rmax, hypot(xs[i], ys[j]));
   }
   return true;
 }
@@ -88,7 +92,8 @@ static void set_fill(d3_state *st) {
                 ? d3_section_vee(&widest, 2 * st->cfg.radius, st->cfg.length,
                                  0.5 * st->cfg.angle)
                 : d3_section_circle(&widest, st->cfg.radius);
-  double ymin = ok ? widest.ymin : INFINITY, ymax = ok ? widest.ymax : -INFINITY;
+  double ymin = ok ? widest.ymin : INFINITY,
+         ymax = ok ? widest.ymax : -INFINITY;
   double vol = 0;
   for (int s = 0; s < st->ns; s++) {
     ymin = fmin(ymin, st->sec[s].ymin);
@@ -118,7 +123,8 @@ static void set_fill(d3_state *st) {
   }
 }
 
-/* ---- wedges ----------------------------------------------------------------- */
+/* ---- wedges -----------------------------------------------------------------
+ */
 
 /* New offsets, upper-wedge areas and lower wedges of every slice for an
  * avalanche from the surface at st->phi to the one at phi2 (written to
@@ -158,14 +164,16 @@ static double draw_delta(d3_state *st) {
      * never past the dynamic angle. */
     for (int k = 0; k < 1000; k++) {
       d = st->delta + sd * gsl_ran_gaussian_ziggurat(st->grng, 1.0);
-      if (d > 0.05 * st->delta && d < st->cfg.theta_d * M_PI / 180) break;
+      if (d > 0.05 * st->delta && d < st->cfg.theta_d * M_PI / 180)
+        break;
       d = st->delta;
     }
   }
   return d;
 }
 
-/* ---- particles ------------------------------------------------------------ */
+/* ---- particles ------------------------------------------------------------
+ */
 
 /* Threads for a particle loop: at least four blocks (~65k particles, ~0.7 ms
  * of work per avalanche) a thread, since every avalanche ends in a barrier
@@ -173,7 +181,8 @@ static double draw_delta(d3_state *st) {
  * depend on it (one generator per block). */
 static int team(const d3_state *st) {
   int t = omp_get_max_threads(), k = (int)(st->nb / 4);
-  if (k < 1) k = 1;
+  if (k < 1)
+    k = 1;
   return t < k ? t : k;
 }
 
@@ -193,8 +202,10 @@ static void acc_reduce(d3_state *st, int k) {
 static bool place_particles(d3_state *st) {
   int ns = st->ns;
   double vol = 0;
-  for (int s = 0; s < ns; s++) vol += st->a_ref[s];
-  if (!(vol > 0)) return false;
+  for (int s = 0; s < ns; s++)
+    vol += st->a_ref[s];
+  if (!(vol > 0))
+    return false;
   /* Exact counts per slice in proportion to the bed (largest remainder). */
   long *cnt = calloc((size_t)ns + 1, sizeof *cnt);
   double *rem = malloc((size_t)ns * sizeof *rem);
@@ -213,7 +224,8 @@ static bool place_particles(d3_state *st) {
   while (given < (long)st->n) {
     int best = 0;
     for (int s = 1; s < ns; s++)
-      if (rem[s] > rem[best]) best = s;
+      if (rem[s] > rem[best])
+        best = s;
     cnt[best]++;
     rem[best] = -1;
     given++;
@@ -242,22 +254,33 @@ static bool place_particles(d3_state *st) {
 #pragma omp parallel for schedule(static) reduction(+ : bad) num_threads(team(st))
   for (long b = 0; b < (long)st->nb; b++) {
     size_t i0 = (size_t)b * D3_BLOCK, i1 = i0 + D3_BLOCK;
-    if (i1 > st->n) i1 = st->n;
+    if (i1 > st->n)
+      i1 = st->n;
     gsl_rng *r = st->rng[b];
     int s = 0;
-    while (s < ns - 1 && cnt[s + 1] <= (long)i0) s++;
+    while (s < ns - 1 && cnt[s + 1] <= (long)i0)
+      s++;
     for (size_t i = i0; i < i1; i++) {
-      while (s < ns - 1 && cnt[s + 1] <= (long)i) s++;
+      while (s < ns - 1 && cnt[s + 1] <= (long)i)
+        s++;
       tm_vec2 p = {0, 0};
-      if (!d3_region_sample(&st->reg[s], &st->sec[s], r, &p)) bad++;
+      if (!d3_region_sample(&st->reg[s], &st->sec[s], r, &p))
+        bad++;
       st->x[i] = p.x;
       st->y[i] = p.y;
       double z = (s + gsl_rng_uniform(r)) * st->dz;
-      if (st->z) st->z[i] = z;
+      if (st->z)
+        st->z[i] = z;
       switch (st->cfg.layout) {
-      case D3_AXIAL_HALVES: st->sp[i] = z < 0.5 * st->L; break;
-      case D3_SIDE_BY_SIDE: st->sp[i] = p.x < 0; break;
-      default: st->sp[i] = p.y < half[s]; break;
+      case D3_AXIAL_HALVES:
+        st->sp[i] = z < 0.5 * st->L;
+        break;
+      case D3_SIDE_BY_SIDE:
+        st->sp[i] = p.x < 0;
+        break;
+      default:
+        st->sp[i] = p.y < half[s];
+        break;
       }
     }
   }
@@ -265,7 +288,8 @@ static bool place_particles(d3_state *st) {
   free(cnt);
   st->nmark = 0;
   st->msum = st->msum2 = st->asum = 0;
-  for (size_t i = 0; i < st->n && st->z; i++) st->asum += st->z[i];
+  for (size_t i = 0; i < st->n && st->z; i++)
+    st->asum += st->z[i];
   st->asum0 = st->asum;
   for (size_t i = 0; i < st->n; i++)
     if (st->sp[i]) {
@@ -278,7 +302,8 @@ static bool place_particles(d3_state *st) {
   return bad == 0;
 }
 
-/* ---- records ---------------------------------------------------------------- */
+/* ---- records ----------------------------------------------------------------
+ */
 
 /* Records every event up to D3_MAX_RECORDS, then thins them: every other
  * record is dropped and only every 2nd, 4th, ... event is kept from then on,
@@ -286,7 +311,8 @@ static bool place_particles(d3_state *st) {
 #define D3_MAX_RECORDS 262144
 
 static bool record(d3_state *st, double t) {
-  if (st->rec_stride == 0) st->rec_stride = 1;
+  if (st->rec_stride == 0)
+    st->rec_stride = 1;
   if (st->rec_skip > 0) {
     st->rec_skip--;
     return true;
@@ -307,16 +333,20 @@ static bool record(d3_state *st, double t) {
   if (st->nrec == st->caprec) {
     size_t cap = st->caprec ? 2 * st->caprec : 1024;
     double *t = realloc(st->rec_t, cap * sizeof *t);
-    if (!t) return false;
+    if (!t)
+      return false;
     st->rec_t = t;
     double *c = realloc(st->rec_c, cap * sizeof *c);
-    if (!c) return false;
+    if (!c)
+      return false;
     st->rec_c = c;
     double *v = realloc(st->rec_v, cap * sizeof *v);
-    if (!v) return false;
+    if (!v)
+      return false;
     st->rec_v = v;
     double *f = realloc(st->rec_f, cap * sizeof *f);
-    if (!f) return false;
+    if (!f)
+      return false;
     st->rec_f = f;
     st->caprec = cap;
   }
@@ -337,36 +367,43 @@ static tm_status emit_due(d3_state *st, double t_next) {
   if (c->want[D3_OUT_PROFILES])
     while (st->prof_done < c->nprof && c->prof_t[st->prof_done] < t_next) {
       cJSON *p = d3_profile(st, c->prof_t[st->prof_done]);
-      if (!p) return TM_ENOMEM;
+      if (!p)
+        return TM_ENOMEM;
       cJSON_AddItemToArray(st->profiles, p);
       st->prof_done++;
     }
   if (c->want[D3_OUT_SNAPSHOTS])
     while (st->snap_done < c->nsnap && c->snap_t[st->snap_done] < t_next) {
       tm_status s = d3_snapshot(st, c->snap_t[st->snap_done], st->snaps);
-      if (s != TM_OK) return s;
+      if (s != TM_OK)
+        return s;
       st->snap_done++;
     }
   if (c->want[D3_OUT_INTERFACE])
     while (st->next_iface < t_next && st->next_iface <= c->revolutions + 1e-9) {
       double mean = 0;
       tm_status s = d3_interface(st, st->iface_last, &mean);
-      if (s != TM_OK) return s;
+      if (s != TM_OK)
+        return s;
       tm_series_add(st->iface, st->next_iface, mean);
       st->next_iface += 1;
     }
   return TM_OK;
 }
 
-/* ---- ops -------------------------------------------------------------------- */
+/* ---- ops --------------------------------------------------------------------
+ */
 
 static void destroy(void *p) {
   d3_state *st = p;
-  if (!st) return;
+  if (!st)
+    return;
   if (st->rng)
-    for (size_t b = 0; b < st->nb; b++) gsl_rng_free(st->rng[b]);
+    for (size_t b = 0; b < st->nb; b++)
+      gsl_rng_free(st->rng[b]);
   free(st->rng);
-  if (st->grng) gsl_rng_free(st->grng);
+  if (st->grng)
+    gsl_rng_free(st->grng);
   free(st->acc);
   free(st->sec);
   free(st->same_prev);
@@ -405,7 +442,8 @@ static void destroy(void *p) {
 static tm_status validate(const cJSON *scene, tm_errors *errs) {
   d3_cfg c;
   tm_status s = d3_cfg_read(scene, &c, errs);
-  if (s != TM_OK) return s;
+  if (s != TM_OK)
+    return s;
   /* Geometry that the numbers alone do not rule out. */
   if (c.shape == D3_VEE && c.length < 2 * c.radius)
     tm_errors_add(errs, "/container/length",
@@ -421,22 +459,24 @@ static tm_status estimate(const cJSON *scene, tm_estimate *e) {
   d3_cfg c;
   tm_status s = d3_cfg_read(scene, &c, &errs);
   tm_errors_free(&errs);
-  if (s != TM_OK) return s;
+  if (s != TM_OK)
+    return s;
   double delta = (c.theta_d - c.theta_s) * M_PI / 180;
   double events = c.revolutions * 2 * M_PI / delta + 1;
   double n = (double)c.particles;
   memset(e, 0, sizeof *e);
   e->elements = n;
   e->steps = events;
-  e->bytes = n * (c.axial ? 25.0 : 17.0) + (n / D3_BLOCK + 2) * 5200.0 +
-             c.slices * (double)(sizeof(d3_section) + sizeof(d3_region) + 64) +
-             fmin(events, 262144.0) * 24.0 +
-             (c.want[D3_OUT_INTERFACE] ? n * 12.0 : 0) +
-             /* snapshots: one raw image at a time, and the PNGs kept until
-              * the end (4 a time; mostly flat, ~0.5 byte a pixel) */
-             (c.want[D3_OUT_SNAPSHOTS]
-                  ? 4.0 * c.pixels * c.pixels * 3 + c.nsnap * 4.0 * c.pixels * c.pixels * 0.5
-                  : 0);
+  e->bytes =
+      n * (c.axial ? 25.0 : 17.0) + (n / D3_BLOCK + 2) * 5200.0 +
+      c.slices * (double)(sizeof(d3_section) + sizeof(d3_region) + 64) +
+      fmin(events, 262144.0) * 24.0 +
+      (c.want[D3_OUT_INTERFACE] ? n * 12.0 : 0) +
+      /* snapshots: one raw image at a time, and the PNGs kept until
+       * the end (4 a time; mostly flat, ~0.5 byte a pixel) */
+      (c.want[D3_OUT_SNAPSHOTS] ? 4.0 * c.pixels * c.pixels * 3 +
+                                      c.nsnap * 4.0 * c.pixels * c.pixels * 0.5
+                                : 0);
   /* Measured on this machine (tests/bench/drum3d.md): ~11 ns of one core
    * per particle and avalanche at f = 0.25 (4 ns to find the wedge members,
    * ~80 ns per particle moved, about a tenth of the bed). */
@@ -449,9 +489,11 @@ static tm_status estimate(const cJSON *scene, tm_estimate *e) {
 static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   d3_state *st = calloc(1, sizeof *st);
   *out = st;
-  if (!st) return TM_ENOMEM;
+  if (!st)
+    return TM_ENOMEM;
   tm_status s = d3_cfg_read(scene, &st->cfg, errs);
-  if (s != TM_OK) return s;
+  if (s != TM_OK)
+    return s;
   const d3_cfg *c = &st->cfg;
   st->ns = c->axial ? c->slices : 1;
   st->L = c->L;
@@ -468,8 +510,10 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   st->w_sum = calloc(ns, sizeof(double));
   /* Batch size: up to 64 events, the per-slice plans within ~8 MB. */
   st->batch = (int)(53000 / ns);
-  if (st->batch > 64) st->batch = 64;
-  if (st->batch < 1) st->batch = 1;
+  if (st->batch > 64)
+    st->batch = 64;
+  if (st->batch < 1)
+    st->batch = 1;
   size_t nbs = (size_t)st->batch * ns;
   st->ev_kind = calloc((size_t)st->batch, 1);
   st->ev_n = calloc((size_t)st->batch, sizeof *st->ev_n);
@@ -478,12 +522,13 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   st->ev_w = calloc(nbs, sizeof(double));
   st->ev_reg = calloc(nbs, sizeof *st->ev_reg);
   if (!st->sec || !st->same_prev || !st->a_ref || !st->a_bed || !st->c ||
-      !st->reg || !st->tmp_a || !st->tmp_b || !st->w_sum || !st->ev_kind || !st->ev_n ||
-      !st->ev_t || !st->ev_c || !st->ev_w || !st->ev_reg)
+      !st->reg || !st->tmp_a || !st->tmp_b || !st->w_sum || !st->ev_kind ||
+      !st->ev_n || !st->ev_t || !st->ev_c || !st->ev_w || !st->ev_reg)
     return TM_ENOMEM;
   if (!build_sections(st)) {
-    tm_errors_add(errs, "/container", "the container's cross-sections are "
-                                      "degenerate; check radius and length");
+    tm_errors_add(errs, "/container",
+                  "the container's cross-sections are "
+                  "degenerate; check radius and length");
     return TM_EINVAL;
   }
   set_fill(st);
@@ -492,19 +537,24 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   st->y = malloc(st->n * sizeof(double));
   st->z = c->axial ? malloc(st->n * sizeof(double)) : NULL;
   st->sp = malloc(st->n);
-  if (!st->x || !st->y || (c->axial && !st->z) || !st->sp) return TM_ENOMEM;
+  if (!st->x || !st->y || (c->axial && !st->z) || !st->sp)
+    return TM_ENOMEM;
   st->nb = (st->n + D3_BLOCK - 1) / D3_BLOCK;
   st->rng = calloc(st->nb, sizeof *st->rng);
   st->acc = calloc(st->nb * (size_t)st->batch, sizeof *st->acc);
-  if (!st->rng || !st->acc) return TM_ENOMEM;
+  if (!st->rng || !st->acc)
+    return TM_ENOMEM;
   for (size_t b = 0; b < st->nb; b++) {
     st->rng[b] = gsl_rng_alloc(gsl_rng_mt19937);
-    if (!st->rng[b]) return TM_ENOMEM;
+    if (!st->rng[b])
+      return TM_ENOMEM;
     gsl_rng_set(st->rng[b], mix64(((unsigned long long)c->seed << 24) + b));
   }
   st->grng = gsl_rng_alloc(gsl_rng_mt19937);
-  if (!st->grng) return TM_ENOMEM;
-  gsl_rng_set(st->grng, mix64(((unsigned long long)c->seed << 24) ^ 0xA5A5A5ULL));
+  if (!st->grng)
+    return TM_ENOMEM;
+  gsl_rng_set(st->grng,
+              mix64(((unsigned long long)c->seed << 24) ^ 0xA5A5A5ULL));
 
   st->sgn = c->direction == 0 ? 1 : -1;
   st->phi = M_PI / 2;
@@ -512,8 +562,8 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   st->rps = c->has_rpm ? c->rpm / 60 : 0;
   /* Wedge fraction of one avalanche at the initial fill: gives the axial step
    * from a requested diffusivity, D = p sigma^2 omega / (2 delta). */
-  st->wedge_p0 = wedges(st, st->phi + st->sgn * st->delta, st->ev_c, st->ev_w,
-                        st->ev_reg);
+  st->wedge_p0 =
+      wedges(st, st->phi + st->sgn * st->delta, st->ev_c, st->ev_w, st->ev_reg);
   if (c->has_diffusivity) {
     if (!(st->wedge_p0 > 0)) {
       tm_errors_add(errs, "/fill",
@@ -522,13 +572,15 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
       return TM_EINVAL;
     }
     double omega = 2 * M_PI * st->rps;
-    st->sigma = sqrt(2 * c->axial_diffusivity * st->delta / (st->wedge_p0 * omega));
+    st->sigma =
+        sqrt(2 * c->axial_diffusivity * st->delta / (st->wedge_p0 * omega));
   } else {
     st->sigma = c->axial_step;
   }
   if (!place_particles(st)) {
-    tm_errors_add(errs, "/fill", "the fill leaves no material to place "
-                                 "particles in; raise the fill");
+    tm_errors_add(errs, "/fill",
+                  "the fill leaves no material to place "
+                  "particles in; raise the fill");
     return TM_EINVAL;
   }
   st->wob_sign = 1;
@@ -539,13 +591,16 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   if (c->want[D3_OUT_INTERFACE]) {
     st->iface = cJSON_CreateArray();
     st->iface_last = calloc(ns, sizeof(double));
-    if (!st->iface || !st->iface_last) return TM_ENOMEM;
+    if (!st->iface || !st->iface_last)
+      return TM_ENOMEM;
   }
   if (c->want[D3_OUT_SNAPSHOTS]) {
     st->snaps = calloc(1, sizeof *st->snaps);
-    if (!st->snaps || tm_result_init(st->snaps) != TM_OK) return TM_ENOMEM;
+    if (!st->snaps || tm_result_init(st->snaps) != TM_OK)
+      return TM_ENOMEM;
   }
-  if (c->axial && !record(st, 0)) return TM_ENOMEM;
+  if (c->axial && !record(st, 0))
+    return TM_ENOMEM;
   return TM_OK;
 }
 
@@ -589,7 +644,8 @@ static void plan_wobble(d3_state *st, int k) {
   if (st->cfg.wobble_swing && st->wob_group > 1) {
     /* One swing from -a/2 to +a/2 (times wob_sign) in wob_group steps. */
     slope = st->wob_sign * (-0.5 * a + (st->wob_index + 1) * a / st->wob_group);
-    if (++st->wob_index == st->wob_group) st->wob_sign = -st->wob_sign;
+    if (++st->wob_index == st->wob_group)
+      st->wob_sign = -st->wob_sign;
   } else {
     slope = st->wob_sign * 0.5 * a;
     st->wob_sign = -st->wob_sign;
@@ -607,8 +663,9 @@ static void plan_wobble(d3_state *st, int k) {
     double h = 0.5 * (lo + hi), v = 0;
     for (int s = 0; s < ns; s++)
       if (st->a_ref[s] > 0)
-        v += d3_section_area_below(&st->sec[s], st->phi,
-                                   cref[s] + ((s + 0.5) * st->dz - 0.5 * st->L) * tilt + h);
+        v += d3_section_area_below(
+            &st->sec[s], st->phi,
+            cref[s] + ((s + 0.5) * st->dz - 0.5 * st->L) * tilt + h);
     if (v < vol)
       lo = h;
     else
@@ -635,7 +692,8 @@ static void plan_wobble(d3_state *st, int k) {
   st->ev_kind[k] = 1;
   st->ev_n[k] = n;
   for (int s = 0; s < ns; s++) {
-    if (!(st->a_ref[s] > 0)) continue;
+    if (!(st->a_ref[s] > 0))
+      continue;
     st->c[s] = target[s];
     st->a_bed[s] = d3_section_area_below(&st->sec[s], st->phi, target[s]);
   }
@@ -650,25 +708,40 @@ static bool run_batch(d3_state *st) {
 #pragma omp parallel for schedule(static) num_threads(team(st))
   for (long b = 0; b < (long)st->nb; b++) {
     size_t i0 = (size_t)b * D3_BLOCK, i1 = i0 + D3_BLOCK;
-    if (i1 > st->n) i1 = st->n;
+    if (i1 > st->n)
+      i1 = st->n;
     for (int k = 0; k < m; k++) {
       size_t o = (size_t)k * ns;
       d3_acc *acc = &st->acc[(size_t)b * st->batch + k];
       if (st->ev_kind[k] == 0) {
-        d3_avalanche a = {.ns = ns, .dz = st->dz, .L = st->L, .sigma = st->sigma,
-                          .n_new = st->ev_n[k], .c_new = st->ev_c + o,
-                          .w = st->ev_w + o, .lower = st->ev_reg + o, .sec = st->sec};
-        d3_kernel_avalanche(&a, i0, i1, st->x, st->y, st->z, st->sp, st->rng[b], acc);
+        d3_avalanche a = {.ns = ns,
+                          .dz = st->dz,
+                          .L = st->L,
+                          .sigma = st->sigma,
+                          .n_new = st->ev_n[k],
+                          .c_new = st->ev_c + o,
+                          .w = st->ev_w + o,
+                          .lower = st->ev_reg + o,
+                          .sec = st->sec};
+        d3_kernel_avalanche(&a, i0, i1, st->x, st->y, st->z, st->sp, st->rng[b],
+                            acc);
       } else {
-        d3_wobble w = {.ns = ns, .dz = st->dz, .n = st->ev_n[k], .c_to = st->ev_c + o,
-                       .cdf = st->ev_w + o, .gain = st->ev_reg + o, .sec = st->sec};
-        d3_kernel_wobble(&w, i0, i1, st->x, st->y, st->z, st->sp, st->rng[b], acc);
+        d3_wobble w = {.ns = ns,
+                       .dz = st->dz,
+                       .n = st->ev_n[k],
+                       .c_to = st->ev_c + o,
+                       .cdf = st->ev_w + o,
+                       .gain = st->ev_reg + o,
+                       .sec = st->sec};
+        d3_kernel_wobble(&w, i0, i1, st->x, st->y, st->z, st->sp, st->rng[b],
+                         acc);
       }
     }
   }
   for (int k = 0; k < m; k++) {
     acc_reduce(st, k);
-    if (st->cfg.axial && !record(st, st->ev_t[k])) return false;
+    if (st->cfg.axial && !record(st, st->ev_t[k]))
+      return false;
   }
   st->nev = 0;
   return true;
@@ -678,7 +751,8 @@ static bool run_batch(d3_state *st) {
  * mean rotational avalanche; the first rotational avalanche comes after the
  * bed has turned from rest (theta_s) through its first step. */
 static double next_time(const d3_state *st) {
-  if (st->wob_pending > 0) return st->clock + st->delta / (2 * M_PI);
+  if (st->wob_pending > 0)
+    return st->clock + st->delta / (2 * M_PI);
   if (st->n_rot == 0 && st->n_wob == 0)
     return (st->cfg.theta_s * M_PI / 180 + st->next_delta) / (2 * M_PI);
   return st->clock + st->next_delta / (2 * M_PI);
@@ -692,7 +766,8 @@ static double next_due(const d3_state *st) {
     t = fmin(t, c->prof_t[st->prof_done]);
   if (c->want[D3_OUT_SNAPSHOTS] && st->snap_done < c->nsnap)
     t = fmin(t, c->snap_t[st->snap_done]);
-  if (c->want[D3_OUT_INTERFACE]) t = fmin(t, st->next_iface);
+  if (c->want[D3_OUT_INTERFACE])
+    t = fmin(t, st->next_iface);
   return t;
 }
 
@@ -716,7 +791,8 @@ static int step(void *p, double *progress, tm_errors *errs) {
   st->nev = 0;
   while (st->nev < st->batch) {
     tn = next_time(st);
-    if (tn > end || (st->nev > 0 && tn > due)) break;
+    if (tn > end || (st->nev > 0 && tn > due))
+      break;
     st->clock = tn;
     if (st->wob_pending > 0)
       plan_wobble(st, st->nev);
@@ -737,8 +813,10 @@ static void add_series(tm_result *res, const char *name, const char *ylab,
                        const double *t, const double *y, size_t n) {
   cJSON *pts = tm_result_series(res, name, "revolutions", ylab);
   size_t k = n > 2000 ? (n + 1999) / 2000 : 1;
-  for (size_t i = 0; i < n; i += k) tm_series_add(pts, t[i], y[i]);
-  if (n > 0 && (n - 1) % k) tm_series_add(pts, t[n - 1], y[n - 1]);
+  for (size_t i = 0; i < n; i += k)
+    tm_series_add(pts, t[i], y[i]);
+  if (n > 0 && (n - 1) % k)
+    tm_series_add(pts, t[n - 1], y[n - 1]);
 }
 
 typedef struct {
@@ -750,8 +828,10 @@ typedef struct {
 static double fd_model(double tau, const void *ctx) {
   const fd_ctx *f = ctx;
   double u = tau / f->dtau;
-  if (!(u > 0)) return f->tab[0];
-  if (u >= f->nt - 1) return f->tab[f->nt - 1];
+  if (!(u > 0))
+    return f->tab[0];
+  if (u >= f->nt - 1)
+    return f->tab[f->nt - 1];
   int k = (int)u;
   double a = u - k;
   return (1 - a) * f->tab[k] + a * f->tab[k + 1];
@@ -770,7 +850,8 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   /* The last event may have been thinned out of the records: keep it. */
   if (c->axial && st->nrec > 0 && st->rec_t[st->nrec - 1] != st->clock) {
     st->rec_skip = 0;
-    if (!record(st, st->clock)) return TM_ENOMEM;
+    if (!record(st, st->clock))
+      return TM_ENOMEM;
   }
   tm_json_set_num(doc, "fill.level", st->level);
   tm_json_set_num(doc, "fill.mass_fraction", st->mass_fraction);
@@ -794,12 +875,15 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   if (c->axial) {
     long *cnt = calloc((size_t)st->ns, sizeof *cnt);
     if (cnt) {
-      for (size_t i = 0; i < st->n; i++) cnt[d3_slice_of(st->z[i], st->dz, st->ns)]++;
+      for (size_t i = 0; i < st->n; i++)
+        cnt[d3_slice_of(st->z[i], st->dz, st->ns)]++;
       double vol = 0, dev = 0;
-      for (int s = 0; s < st->ns; s++) vol += st->a_bed[s];
+      for (int s = 0; s < st->ns; s++)
+        vol += st->a_bed[s];
       for (int s = 0; s < st->ns; s++) {
         double e = (double)st->n * st->a_bed[s] / vol;
-        if (e > 0) dev = fmax(dev, fabs(cnt[s] - e) / sqrt(e));
+        if (e > 0)
+          dev = fmax(dev, fabs(cnt[s] - e) / sqrt(e));
       }
       tm_json_set_num(sum, "slice_fill_max_z", dev);
       free(cnt);
@@ -807,7 +891,8 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   }
   double err = NAN;
   const char *err_method = "";
-  if (c->axial && c->layout == D3_AXIAL_HALVES && st->nmark > 0 && st->nrec > 0) {
+  if (c->axial && c->layout == D3_AXIAL_HALVES && st->nmark > 0 &&
+      st->nrec > 0) {
     double sd = sqrt(fmax(st->rec_v[st->nrec - 1], 0) / st->nmark);
     err = 2 * sd; /* standard error of the centroid, fraction of L/2 */
     err_method = "standard error of the marker centroid (fraction of L/2) "
@@ -823,7 +908,8 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
       /* Event times shifted to the diffusion origin: after k rotational
        * avalanches the step has acted k times, as continuous diffusion does
        * by time k delta / omega. */
-      for (size_t i = 0; i < n; i++) t[i] = fmax(st->rec_t[i] - c->theta_s / 360, 0);
+      for (size_t i = 0; i < n; i++)
+        t[i] = fmax(st->rec_t[i] - c->theta_s / 360, 0);
       if (!cyl) {
         fc.nt = 6001;
         fc.dtau = 3.0 / (fc.nt - 1);
@@ -862,9 +948,12 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
          * bed's own centroid shift instead. */
         const double *y = c->wobble_ratio > 0 ? st->rec_f : st->rec_c;
         int nfit = 0;
-        while (nfit < (int)n && y[nfit] < 0.49) nfit++;
-        if (nfit < (int)n) nfit++;
-        if (nfit < 10) nfit = (int)n < 10 ? (int)n : 10;
+        while (nfit < (int)n && y[nfit] < 0.49)
+          nfit++;
+        if (nfit < (int)n)
+          nfit++;
+        if (nfit < 10)
+          nfit = (int)n < 10 ? (int)n : 10;
         double (*model)(double, const void *) = cyl ? series_model : fd_model;
         const void *mctx = cyl ? NULL : &fc;
         d3_fit f = d3_fit_centroid(t, y, (int)n, nfit, st->L, model, mctx);
@@ -874,7 +963,8 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
         for (size_t i = 1; i < n; i++)
           if (y[i] >= 0.45) {
             double a0 = y[i - 1], a1 = y[i];
-            double t45 = t[i - 1] + (t[i] - t[i - 1]) * (0.45 - a0) / (a1 - a0 > 0 ? a1 - a0 : 1);
+            double t45 = t[i - 1] + (t[i] - t[i - 1]) * (0.45 - a0) /
+                                        (a1 - a0 > 0 ? a1 - a0 : 1);
             double lo = 0, hi = 3;
             for (int it = 0; it < 100; it++) {
               double mid = 0.5 * (lo + hi);
@@ -883,20 +973,25 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
               else
                 hi = mid;
             }
-            if (t45 > 0) d45 = 0.5 * (lo + hi) * st->L * st->L / t45;
+            if (t45 > 0)
+              d45 = 0.5 * (lo + hi) * st->L * st->L / t45;
             break;
           }
         tm_json_set_num(sum, "axial_diffusivity_per_rev", f.d);
-        if (st->rps > 0) tm_json_set_num(sum, "axial_diffusivity", f.d * st->rps);
-        if (d_exp_rev > 0) tm_json_set_num(sum, "axial_diffusivity_ratio", f.d / d_exp_rev);
+        if (st->rps > 0)
+          tm_json_set_num(sum, "axial_diffusivity", f.d * st->rps);
+        if (d_exp_rev > 0)
+          tm_json_set_num(sum, "axial_diffusivity_ratio", f.d / d_exp_rev);
         if (c->wobble_ratio > 0 && d_exp_rev > 0)
           tm_json_set_num(sum, "wobble_enhancement", f.d / d_exp_rev);
         if (isfinite(d45)) {
           tm_json_set_num(sum, "axial_diffusivity_mixing_time_per_rev", d45);
           if (st->rps > 0)
-            tm_json_set_num(sum, "axial_diffusivity_mixing_time", d45 * st->rps);
+            tm_json_set_num(sum, "axial_diffusivity_mixing_time",
+                            d45 * st->rps);
           if (c->wobble_ratio > 0 && d_exp_rev > 0)
-            tm_json_set_num(sum, "wobble_enhancement_mixing_time", d45 / d_exp_rev);
+            tm_json_set_num(sum, "wobble_enhancement_mixing_time",
+                            d45 / d_exp_rev);
         }
         cJSON *fit = tm_json_obj(sum, "fit");
         cJSON_AddStringToObject(
@@ -925,8 +1020,8 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
     tm_result_mark_output(res, "axial_diffusivity");
   }
   if (c->want[D3_OUT_CENTROID]) {
-    add_series(res, "centroid", "marker centroid along the axis / L",
-               st->rec_t, st->rec_c, st->nrec);
+    add_series(res, "centroid", "marker centroid along the axis / L", st->rec_t,
+               st->rec_c, st->nrec);
     tm_result_mark_output(res, "centroid");
   }
   if (c->want[D3_OUT_VARIANCE]) {
@@ -943,14 +1038,16 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
     cJSON *s = tm_json_obj(doc, "series");
     cJSON *o = cJSON_AddObjectToObject(s, "interface");
     cJSON_AddStringToObject(o, "x", "revolutions");
-    cJSON_AddStringToObject(o, "y", "radial interfacial length per slice "
-                                    "(mean over slices; random mixture = 1)");
+    cJSON_AddStringToObject(o, "y",
+                            "radial interfacial length per slice "
+                            "(mean over slices; random mixture = 1)");
     cJSON_AddItemToObject(o, "points", st->iface);
     st->iface = NULL;
     cJSON *per = cJSON_AddObjectToObject(doc, "interface_slices");
     double *zc = malloc((size_t)st->ns * sizeof *zc);
     if (zc) {
-      for (int k = 0; k < st->ns; k++) zc[k] = (k + 0.5) / st->ns;
+      for (int k = 0; k < st->ns; k++)
+        zc[k] = (k + 0.5) / st->ns;
       cJSON_AddItemToObject(per, "z", cJSON_CreateDoubleArray(zc, st->ns));
       free(zc);
     }
@@ -984,7 +1081,8 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
 
 static cJSON *describe(void) {
   cJSON *d = cJSON_CreateObject();
-  if (!d) return NULL;
+  if (!d)
+    return NULL;
   cJSON_AddStringToObject(d, "schema", "engines/drum3d.schema.json");
   const char *shp[] = {"cylinder", "double_cone", "v_blender", "sphere"};
   cJSON_AddItemToObject(d, "containers", cJSON_CreateStringArray(shp, 4));

@@ -122,6 +122,12 @@ tm_status geo_grid_avalanche(geo_grid *g, double phi_new, double bl_cells,
                              double c_metres, gsl_rng *rng);
 /* c_metres: the continuous cut n(phi_new).p = c holding the bed's area (from
  * tm_shape_cut_for_area): the band to scan is centred on it. */
+/* The random map inside a wedge: rearranges a[0..n) (species 0/1) uniformly
+ * at random — distributed exactly as a uniformly random permutation leaves
+ * them — with ~8 random bits a cell; other values or generators without 32
+ * full bits take a Fisher-Yates shuffle. Exposed for the statistical check in
+ * tests/bench/geometric/bench_geo_randmap.c. */
+void geo_random_map(int8_t *a, long n, gsl_rng *rng);
 /* Crossing-number point-in-polygon test (any simple polygon). */
 int geo_point_in_polygon(const tm_vec2 *v, int n, tm_vec2 p);
 

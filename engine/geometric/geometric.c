@@ -335,8 +335,28 @@ static tm_status geo_finish(void *state, tm_result *res, tm_errors *errs) {
   if (cfg->want_efficiency) {
     geo_fit fit;
     geo_fit_exponential(s->sx, s->sy, (int)s->ns, 1.1, &fit);
+    /* A fitted rate above the avalanche frequency means the growth finished
+     * within one avalanche, which the record cannot resolve: the first
+     * avalanche randomised the wedge holding the initial interface and little
+     * happened after (wedges that tile the bed exactly). Refit from the first
+     * avalanche on, which measures what mixing there is after that jump. */
+    double per_rev = s->avalanches > 0 && s->turned_deg > 0
+                         ? s->avalanches / (s->turned_deg / 360.0) : 0;
+    bool refit = per_rev > 0 && fit.k > per_rev && s->ns > 4;
+    if (refit) geo_fit_exponential(s->sx + 1, s->sy + 1, (int)s->ns - 1, 1.1, &fit);
     double mixed = fmax(0, cfg->mass_fraction - core);
-    tm_json_set_num(sum, "efficiency", fit.k * mixed);
+    /* Efficiency is rate x mixed amount, which presumes the fit's plateau is
+     * the mixed state of the material outside the core (I ~ its share of the
+     * bed). Where the interface saturates far below that — half-full beds
+     * whose wedges tile exactly and mix only within themselves — the rate of
+     * reaching the plateau says nothing about mixing: weight by the share of
+     * the expected growth that the plateau realises (1 wherever it mixes). */
+    double i_expected = cfg->mass_fraction > 0 ? mixed / cfg->mass_fraction : 0;
+    double share = 1;
+    if (fit.k > 0 && i_expected > fit.i0)
+      share = fmin(1, fmax(0, (fit.i_inf - fit.i0) / (i_expected - fit.i0)));
+    tm_json_set_num(sum, "efficiency", fit.k * mixed * share);
+    tm_json_set_num(sum, "plateau_share", share);
     tm_json_set_num(sum, "rate_per_rev", fit.k);
     if (cfg->rpm > 0) {
       tm_json_set_num(sum, "rate_per_second", fit.k * cfg->rpm / 60.0);
@@ -353,8 +373,9 @@ static tm_status geo_finish(void *state, tm_result *res, tm_errors *errs) {
     tm_json_set_num(f, "k", fit.k);
     tm_json_set_num(f, "k_stderr", fit.k_stderr);
     tm_json_set_num(f, "points", fit.n);
+    cJSON_AddBoolToObject(f, "refit_after_first_avalanche", refit);
     cJSON *e = tm_json_obj(doc, "error");
-    tm_json_set_num(e, "estimate", isfinite(fit.k_stderr) ? fit.k_stderr * mixed : 0);
+    tm_json_set_num(e, "estimate", isfinite(fit.k_stderr) ? fit.k_stderr * mixed * share : 0);
     cJSON_DeleteItemFromObjectCaseSensitive(e, "method");
     cJSON_AddStringToObject(e, "method",
                             "standard error of the fitted rate k (least squares over "

@@ -4,9 +4,12 @@
  * avalanche is an exchange between the cells that leave that set (upper wedge)
  * and the cells that join it (lower wedge) — equal counts by construction,
  * mass conserved exactly. Only the region between the old and the new surface
- * (the two wedges) plus a thin band along the new surface is scanned; only the
- * cells in that band are ranked (histogram selection); the interface counters
- * are updated from the changed cells alone. Cost ~ wedge + surface length. */
+ * (the two wedges) plus a thin band along the new surface is scanned, row by
+ * row; the wedges' interiors are row runs (memcpy, neighbour pairs counted 16
+ * cells at a time), only the band cells are ranked (histogram selection); the
+ * interface counters are updated from the changed cells alone; the random map
+ * places the wedge's contents front to back with ~8 random bits a cell.
+ * Cost ~ wedge + surface length (tests/bench/geometric.md). */
 #include <gsl/gsl_rng.h>
 #include <math.h>
 #ifdef __SSE2__
@@ -47,7 +50,8 @@ tm_status geo_grid_build(geo_grid *g, const tm_shape *s, int cells) {
   g->x0 = 0.5 * (s->xmin + s->xmax) - 0.5 * (g->nx - 1) * g->h;
   g->y0 = 0.5 * (s->ymin + s->ymax) - 0.5 * (g->ny - 1) * g->h;
   size_t n = (size_t)g->nx * (size_t)g->ny;
-  g->cell = malloc(n);
+  /* 64 spare bytes: count_run's 16-byte loads may end past the last row */
+  g->cell = calloc(n + 64, 1);
   /* Row ranges for rows and, after them, column ranges (the scan runs along
    * whichever axis the surface crosses more steeply). */
   g->row_lo = malloc(sizeof(int32_t) * (size_t)(g->ny + g->nx));
@@ -154,11 +158,11 @@ typedef struct {
 } scan_lines;
 
 /* The cells i of [lo0, hi0] with a*i + b <= t, as an interval widened by w
- * cells (w > 0: a superset for the caller's key tolerance; w < 0: a first
+ * cells (w > 0: a superset for the caller's key tolerance; w <= 0: a first
  * guess of a subset, checked exactly by the caller). Empty: *lo > *hi. The
  * division can be huge or infinite when the line runs almost along the row:
  * everything is clamped in floating point before it becomes an index. */
-static void interval_le(double a, double inv_a, double b, double t, long lo0, long hi0,
+static inline void interval_le(double a, double inv_a, double b, double t, long lo0, long hi0,
                         long w, long *lo, long *hi) {
   *lo = lo0;
   *hi = hi0;
@@ -169,7 +173,7 @@ static void interval_le(double a, double inv_a, double b, double t, long lo0, lo
   /* a reciprocal instead of a division: the result is widened or checked */
   double x = (t - b) * inv_a;
   if (isnan(x)) {
-    if (w < 0) *hi = lo0 - 1; /* no guess: the caller scans it fully */
+    if (w <= 0) *hi = lo0 - 1; /* no guess: the caller scans it fully */
     return;
   }
   /* clamp first, then floor/ceil by hand (no libm call per row) */
@@ -293,15 +297,28 @@ static long scan_band(geo_grid *g, const scan_lines *L, long *n_occ, long *n_up,
       return -1;
     int32_t row = (int32_t)j * g->nx;
     long a0, a1, b0, b1, lo2, hi2;
+    /* Keys at the row's ends (margins of 2 cells): a row with nothing to do
+     * (deep in the bed, far above it) is skipped on these alone. */
+    double e0 = (double)r0 - 2, e1 = (double)r1 + 2;
+    double ko0 = co * e0 + soj, ko1 = co * e1 + soj, kn0 = cn * e0 + snj, kn1 = cn * e1 + snj;
+    double ko_min = ko0 < ko1 ? ko0 : ko1, ko_max = ko0 < ko1 ? ko1 : ko0;
+    double kn_min = kn0 < kn1 ? kn0 : kn1, kn_max = kn0 < kn1 ? kn1 : kn0;
+    int may_a = ko_min <= t + tol && kn_max >= lo_band - tol;
+    int may_b = ko_max >= t - tol && kn_min <= hi_band + tol;
+    int may_l = L->bl > 0 && ko_min <= t + tol && ko_max >= t - L->bl - tol;
+    if (!may_a && !may_b && !may_l) continue;
     /* occupied side: old key <= t, new key > lo_band (superset) */
-    interval_le(co, ico, soj, t + tol, r0, r1, 2, &a0, &a1);
-    interval_le(-cn, -icn, -snj, -lo_band + tol, r0, r1, 2, &lo2, &hi2);
-    isect(&a0, &a1, lo2, hi2);
+    a0 = r0, a1 = r0 - 1;
+    if (may_a) interval_le(co, ico, soj, t + tol, r0, r1, 1, &a0, &a1);
+    if (a0 <= a1) {
+      interval_le(-cn, -icn, -snj, -lo_band + tol, r0, r1, 1, &lo2, &hi2);
+      isect(&a0, &a1, lo2, hi2);
+    }
     if (a0 <= a1) {
       /* surely leaving: old key < t, new key >= hi_band (inside the superset) */
       long u0, u1;
-      interval_le(co, ico, soj, t - tol, r0, r1, -1, &u0, &u1);
-      interval_le(-cn, -icn, -snj, -hi_band - tol, r0, r1, -1, &lo2, &hi2);
+      interval_le(co, ico, soj, t - tol, r0, r1, 0, &u0, &u1);
+      interval_le(-cn, -icn, -snj, -hi_band - tol, r0, r1, 0, &lo2, &hi2);
       isect(&u0, &u1, lo2, hi2);
       sure_fix(L, j, 1, &u0, &u1);
       if (u0 <= u1) {
@@ -315,14 +332,17 @@ static long scan_band(geo_grid *g, const scan_lines *L, long *n_occ, long *n_up,
       }
     }
     /* free side: old key >= t, new key < hi_band (superset) */
-    interval_le(-co, -ico, -soj, -t + tol, r0, r1, 2, &b0, &b1);
-    interval_le(cn, icn, snj, hi_band + tol, r0, r1, 2, &lo2, &hi2);
-    isect(&b0, &b1, lo2, hi2);
+    b0 = r0, b1 = r0 - 1;
+    if (may_b) interval_le(-co, -ico, -soj, -t + tol, r0, r1, 1, &b0, &b1);
+    if (b0 <= b1) {
+      interval_le(cn, icn, snj, hi_band + tol, r0, r1, 1, &lo2, &hi2);
+      isect(&b0, &b1, lo2, hi2);
+    }
     if (b0 <= b1) {
       /* surely joining: old key > t, new key <= lo_band */
       long d0, d1;
-      interval_le(-co, -ico, -soj, -t - tol, r0, r1, -1, &d0, &d1);
-      interval_le(cn, icn, snj, lo_band - tol, r0, r1, -1, &lo2, &hi2);
+      interval_le(-co, -ico, -soj, -t - tol, r0, r1, 0, &d0, &d1);
+      interval_le(cn, icn, snj, lo_band - tol, r0, r1, 0, &lo2, &hi2);
       isect(&d0, &d1, lo2, hi2);
       sure_fix(L, j, 0, &d0, &d1);
       if (d0 <= d1) {
@@ -336,10 +356,10 @@ static long scan_band(geo_grid *g, const scan_lines *L, long *n_occ, long *n_up,
       }
     }
     /* boundary layer: occupied, old depth t - key < bl */
-    if (L->bl > 0) {
+    if (may_l) {
       long c0, c1;
-      interval_le(co, ico, soj, t + tol, r0, r1, 2, &c0, &c1);
-      interval_le(-co, -ico, -soj, -(t - L->bl) + tol, r0, r1, 2, &lo2, &hi2);
+      interval_le(co, ico, soj, t + tol, r0, r1, 1, &c0, &c1);
+      interval_le(-co, -ico, -soj, -(t - L->bl) + tol, r0, r1, 1, &lo2, &hi2);
       isect(&c0, &c1, lo2, hi2);
       if (c0 <= c1 &&
           (grow((void **)&g->layer, &g->cap_layer, s.nl + span, sizeof *g->layer) ||
@@ -377,7 +397,7 @@ static long scan_band(geo_grid *g, const scan_lines *L, long *n_occ, long *n_up,
 static tm_status rebalance(geo_grid *g, double co, double so, double t_old,
                            double phi_new, double c_cells, long current,
                            double bl, long *n_down, double *tk, int32_t *ti) {
-  scan_lines L = {co, so, t_old, cos(phi_new), sin(phi_new), c_cells, 2.0, bl};
+  scan_lines L = {co, so, t_old, cos(phi_new), sin(phi_new), c_cells, 0.75, bl};
   double diag = (double)g->nx + (double)g->ny + 4;
   long n = 0, nu = 0, nd = 0;
   for (;;) {
@@ -516,7 +536,7 @@ static int count_ones(const int8_t *a, long n, long *ones) {
  * (probability < 1/256) it is a fresh Bernoulli(D / rem), D = 256 on - r rem,
  * on the following bits. So one 32-bit draw places ~4 cells. Other species
  * values, or a generator without 32 full bits, fall back to Fisher-Yates. */
-static void random_map(int8_t *a, long n, gsl_rng *rng) {
+void geo_random_map(int8_t *a, long n, gsl_rng *rng) {
   if (n < 2) return;
   long ones = 0;
   if (count_ones(a, n, &ones) || !full32(rng)) {
@@ -527,31 +547,42 @@ static void random_map(int8_t *a, long n, gsl_rng *rng) {
   void *st = rng->state;
   uint64_t on = (uint64_t)ones, rem = (uint64_t)n;
   long k = 0;
+  /* One cell: the 8-bit comparison, branch-free but for the rare undecided
+   * case 0 < d < rem (one unsigned compare: d - 1 wraps when t >= target),
+   * which is resolved on fresh 32-bit draws (the same comparison, 32 bits at
+   * a time). With on == 0 or on == rem it gives 0 or 1 for any bits, so the
+   * blocks of 4 need no test inside. */
+#define GEO_PLACE(W)                                                           \
+  do {                                                                         \
+    uint64_t target = on << 8, t = (uint64_t)((W) & 0xffu) * rem;             \
+    uint64_t bit = t + rem <= target, d = target - t;                          \
+    if (__builtin_expect(d - 1 < rem - 1, 0)) {                                \
+      for (;;) {                                                               \
+        uint64_t tt = (uint64_t)(uint32_t)get(st) * rem, tg = d << 32;         \
+        if (tt + rem <= tg) {                                                  \
+          bit = 1;                                                             \
+          break;                                                               \
+        }                                                                      \
+        if (tt >= tg) break;                                                   \
+        d = tg - tt;                                                           \
+      }                                                                        \
+    }                                                                          \
+    a[k++] = (int8_t)bit;                                                      \
+    on -= bit;                                                                 \
+    rem--;                                                                     \
+  } while (0)
+  while (on > 0 && on < rem && rem >= 4) {
+    uint32_t w = (uint32_t)get(st);
+    GEO_PLACE(w);
+    GEO_PLACE(w >> 8);
+    GEO_PLACE(w >> 16);
+    GEO_PLACE(w >> 24);
+  }
   while (on > 0 && on < rem) {
     uint32_t w = (uint32_t)get(st);
-    for (int c = 0; c < 4; c++, w >>= 8) {
-      uint64_t target = on << 8, t = (uint64_t)(w & 0xffu) * rem;
-      uint64_t bit = t + rem <= target, d = target - t;
-      /* branch-free but for the rare undecided case 0 < d < rem (one
-       * unsigned compare: d - 1 wraps when t >= target), resolved on fresh
-       * 32-bit draws (the same comparison, 32 bits at a time) */
-      if (__builtin_expect(d - 1 < rem - 1, 0)) {
-        for (;;) {
-          uint64_t tt = (uint64_t)(uint32_t)get(st) * rem, tg = d << 32;
-          if (tt + rem <= tg) {
-            bit = 1;
-            break;
-          }
-          if (tt >= tg) break;
-          d = tg - tt;
-        }
-      }
-      a[k++] = (int8_t)bit;
-      on -= bit;
-      rem--;
-      if (on == 0 || on == rem) break;
-    }
+    for (int c = 0; c < 4 && on > 0 && on < rem; c++, w >>= 8) GEO_PLACE(w);
   }
+#undef GEO_PLACE
   /* what is left is all of one species */
   memset(a + k, on > 0 ? 1 : 0, (size_t)(n - k));
 }
@@ -689,6 +720,24 @@ static void count_run(const int8_t *cell, int32_t id, long n, int32_t nx, long *
     ap = _mm_add_epi64(ap, _mm_sad_epu8(cp, zero));
     au = _mm_add_epi64(au, _mm_sad_epu8(cu, zero));
   }
+  if (k < n) { /* the last 1..15 cells: full loads (the grid is padded), masked */
+    const __m128i iota = _mm_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    __m128i keep = _mm_cmplt_epi8(iota, _mm_set1_epi8((char)(n - k)));
+    __m128i a = _mm_loadu_si128((const __m128i *)(c + k));
+    __m128i r = _mm_loadu_si128((const __m128i *)(c + k + 1));
+    __m128i t = _mm_loadu_si128((const __m128i *)(c + k + nx));
+    __m128i b = _mm_loadu_si128((const __m128i *)(c + k - nx));
+    __m128i cp = _mm_sub_epi8(_mm_sub_epi8(_mm_sub_epi8(zero, _mm_cmpgt_epi8(r, none)),
+                                           _mm_cmpgt_epi8(t, none)),
+                              _mm_cmpgt_epi8(b, none));
+    __m128i cu = _mm_sub_epi8(
+        _mm_sub_epi8(_mm_sub_epi8(zero, _mm_cmpeq_epi8(_mm_xor_si128(a, r), one)),
+                     _mm_cmpeq_epi8(_mm_xor_si128(a, t), one)),
+        _mm_cmpeq_epi8(_mm_xor_si128(a, b), one));
+    ap = _mm_add_epi64(ap, _mm_sad_epu8(_mm_and_si128(cp, keep), zero));
+    au = _mm_add_epi64(au, _mm_sad_epu8(_mm_and_si128(cu, keep), zero));
+    k = n;
+  }
   p += _mm_cvtsi128_si64(ap) + _mm_cvtsi128_si64(_mm_unpackhi_epi64(ap, ap));
   u += _mm_cvtsi128_si64(au) + _mm_cvtsi128_si64(_mm_unpackhi_epi64(au, au));
 #endif
@@ -782,8 +831,8 @@ tm_status geo_grid_avalanche(geo_grid *g, double phi_new, double bl_cells,
   /* The random map: the upper wedge's contents land at uniformly random
    * places of the lower wedge (a random permutation, Fisher-Yates); the
    * boundary layer is permuted within itself. */
-  random_map(tmp, nu, rng);
-  if (nl > 0) random_map(t2, nl, rng);
+  geo_random_map(tmp, nu, rng);
+  if (nl > 0) geo_random_map(t2, nl, rng);
   pos = 0;
   for (long r = 0; r < ndr; r++) {
     memcpy(cell + dr[r].id, tmp + pos, (size_t)dr[r].n);

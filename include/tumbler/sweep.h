@@ -4,7 +4,10 @@
  *   "sweep": {"parameter": "fill.level", "from": a, "to": b, "step": s}
  * optional "metric" (default "efficiency"): the summary key whose optimum,
  * maxima and minima are reported. The parameter is a dotted path into the
- * scene ("fill.level", "material.dynamic_angle"). */
+ * scene ("fill.level", "material.dynamic_angle"). Optional "replicates" R
+ * (default 1): every point runs R times with seeds seed, seed+1, ..., and its
+ * summary holds the replicate mean of every numeric value plus
+ * "<key>_stderr"; the extrema rule then uses those standard errors. */
 #ifndef TUMBLER_SWEEP_H
 #define TUMBLER_SWEEP_H
 
@@ -15,6 +18,9 @@
 
 /* Hard cap on the number of points of one sweep. */
 #define TM_SWEEP_MAX_POINTS 1000
+/* Hard cap on sweep.replicates, and on points x replicates. */
+#define TM_SWEEP_MAX_REPLICATES 64
+#define TM_SWEEP_MAX_RUNS 20000
 
 bool tm_sweep_present(const cJSON *scene);
 

@@ -22,7 +22,8 @@ static cJSON *run(const char *text, int threads) {
   tm_errors errs = {0};
   tm_limits lim = {0};
   if (!scene || tm_scene_check(scene, &lim, NULL, &errs) != TM_OK) {
-    fprintf(stderr, "invalid scene: %s\n", errs.count ? errs.items[0].detail : "parse");
+    fprintf(stderr, "invalid scene: %s\n",
+            errs.count ? errs.items[0].detail : "parse");
     exit(2);
   }
   tm_result res;
@@ -46,7 +47,8 @@ static double num(const cJSON *d, const char *p) {
 }
 
 static void bench_error(void) {
-  printf("| particles | wall s (2 thr) | cpu s | max centroid error vs series(D_step), fraction of L/2 | rms | D_fit/D_step - 1 |\n");
+  printf("| particles | wall s (2 thr) | cpu s | max centroid error vs "
+         "series(D_step), fraction of L/2 | rms | D_fit/D_step - 1 |\n");
   printf("|---:|---:|---:|---:|---:|---:|\n");
   const long ns[] = {3000, 10000, 30000, 100000, 300000, 1000000};
   for (int k = 0; k < 6; k++) {
@@ -68,13 +70,14 @@ static void bench_error(void) {
     cJSON_ArrayForEach(p, tm_json_at(d, "/series/centroid/points")) {
       double t = fmax(cJSON_GetArrayItem(p, 0)->valuedouble - t0, 0);
       double e = (cJSON_GetArrayItem(p, 1)->valuedouble -
-                  d3_centroid_series(De * t / 0.04)) / 0.5;
+                  d3_centroid_series(De * t / 0.04)) /
+                 0.5;
       worst = fmax(worst, fabs(e));
       ss += e * e;
       n++;
     }
-    printf("| %ld | %.2f | %.2f | %.4f | %.4f | %+.4f |\n", ns[k], num(d, "/cost/wall_seconds"),
-           num(d, "/cost/cpu_seconds"), worst,
+    printf("| %ld | %.2f | %.2f | %.4f | %.4f | %+.4f |\n", ns[k],
+           num(d, "/cost/wall_seconds"), num(d, "/cost/cpu_seconds"), worst,
            sqrt(ss / n), num(d, "/summary/axial_diffusivity_ratio") - 1);
     fflush(stdout);
     cJSON_Delete(d);
@@ -82,11 +85,13 @@ static void bench_error(void) {
 }
 
 static void bench_perf(void) {
-  printf("| particles | revolutions | threads | wall s | cpu s | moves | moves/s | particle-avalanches/s |\n");
+  printf("| particles | revolutions | threads | wall s | cpu s | moves | "
+         "moves/s | particle-avalanches/s |\n");
   printf("|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (int th = 1; th <= 2; th++) {
     const char *sc =
-        "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"cylinder\",\"radius\":"
+        "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"cylinder\","
+        "\"radius\":"
         "0.05,\"length\":0.2},\"fill\":{\"level\":0.25},\"rotation\":{"
         "\"revolutions\":20,\"rpm\":60},\"material\":{\"axial_step\":0.005},"
         "\"resolution\":{\"particles\":1000000,\"slices\":64},\"outputs\":"
@@ -114,7 +119,9 @@ static void bench_wobble(int argc, char **argv) {
   int seed = argc > 6 ? atoi(argv[6]) : 21;
   const double r[] = {0.125, 0.25, 0.5, 0.75, 1, 1.5, 2, 3, 4};
   const int nr = sizeof r / sizeof r[0];
-  printf("| sequence | amplitude deg | sigma m | revolutions | ratio W:R | D_eff/D(no wobble), fit | fit r2 | max dev (L/2) | D_eff/D, mixing time |\n");
+  printf("| sequence | amplitude deg | sigma m | revolutions | ratio W:R | "
+         "D_eff/D(no wobble), fit | fit r2 | max dev (L/2) | D_eff/D, mixing "
+         "time |\n");
   printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (int a = 0; a < namp; a++)
     for (int k = 0; k < nr; k++) {
@@ -126,14 +133,15 @@ static void bench_wobble(int argc, char **argv) {
                "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"cylinder\","
                "\"radius\":0.05,\"length\":0.2},\"fill\":{\"level\":0.4},"
                "\"rotation\":{\"revolutions\":%g,\"rpm\":60,\"wobble\":{"
-               "\"ratio\":%g,\"amplitude\":%g,\"sequence\":\"%s\"}},\"material\":{\"axial_step\":"
+               "\"ratio\":%g,\"amplitude\":%g,\"sequence\":\"%s\"}},"
+               "\"material\":{\"axial_step\":"
                "%g},\"resolution\":{\"particles\":50000,\"slices\":32},"
                "\"outputs\":[\"axial_diffusivity\"],\"seed\":%d}",
                revs, r[k], amps[a], seq, sigma, seed);
       cJSON *d = run(sc, 2);
-      printf("| %s | %g | %g | %g | %g | %.2f | %.4f | %.4f | %.2f |\n", seq, amps[a], sigma,
-             revs, r[k], num(d, "/summary/wobble_enhancement"), num(d, "/summary/fit/r2"),
-             num(d, "/summary/fit/max_deviation"),
+      printf("| %s | %g | %g | %g | %g | %.2f | %.4f | %.4f | %.2f |\n", seq,
+             amps[a], sigma, revs, r[k], num(d, "/summary/wobble_enhancement"),
+             num(d, "/summary/fit/r2"), num(d, "/summary/fit/max_deviation"),
              num(d, "/summary/wobble_enhancement_mixing_time"));
       fflush(stdout);
       cJSON_Delete(d);
@@ -150,7 +158,8 @@ int main(int argc, char **argv) {
   else if (strcmp(mode, "wobble") == 0)
     bench_wobble(argc, argv);
   else {
-    fprintf(stderr, "usage: bench_drum3d error|perf|wobble [amplitude_deg [swing|alternate [sigma_m [revolutions [seed]]]]]\n");
+    fprintf(stderr, "usage: bench_drum3d error|perf|wobble [amplitude_deg "
+                    "[swing|alternate [sigma_m [revolutions [seed]]]]]\n");
     return 2;
   }
   return 0;

@@ -7,3 +7,7 @@ add_executable(bench_geo_table1 ${CMAKE_CURRENT_SOURCE_DIR}/bench_geo_table1.c
 target_link_libraries(bench_geo_table1 PRIVATE tumbler_lib)
 add_executable(bench_geo_resolution ${CMAKE_CURRENT_SOURCE_DIR}/bench_geo_resolution.c)
 target_link_libraries(bench_geo_resolution PRIVATE tumbler_lib)
+# The random map's statistical check drives the engine's private header.
+add_executable(bench_geo_randmap ${CMAKE_CURRENT_SOURCE_DIR}/bench_geo_randmap.c)
+target_link_libraries(bench_geo_randmap PRIVATE tumbler_lib)
+target_include_directories(bench_geo_randmap PRIVATE ${CMAKE_SOURCE_DIR}/engine)

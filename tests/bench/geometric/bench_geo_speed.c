@@ -4,7 +4,8 @@
  * fill levels 0.25 and 0.5 and a triangle at 0.15. Also shows that the cost
  * of an avalanche follows the wedge, not the bed: the time per avalanche at a
  * fixed wedge size (delta scaled so the wedge area stays put) as the grid grows.
- * Usage: bench_geo_speed [cells] [revolutions] */
+ * Usage: bench_geo_speed [cells] [revolutions] [case 0-2: that case only, no
+ * fixed-wedge table — for callgrind] */
 #include <gsl/gsl_errno.h>
 #include <omp.h>
 #include <stdio.h>
@@ -65,7 +66,9 @@ int main(int argc, char **argv) {
   };
   printf("| case | cells across | avalanches | wedge cells moved | loop cpu s | init cpu s | cells moved / s |\n");
   printf("|---|---|---|---|---|---|---|\n");
+  int only = argc > 3 ? atoi(argv[3]) : -1;
   for (int c = 0; c < 3; c++) {
+    if (only >= 0 && c != only) continue;
     char text[1024];
     snprintf(text, sizeof text,
              "{\"engine\":\"geometric\",\"container\":%s,\"resolution\":{\"cells\":%d},"
@@ -78,6 +81,7 @@ int main(int argc, char **argv) {
   }
   /* Cost per avalanche with the wedge held fixed (delta ~ 1/N^2 keeps the
    * wedge's cell count constant) while the bed grows 16x. */
+  if (only >= 0) return 0;
   printf("\n| cells across | bed cells | delta deg | wedge cells / avalanche | us / avalanche |\n");
   printf("|---|---|---|---|---|\n");
   for (int n = 256; n <= 1024; n *= 2) {

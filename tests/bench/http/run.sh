@@ -4,7 +4,9 @@
 # every worker busy on a long job. Builds nothing: give it the binary.
 #   tests/bench/http/run.sh [build/tumbler]
 # Environment: DURATION (10s), CONNS (32), THREADS (2), WORKERS (2),
-#   SYNCHRONOUS (normal | full: the daemon's SQLite synchronous mode),
+#   SYNCHRONOUS (full | normal: the daemon's SQLite synchronous mode; full is
+#   the daemon's default), SERVE_ARGS (more `tumbler serve` flags, e.g.
+#   "--worker-sched idle --http-threads 2"),
 #   LONG_REVS / LONG_CELLS (the busy jobs; default 100000 revolutions at 256
 #   cells, about 145 s each on the reference machine: longer than the phase).
 set -euo pipefail
@@ -14,7 +16,8 @@ DURATION=${DURATION:-10s}
 CONNS=${CONNS:-32}
 THREADS=${THREADS:-2}
 WORKERS=${WORKERS:-2}
-SYNCHRONOUS=${SYNCHRONOUS:-normal}
+SYNCHRONOUS=${SYNCHRONOUS:-full}
+SERVE_ARGS=${SERVE_ARGS:-}
 LONG_REVS=${LONG_REVS:-100000}
 LONG_CELLS=${LONG_CELLS:-256}
 [ -x "$bin" ] || { echo "no tumbler binary at $bin" >&2; exit 2; }
@@ -44,7 +47,7 @@ start() { # start NAME: a fresh daemon on a fresh database
   local name=$1
   rm -f "$tmp/$name".db*
   "$bin" serve --listen 127.0.0.1:0 --db "$tmp/$name.db" --workers "$WORKERS" \
-    --max-queue 10000000 --synchronous "$SYNCHRONOUS" >"$tmp/$name.out" 2>"$tmp/$name.err" &
+    --max-queue 10000000 --synchronous "$SYNCHRONOUS" $SERVE_ARGS >"$tmp/$name.out" 2>"$tmp/$name.err" &
   pid=$!
   for _ in $(seq 200); do
     port=$(sed -n 's|^listening on http://127.0.0.1:\([0-9]*\)$|\1|p' "$tmp/$name.out")
@@ -90,12 +93,20 @@ bench() { # bench PHASE NAME URL [wrk args...]
   echo "$out" | sed -n '/Latency Distribution/,/requests in/p'
   local line; line=$(echo "$out" | grep '^RESULT')
   echo "$line"
-  results+=("$(printf '%-5s %-16s %s' "$phase" "$name" "${line#RESULT }")")
+  results+=("$(printf '%-5s %-16s %s load1=%s' "$phase" "$name" "${line#RESULT }" "$(cut -d' ' -f1 /proc/loadavg)")")
 }
 
 health() { curl -s "$base/health"; echo; }
 
-echo "tumbler HTTP bench: $(nproc) cores, workers=$WORKERS, synchronous=$SYNCHRONOUS, $(date -u +%FT%TZ)"
+commits() { # group commits so far: count, writes carried, mean seconds
+  curl -s "$base/metrics" | awk '
+    /^tumbler_store_commit_seconds_count/ {n = $2}
+    /^tumbler_store_commit_seconds_sum/ {s = $2}
+    /^tumbler_store_commit_ops_total/ {o = $2}
+    END {if (n > 0) printf "group commits: %d carrying %d writes (%.1f per commit), mean %.2f ms\n", n, o, o / n, 1000 * s / n}'
+}
+
+echo "tumbler HTTP bench: $(nproc) cores, workers=$WORKERS, synchronous=$SYNCHRONOUS${SERVE_ARGS:+, $SERVE_ARGS}, $(date -u +%FT%TZ), load average $(cut -d' ' -f1-3 /proc/loadavg)"
 
 # Idle workers.
 start idle
@@ -104,6 +115,7 @@ health
 bench idle "GET /jobs/{id}" "$base/jobs/$id" -s "$REPORT_LUA"
 bench idle "POST /jobs" "$base/jobs" -s "$here/post.lua"
 health
+commits
 cleanup
 
 # Every worker busy with a long job.
@@ -116,11 +128,12 @@ health
 bench busy "GET /jobs/{id}" "$base/jobs/$id" -s "$REPORT_LUA"
 bench busy "POST /jobs" "$base/jobs" -s "$here/post.lua"
 health
+commits
 for l in "${long[@]}"; do
   curl -sf "$base/jobs/$l" | grep -q '"status" *: *"running"' || echo "warning: long job $l no longer running: the busy phase was partly idle" >&2
 done
 cleanup
 
 echo
-echo "summary (synchronous=$SYNCHRONOUS, -t$THREADS -c$CONNS -d$DURATION):"
+echo "summary (synchronous=$SYNCHRONOUS${SERVE_ARGS:+ $SERVE_ARGS}, -t$THREADS -c$CONNS -d$DURATION, load average now $(cut -d' ' -f1-3 /proc/loadavg)):"
 printf '%s\n' "${results[@]}"

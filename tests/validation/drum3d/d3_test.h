@@ -80,7 +80,8 @@ static inline double d3_num(const cJSON *doc, const char *ptr) {
 static inline size_t d3_check_errors(const char *text, tm_errors *errs) {
   size_t off = 0;
   cJSON *scene = tm_scene_parse(text, strlen(text), &off);
-  if (!scene) return 0;
+  if (!scene)
+    return 0;
   tm_limits lim = tm_limits_default();
   tm_scene_check(scene, &lim, NULL, errs);
   cJSON_Delete(scene);
@@ -89,7 +90,8 @@ static inline size_t d3_check_errors(const char *text, tm_errors *errs) {
 
 static inline bool d3_has_error_at(const tm_errors *e, const char *ptr) {
   for (size_t i = 0; i < e->count; i++)
-    if (strcmp(e->items[i].pointer, ptr) == 0) return true;
+    if (strcmp(e->items[i].pointer, ptr) == 0)
+      return true;
   return false;
 }
 

@@ -17,8 +17,10 @@ static double worst_dev(const cJSON *doc, double d_rev, double L, double t0) {
   cJSON_ArrayForEach(p, pts) {
     double t = cJSON_GetArrayItem(p, 0)->valuedouble - t0;
     double y = cJSON_GetArrayItem(p, 1)->valuedouble;
-    if (t < 0) t = 0;
-    worst = fmax(worst, fabs(y - d3_centroid_series(d_rev * t / (L * L))) / 0.5);
+    if (t < 0)
+      t = 0;
+    worst =
+        fmax(worst, fabs(y - d3_centroid_series(d_rev * t / (L * L))) / 0.5);
   }
   return worst;
 }
@@ -42,18 +44,28 @@ int main(void) {
     double Drev = d3_num(d, "/summary/axial_diffusivity_per_rev");
     double p = d3_num(d, "/summary/wedge_fraction");
     double t0 = d3_num(d, "/summary/fit/time_origin_rev");
-    CHECK(fabs(D / De - 1) < 0.05, "fitted D %.4g m^2/s vs p sigma^2 omega/(2 delta) = %.4g (ratio %.4f, p = %.4f)",
+    CHECK(fabs(D / De - 1) < 0.05,
+          "fitted D %.4g m^2/s vs p sigma^2 omega/(2 delta) = %.4g (ratio "
+          "%.4f, p = %.4f)",
           D, De, D / De, p);
     double w = worst_dev(d, Drev, 0.2, t0);
     int n = cJSON_GetArraySize(tm_json_at(d, "/series/centroid/points"));
-    CHECK(w < 0.02, "centroid within 2%% of L/2 of the series at all %d times (worst %.4f)", n, w);
+    CHECK(
+        w < 0.02,
+        "centroid within 2%% of L/2 of the series at all %d times (worst %.4f)",
+        n, w);
     double tau_end = Drev * (12 - t0) / 0.04;
-    CHECK(tau_end > 0.1, "the run reaches D t / L^2 = %.3f (past the reference points)", tau_end);
+    CHECK(tau_end > 0.1,
+          "the run reaches D t / L^2 = %.3f (past the reference points)",
+          tau_end);
     double fin = d3_num(d, "/summary/centroid_final");
     CHECK(fabs(fin - d3_centroid_series(tau_end)) < 0.01,
-          "final centroid %.4f vs series %.4f", fin, d3_centroid_series(tau_end));
-    CHECK(d3_num(d, "/summary/fit/r2") > 0.999, "fit r2 = %.5f", d3_num(d, "/summary/fit/r2"));
-    CHECK(d3_num(d, "/error/estimate") < 0.02, "error estimate %.4f (fraction of L/2)",
+          "final centroid %.4f vs series %.4f", fin,
+          d3_centroid_series(tau_end));
+    CHECK(d3_num(d, "/summary/fit/r2") > 0.999, "fit r2 = %.5f",
+          d3_num(d, "/summary/fit/r2"));
+    CHECK(d3_num(d, "/error/estimate") < 0.02,
+          "error estimate %.4f (fraction of L/2)",
           d3_num(d, "/error/estimate"));
     cJSON_Delete(d);
   }
@@ -72,16 +84,20 @@ int main(void) {
              "[\"centroid\",\"axial_diffusivity\"],\"seed\":%d}",
              rpm, deltas[k][0], deltas[k][1], sigma, 11 + k);
     d = d3_run(sc, 0, NULL);
-    CHECK(d != NULL, "half-full drum, delta = %g deg, runs", deltas[k][0] - deltas[k][1]);
-    if (!d) continue;
+    CHECK(d != NULL, "half-full drum, delta = %g deg, runs",
+          deltas[k][0] - deltas[k][1]);
+    if (!d)
+      continue;
     double D = d3_num(d, "/summary/axial_diffusivity");
     double want = sigma * sigma * rpm / 60;
     CHECK(fabs(D / want - 1) < 0.05,
-          "half full, delta = %g deg: D = %.4g vs sigma^2 x rev/s = %.4g (ratio %.4f)",
+          "half full, delta = %g deg: D = %.4g vs sigma^2 x rev/s = %.4g "
+          "(ratio %.4f)",
           deltas[k][0] - deltas[k][1], D, want, D / want);
     CHECK(fabs(d3_num(d, "/summary/wedge_fraction") -
                (deltas[k][0] - deltas[k][1]) / 180) < 1e-9,
-          "wedge fraction p = delta/pi exactly (%.6f)", d3_num(d, "/summary/wedge_fraction"));
+          "wedge fraction p = delta/pi exactly (%.6f)",
+          d3_num(d, "/summary/wedge_fraction"));
     cJSON_Delete(d);
   }
 
@@ -97,9 +113,10 @@ int main(void) {
   if (d) {
     double D = d3_num(d, "/summary/axial_diffusivity");
     CHECK(fabs(D / 2e-4 - 1) < 0.05, "requested D 2e-4 m^2/s, fitted %.4g", D);
-    CHECK(fabs(d3_num(d, "/fill/mass_fraction") - 0.3) < 1e-9, "mass fraction 0.3 kept (%.12f)",
-          d3_num(d, "/fill/mass_fraction"));
-    CHECK(tm_json_at(d, "/series") == NULL, "no series when only axial_diffusivity is asked");
+    CHECK(fabs(d3_num(d, "/fill/mass_fraction") - 0.3) < 1e-9,
+          "mass fraction 0.3 kept (%.12f)", d3_num(d, "/fill/mass_fraction"));
+    CHECK(tm_json_at(d, "/series") == NULL,
+          "no series when only axial_diffusivity is asked");
     cJSON_Delete(d);
   }
   /* Varying section: a double cone. Its centroid must follow the diffusion
@@ -117,10 +134,14 @@ int main(void) {
   CHECK(d != NULL, "double cone runs");
   if (d) {
     double r = d3_num(d, "/summary/axial_diffusivity_ratio");
-    CHECK(d3_num(d, "/summary/fit/r2") > 0.999 && d3_num(d, "/summary/fit/max_deviation") < 0.01,
-          "double cone: centroid follows the varying-section diffusion model (r2 %.5f, max dev %.4f)",
-          d3_num(d, "/summary/fit/r2"), d3_num(d, "/summary/fit/max_deviation"));
-    CHECK(r > 0.88 && r < 1.02, "double cone, step L/40: fitted D / step's D = %.3f", r);
+    CHECK(d3_num(d, "/summary/fit/r2") > 0.999 &&
+              d3_num(d, "/summary/fit/max_deviation") < 0.01,
+          "double cone: centroid follows the varying-section diffusion model "
+          "(r2 %.5f, max dev %.4f)",
+          d3_num(d, "/summary/fit/r2"),
+          d3_num(d, "/summary/fit/max_deviation"));
+    CHECK(r > 0.88 && r < 1.02,
+          "double cone, step L/40: fitted D / step's D = %.3f", r);
     cJSON_Delete(d);
   }
   printf("%s\n", d3_failures ? "FAILED" : "all passed");

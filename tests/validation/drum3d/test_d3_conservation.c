@@ -14,14 +14,16 @@
 
 /* Area of the disk of radius r below the line y = h. */
 static double seg_below(double r, double h) {
-  if (h <= -r) return 0;
-  if (h >= r) return M_PI * r * r;
+  if (h <= -r)
+    return 0;
+  if (h >= r)
+    return M_PI * r * r;
   return r * r * acos(-h / r) + h * sqrt(r * r - h * h);
 }
 
 /* Checks the last profile's particle counts against the bed's share. */
-static void fill_check(const char *name, const cJSON *doc, double (*radius)(double),
-                       double h, long n) {
+static void fill_check(const char *name, const cJSON *doc,
+                       double (*radius)(double), double h, long n) {
   const cJSON *profs = tm_json_at(doc, "/profiles");
   const cJSON *last = cJSON_GetArrayItem(profs, cJSON_GetArraySize(profs) - 1);
   const cJSON *cnt = cJSON_GetObjectItem(last, "particles");
@@ -41,20 +43,24 @@ static void fill_check(const char *name, const cJSON *doc, double (*radius)(doub
       dof++;
     } else if (e > 0) {
       /* A sliver of bed: counting noise plus one particle of rounding. */
-      CHECK(fabs(c - e) <= 4 * sqrt(e) + 1, "%s: sliver slice %d holds %g particles (expected %.1f)",
-            name, b, c, e);
+      CHECK(fabs(c - e) <= 4 * sqrt(e) + 1,
+            "%s: sliver slice %d holds %g particles (expected %.1f)", name, b,
+            c, e);
     } else {
       CHECK(c == 0, "%s: empty slice %d holds no particle (%g)", name, b, c);
     }
   }
   CHECK(worst < 4.5 && chi2 / dof < 2.0,
-        "%s: slice counts follow the bed (max |z| = %.2f, chi2/dof = %.2f over %d slices)",
+        "%s: slice counts follow the bed (max |z| = %.2f, chi2/dof = %.2f over "
+        "%d slices)",
         name, worst, chi2 / dof, dof);
   free(a);
 }
 
 static double cone_r(double u) { return 0.05 * (1 - fabs(2 * u - 1)); }
-static double sphere_r(double u) { return 0.05 * sqrt(fmax(0, 1 - (2 * u - 1) * (2 * u - 1))); }
+static double sphere_r(double u) {
+  return 0.05 * sqrt(fmax(0, 1 - (2 * u - 1) * (2 * u - 1)));
+}
 
 static char *strip_cost(const cJSON *doc) {
   cJSON *c = cJSON_Duplicate(doc, 1);
@@ -90,12 +96,16 @@ int main(void) {
         n += c;
         m += c * cJSON_GetArrayItem(mf, b)->valuedouble;
       }
-      if (m0 < 0) m0 = m;
-      CHECK(n == 60000 && fabs(m - m0) < 1e-6, "profile at %g rev: %g particles, %g marker",
+      if (m0 < 0)
+        m0 = m;
+      CHECK(n == 60000 && fabs(m - m0) < 1e-6,
+            "profile at %g rev: %g particles, %g marker",
             cJSON_GetObjectItem(p, "revolutions")->valuedouble, n, m);
     }
-    CHECK(m0 > 29000 && m0 < 31000, "axial halves: half the bed is marker (%g)", m0);
-    CHECK(tm_json_at(d, "/series") == NULL && cJSON_GetArraySize(tm_json_at(d, "/artifacts")) == 0,
+    CHECK(m0 > 29000 && m0 < 31000, "axial halves: half the bed is marker (%g)",
+          m0);
+    CHECK(tm_json_at(d, "/series") == NULL &&
+              cJSON_GetArraySize(tm_json_at(d, "/artifacts")) == 0,
           "only profiles computed: no series, no artifacts");
     cJSON_Delete(d);
   }
@@ -129,24 +139,30 @@ int main(void) {
   CHECK(d1 && d2, "all-outputs scene runs at 1 and 2 threads");
   if (d1 && d2) {
     char *s1 = strip_cost(d1), *s2 = strip_cost(d2);
-    CHECK(strcmp(s1, s2) == 0, "result documents identical at 1 and 2 threads (%zu bytes)",
+    CHECK(strcmp(s1, s2) == 0,
+          "result documents identical at 1 and 2 threads (%zu bytes)",
           strlen(s1));
     free(s1);
     free(s2);
     int same = r1.n_artifacts == r2.n_artifacts && r1.n_artifacts == 4;
     for (size_t i = 0; same && i < r1.n_artifacts; i++)
       same = r1.artifacts[i].size == r2.artifacts[i].size &&
-             memcmp(r1.artifacts[i].data, r2.artifacts[i].data, r1.artifacts[i].size) == 0 &&
+             memcmp(r1.artifacts[i].data, r2.artifacts[i].data,
+                    r1.artifacts[i].size) == 0 &&
              memcmp(r1.artifacts[i].data, "\x89PNG", 4) == 0;
-    CHECK(same, "4 PNG snapshots (3 cross-sections, 1 axial section), identical bytes");
-    CHECK(cJSON_GetArraySize(tm_json_at(d1, "/outputs")) == 6, "all six outputs reported");
+    CHECK(
+        same,
+        "4 PNG snapshots (3 cross-sections, 1 axial section), identical bytes");
+    CHECK(cJSON_GetArraySize(tm_json_at(d1, "/outputs")) == 6,
+          "all six outputs reported");
     CHECK(d3_num(d1, "/cost/placement_failures") == 0, "no failed placements");
     tm_errors e = {0};
     CHECK(tm_schema_validate_ref("result.schema.json", d1, &e) == TM_OK,
           "the result validates against schema/result.schema.json (%s)",
           e.count ? e.items[0].detail : "no errors");
     tm_errors_free(&e);
-    CHECK(d3_num(d1, "/summary/wobbling_avalanches") > 0, "wobbling avalanches ran (%g)",
+    CHECK(d3_num(d1, "/summary/wobbling_avalanches") > 0,
+          "wobbling avalanches ran (%g)",
           d3_num(d1, "/summary/wobbling_avalanches"));
   }
   cJSON_Delete(d1);
@@ -158,19 +174,23 @@ int main(void) {
   const char *flat =
       "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"cylinder\",\"radius\":"
       "0.05},\"fill\":{\"level\":0.25},\"rotation\":{\"revolutions\":6},"
-      "\"material\":{\"axial_step\":0},\"initial\":{\"layout\":\"side_by_side\"},"
+      "\"material\":{\"axial_step\":0},\"initial\":{\"layout\":\"side_by_"
+      "side\"},"
       "\"resolution\":{\"particles\":20000},\"outputs\":[\"interface\"]}";
   d = d3_run(flat, 0, NULL);
   CHECK(d != NULL, "2-D scene runs");
   if (d) {
-    CHECK(d3_num(d, "/cost/axial_state_bytes") == 0 && d3_num(d, "/cost/slices") == 1,
+    CHECK(d3_num(d, "/cost/axial_state_bytes") == 0 &&
+              d3_num(d, "/cost/slices") == 1,
           "2-D scene: no axial state, one slice");
     const cJSON *pts = tm_json_at(d, "/series/interface/points");
     int n = cJSON_GetArraySize(pts);
     double i0 = cJSON_GetArrayItem(cJSON_GetArrayItem(pts, 0), 1)->valuedouble;
-    double i1 = cJSON_GetArrayItem(cJSON_GetArrayItem(pts, n - 1), 1)->valuedouble;
+    double i1 =
+        cJSON_GetArrayItem(cJSON_GetArrayItem(pts, n - 1), 1)->valuedouble;
     CHECK(n == 7 && i0 < 0.1 && i1 > 0.7 && i1 < 1.15,
-          "interface per revolution: %d points, %.3f at start -> %.3f after 6 rev (random = 1)",
+          "interface per revolution: %d points, %.3f at start -> %.3f after 6 "
+          "rev (random = 1)",
           n, i0, i1);
     cJSON_Delete(d);
   }
@@ -179,29 +199,38 @@ int main(void) {
   struct {
     const char *scene, *ptr, *what;
   } bad[] = {
-      {"{\"engine\":\"drum3d\",\"materail\":{}}", NULL, "misspelt top-level field"},
-      {"{\"engine\":\"drum3d\",\"material\":{\"dynamic_angle\":40,\"static_angle\":45}}",
+      {"{\"engine\":\"drum3d\",\"materail\":{}}", NULL,
+       "misspelt top-level field"},
+      {"{\"engine\":\"drum3d\",\"material\":{\"dynamic_angle\":40,\"static_"
+       "angle\":45}}",
        "/material/static_angle", "static angle above dynamic"},
-      {"{\"engine\":\"drum3d\",\"container\":{\"shape\":\"sphere\",\"length\":0.3}}",
+      {"{\"engine\":\"drum3d\",\"container\":{\"shape\":\"sphere\",\"length\":"
+       "0.3}}",
        "/container/length", "sphere with a length"},
       {"{\"engine\":\"drum3d\",\"material\":{\"axial_diffusivity\":1e-4}}",
        "/material/axial_diffusivity", "diffusivity without rpm"},
-      {"{\"engine\":\"drum3d\",\"container\":{\"shape\":\"v_blender\"},\"rotation\":{\"wobble\":{\"ratio\":1}}}",
+      {"{\"engine\":\"drum3d\",\"container\":{\"shape\":\"v_blender\"},"
+       "\"rotation\":{\"wobble\":{\"ratio\":1}}}",
        "/rotation/wobble", "wobbling V-blender"},
-      {"{\"engine\":\"drum3d\",\"initial\":{\"layout\":\"top_bottom\"},\"outputs\":[\"axial_diffusivity\"]}",
+      {"{\"engine\":\"drum3d\",\"initial\":{\"layout\":\"top_bottom\"},"
+       "\"outputs\":[\"axial_diffusivity\"]}",
        "/outputs", "diffusivity fit without axial halves"},
-      {"{\"engine\":\"drum3d\",\"rotation\":{\"revolutions\":2},\"outputs\":[\"profiles\"],\"profiles\":{\"revolutions\":[1,3]}}",
+      {"{\"engine\":\"drum3d\",\"rotation\":{\"revolutions\":2},\"outputs\":["
+       "\"profiles\"],\"profiles\":{\"revolutions\":[1,3]}}",
        "/profiles/revolutions/1", "profile time after the end"},
-      {"{\"engine\":\"drum3d\",\"container\":{\"shape\":\"double_cone\",\"radius\":0.1,\"end_radius\":0.2}}",
+      {"{\"engine\":\"drum3d\",\"container\":{\"shape\":\"double_cone\","
+       "\"radius\":0.1,\"end_radius\":0.2}}",
        "/container/end_radius", "cone end wider than its middle"},
-      {"{\"engine\":\"drum3d\",\"outputs\":[\"lacey\"]}", NULL, "unknown output"},
+      {"{\"engine\":\"drum3d\",\"outputs\":[\"lacey\"]}", NULL,
+       "unknown output"},
   };
   for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
     tm_errors e = {0};
     size_t n = d3_check_errors(bad[i].scene, &e);
     bool named = !bad[i].ptr || d3_has_error_at(&e, bad[i].ptr);
-    CHECK(n > 0 && named, "refused: %s (%zu error(s), first at \"%s\": %s)", bad[i].what, n,
-          n ? e.items[0].pointer : "", n ? e.items[0].detail : "");
+    CHECK(n > 0 && named, "refused: %s (%zu error(s), first at \"%s\": %s)",
+          bad[i].what, n, n ? e.items[0].pointer : "",
+          n ? e.items[0].detail : "");
     tm_errors_free(&e);
   }
   /* The shipped example scenes are valid. */
@@ -213,12 +242,13 @@ int main(void) {
         FILE *f = fopen(g.gl_pathv[i], "rb");
         static char buf[1 << 16];
         size_t len = f ? fread(buf, 1, sizeof buf - 1, f) : 0;
-        if (f) fclose(f);
+        if (f)
+          fclose(f);
         buf[len] = 0;
         tm_errors e = {0};
         size_t ne = d3_check_errors(buf, &e);
-        CHECK(len > 0 && ne == 0, "example %s is a valid scene%s%s", g.gl_pathv[i],
-              ne ? ": " : "", ne ? e.items[0].detail : "");
+        CHECK(len > 0 && ne == 0, "example %s is a valid scene%s%s",
+              g.gl_pathv[i], ne ? ": " : "", ne ? e.items[0].detail : "");
         tm_errors_free(&e);
         n++;
       }
@@ -229,15 +259,17 @@ int main(void) {
   /* Cost limit. */
   {
     size_t off;
-    const char *big = "{\"engine\":\"drum3d\",\"resolution\":{\"particles\":50000000},"
-                      "\"rotation\":{\"revolutions\":1000}}";
+    const char *big =
+        "{\"engine\":\"drum3d\",\"resolution\":{\"particles\":50000000},"
+        "\"rotation\":{\"revolutions\":1000}}";
     cJSON *sc = tm_scene_parse(big, strlen(big), &off);
     tm_errors e = {0};
     tm_limits lim = tm_limits_default();
     tm_estimate est;
     tm_status st = tm_scene_check(sc, &lim, &est, &e);
     CHECK(st == TM_ELIMIT && d3_has_error_at(&e, "/resolution/particles"),
-          "a 5e7-particle, 1000-revolution scene exceeds the default limits at /resolution/particles");
+          "a 5e7-particle, 1000-revolution scene exceeds the default limits at "
+          "/resolution/particles");
     tm_errors_free(&e);
     cJSON_Delete(sc);
   }

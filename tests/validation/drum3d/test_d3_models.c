@@ -21,7 +21,8 @@ static double fd_centroid(double tau, int nx) {
   int steps = (int)ceil(tau / dt);
   dt = tau / steps;
   double *c = malloc(2 * (size_t)nx * sizeof *c), *d = c + nx;
-  for (int j = 0; j < nx; j++) c[j] = (j + 0.5) * h < 0.5 ? 1 : 0;
+  for (int j = 0; j < nx; j++)
+    c[j] = (j + 0.5) * h < 0.5 ? 1 : 0;
   for (int k = 0; k < steps; k++) {
     for (int j = 0; j < nx; j++) {
       double w = j > 0 ? c[j - 1] : c[j], e = j < nx - 1 ? c[j + 1] : c[j];
@@ -56,21 +57,23 @@ int main(void) {
   }
   /* The short-time branch of the series (1/4 + 2 tau) joins the full sum. */
   double lo = d3_centroid_series(0.002 - 1e-12), hi = d3_centroid_series(0.002);
-  CHECK(fabs(lo - hi) < 1e-11, "short-time branch continuous at tau=0.002 (%.2e)",
-        fabs(lo - hi));
+  CHECK(fabs(lo - hi) < 1e-11,
+        "short-time branch continuous at tau=0.002 (%.2e)", fabs(lo - hi));
   CHECK(fabs(d3_centroid_series(3.0) - 0.5) < 1e-12, "fully mixed at tau=3");
 
   /* Crank-Nicolson table with uniform areas reproduces the series. */
   int nt = 1001, nc = 256;
   double dtau = 0.2 / (nt - 1);
-  double *a = malloc((size_t)nc * sizeof *a), *tab = malloc((size_t)nt * sizeof *tab);
-  for (int j = 0; j < nc; j++) a[j] = 1.0;
+  double *a = malloc((size_t)nc * sizeof *a),
+         *tab = malloc((size_t)nt * sizeof *tab);
+  for (int j = 0; j < nc; j++)
+    a[j] = 1.0;
   CHECK(d3_fd_table(a, a, nc, dtau, nt, tab), "Crank-Nicolson table built");
   double worst = 0;
   for (int k = 25; k < nt; k++) /* from tau = 0.005 on */
     worst = fmax(worst, fabs(tab[k] - d3_centroid_series(k * dtau)));
-  CHECK(worst < 2e-4, "CN table vs series over tau in [0.005, 0.2]: max |d| = %.2e",
-        worst);
+  CHECK(worst < 2e-4,
+        "CN table vs series over tau in [0.005, 0.2]: max |d| = %.2e", worst);
   free(a);
   free(tab);
 
@@ -81,14 +84,15 @@ int main(void) {
   tm_vec2 half[4] = {{-5, -5}, {5, -5}, {5, c}, {-5, c}};
   double want = tm_shape_area_below(&disk, M_PI / 2, c);
   double got = tm_shape_area_in_convex(&disk, half, 4);
-  CHECK(fabs(got - want) < 1e-13, "disk below a chord: %.15f vs segment formula %.15f",
-        got, want);
+  CHECK(fabs(got - want) < 1e-13,
+        "disk below a chord: %.15f vs segment formula %.15f", got, want);
   /* A wedge between two lines through an interior point, against a 2^16-gon
    * disk clipped the same way (area error ~ R^2 (2 pi)^3 / (12 n^2)). */
   tm_vec2 wedge[3] = {{0.1, -0.05}, {3, -1}, {3, 2}};
   got = tm_shape_area_in_convex(&disk, wedge, 3);
   int nv = 65536;
-  tm_vec2 *poly = malloc((size_t)(nv + 8) * sizeof *poly), *tmp = malloc((size_t)(nv + 8) * sizeof *tmp);
+  tm_vec2 *poly = malloc((size_t)(nv + 8) * sizeof *poly),
+          *tmp = malloc((size_t)(nv + 8) * sizeof *tmp);
   double rr = 0.7 * sqrt(2 * M_PI / (nv * sin(2 * M_PI / nv))); /* same area */
   for (int k = 0; k < nv; k++) {
     poly[k].x = rr * cos(2 * M_PI * k / nv);
@@ -105,7 +109,8 @@ int main(void) {
     tmp = t;
   }
   want = tm_polygon_area(poly, m, NULL);
-  CHECK(fabs(got - want) < 1e-8, "disk inside a wedge: %.12f vs 65536-gon %.12f", got, want);
+  CHECK(fabs(got - want) < 1e-8,
+        "disk inside a wedge: %.12f vs 65536-gon %.12f", got, want);
   free(poly);
   free(tmp);
   /* A polygon shape: the unit square inside a triangle, by hand = 0.5. */

@@ -22,7 +22,8 @@ static double enhancement(double ratio, const char *seq, double *r2) {
            "[\"axial_diffusivity\"],\"seed\":21}",
            ratio, seq);
   cJSON *d = d3_run(sc, 0, NULL);
-  if (!d) return NAN;
+  if (!d)
+    return NAN;
   double e = d3_num(d, "/summary/wobble_enhancement");
   *r2 = d3_num(d, "/summary/fit/r2");
   cJSON_Delete(d);
@@ -36,19 +37,25 @@ int main(void) {
   int best = 0;
   for (int k = 0; k < 6; k++) {
     e[k] = enhancement(r[k], "swing", &q[k]);
-    printf("      ratio %-5g enhancement %7.2f  (fit r2 %.4f)\n", r[k], e[k], q[k]);
-    if (e[k] > e[best]) best = k;
+    printf("      ratio %-5g enhancement %7.2f  (fit r2 %.4f)\n", r[k], e[k],
+           q[k]);
+    if (e[k] > e[best])
+      best = k;
   }
   double second = 0;
   for (int k = 0; k < 6; k++)
-    if (k != best) second = fmax(second, e[k]);
+    if (k != best)
+      second = fmax(second, e[k]);
   CHECK(best == 2 && e[2] > 1.1 * second,
-        "peak at r = 1/2 (paper Figure 12): %.1fx, next best %.1fx", e[2], second);
-  CHECK(e[2] > 15 && e[2] < 40, "peak enhancement %.1fx (paper: up to 25x)", e[2]);
+        "peak at r = 1/2 (paper Figure 12): %.1fx, next best %.1fx", e[2],
+        second);
+  CHECK(e[2] > 15 && e[2] < 40, "peak enhancement %.1fx (paper: up to 25x)",
+        e[2]);
   CHECK(q[2] > 0.98, "diffusion fit at the peak r2 = %.4f", q[2]);
   CHECK(e[5] < 0.6 * e[2], "r = 2 well below the peak (%.1fx)", e[5]);
   double qa, ea = enhancement(2, "alternate", &qa);
-  CHECK(ea < 0.3 * e[2], "alternate sequence, r = 2: paired wobbles cancel (%.1fx)", ea);
+  CHECK(ea < 0.3 * e[2],
+        "alternate sequence, r = 2: paired wobbles cancel (%.1fx)", ea);
   printf("%s\n", d3_failures ? "FAILED" : "all passed");
   return d3_failures ? 1 : 0;
 }

@@ -1,12 +1,17 @@
 /* Paper Table 1 (as MODEL.md states it): fill sweeps 0.05..0.95 (step 0.05)
  * for circle, hexagon, pentagon, square and triangle, all with ONE delta and
  * ONE grid (delta = 60 - 52 = 8 deg, the paper's salt; 256 cells across; 10
- * revolutions; seed 1), no per-shape tuning. Checks: optimum fill within
+ * revolutions; seeds 1..REPS as sweep.replicates, the extrema judged against
+ * the replicate standard errors), no per-shape tuning. Checks: optimum fill within
  * +/-0.05 (the parabolic vertex through the best sweep point and its
  * neighbours), core-onset fill within +/-0.03, the number of maxima, a
  * minimum at core onset, the triangle's best efficiency above the circle's,
  * and the best efficiencies within 25 % of the table. Known deviation, not
- * failed: the pentagon's third maximum (see the printout). */
+ * failed: the pentagon's third maximum (see the printout and
+ * tests/bench/geomax.md "Pentagon maxima"; what the model has instead, a
+ * converged 0.002 bump at f ~ 0.81, is checked at 1024 cells). Also: the
+ * replicate statistics of the sweep driver (standard errors against single
+ * runs, refusals, byte-identical at 1 and 2 threads). */
 #include <gsl/gsl_errno.h>
 
 #include "geo_test.h"
@@ -25,8 +30,119 @@ static const row k_table[] = {
     {"triangle", "{\"shape\":\"regular_polygon\",\"sides\":3,\"radius\":0.1}", 0.15, 0.88, 0.33, 3},
 };
 
+/* Replicates per point: 8 keeps the five sweeps (760 runs) near 20 cpu s. */
+#define REPS 8
+
+/* sweep.replicates: refusals name the field; the point summary carries
+ * <key>_stderr equal to the sample standard deviation of the separate runs
+ * over sqrt(R) (recomputed here from single runs with the same seeds); the
+ * result is byte-identical at 1 and 2 threads. */
+static void check_replicates(void) {
+  const char *bad[] = {"0", "65", "2.5", "\"4\""};
+  for (int i = 0; i < 4; i++) {
+    char sc[512];
+    snprintf(sc, sizeof sc,
+             "{\"engine\":\"geometric\",\"resolution\":{\"cells\":32},"
+             "\"sweep\":{\"parameter\":\"fill.level\",\"values\":[0.3],\"replicates\":%s}}",
+             bad[i]);
+    cJSON *j = cJSON_Parse(sc);
+    tm_limits lim = tm_limits_default();
+    tm_errors e = {0};
+    tm_status st = tm_scene_check(j, &lim, NULL, &e);
+    int named = 0;
+    for (size_t k = 0; k < e.count; k++)
+      named |= strcmp(e.items[k].pointer, "/sweep/replicates") == 0;
+    CHECK(st == TM_EINVAL && named, "replicates %s refused at /sweep/replicates", bad[i]);
+    tm_errors_free(&e);
+    cJSON_Delete(j);
+  }
+  const char *rep =
+      "{\"engine\":\"geometric\",\"container\":{\"shape\":\"regular_polygon\",\"sides\":5,"
+      "\"radius\":0.1},\"rotation\":{\"revolutions\":4},\"resolution\":{\"cells\":64},"
+      "\"outputs\":[\"efficiency\"],\"seed\":7,\"sweep\":{\"parameter\":\"fill.level\","
+      "\"values\":[0.3,0.7],\"replicates\":5}}";
+  tm_result r1, r2;
+  tm_errors e1 = {0}, e2 = {0};
+  CHECK(geo_run_text(rep, 1, &r1, &e1) == TM_OK, "replicated sweep ran (1 thread)");
+  CHECK(geo_run_text(rep, 2, &r2, &e2) == TM_OK, "replicated sweep ran (2 threads)");
+  char *t1 = geo_text_without_timing(&r1), *t2 = geo_text_without_timing(&r2);
+  CHECK(t1 && t2 && strcmp(t1, t2) == 0, "replicated sweep byte-identical at 1 and 2 threads");
+  free(t1);
+  free(t2);
+  CHECK(geo_num(&r1, "/sweep/replicates") == 5, "sweep.replicates reported");
+  for (int i = 0; i < 2; i++) {
+    double f = i ? 0.7 : 0.3, y[5], sum = 0, sq = 0;
+    for (int s = 0; s < 5; s++) {
+      char sc[512];
+      snprintf(sc, sizeof sc,
+               "{\"engine\":\"geometric\",\"container\":{\"shape\":\"regular_polygon\","
+               "\"sides\":5,\"radius\":0.1},\"rotation\":{\"revolutions\":4},"
+               "\"resolution\":{\"cells\":64},\"outputs\":[\"efficiency\"],\"seed\":%d,"
+               "\"fill\":{\"level\":%g}}", 7 + s, f);
+      tm_result r;
+      tm_errors e = {0};
+      geo_run_text(sc, 1, &r, &e);
+      y[s] = geo_num(&r, "/summary/efficiency");
+      sum += y[s];
+      tm_result_free(&r);
+      tm_errors_free(&e);
+    }
+    double mean = sum / 5;
+    for (int s = 0; s < 5; s++) sq += (y[s] - mean) * (y[s] - mean);
+    double se = sqrt(sq / 4 / 5);
+    char p[96];
+    snprintf(p, sizeof p, "/sweep/points/%d/summary/efficiency", i);
+    CLOSE(geo_num(&r1, p), mean, 1e-12, "replicate mean = mean of single runs, seeds 7..11");
+    snprintf(p, sizeof p, "/sweep/points/%d/summary/efficiency_stderr", i);
+    CLOSE(geo_num(&r1, p), se, 1e-12, "efficiency_stderr = sd/sqrt(5) of single runs");
+    CHECK(se > 0, "replicates differ (seeds are applied): stderr %g", se);
+    snprintf(p, sizeof p, "/sweep/points/%d/error/estimate", i);
+    CLOSE(geo_num(&r1, p), se, 1e-12, "point error.estimate is the replicate stderr");
+  }
+  tm_result_free(&r1);
+  tm_result_free(&r2);
+  tm_errors_free(&e1);
+  tm_errors_free(&e2);
+}
+
+/* The pentagon's third maximum as this model has it (tests/bench/geomax.md
+ * "Pentagon maxima"): at 1024 cells, steps of 0.01, 8 seeds, a local maximum
+ * at f = 0.80-0.82 stands >= 3 standard errors above its col at ~0.79
+ * (measured 0.0018, 9 sigma with 16 seeds), yet below 1 % of the efficiency's
+ * Table 1 range (~0.7), which is why the sweep rule does not count it. */
+static void check_pentagon_bump(void) {
+  const char *sc =
+      "{\"engine\":\"geometric\",\"container\":{\"shape\":\"regular_polygon\",\"sides\":5,"
+      "\"radius\":0.1},\"material\":{\"dynamic_angle\":60,\"static_angle\":52},"
+      "\"rotation\":{\"revolutions\":10},\"resolution\":{\"cells\":1024},"
+      "\"outputs\":[\"efficiency\",\"core\"],\"seed\":1,\"sweep\":{\"parameter\":"
+      "\"fill.level\",\"from\":0.77,\"to\":0.83,\"step\":0.01,\"replicates\":8}}";
+  tm_result r;
+  tm_errors e = {0};
+  CHECK(geo_run_text(sc, 0, &r, &e) == TM_OK, "pentagon high-fill sweep ran");
+  geo_print_errors(&e);
+  int found = 0;
+  const cJSON *t;
+  cJSON_ArrayForEach(t, tm_json_at(r.doc, "/sweep/turning_points")) {
+    const char *kind = cJSON_GetStringValue(cJSON_GetObjectItem(t, "kind"));
+    double f = cJSON_GetObjectItem(t, "value")->valuedouble;
+    double prom = cJSON_GetObjectItem(t, "prominence")->valuedouble;
+    const cJSON *sg = cJSON_GetObjectItem(t, "sigmas");
+    if (kind && strcmp(kind, "maximum") == 0 && f > 0.795 && f < 0.825) {
+      printf("pentagon third maximum (1024 cells, 8 seeds): f=%.2f prominence %.4f = %.1f "
+             "standard errors\n", f, prom, cJSON_IsNumber(sg) ? sg->valuedouble : 0);
+      found = cJSON_IsNumber(sg) && sg->valuedouble >= 3 && prom < 0.007;
+    }
+  }
+  CHECK(found, "pentagon: a >= 3 sigma local maximum of prominence < 0.007 at f = 0.80-0.82");
+  tm_result_free(&r);
+  tm_errors_free(&e);
+}
+
 int main(void) {
   gsl_set_error_handler_off();
+  check_replicates();
+  check_pentagon_bump();
   double best[5] = {0};
   FILE *csv = fopen("geometric-table1.csv", "w");
   if (csv) fprintf(csv, "shape,level,mass_fraction,efficiency,rate_per_rev,core_fraction\n");
@@ -38,8 +154,9 @@ int main(void) {
              "\"material\":{\"dynamic_angle\":60,\"static_angle\":52},"
              "\"rotation\":{\"revolutions\":10},\"resolution\":{\"cells\":256},"
              "\"outputs\":[\"efficiency\",\"core\"],\"seed\":1,"
-             "\"sweep\":{\"parameter\":\"fill.level\",\"from\":0.05,\"to\":0.95,\"step\":0.05}}",
-             t->container);
+             "\"sweep\":{\"parameter\":\"fill.level\",\"from\":0.05,\"to\":0.95,\"step\":0.05,"
+             "\"replicates\":%d}}",
+             t->container, REPS);
     tm_result r;
     tm_errors e = {0};
     tm_status st = geo_run_text(scene, 0, &r, &e);
@@ -71,9 +188,22 @@ int main(void) {
     CLOSE(eff, t->max_eff, 0.25 * t->max_eff, w);
     if (strcmp(t->name, "pentagon") == 0) {
       /* Known deviation: the third maximum of the table is, in this model, a
-       * shoulder near f = 0.8 (the rate k has a minimum at f ~ 0.775 but the
-       * efficiency bump is ~0.001, far below any noise-proof prominence). */
+       * plateau at f = 0.78..0.82 (the rate k has a clear minimum at f ~ 0.78
+       * and rises after it, but the efficiency stays flat to ~0.002, 0.3 % of
+       * its range, shrinking with the grid: tests/bench/geomax.md). What the
+       * model does show is checked: the rate's minimum between 0.7 and 0.9. */
       CHECK(nmax >= 2, "pentagon: at least the two main maxima (got %d)", nmax);
+      const cJSON *pts = tm_json_at(r.doc, "/sweep/points");
+      int kmin = 0, np = cJSON_GetArraySize(pts);
+      for (int i = 1; i + 1 < np; i++) {
+        double f = cJSON_GetObjectItem(cJSON_GetArrayItem(pts, i), "value")->valuedouble;
+        double k0 = tm_json_at(cJSON_GetArrayItem(pts, i - 1), "/summary/rate_per_rev")->valuedouble;
+        double k1 = tm_json_at(cJSON_GetArrayItem(pts, i), "/summary/rate_per_rev")->valuedouble;
+        double k2 = tm_json_at(cJSON_GetArrayItem(pts, i + 1), "/summary/rate_per_rev")->valuedouble;
+        double se = tm_json_at(cJSON_GetArrayItem(pts, i), "/summary/rate_per_rev_stderr")->valuedouble;
+        if (f > 0.7 && f < 0.9 && k0 - k1 > 3 * se && k2 - k1 > 3 * se) kmin = 1;
+      }
+      CHECK(kmin, "pentagon: the rate k has a local minimum (3 stderr deep) in 0.7..0.9");
       if (nmax != t->maxima)
         printf("KNOWN DEVIATION pentagon: %d maxima, table %d\n", nmax, t->maxima);
     } else {
