@@ -32,6 +32,15 @@
  * 0.2-0.3 %), so statistics alone would count those too. */
 #define SWEEP_REP_SIGMAS 3.0
 #define SWEEP_REP_FLOOR SWEEP_PROMINENCE
+/* From this many replicates on, the standard error is itself well enough
+ * measured (>= 3 degrees of freedom) that significance alone decides and the
+ * floor is dropped. The earlier finding that "statistics alone would count"
+ * extra maxima came from spurious peaks at f = 0.50 of the centrally
+ * symmetric shapes — a fit artefact (the first avalanche's jump fitted as an
+ * instant growth), fixed in the geometric engine; with it gone, 3 standard
+ * errors over 16 seeds at fill steps of 0.01 give Table 1's counts for all
+ * five shapes (tests/bench/geomax.md). */
+#define SWEEP_REP_SIGNIFICANCE_ONLY 4
 
 bool tm_sweep_present(const cJSON *scene) { return tm_json_has(scene, "/sweep"); }
 
@@ -526,8 +535,9 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
     /* Interior local extrema only (a sweep's end is not a turning point),
      * kept when prominent. One run per point: >= 5 % of the range and >= 2x
      * the point's error estimate. Replicates: >= SWEEP_REP_SIGMAS standard
-     * errors of (extremum - key col), both replicate means, and >= the floor
-     * share of the range. Every turning point is listed with its numbers. */
+     * errors of (extremum - key col), both replicate means, and (below
+     * SWEEP_REP_SIGNIFICANCE_ONLY replicates) >= the floor share of the
+     * range. Every turning point is listed with its numbers. */
     cJSON *mx = cJSON_AddArrayToObject(sw, "maxima");
     cJSON *mn = cJSON_AddArrayToObject(sw, "minima");
     cJSON *tp = cJSON_AddArrayToObject(sw, "turning_points");
@@ -541,7 +551,8 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
         double noise, thr;
         if (R > 1) {
           noise = sqrt(err[i] * err[i] + err[col] * err[col]);
-          thr = fmax(SWEEP_REP_FLOOR * (hi - lo), SWEEP_REP_SIGMAS * noise);
+          thr = SWEEP_REP_SIGMAS * noise;
+          if (R < SWEEP_REP_SIGNIFICANCE_ONLY) thr = fmax(thr, SWEEP_REP_FLOOR * (hi - lo));
         } else {
           noise = err[i];
           thr = fmax(SWEEP_PROMINENCE * (hi - lo), 2 * err[i]);
@@ -561,7 +572,12 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
         cJSON_AddItemToArray(tp, t);
       }
     char rule[320];
-    if (R > 1)
+    if (R >= SWEEP_REP_SIGNIFICANCE_ONLY)
+      snprintf(rule, sizeof rule,
+               "interior local extrema with prominence >= %g standard errors of the "
+               "difference between the extremum and its key col (replicate means over "
+               "%d seeds)", SWEEP_REP_SIGMAS, R);
+    else if (R > 1)
       snprintf(rule, sizeof rule,
                "interior local extrema with prominence >= %g standard errors of the "
                "difference between the extremum and its key col (replicate means over "

@@ -112,7 +112,7 @@ int main(void) {
   tm_dem_coef_init(&c, &mat, &mat, TM_DEM_DAMP_CALIBRATED, 0);
   double kn = 4.0 / 3.0 * c.ystar * sqrt(rstar);
   double speeds[3] = {0.1, 1.0, 5.0};
-  const int steps_per_contact = 400;
+  const int steps_per_contact = 1000;
 
   /* 1. calibrated damping, e = 0.5 at three speeds */
   for (int k = 0; k < 3; k++) {

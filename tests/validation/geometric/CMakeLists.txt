@@ -16,3 +16,5 @@ target_link_libraries(validation_geo_cli PRIVATE tumbler_lib)
 add_test(NAME validation_geo_cli
          COMMAND validation_geo_cli ${TUMBLER_BIN} ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(validation_geo_cli PROPERTIES LABELS validation TIMEOUT 120)
+# Table 1 at fill steps of 0.01 with 16 seeds a point: the suite's largest test.
+set_tests_properties(validation_geo_table1 PROPERTIES TIMEOUT 900)
