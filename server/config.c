@@ -43,7 +43,8 @@ static const opt_def options[] = {
     {"max-steps", OPT_DOUBLE, F(max_steps), 0, 1e18, "per-job steps (0 = none)"},
     {"max-bytes", OPT_DOUBLE, F(max_bytes), 0, 1e15, "per-job memory, bytes (0 = none)"},
     {"max-seconds", OPT_DOUBLE, F(max_seconds), 0, 1e9, "per-job estimated seconds (0 = none)"},
-    {"synchronous", OPT_STR, F(synchronous), 0, 0, "SQLite synchronous: full (fsync per group commit) or normal"},
+    {"synchronous", OPT_STR, F(synchronous), 0, 0,
+     "SQLite synchronous: full (fsync per group commit) or normal"},
     {"connection-timeout", OPT_DOUBLE, F(conn_timeout), 1, 3600, "idle connection timeout, s"},
     {"config", OPT_STR, F(config), 0, 0, "key = value file with these names"},
 };

@@ -3,7 +3,8 @@
  * through ONE writer thread that groups whatever is queued into one
  * transaction (group commit: many POSTs share one commit, each in its own
  * savepoint so one failure does not undo the others); callers block until
- * their write is committed. Reads use a read-only connection per calling
+ * their write is committed, except srv_store_insert_async, which calls back
+ * after the commit (POST /jobs uses it so that no HTTP thread waits). Reads use a read-only connection per calling
  * thread with prepared statements cached on it. All functions are
  * thread-safe. */
 #ifndef SRV_STORE_H

@@ -103,6 +103,134 @@ static inline void wall_forces(tm_dem_system *s, const tm_dem_model *m,
   }
 }
 
+/* The pair loop runs in three phases over batches of touching pairs: a
+ * gather (list walk, squared-distance test before any square root, inputs
+ * copied into structure-of-arrays), the contact law over the batch (no
+ * branches left after if-conversion: the compiler vectorises it, 4 lanes with
+ * AVX2 where the CPU has it), and a scatter of forces, torques and histories.
+ * Measured on the poured drum: the law's three to four dependent square roots
+ * and divisions per contact dominated the scalar loop. */
+#define DEM_BATCH 64
+typedef struct {
+  /* inputs: separation (j - i), radii, 1/mi + 1/mj, vj - vi, spins, law
+   * coefficients, tangential history (updated in place) */
+  double dx[DEM_BATCH], dy[DEM_BATCH], dz[DEM_BATCH], d2[DEM_BATCH];
+  double ri[DEM_BATCH], rj[DEM_BATCH], sm[DEM_BATCH];
+  double vx[DEM_BATCH], vy[DEM_BATCH], vz[DEM_BATCH];
+  double oix[DEM_BATCH], oiy[DEM_BATCH], oiz[DEM_BATCH];
+  double ojx[DEM_BATCH], ojy[DEM_BATCH], ojz[DEM_BATCH];
+  double ys[DEM_BATCH], gs[DEM_BATCH], mu[DEM_BATCH], dmp[DEM_BATCH];
+  double s0[DEM_BATCH], s1[DEM_BATCH], s2[DEM_BATCH];
+  /* outputs: force on i, torques on i and j */
+  double f0[DEM_BATCH], f1[DEM_BATCH], f2[DEM_BATCH];
+  double ti0[DEM_BATCH], ti1[DEM_BATCH], ti2[DEM_BATCH];
+  double tj0[DEM_BATCH], tj1[DEM_BATCH], tj2[DEM_BATCH];
+  int32_t i[DEM_BATCH], j[DEM_BATCH], k[DEM_BATCH];
+} __attribute__((aligned(64))) dem_batch;
+
+/* dem_law of dem_internal.h, written lane by lane with the same operations in
+ * the same order (so the numbers match the scalar law), the sliding cap and
+ * the no-attraction clamp as selects. */
+static inline __attribute__((always_inline)) void batch_law_body(
+    dem_batch *restrict b, int cnt, const int paper, const double dt) {
+  for (int q = 0; q < cnt; q++) {
+    double dist = sqrt(b->d2[q]), id = 1.0 / dist;
+    double n0 = b->dx[q] * id, n1 = b->dy[q] * id, n2 = b->dz[q] * id;
+    double ri = b->ri[q], rj = b->rj[q], rs = ri + rj;
+    double alpha = rs - dist;
+    double li = ri - 0.5 * alpha, lj = rj - 0.5 * alpha;
+    double ax = li * b->oix[q] + lj * b->ojx[q], ay = li * b->oiy[q] + lj * b->ojy[q],
+           az = li * b->oiz[q] + lj * b->ojz[q];
+    double vr0 = b->vx[q] - (ay * n2 - az * n1), vr1 = b->vy[q] - (az * n0 - ax * n2),
+           vr2 = b->vz[q] - (ax * n1 - ay * n0);
+    double sm = b->sm[q];
+    double qi = 1.0 / (sm * rs);
+    double mstar = rs * qi;
+    double rstar = ri * rj * sm * qi;
+    double sra = sqrt(rstar * alpha);
+    double ys = b->ys[q];
+    double fel = (4.0 / 3.0) * ys * sra * alpha;
+    double vn = vr0 * n0 + vr1 * n1 + vr2 * n2;
+    double cd = paper ? b->dmp[q] * alpha : b->dmp[q] * sqrt((4.0 / 3.0) * ys * mstar * sra);
+    double fn = fel - cd * vn;
+    fn = fn < 0 ? 0 : fn;
+    double vt0 = vr0 - vn * n0, vt1 = vr1 - vn * n1, vt2 = vr2 - vn * n2;
+    double s0 = b->s0[q], s1 = b->s1[q], s2 = b->s2[q];
+    double sn = s0 * n0 + s1 * n1 + s2 * n2;
+    s0 -= sn * n0;
+    s1 -= sn * n1;
+    s2 -= sn * n2;
+    s0 += vt0 * dt;
+    s1 += vt1 * dt;
+    s2 += vt2 * dt;
+    double kt = 8.0 * b->gs[q] * sra;
+    double t2 = kt * kt * (s0 * s0 + s1 * s1 + s2 * s2);
+    double lim = b->mu[q] * fn;
+    double kc = t2 > lim * lim ? lim / sqrt(t2) : 1.0;
+    s0 *= kc;
+    s1 *= kc;
+    s2 *= kc;
+    b->s0[q] = s0;
+    b->s1[q] = s1;
+    b->s2[q] = s2;
+    double f0 = -fn * n0 + kt * s0, f1 = -fn * n1 + kt * s1, f2 = -fn * n2 + kt * s2;
+    b->f0[q] = f0;
+    b->f1[q] = f1;
+    b->f2[q] = f2;
+    /* torque: l n x f on both (see dem.h) */
+    double cx = n1 * f2 - n2 * f1, cy = n2 * f0 - n0 * f2, cz = n0 * f1 - n1 * f0;
+    b->ti0[q] = li * cx;
+    b->ti1[q] = li * cy;
+    b->ti2[q] = li * cz;
+    b->tj0[q] = lj * cx;
+    b->tj1[q] = lj * cy;
+    b->tj2[q] = lj * cz;
+  }
+}
+
+static void batch_law_base(dem_batch *restrict b, int cnt, int paper, double dt) {
+  if (paper) batch_law_body(b, cnt, 1, dt);
+  else batch_law_body(b, cnt, 0, dt);
+}
+
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#define DEM_HAVE_AVX2_CLONE 1
+__attribute__((target("avx2"))) static void batch_law_avx2(dem_batch *restrict b, int cnt,
+                                                           int paper, double dt) {
+  if (paper) batch_law_body(b, cnt, 1, dt);
+  else batch_law_body(b, cnt, 0, dt);
+}
+#endif
+
+static void batch_law(dem_batch *restrict b, int cnt, int paper, double dt) {
+#ifdef DEM_HAVE_AVX2_CLONE
+  if (__builtin_cpu_supports("avx2")) {
+    batch_law_avx2(b, cnt, paper, dt);
+    return;
+  }
+#endif
+  batch_law_base(b, cnt, paper, dt);
+}
+
+/* Law + scatter of one batch: forces on i (always in this thread's range) and
+ * j (into ft when in range, else into the thread's buffer), histories back. */
+static void batch_flush(dem_batch *restrict b, int cnt, int paper, double dt,
+                        double *restrict ft, double *restrict buf, int i0,
+                        unsigned span, double *restrict hist) {
+  batch_law(b, cnt, paper, dt);
+  for (int q = 0; q < cnt; q++) {
+    double *Fi = ft + 8 * (size_t)b->i[q];
+    int j = b->j[q];
+    Fi[0] += b->f0[q], Fi[1] += b->f1[q], Fi[2] += b->f2[q];
+    Fi[3] += b->ti0[q], Fi[4] += b->ti1[q], Fi[5] += b->ti2[q];
+    double *Fj = ((unsigned)(j - i0) < span ? ft : buf) + 8 * (size_t)j;
+    Fj[0] -= b->f0[q], Fj[1] -= b->f1[q], Fj[2] -= b->f2[q];
+    Fj[3] += b->tj0[q], Fj[4] += b->tj1[q], Fj[5] += b->tj2[q];
+    double *h = hist + 3 * (size_t)b->k[q];
+    h[0] = b->s0[q], h[1] = b->s1[q], h[2] = b->s2[q];
+  }
+}
+
 /* Pair and wall forces for particles [i0, i1) of thread t. */
 static void forces_range(tm_dem_system *s, const tm_dem_model *m,
                          const wall_now *w, int nw, int i0, int i1,
@@ -119,58 +247,47 @@ static void forces_range(tm_dem_system *s, const tm_dem_model *m,
   const int paper = m->damping == TM_DEM_DAMP_PAPER;
   const double dt = m->dt;
   const unsigned span = (unsigned)(i1 - i0);
+  dem_batch b;
+  int cnt = 0;
   for (int i = i0; i < i1; i++) {
     const double xi = xr[4 * i], yi = xr[4 * i + 1], zi = xr[4 * i + 2],
                  ri = xr[4 * i + 3];
     const double mii = vm[4 * i + 3];
-    const int si = sp[i];
-    double fx = 0, fy = 0, fz_ = 0, tx = 0, ty = 0, tz = 0;
+    const tm_dem_contact_coef *ci = m->pair[sp[i]];
     for (int k = start[i]; k < start[i + 1]; k++) {
       int j = nbj[k];
       double dx = xr[4 * j] - xi, dy = xr[4 * j + 1] - yi,
              dz = xr[4 * j + 2] - zi;
-      double rs = ri + xr[4 * j + 3];
+      double rj = xr[4 * j + 3];
+      double rs = ri + rj;
       double d2 = dx * dx + dy * dy + dz * dz;
       double *h = hist + 3 * (size_t)k;
       if (d2 >= rs * rs) {
         if (h[0] != 0 || h[1] != 0 || h[2] != 0) h[0] = h[1] = h[2] = 0;
         continue;
       }
-      double dist = dem_sqrt(d2), id = 1.0 / dist;
-      double n[3] = {dx * id, dy * id, dz * id};
-      double rj = xr[4 * j + 3];
-      double alpha = rs - dist;
-      double li = ri - 0.5 * alpha, lj = rj - 0.5 * alpha;
-      const double *vi = vm + 4 * i, *vj = vm + 4 * j;
-      const double *oi = wi + 4 * i, *oj = wi + 4 * j;
-      /* (li wi + lj wj) x n */
-      double ax = li * oi[0] + lj * oj[0], ay = li * oi[1] + lj * oj[1],
-             az = li * oi[2] + lj * oj[2];
-      double vr[3] = {vj[0] - vi[0] - (ay * n[2] - az * n[1]),
-                      vj[1] - vi[1] - (az * n[0] - ax * n[2]),
-                      vj[2] - vi[2] - (ax * n[1] - ay * n[0])};
+      const tm_dem_contact_coef *c = ci + sp[j];
+      b.i[cnt] = i, b.j[cnt] = j, b.k[cnt] = k;
+      b.dx[cnt] = dx, b.dy[cnt] = dy, b.dz[cnt] = dz, b.d2[cnt] = d2;
+      b.ri[cnt] = ri, b.rj[cnt] = rj;
       /* m* = 1/(1/mi + 1/mj) and R* = ri rj / (ri + rj) with one division;
        * a frozen particle has 1/m = 0 in vm (it acts as a wall) */
-      double sm = mii + vm[4 * j + 3];
-      double q = 1.0 / (sm * rs);
-      double mstar = rs * q;
-      double rstar = ri * rj * sm * q;
-      double f[3];
-      dem_law(&m->pair[si][sp[j]], paper, rstar, mstar, alpha, n, vr, h, dt, f);
-      /* torque: l n x f on both (see dem.h) */
-      double cx = n[1] * f[2] - n[2] * f[1], cy = n[2] * f[0] - n[0] * f[2],
-             cz = n[0] * f[1] - n[1] * f[0];
-      fx += f[0], fy += f[1], fz_ += f[2];
-      tx += li * cx, ty += li * cy, tz += li * cz;
-      double *Fj = ((unsigned)(j - i0) < span ? ft : buf) + 8 * (size_t)j;
-      Fj[0] -= f[0], Fj[1] -= f[1], Fj[2] -= f[2];
-      Fj[3] += lj * cx, Fj[4] += lj * cy, Fj[5] += lj * cz;
+      b.sm[cnt] = mii + vm[4 * j + 3];
+      b.vx[cnt] = vm[4 * j] - vm[4 * i];
+      b.vy[cnt] = vm[4 * j + 1] - vm[4 * i + 1];
+      b.vz[cnt] = vm[4 * j + 2] - vm[4 * i + 2];
+      b.oix[cnt] = wi[4 * i], b.oiy[cnt] = wi[4 * i + 1], b.oiz[cnt] = wi[4 * i + 2];
+      b.ojx[cnt] = wi[4 * j], b.ojy[cnt] = wi[4 * j + 1], b.ojz[cnt] = wi[4 * j + 2];
+      b.ys[cnt] = c->ystar, b.gs[cnt] = c->gstar, b.mu[cnt] = c->mu, b.dmp[cnt] = c->damp;
+      b.s0[cnt] = h[0], b.s1[cnt] = h[1], b.s2[cnt] = h[2];
+      if (++cnt == DEM_BATCH) {
+        batch_flush(&b, cnt, paper, dt, ft, buf, i0, span, hist);
+        cnt = 0;
+      }
     }
-    double *Fi = ft + 8 * (size_t)i;
-    Fi[0] += fx, Fi[1] += fy, Fi[2] += fz_;
-    Fi[3] += tx, Fi[4] += ty, Fi[5] += tz;
-    if (nw && !fz[i]) wall_forces(s, m, w, nw, i, Fi);
+    if (nw && !fz[i]) wall_forces(s, m, w, nw, i, ft + 8 * (size_t)i);
   }
+  if (cnt) batch_flush(&b, cnt, paper, dt, ft, buf, i0, span, hist);
 }
 
 static void forces_now(tm_dem_system *s, const tm_dem_model *m) {
