@@ -74,6 +74,15 @@ static void range_text(char *buf, size_t n, double lo, bool lo_open, double hi,
              hi_open ? ')' : ']');
 }
 
+/* The value as the user gave it: %g unless that would round it onto
+ * something else (256.0000000000001 is not "256", which would contradict
+ * "must be an integer"). */
+static const char *value_text(double v, char buf[32]) {
+  snprintf(buf, 32, "%g", v);
+  if (isfinite(v) && strtod(buf, NULL) != v) snprintf(buf, 32, "%.17g", v);
+  return buf;
+}
+
 double tm_json_num_range(const cJSON *doc, const char *pointer, double def,
                          double lo, bool lo_open, double hi, bool hi_open,
                          tm_errors *errs) {
@@ -89,7 +98,8 @@ double tm_json_num_range(const cJSON *doc, const char *pointer, double def,
   bool bad = !isfinite(v) || (lo_open ? v <= lo : v < lo) ||
              (hi_open ? v >= hi : v > hi);
   if (bad) {
-    tm_errors_add(errs, pointer, "is %g; must be %s", v, want);
+    char vt[32];
+    tm_errors_add(errs, pointer, "is %s; must be %s", value_text(v, vt), want);
     return def;
   }
   return v;
@@ -101,9 +111,10 @@ long tm_json_int_range(const cJSON *doc, const char *pointer, long def, long lo,
   if (!n) return def;
   if (!cJSON_IsNumber(n) || n->valuedouble != floor(n->valuedouble) ||
       n->valuedouble < (double)lo || n->valuedouble > (double)hi) {
+    char vt[32];
     if (cJSON_IsNumber(n))
-      tm_errors_add(errs, pointer, "is %g; must be an integer in [%ld, %ld]",
-                    n->valuedouble, lo, hi);
+      tm_errors_add(errs, pointer, "is %s; must be an integer in [%ld, %ld]",
+                    value_text(n->valuedouble, vt), lo, hi);
     else
       tm_errors_add(errs, pointer, "must be an integer in [%ld, %ld]", lo, hi);
     return def;

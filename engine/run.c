@@ -177,6 +177,9 @@ tm_status tm_run(const cJSON *scene, const tm_run_opts *opts, tm_result *out,
   tm_json_set_num(cost, "cpu_seconds", now_cpu() - c0);
   tm_json_set_num(cost, "threads",
                   opts && opts->threads > 0 ? opts->threads : omp_get_max_threads());
+  /* An empty `outputs` list computes none, and the result says so. */
+  if (!cJSON_GetObjectItemCaseSensitive(out->doc, "outputs"))
+    cJSON_AddArrayToObject(out->doc, "outputs");
   cJSON *arts = cJSON_AddArrayToObject(out->doc, "artifacts");
   for (size_t i = 0; i < out->n_artifacts; i++) {
     cJSON *a = cJSON_CreateObject();

@@ -624,13 +624,16 @@ static void check_unique(vctx *c, const cJSON *inst) {
     int i = 0;
     cJSON_ArrayForEach(v, inst) r[i] = (ranked){v, i}, i++;
     qsort(r, (size_t)n, sizeof *r, cmp_scalar);
-    for (i = 1; i < n; i++)
-      if (scalar_rank(r[i].v) == scalar_rank(r[i - 1].v) && cJSON_Compare(r[i].v, r[i - 1].v, 1)) {
-        /* r[i-1] is the earliest of its run: report later copies against it. */
-        int first = i - 1;
-        while (first > 0 && cJSON_Compare(r[first - 1].v, r[i].v, 1)) first--;
+    /* Equal items are adjacent, in document order: report later copies
+     * against the start of their run, tracked as we go (walking back to it
+     * for every copy made n identical items cost n^2 / 2 comparisons). */
+    int first = 0;
+    for (i = 1; i < n; i++) {
+      if (scalar_rank(r[i].v) == scalar_rank(r[i - 1].v) && cJSON_Compare(r[i].v, r[i - 1].v, 1))
         report_duplicate(c, r[i].index, r[i].v, r[first].index);
-      }
+      else
+        first = i;
+    }
     free(r);
     return;
   }

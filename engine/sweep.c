@@ -500,6 +500,12 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
     core[i] = cJSON_IsNumber(cv) ? cv->valuedouble : NAN;
     have_core += cJSON_IsNumber(cv);
   }
+  /* The result says which outputs were computed: those of its points. */
+  for (int k = 0; k < nr; k++) {
+    const cJSON *o, *outs = runs[k].res.doc ? tm_json_at(runs[k].res.doc, "/outputs") : NULL;
+    cJSON_ArrayForEach(o, outs)
+      if (cJSON_IsString(o)) tm_result_mark_output(out, o->valuestring);
+  }
   cJSON *cost = tm_json_obj(out->doc, "cost");
   tm_json_set_num(cost, "points", n);
   if (R > 1) tm_json_set_num(cost, "runs", nr);
@@ -605,26 +611,48 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
       onset = ov->valuedouble;
       method = "the engine's geometric core onset (bisection on the container shape)";
     } else {
+      /* Walk the points in increasing fill: a from/to/step sweep may run
+       * downwards and a values list may come in any order, and "the first
+       * point with a core" means the lowest fill with one. */
+      int *ord = malloc((size_t)n * sizeof *ord);
+      double *xs = malloc((size_t)n * sizeof *xs), *cs = malloc((size_t)n * sizeof *cs);
       int f = -1;
-      for (int i = 0; i < n; i++)
-        if (core[i] > 0) {
-          f = i;
-          break;
+      if (ord && xs && cs) {
+        for (int i = 0; i < n; i++) { /* stable insertion sort, n <= 1000 */
+          int j = i;
+          while (j > 0 && pl.values[ord[j - 1]] > pl.values[i]) {
+            ord[j] = ord[j - 1];
+            j--;
+          }
+          ord[j] = i;
         }
+        for (int i = 0; i < n; i++) {
+          xs[i] = pl.values[ord[i]];
+          cs[i] = core[ord[i]];
+        }
+        for (int i = 0; i < n; i++)
+          if (cs[i] > 0) {
+            f = i;
+            break;
+          }
+      }
       if (f > 0) {
-        double x0 = pl.values[f - 1], x1 = pl.values[f];
+        double x0 = xs[f - 1], x1 = xs[f];
         onset = 0.5 * (x0 + x1);
-        if (f + 1 < n && core[f + 1] > core[f]) {
-          double a = sqrt(core[f]), b = sqrt(core[f + 1]);
-          double r = x1 - a * (pl.values[f + 1] - x1) / (b - a);
+        if (f + 1 < n && cs[f + 1] > cs[f]) {
+          double a = sqrt(cs[f]), b = sqrt(cs[f + 1]);
+          double r = x1 - a * (xs[f + 1] - x1) / (b - a);
           onset = fmin(fmax(r, fmin(x0, x1)), fmax(x0, x1));
         }
         method = "interpolated between sweep points (sqrt of the core fraction "
                  "linear in the fill)";
       } else if (f == 0) {
-        onset = pl.values[0];
-        method = "the first sweep point already has a core (onset at or below it)";
+        onset = xs[0];
+        method = "the lowest sweep point already has a core (onset at or below it)";
       }
+      free(ord);
+      free(xs);
+      free(cs);
     }
     if (method) {
       cJSON_AddNumberToObject(sw, "core_onset", onset);

@@ -413,6 +413,12 @@ static int listen_socket(const char *spec, int *port, char *err, size_t errlen) 
   memcpy(host, spec, hl);
   host[hl] = 0;
   snprintf(portstr, sizeof portstr, "%s", colon + 1);
+  /* getaddrinfo takes any decimal service and keeps its low 16 bits
+   * (99999 listens on 34463): refuse what is not a port. */
+  if (strspn(portstr, "0123456789") != strlen(portstr) || atol(portstr) > 65535) {
+    snprintf(err, errlen, "--listen %s: the port must be a number from 0 to 65535", spec);
+    return -1;
+  }
   struct addrinfo hints = {.ai_family = AF_UNSPEC, .ai_socktype = SOCK_STREAM,
                            .ai_flags = AI_PASSIVE | AI_NUMERICSERV};
   struct addrinfo *ai = NULL;

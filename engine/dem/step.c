@@ -106,11 +106,11 @@ static inline void wall_forces(tm_dem_system *s, const tm_dem_model *m,
 /* The pair loop runs in three phases over batches of touching pairs: a
  * gather (list walk, squared-distance test before any square root, inputs
  * copied into structure-of-arrays), the contact law over the batch (branch
- * free, 4 lanes with AVX2 where the CPU has it, chosen at run time), and a
- * scatter of forces, torques and histories. Why: in the scalar loop the law's
- * three to four dependent square roots and divisions per contact were 85 % of
- * the step; four lanes at a time took the LIGGGHTS drum from 8.7e6 to 12.8e6
- * particle-steps per CPU second. */
+ * free, 4 lanes with AVX2 where the CPU has it, chosen at run time, else 2
+ * with SSE2), and a scatter of forces, torques and histories. Why: in the
+ * scalar loop the law's three to four dependent square roots and divisions
+ * per contact were 85 % of the step; four lanes at a time took the LIGGGHTS
+ * drum from 8.7e6 to 1.27e7 particle-steps per CPU second (SSE2: 1.07e7). */
 #define DEM_BATCH 64
 typedef struct {
   /* inputs: separation (j - i), radii, 1/mi + 1/mj, vj - vi, spins, law
@@ -126,12 +126,12 @@ typedef struct {
   double f0[DEM_BATCH], f1[DEM_BATCH], f2[DEM_BATCH];
   double ti0[DEM_BATCH], ti1[DEM_BATCH], ti2[DEM_BATCH];
   double tj0[DEM_BATCH], tj1[DEM_BATCH], tj2[DEM_BATCH];
-  int32_t i[DEM_BATCH], j[DEM_BATCH], k[DEM_BATCH];
+  int32_t j[DEM_BATCH], k[DEM_BATCH];
 } __attribute__((aligned(64))) dem_batch;
 
 /* dem_law of dem_internal.h over a batch, the same operations in the same
  * order (so the numbers match the scalar law); the portable fallback of the
- * AVX2 version below. */
+ * intrinsics versions below (7.9e6 on the same drum). */
 static inline __attribute__((always_inline)) void batch_law_body(
     dem_batch *restrict b, int cnt, const int paper, const double dt) {
   for (int q = 0; q < cnt; q++) {
@@ -195,81 +195,55 @@ static void batch_law_base(dem_batch *restrict b, int cnt, int paper, double dt)
   else batch_law_body(b, cnt, 0, dt);
 }
 
-#if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__)
+#if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__) && !defined(DEM_NO_SIMD)
 #include <immintrin.h>
+#define DEM_HAVE_SIMD 1
+/* The law in intrinsics (law_simd.h), four lanes with AVX2, two with SSE2
+ * (x86-64's baseline). Written out because GCC keeps libm's errno branch
+ * around sqrt here, even under no-math-errno, and then refuses to vectorise
+ * the loop. -DDEM_NO_AVX2 skips the AVX2 version, -DDEM_NO_SIMD both (to
+ * validate the other paths on an AVX2 machine, e.g.
+ * cmake -DCMAKE_C_FLAGS=-DDEM_NO_AVX2). */
+#define V_LOAD(p) V_(load_pd)(p)
+#define V_STORE(p, v) V_(store_pd)(p, v)
+#define V_MUL(a, b) V_(mul_pd)(a, b)
+#define V_ADD(a, b) V_(add_pd)(a, b)
+#define V_SUB(a, b) V_(sub_pd)(a, b)
+#define V_DIV(a, b) V_(div_pd)(a, b)
+#define V_SQRT(a) V_(sqrt_pd)(a)
+#define V_SET1(x) V_(set1_pd)(x)
+
+#if !defined(DEM_NO_AVX2)
 #define DEM_HAVE_AVX2 1
-/* The same law in AVX2 intrinsics, four contacts a step, the same operations
- * in the same order without FMA (every lane's numbers equal the scalar
- * law's). Written out because the compiler keeps libm's errno branch around
- * sqrt here and then refuses to vectorise the loop. cnt is a multiple of 4. */
+#define V_T __m256d
+#define V_W 4
+#define V_(op) _mm256_##op
+#define V_LT(a, b) _mm256_cmp_pd(a, b, _CMP_LT_OQ)
+#define V_GT(a, b) _mm256_cmp_pd(a, b, _CMP_GT_OQ)
+#define V_SELECT(m, a, b) _mm256_blendv_pd(b, a, m)
 __attribute__((target("avx2"))) static void batch_law_avx2(dem_batch *restrict b, int cnt,
-                                                           int paper, double dt) {
-  const __m256d one = _mm256_set1_pd(1.0), half = _mm256_set1_pd(0.5),
-                zero = _mm256_setzero_pd(), c43 = _mm256_set1_pd(4.0 / 3.0),
-                eight = _mm256_set1_pd(8.0), vdt = _mm256_set1_pd(dt);
-#define L(a) _mm256_load_pd(b->a + q)
-#define S(a, v) _mm256_store_pd(b->a + q, v)
-#define MUL _mm256_mul_pd
-#define ADD _mm256_add_pd
-#define SUB _mm256_sub_pd
-  for (int q = 0; q < cnt; q += 4) {
-    __m256d dist = _mm256_sqrt_pd(L(d2)), id = _mm256_div_pd(one, dist);
-    __m256d n0 = MUL(L(dx), id), n1 = MUL(L(dy), id), n2 = MUL(L(dz), id);
-    __m256d ri = L(ri), rj = L(rj), rs = ADD(ri, rj);
-    __m256d alpha = SUB(rs, dist), ha = MUL(half, alpha);
-    __m256d li = SUB(ri, ha), lj = SUB(rj, ha);
-    __m256d ax = ADD(MUL(li, L(oix)), MUL(lj, L(ojx))),
-            ay = ADD(MUL(li, L(oiy)), MUL(lj, L(ojy))),
-            az = ADD(MUL(li, L(oiz)), MUL(lj, L(ojz)));
-    __m256d vr0 = SUB(L(vx), SUB(MUL(ay, n2), MUL(az, n1))),
-            vr1 = SUB(L(vy), SUB(MUL(az, n0), MUL(ax, n2))),
-            vr2 = SUB(L(vz), SUB(MUL(ax, n1), MUL(ay, n0)));
-    __m256d sm = L(sm);
-    __m256d qi = _mm256_div_pd(one, MUL(sm, rs));
-    __m256d mstar = MUL(rs, qi);
-    __m256d rstar = MUL(MUL(MUL(ri, rj), sm), qi);
-    __m256d sra = _mm256_sqrt_pd(MUL(rstar, alpha));
-    __m256d ys = L(ys);
-    __m256d fel = MUL(MUL(MUL(c43, ys), sra), alpha);
-    __m256d vn = ADD(ADD(MUL(vr0, n0), MUL(vr1, n1)), MUL(vr2, n2));
-    __m256d cd = paper ? MUL(L(dmp), alpha)
-                       : MUL(L(dmp), _mm256_sqrt_pd(MUL(MUL(MUL(c43, ys), mstar), sra)));
-    __m256d fn = SUB(fel, MUL(cd, vn));
-    fn = _mm256_blendv_pd(fn, zero, _mm256_cmp_pd(fn, zero, _CMP_LT_OQ));
-    __m256d vt0 = SUB(vr0, MUL(vn, n0)), vt1 = SUB(vr1, MUL(vn, n1)),
-            vt2 = SUB(vr2, MUL(vn, n2));
-    __m256d s0 = L(s0), s1 = L(s1), s2 = L(s2);
-    __m256d sn = ADD(ADD(MUL(s0, n0), MUL(s1, n1)), MUL(s2, n2));
-    s0 = ADD(SUB(s0, MUL(sn, n0)), MUL(vt0, vdt));
-    s1 = ADD(SUB(s1, MUL(sn, n1)), MUL(vt1, vdt));
-    s2 = ADD(SUB(s2, MUL(sn, n2)), MUL(vt2, vdt));
-    __m256d kt = MUL(MUL(eight, L(gs)), sra);
-    __m256d t2 = MUL(MUL(kt, kt), ADD(ADD(MUL(s0, s0), MUL(s1, s1)), MUL(s2, s2)));
-    __m256d lim = MUL(L(mu), fn);
-    __m256d slide = _mm256_cmp_pd(t2, MUL(lim, lim), _CMP_GT_OQ);
-    __m256d kc = _mm256_div_pd(_mm256_blendv_pd(one, lim, slide),
-                               _mm256_blendv_pd(one, _mm256_sqrt_pd(t2), slide));
-    s0 = MUL(s0, kc), s1 = MUL(s1, kc), s2 = MUL(s2, kc);
-    S(s0, s0), S(s1, s1), S(s2, s2);
-    /* -fn n + kt s, written as kt s - fn n: the same rounding */
-    __m256d f0 = SUB(MUL(kt, s0), MUL(fn, n0)), f1 = SUB(MUL(kt, s1), MUL(fn, n1)),
-            f2 = SUB(MUL(kt, s2), MUL(fn, n2));
-    S(f0, f0), S(f1, f1), S(f2, f2);
-    __m256d cx = SUB(MUL(n1, f2), MUL(n2, f1)), cy = SUB(MUL(n2, f0), MUL(n0, f2)),
-            cz = SUB(MUL(n0, f1), MUL(n1, f0));
-    S(ti0, MUL(li, cx)), S(ti1, MUL(li, cy)), S(ti2, MUL(li, cz));
-    S(tj0, MUL(lj, cx)), S(tj1, MUL(lj, cy)), S(tj2, MUL(lj, cz));
-  }
-#undef L
-#undef S
-#undef MUL
-#undef ADD
-#undef SUB
-}
+                                                           int paper, double dt)
+#include "law_simd.h"
+#undef V_T
+#undef V_W
+#undef V_
+#undef V_LT
+#undef V_GT
+#undef V_SELECT
+#endif
+
+#define V_T __m128d
+#define V_W 2
+#define V_(op) _mm_##op
+#define V_LT(a, b) _mm_cmplt_pd(a, b)
+#define V_GT(a, b) _mm_cmpgt_pd(a, b)
+#define V_SELECT(m, a, b) _mm_or_pd(_mm_and_pd(m, a), _mm_andnot_pd(m, b))
+static void batch_law_sse2(dem_batch *restrict b, int cnt, int paper, double dt)
+#include "law_simd.h"
 #endif
 
 /* Fills lanes [cnt, cnt rounded up to 4) with a harmless contact (unit
- * overlap, no motion, zero moduli) so the 4-wide law never reads garbage. */
+ * overlap, no motion, zero moduli) so the vector law never reads garbage. */
 static int batch_pad(dem_batch *b, int cnt) {
   int end = (cnt + 3) & ~3;
   for (int q = cnt; q < end; q++) {
@@ -284,102 +258,132 @@ static int batch_pad(dem_batch *b, int cnt) {
 }
 
 static void batch_law(dem_batch *restrict b, int cnt, int paper, double dt) {
+#ifdef DEM_HAVE_SIMD
 #ifdef DEM_HAVE_AVX2
-  static int avx2 = -1; /* benign race: every thread writes the same value */
-  if (avx2 < 0) avx2 = __builtin_cpu_supports("avx2") ? 1 : 0;
-  if (avx2) {
+  if (__builtin_cpu_supports("avx2")) { /* a load of libgcc's CPU model */
     batch_law_avx2(b, batch_pad(b, cnt), paper, dt);
     return;
   }
 #endif
+  batch_law_sse2(b, batch_pad(b, cnt), paper, dt);
+  (void)batch_law_base; /* the portable path, kept for other CPUs */
+#else
+  (void)batch_pad;
   batch_law_base(b, cnt, paper, dt);
+#endif
 }
 
-/* Gather, law and scatter of one batch of touching pairs (list slots k[],
- * owners i[], partners j[]): forces on i (always in this thread's range) and
- * j (into ft when in range, else into the thread's buffer), histories back.
- * The inputs are read again here, from lines the list walk just touched. */
-static void batch_flush(dem_batch *restrict b, int cnt, const tm_dem_system *s,
-                        const tm_dem_model *m, double *restrict buf, int i0,
-                        unsigned span) {
-  const double *restrict xr = s->xr;
-  const double *restrict vm = s->vm;
-  const double *restrict wi = s->wi;
-  const int32_t *restrict sp = s->species;
-  double *restrict ft = s->ft;
-  double *restrict hist = s->nb_s;
-  for (int q = 0; q < cnt; q++) {
-    int i = b->i[q], j = b->j[q];
-    const double *pi = xr + 4 * i, *pj = xr + 4 * j;
-    double dx = pj[0] - pi[0], dy = pj[1] - pi[1], dz = pj[2] - pi[2];
-    b->dx[q] = dx, b->dy[q] = dy, b->dz[q] = dz;
-    b->d2[q] = dx * dx + dy * dy + dz * dz;
-    b->ri[q] = pi[3], b->rj[q] = pj[3];
-    /* m* = 1/(1/mi + 1/mj) and R* = ri rj / (ri + rj) with one division;
-     * a frozen particle has 1/m = 0 in vm (it acts as a wall) */
-    const double *vi = vm + 4 * i, *vj = vm + 4 * j;
-    b->sm[q] = vi[3] + vj[3];
-    b->vx[q] = vj[0] - vi[0], b->vy[q] = vj[1] - vi[1], b->vz[q] = vj[2] - vi[2];
-    const double *oi = wi + 4 * i, *oj = wi + 4 * j;
-    b->oix[q] = oi[0], b->oiy[q] = oi[1], b->oiz[q] = oi[2];
-    b->ojx[q] = oj[0], b->ojy[q] = oj[1], b->ojz[q] = oj[2];
-    const tm_dem_contact_coef *c = &m->pair[sp[i]][sp[j]];
-    b->ys[q] = c->ystar, b->gs[q] = c->gstar, b->mu[q] = c->mu, b->dmp[q] = c->damp;
-    const double *h = hist + 3 * (size_t)b->k[q];
-    b->s0[q] = h[0], b->s1[q] = h[1], b->s2[q] = h[2];
+/* Scatter state kept across batches: the owner whose pairs are being summed
+ * and its running sums. Walls and owner sums are applied as "owner ends"
+ * events in the order of the list walk, so every force array receives its
+ * terms in exactly the order of the plain loop (own pairs summed first, then
+ * added, then walls): the batched kernel reproduces its numbers bit for bit. */
+typedef struct {
+  tm_dem_system *s;
+  const tm_dem_model *m;
+  const wall_now *w;
+  int nw;
+  double *ft, *buf;
+  int i0;
+  unsigned span;
+  int ends[DEM_BATCH], ends_at[DEM_BATCH], nends;
+  double acc[6];
+} dem_scatter;
+
+static void owner_end(dem_scatter *c, int i) {
+  double *Fi = c->ft + 8 * (size_t)i;
+  for (int q = 0; q < 6; q++) {
+    Fi[q] += c->acc[q];
+    c->acc[q] = 0;
   }
-  batch_law(b, cnt, m->damping == TM_DEM_DAMP_PAPER, m->dt);
+  if (c->nw && !c->s->frozen[i]) wall_forces(c->s, c->m, c->w, c->nw, i, Fi);
+}
+
+/* Law + scatter of one batch: forces on i (summed, added at the owner's end)
+ * and j (into ft when in range, else into the thread's buffer), histories
+ * back, and the owner-end events recorded up to now. */
+static void batch_flush(dem_batch *restrict b, int cnt, dem_scatter *c) {
+  double *restrict ft = c->ft, *restrict buf = c->buf;
+  double *restrict hist = c->s->nb_s;
+  const int i0 = c->i0;
+  const unsigned span = c->span;
+  batch_law(b, cnt, c->m->damping == TM_DEM_DAMP_PAPER, c->m->dt);
+  int e = 0;
   for (int q = 0; q < cnt; q++) {
-    double *Fi = ft + 8 * (size_t)b->i[q];
+    while (e < c->nends && c->ends_at[e] == q) owner_end(c, c->ends[e++]);
     int j = b->j[q];
-    Fi[0] += b->f0[q], Fi[1] += b->f1[q], Fi[2] += b->f2[q];
-    Fi[3] += b->ti0[q], Fi[4] += b->ti1[q], Fi[5] += b->ti2[q];
+    c->acc[0] += b->f0[q], c->acc[1] += b->f1[q], c->acc[2] += b->f2[q];
+    c->acc[3] += b->ti0[q], c->acc[4] += b->ti1[q], c->acc[5] += b->ti2[q];
     double *Fj = ((unsigned)(j - i0) < span ? ft : buf) + 8 * (size_t)j;
     Fj[0] -= b->f0[q], Fj[1] -= b->f1[q], Fj[2] -= b->f2[q];
     Fj[3] += b->tj0[q], Fj[4] += b->tj1[q], Fj[5] += b->tj2[q];
     double *h = hist + 3 * (size_t)b->k[q];
     h[0] = b->s0[q], h[1] = b->s1[q], h[2] = b->s2[q];
   }
+  while (e < c->nends) owner_end(c, c->ends[e++]);
+  c->nends = 0;
 }
 
-/* Pair and wall forces for particles [i0, i1) of thread t. The list walk
- * only tests distances and appends touching pairs to the batch without a
- * branch (the slot is written always, the count advances by the test), so the
- * touching / not touching pattern costs no mispredictions. */
+/* Pair and wall forces for particles [i0, i1) of thread t. */
 static void forces_range(tm_dem_system *s, const tm_dem_model *m,
                          const wall_now *w, int nw, int i0, int i1,
                          double *restrict buf) {
   const double *restrict xr = s->xr;
+  const double *restrict vm = s->vm;
+  const double *restrict wi = s->wi;
   const int32_t *restrict start = s->nb_start;
   const int32_t *restrict nbj = s->nb_j;
   double *restrict hist = s->nb_s;
-  const uint8_t *restrict fz = s->frozen;
-  const unsigned span = (unsigned)(i1 - i0);
+  const int32_t *restrict sp = s->species;
   dem_batch b;
+  dem_scatter sc = {.s = s, .m = m, .w = w, .nw = nw, .ft = s->ft, .buf = buf,
+                    .i0 = i0, .span = (unsigned)(i1 - i0), .nends = 0,
+                    .acc = {0, 0, 0, 0, 0, 0}};
   int cnt = 0;
   for (int i = i0; i < i1; i++) {
     const double xi = xr[4 * i], yi = xr[4 * i + 1], zi = xr[4 * i + 2],
                  ri = xr[4 * i + 3];
+    const double mii = vm[4 * i + 3];
+    const tm_dem_contact_coef *ci = m->pair[sp[i]];
     for (int k = start[i]; k < start[i + 1]; k++) {
       int j = nbj[k];
       double dx = xr[4 * j] - xi, dy = xr[4 * j + 1] - yi,
              dz = xr[4 * j + 2] - zi;
-      double rs = ri + xr[4 * j + 3];
+      double rj = xr[4 * j + 3];
+      double rs = ri + rj;
       double d2 = dx * dx + dy * dy + dz * dz;
-      int touch = d2 < rs * rs;
-      b.i[cnt] = i, b.j[cnt] = j, b.k[cnt] = k;
-      cnt += touch;
-      /* a pair that separated forgets its history (rare: predicted) */
       double *h = hist + 3 * (size_t)k;
-      if ((!touch) & ((h[0] != 0) | (h[1] != 0) | (h[2] != 0))) h[0] = h[1] = h[2] = 0;
-      if (cnt == DEM_BATCH) {
-        batch_flush(&b, cnt, s, m, buf, i0, span);
+      if (d2 >= rs * rs) {
+        if (h[0] != 0 || h[1] != 0 || h[2] != 0) h[0] = h[1] = h[2] = 0;
+        continue;
+      }
+      const tm_dem_contact_coef *c = ci + sp[j];
+      b.j[cnt] = j, b.k[cnt] = k;
+      b.dx[cnt] = dx, b.dy[cnt] = dy, b.dz[cnt] = dz, b.d2[cnt] = d2;
+      b.ri[cnt] = ri, b.rj[cnt] = rj;
+      /* m* = 1/(1/mi + 1/mj) and R* = ri rj / (ri + rj) with one division;
+       * a frozen particle has 1/m = 0 in vm (it acts as a wall) */
+      b.sm[cnt] = mii + vm[4 * j + 3];
+      b.vx[cnt] = vm[4 * j] - vm[4 * i];
+      b.vy[cnt] = vm[4 * j + 1] - vm[4 * i + 1];
+      b.vz[cnt] = vm[4 * j + 2] - vm[4 * i + 2];
+      b.oix[cnt] = wi[4 * i], b.oiy[cnt] = wi[4 * i + 1], b.oiz[cnt] = wi[4 * i + 2];
+      b.ojx[cnt] = wi[4 * j], b.ojy[cnt] = wi[4 * j + 1], b.ojz[cnt] = wi[4 * j + 2];
+      b.ys[cnt] = c->ystar, b.gs[cnt] = c->gstar, b.mu[cnt] = c->mu, b.dmp[cnt] = c->damp;
+      b.s0[cnt] = h[0], b.s1[cnt] = h[1], b.s2[cnt] = h[2];
+      if (++cnt == DEM_BATCH) {
+        batch_flush(&b, cnt, &sc);
         cnt = 0;
       }
     }
-    if (nw && !fz[i]) wall_forces(s, m, w, nw, i, s->ft + 8 * (size_t)i);
+    sc.ends[sc.nends] = i;
+    sc.ends_at[sc.nends] = cnt;
+    if (++sc.nends == DEM_BATCH) {
+      batch_flush(&b, cnt, &sc);
+      cnt = 0;
+    }
   }
-  if (cnt) batch_flush(&b, cnt, s, m, buf, i0, span);
+  batch_flush(&b, cnt, &sc);
 }
 
 static void forces_now(tm_dem_system *s, const tm_dem_model *m) {

@@ -49,6 +49,7 @@ void geo_fit_exponential(const double *x, const double *y, int n, double i_cap,
                          geo_fit *fit) {
   fit->n = n;
   fit->k = 0;
+  fit->at_upper_bound = 0;
   fit->k_stderr = NAN;
   double mean = 0, ymin = INFINITY, ymax = -INFINITY, xmax = 0;
   for (int i = 0; i < n; i++) {
@@ -103,6 +104,7 @@ void geo_fit_exponential(const double *x, const double *y, int n, double i_cap,
   /* The slowest scanned rate stands for "no measurable growth". */
   if (bi == 0 && k <= klo * 1.0001) k = 0, r = rss_at(x, y, n, 0, i_cap, &a, &b);
   fit->k = k;
+  fit->at_upper_bound = bi == NS - 1 && k >= khi * 0.9999;
   fit->i_inf = a;
   fit->i0 = b;
   double tss = 0;

@@ -139,6 +139,8 @@ typedef struct {
   double k_stderr;     /* standard error of k from the Jacobian, inflated for
                           serially correlated residuals (NaN if n/a) */
   int n;               /* points used */
+  int at_upper_bound;  /* k is the top of the searched range: a lower bound of
+                          the true rate, which the record cannot resolve */
 } geo_fit;
 
 /* Fits the model to (x[i], y[i]); robust where nothing grows (k = 0). i_inf is

@@ -336,22 +336,35 @@ static tm_status geo_finish(void *state, tm_result *res, tm_errors *errs) {
     geo_fit fit;
     geo_fit_exponential(s->sx, s->sy, (int)s->ns, 1.1, &fit);
     /* A fitted rate above the avalanche frequency means the growth finished
-     * within one avalanche, which the record cannot resolve: the first
-     * avalanche randomised the wedge holding the initial interface and little
-     * happened after (wedges that tile the bed exactly). Refit from the first
-     * avalanche on, which measures what mixing there is after that jump. */
+     * within one avalanche, which the record cannot resolve. Two cases: the
+     * first avalanche mixed the bed (a large wedge: the rate is the avalanche
+     * frequency, the fastest the record can show), or it only randomised the
+     * wedge holding the initial interface and little happened after (wedges
+     * that tile the bed exactly: what mixing there is comes after that jump).
+     * Refit from the first avalanche on and tell them apart by how much of
+     * the total growth the jump made. */
     double per_rev = s->avalanches > 0 && s->turned_deg > 0
                          ? s->avalanches / (s->turned_deg / 360.0) : 0;
     bool refit = per_rev > 0 && fit.k > per_rev && s->ns > 4;
-    if (refit) geo_fit_exponential(s->sx + 1, s->sy + 1, (int)s->ns - 1, 1.1, &fit);
+    double i_start = s->ns > 0 ? s->sy[0] : 0; /* the measured initial interface */
     double mixed = fmax(0, cfg->mass_fraction - core);
+    double i_expected = cfg->mass_fraction > 0 ? mixed / cfg->mass_fraction : 0;
+    if (refit) {
+      geo_fit_exponential(s->sx + 1, s->sy + 1, (int)s->ns - 1, 1.1, &fit);
+      /* Mixed by the first avalanche: it made at least half of the growth to
+       * the mixed state (not merely most of a small growth). */
+      if (s->sy[1] - i_start >= 0.5 * (i_expected - i_start)) {
+        fit.k = per_rev;
+        fit.at_upper_bound = 1;
+        fit.i0 = i_start;
+      }
+    }
     /* Efficiency is rate x mixed amount, which presumes the fit's plateau is
      * the mixed state of the material outside the core (I ~ its share of the
      * bed). Where the interface saturates far below that — half-full beds
      * whose wedges tile exactly and mix only within themselves — the rate of
      * reaching the plateau says nothing about mixing: weight by the share of
      * the expected growth that the plateau realises (1 wherever it mixes). */
-    double i_expected = cfg->mass_fraction > 0 ? mixed / cfg->mass_fraction : 0;
     double share = 1;
     if (fit.k > 0 && i_expected > fit.i0)
       share = fmin(1, fmax(0, (fit.i_inf - fit.i0) / (i_expected - fit.i0)));
@@ -374,6 +387,8 @@ static tm_status geo_finish(void *state, tm_result *res, tm_errors *errs) {
     tm_json_set_num(f, "k_stderr", fit.k_stderr);
     tm_json_set_num(f, "points", fit.n);
     cJSON_AddBoolToObject(f, "refit_after_first_avalanche", refit);
+    /* The rate is a lower bound: growth faster than the record resolves. */
+    cJSON_AddBoolToObject(f, "rate_is_lower_bound", fit.at_upper_bound != 0);
     cJSON *e = tm_json_obj(doc, "error");
     tm_json_set_num(e, "estimate", isfinite(fit.k_stderr) ? fit.k_stderr * mixed * share : 0);
     cJSON_DeleteItemFromObjectCaseSensitive(e, "method");

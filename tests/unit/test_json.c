@@ -93,6 +93,16 @@ static void test_readers(const cJSON *d) {
   CHECK_STR(e.items[1].pointer, "/big");
   CHECK_HAS(e.items[1].detail, "must be an integer in [0, 100]");
   tm_errors_clear(&e);
+  /* A value next to an integer (or a bound) is shown as given, not rounded
+   * by %g onto the integer the message says it is not. */
+  cJSON *near = cJSON_Parse("{\"c\": 256.0000000000001, \"f\": 1.0000000000000002}");
+  CHECK(tm_json_int_range(near, "/c", 7, 4, 65536, &e) == 7);
+  CHECK(tm_json_num_range(near, "/f", 0.5, 0, true, 1, false, &e) == 0.5);
+  CHECK(e.count == 2);
+  CHECK_STR(e.items[0].detail, "is 256.00000000000011; must be an integer in [4, 65536]");
+  CHECK_STR(e.items[1].detail, "is 1.0000000000000002; must be a number in (0, 1]");
+  tm_errors_clear(&e);
+  cJSON_Delete(near);
 
   CHECK_STR(tm_json_str(d, "/s", "x", &e), "cw");
   CHECK_STR(tm_json_str(d, "/none", "x", &e), "x");

@@ -8,6 +8,7 @@
 
 #include "tumbler/engine.h"
 #include "tumbler/json.h"
+#include "tumbler/sweep.h"
 #include "unit.h"
 
 static void test_result(void) {
@@ -273,11 +274,86 @@ static void test_scene_check(void) {
   cJSON_Delete(noeng);
 }
 
+/* ---- the sweep driver's core onset, with a one-step engine whose core
+ * fraction is known in closed form: core = (f - 0.5)^2 above f = 0.5, so
+ * sqrt(core) is linear in f and the driver's interpolation must give the
+ * onset 0.5 exactly, whatever the order of the sweep values. */
+
+static tm_status core_validate(const cJSON *s, tm_errors *e) {
+  tm_json_num_range(s, "/fill/level", 0.25, 0, true, 1, false, e);
+  return e->count ? TM_EINVAL : TM_OK;
+}
+static tm_status core_estimate(const cJSON *s, tm_estimate *est) {
+  (void)s;
+  memset(est, 0, sizeof *est);
+  est->steps = 1;
+  est->elements = 1;
+  return TM_OK;
+}
+static tm_status core_init(const cJSON *s, void **st, tm_errors *e) {
+  (void)e;
+  double *f = malloc(sizeof *f);
+  *st = f;
+  if (!f) return TM_ENOMEM;
+  *f = tm_json_num(s, "/fill/level", 0.25, NULL);
+  return TM_OK;
+}
+static int core_step(void *st, double *progress, tm_errors *e) {
+  (void)st;
+  (void)e;
+  *progress = 1;
+  return TM_STEP_DONE;
+}
+static tm_status core_finish(void *st, tm_result *r, tm_errors *e) {
+  (void)e;
+  double f = *(double *)st;
+  tm_json_set_num(r->doc, "summary.efficiency", f);
+  tm_json_set_num(r->doc, "summary.core_fraction", f > 0.5 ? (f - 0.5) * (f - 0.5) : 0);
+  return TM_OK;
+}
+static void core_destroy(void *st) { free(st); }
+static const tm_engine_ops corer = {
+    .name = "corer", .title = "closed-form core", .validate = core_validate,
+    .estimate = core_estimate, .init = core_init, .step = core_step,
+    .finish = core_finish, .destroy = core_destroy};
+
+static double sweep_onset(const char *sweep) {
+  char text[256];
+  snprintf(text, sizeof text, "{\"fill\": {\"level\": 0.2}, \"sweep\": %s}", sweep);
+  cJSON *scene = cJSON_Parse(text);
+  tm_result r;
+  tm_errors e = {0};
+  tm_run_opts opts = {.threads = 1};
+  tm_result_init(&r);
+  CHECK(tm_sweep_run(&corer, scene, &opts, &r, &e) == TM_OK);
+  double onset = tm_json_num(r.doc, "/sweep/core_onset", NAN, NULL);
+  tm_result_free(&r);
+  tm_errors_free(&e);
+  cJSON_Delete(scene);
+  return onset;
+}
+
+static void test_sweep_core_onset(void) {
+  CHECK_NEAR(sweep_onset("{\"parameter\": \"fill.level\", \"values\": [0.3, 0.4, 0.6, 0.7]}"),
+             0.5, 1e-12);
+  /* A downward from/to/step sweep and an unordered values list have the same
+   * points, so the same onset (not their first point, which has a core). */
+  CHECK_NEAR(sweep_onset("{\"parameter\": \"fill.level\", \"from\": 0.7, \"to\": 0.3, "
+                         "\"step\": 0.1}"),
+             0.5, 1e-12);
+  CHECK_NEAR(sweep_onset("{\"parameter\": \"fill.level\", \"values\": [0.7, 0.3, 0.6, 0.4]}"),
+             0.5, 1e-12);
+  /* Every point has a core: the onset is at or below the lowest point. */
+  CHECK_NEAR(sweep_onset("{\"parameter\": \"fill.level\", \"values\": [0.9, 0.7, 0.8]}"),
+             0.7, 0);
+}
+
 int main(void) {
   test_result();
   test_parse();
   test_parse_threads();
   test_driver();
   test_scene_check();
+  test_sweep_core_onset();
   return unit_report("unit_result_run");
 }

@@ -51,6 +51,11 @@ static void run_one(const char *text, bool sweep) {
   /* Only outputs the scene asked for are reported as computed. */
   const cJSON *o;
   cJSON_ArrayForEach(o, tm_json_at(r.doc, "/outputs")) CHECK(tm_scene_wants(scene, o->valuestring));
+  /* ...and the result always says which were computed: here every one asked
+   * for (a sweep: its points'), an empty list when none was. */
+  CHECK(cJSON_IsArray(tm_json_at(r.doc, "/outputs")));
+  CHECK(cJSON_GetArraySize(tm_json_at(r.doc, "/outputs")) ==
+        cJSON_GetArraySize(tm_json_at(scene, "/outputs")));
   if (sweep) {
     CHECK_STR(tm_json_str(r.doc, "/sweep/parameter", "", NULL), "fill.level");
     CHECK(cJSON_GetArraySize(tm_json_at(r.doc, "/sweep/points")) == 2);
@@ -60,8 +65,9 @@ static void run_one(const char *text, bool sweep) {
      * circle is mass fraction 0.1955 (circular segment). */
     CHECK_NEAR(tm_json_num(r.doc, "/fill/level", 0, NULL), 0.25, 1e-12);
     CHECK_NEAR(tm_json_num(r.doc, "/fill/mass_fraction", 0, NULL), 0.1955, 5e-5);
-    CHECK(cJSON_IsNumber(tm_json_at(r.doc, "/summary/efficiency")) ||
-          cJSON_IsNull(tm_json_at(r.doc, "/summary/efficiency")));
+    if (tm_scene_wants(scene, "efficiency"))
+      CHECK(cJSON_IsNumber(tm_json_at(r.doc, "/summary/efficiency")) ||
+            cJSON_IsNull(tm_json_at(r.doc, "/summary/efficiency")));
   }
   tm_result_free(&r);
   tm_errors_free(&v);
@@ -80,6 +86,9 @@ int main(void) {
           " \"rotation\": {\"revolutions\": 1}, \"outputs\": [\"efficiency\"],"
           " \"sweep\": {\"parameter\": \"fill.level\", \"values\": [0.2, 0.3]}}",
           true);
+  run_one("{\"engine\": \"geometric\", \"label\": \"contract\", \"resolution\": {\"cells\": 32},"
+          " \"rotation\": {\"revolutions\": 1}, \"outputs\": []}",
+          false);
   /* A scene the schema refuses never reaches the engine, and the refusal
    * names the field. */
   cJSON *bad = cJSON_Parse("{\"engine\": \"geometric\", \"fill\": {\"level\": 2}}");

@@ -599,7 +599,24 @@ static void test_guards(void) {
   CHECK(e.count == 1);
   CHECK(e.count >= 1);
   CHECK_HAS(e.items[e.count - 1].detail, "uniqueness can be checked for at most");
-  printf("guards: 200001-number uniqueness check in %.3f s\n", secs);
+  /* 50 000 copies of one string (a hostile `outputs` list, 650 kB of JSON,
+   * within max-body): every copy is reported against item 0 in linear time
+   * (walking back to the run's start for each copy took ~14 s). */
+  tm_errors_clear(&e);
+  cJSON *same = cJSON_CreateArray();
+  for (int i = 0; i < 50000; i++) cJSON_AddItemToArray(same, cJSON_CreateString("interface"));
+  clock_t t1 = clock();
+  CHECK(tm_schema_validate_with(uniq_only, same, &e) == TM_EINVAL);
+  double secs_same = (double)(clock() - t1) / CLOCKS_PER_SEC;
+  CHECK(secs_same < 2);
+  CHECK(e.count == TM_ERRORS_MAX);
+  CHECK(e.dropped == 49999 - TM_ERRORS_MAX);
+  CHECK_STR(e.items[0].pointer, "/1");
+  CHECK_HAS(e.items[TM_ERRORS_MAX - 1].detail, "repeats item 0 ");
+  tm_errors_clear(&e);
+  cJSON_Delete(same);
+  printf("guards: 200001-number uniqueness check in %.3f s, 50000 equal strings in %.3f s\n",
+         secs, secs_same);
   tm_errors_free(&e);
   cJSON_Delete(rec);
   cJSON_Delete(deep);

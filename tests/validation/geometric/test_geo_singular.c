@@ -46,6 +46,27 @@ int main(void) {
     CHECK(mid < lo && mid < hi, "delta %g: f = 0.5 is a minimum", 60 - statics[i]);
     CHECK(lo < 1 && hi < 1, "delta %g: neighbours are ordinary efficiencies", 60 - statics[i]);
   }
+  /* The opposite extreme: one avalanche of a huge wedge (delta = 60 deg) mixes
+   * a nearly empty drum at once. The rate is then the avalanche frequency (6
+   * per revolution, flagged as a lower bound), not 0 from refitting a flat
+   * plateau. */
+  {
+    const char *sc = "{\"engine\":\"geometric\",\"container\":{\"shape\":\"circle\"},"
+                     "\"fill\":{\"level\":0.03},\"material\":{\"dynamic_angle\":80,"
+                     "\"static_angle\":20},\"rotation\":{\"revolutions\":2},"
+                     "\"outputs\":[\"efficiency\"]}";
+    tm_result r;
+    tm_errors e = {0};
+    CHECK(geo_run_text(sc, 1, &r, &e) == TM_OK, "one-avalanche mixing runs");
+    double k = geo_num(&r, "/summary/rate_per_rev");
+    double mf = geo_num(&r, "/fill/mass_fraction");
+    CLOSE(k, 6.0, 1e-9, "rate = avalanches per revolution when one avalanche mixes");
+    CLOSE(geo_num(&r, "/summary/efficiency"), 6.0 * mf, 1e-9, "efficiency = 6 x mass fraction");
+    CHECK(cJSON_IsTrue(tm_json_at(r.doc, "/summary/fit/rate_is_lower_bound")),
+          "the rate is flagged as a lower bound");
+    tm_result_free(&r);
+    tm_errors_free(&e);
+  }
   double ordinary = efficiency(0.25, 52, NULL);
   CHECK(ordinary > 0.5 && ordinary < 1.0, "square f = 0.25 mixes well: %.4f", ordinary);
   printf("%s: %d failure(s)\n", __FILE__, g_failures);
