@@ -126,7 +126,7 @@ typedef struct {
   double f0[DEM_BATCH], f1[DEM_BATCH], f2[DEM_BATCH];
   double ti0[DEM_BATCH], ti1[DEM_BATCH], ti2[DEM_BATCH];
   double tj0[DEM_BATCH], tj1[DEM_BATCH], tj2[DEM_BATCH];
-  int32_t j[DEM_BATCH], k[DEM_BATCH];
+  int32_t i[DEM_BATCH], j[DEM_BATCH], k[DEM_BATCH];
 } __attribute__((aligned(64))) dem_batch;
 
 /* dem_law of dem_internal.h over a batch, the same operations in the same
@@ -273,55 +273,23 @@ static void batch_law(dem_batch *restrict b, int cnt, int paper, double dt) {
 #endif
 }
 
-/* Scatter state kept across batches: the owner whose pairs are being summed
- * and its running sums. Walls and owner sums are applied as "owner ends"
- * events in the order of the list walk, so every force array receives its
- * terms in exactly the order of the plain loop (own pairs summed first, then
- * added, then walls): the batched kernel reproduces its numbers bit for bit. */
-typedef struct {
-  tm_dem_system *s;
-  const tm_dem_model *m;
-  const wall_now *w;
-  int nw;
-  double *ft, *buf;
-  int i0;
-  unsigned span;
-  int ends[DEM_BATCH], ends_at[DEM_BATCH], nends;
-  double acc[6];
-} dem_scatter;
-
-static void owner_end(dem_scatter *c, int i) {
-  double *Fi = c->ft + 8 * (size_t)i;
-  for (int q = 0; q < 6; q++) {
-    Fi[q] += c->acc[q];
-    c->acc[q] = 0;
-  }
-  if (c->nw && !c->s->frozen[i]) wall_forces(c->s, c->m, c->w, c->nw, i, Fi);
-}
-
-/* Law + scatter of one batch: forces on i (summed, added at the owner's end)
- * and j (into ft when in range, else into the thread's buffer), histories
- * back, and the owner-end events recorded up to now. */
-static void batch_flush(dem_batch *restrict b, int cnt, dem_scatter *c) {
-  double *restrict ft = c->ft, *restrict buf = c->buf;
-  double *restrict hist = c->s->nb_s;
-  const int i0 = c->i0;
-  const unsigned span = c->span;
-  batch_law(b, cnt, c->m->damping == TM_DEM_DAMP_PAPER, c->m->dt);
-  int e = 0;
+/* Law + scatter of one batch: forces on i (always in this thread's range) and
+ * j (into ft when in range, else into the thread's buffer), histories back. */
+static void batch_flush(dem_batch *restrict b, int cnt, int paper, double dt,
+                        double *restrict ft, double *restrict buf, int i0,
+                        unsigned span, double *restrict hist) {
+  batch_law(b, cnt, paper, dt);
   for (int q = 0; q < cnt; q++) {
-    while (e < c->nends && c->ends_at[e] == q) owner_end(c, c->ends[e++]);
+    double *Fi = ft + 8 * (size_t)b->i[q];
     int j = b->j[q];
-    c->acc[0] += b->f0[q], c->acc[1] += b->f1[q], c->acc[2] += b->f2[q];
-    c->acc[3] += b->ti0[q], c->acc[4] += b->ti1[q], c->acc[5] += b->ti2[q];
+    Fi[0] += b->f0[q], Fi[1] += b->f1[q], Fi[2] += b->f2[q];
+    Fi[3] += b->ti0[q], Fi[4] += b->ti1[q], Fi[5] += b->ti2[q];
     double *Fj = ((unsigned)(j - i0) < span ? ft : buf) + 8 * (size_t)j;
     Fj[0] -= b->f0[q], Fj[1] -= b->f1[q], Fj[2] -= b->f2[q];
     Fj[3] += b->tj0[q], Fj[4] += b->tj1[q], Fj[5] += b->tj2[q];
     double *h = hist + 3 * (size_t)b->k[q];
     h[0] = b->s0[q], h[1] = b->s1[q], h[2] = b->s2[q];
   }
-  while (e < c->nends) owner_end(c, c->ends[e++]);
-  c->nends = 0;
 }
 
 /* Pair and wall forces for particles [i0, i1) of thread t. */
@@ -331,14 +299,16 @@ static void forces_range(tm_dem_system *s, const tm_dem_model *m,
   const double *restrict xr = s->xr;
   const double *restrict vm = s->vm;
   const double *restrict wi = s->wi;
+  double *restrict ft = s->ft;
   const int32_t *restrict start = s->nb_start;
   const int32_t *restrict nbj = s->nb_j;
   double *restrict hist = s->nb_s;
   const int32_t *restrict sp = s->species;
+  const uint8_t *restrict fz = s->frozen;
+  const int paper = m->damping == TM_DEM_DAMP_PAPER;
+  const double dt = m->dt;
+  const unsigned span = (unsigned)(i1 - i0);
   dem_batch b;
-  dem_scatter sc = {.s = s, .m = m, .w = w, .nw = nw, .ft = s->ft, .buf = buf,
-                    .i0 = i0, .span = (unsigned)(i1 - i0), .nends = 0,
-                    .acc = {0, 0, 0, 0, 0, 0}};
   int cnt = 0;
   for (int i = i0; i < i1; i++) {
     const double xi = xr[4 * i], yi = xr[4 * i + 1], zi = xr[4 * i + 2],
@@ -358,7 +328,7 @@ static void forces_range(tm_dem_system *s, const tm_dem_model *m,
         continue;
       }
       const tm_dem_contact_coef *c = ci + sp[j];
-      b.j[cnt] = j, b.k[cnt] = k;
+      b.i[cnt] = i, b.j[cnt] = j, b.k[cnt] = k;
       b.dx[cnt] = dx, b.dy[cnt] = dy, b.dz[cnt] = dz, b.d2[cnt] = d2;
       b.ri[cnt] = ri, b.rj[cnt] = rj;
       /* m* = 1/(1/mi + 1/mj) and R* = ri rj / (ri + rj) with one division;
@@ -372,18 +342,13 @@ static void forces_range(tm_dem_system *s, const tm_dem_model *m,
       b.ys[cnt] = c->ystar, b.gs[cnt] = c->gstar, b.mu[cnt] = c->mu, b.dmp[cnt] = c->damp;
       b.s0[cnt] = h[0], b.s1[cnt] = h[1], b.s2[cnt] = h[2];
       if (++cnt == DEM_BATCH) {
-        batch_flush(&b, cnt, &sc);
+        batch_flush(&b, cnt, paper, dt, ft, buf, i0, span, hist);
         cnt = 0;
       }
     }
-    sc.ends[sc.nends] = i;
-    sc.ends_at[sc.nends] = cnt;
-    if (++sc.nends == DEM_BATCH) {
-      batch_flush(&b, cnt, &sc);
-      cnt = 0;
-    }
+    if (nw && !fz[i]) wall_forces(s, m, w, nw, i, ft + 8 * (size_t)i);
   }
-  batch_flush(&b, cnt, &sc);
+  if (cnt) batch_flush(&b, cnt, paper, dt, ft, buf, i0, span, hist);
 }
 
 static void forces_now(tm_dem_system *s, const tm_dem_model *m) {
