@@ -26,7 +26,7 @@
  * SWEEP_REP_SIGMAS standard errors of the difference between its replicate
  * mean and the mean at its key col (one-sided false-alarm rate ~0.1 % per
  * candidate). It must still matter: the same 5 % share of the range as
- * without replicates. Measured (tests/bench/geomax.md "Pentagon maxima"):
+ * without replicates. Measured (tests/bench/README.md "Pentagon maxima"):
  * the maxima Table 1 counts are 20-89 % of their curve's range, the real but
  * minor turning points of the model 0.2-5.3 % (the pentagon's f = 0.8 bump
  * 0.2-0.3 %), so statistics alone would count those too. */
@@ -39,7 +39,7 @@
  * symmetric shapes — a fit artefact (the first avalanche's jump fitted as an
  * instant growth), fixed in the geometric engine; with it gone, 3 standard
  * errors over 16 seeds at fill steps of 0.01 give Table 1's counts for all
- * five shapes (tests/bench/geomax.md). */
+ * five shapes (tests/bench/README.md). */
 #define SWEEP_REP_SIGNIFICANCE_ONLY 4
 
 bool tm_sweep_present(const cJSON *scene) { return tm_json_has(scene, "/sweep"); }

@@ -149,7 +149,7 @@ static void run_job(worker *w, int64_t seq) {
  * - SCHED_BATCH (default) marks the thread CPU-bound: the scheduler never
  *   lets it preempt a running HTTP thread when it wakes, and gives it no
  *   wakeup bonus; a cheap, safe hint on top of nice (its effect on the POST
- *   p99 was within the noise of the shared machine, tests/bench/http.md);
+ *   p99 was within the noise of the shared machine, tests/bench/README.md);
  * - SCHED_IDLE runs the worker only when nothing else wants the core (weight
  *   3 against 1024), and any waking normal thread preempts it at once. Best
  *   for latency in principle, but on a machine shared with other

@@ -7,7 +7,7 @@
  *   the WAL before the writer reports it, so an acknowledged job survives the
  *   death of the process, an OS crash and a power loss (as far as the disk
  *   honours fsync). The group commit pays one fsync (~4 ms here) per batch,
- *   not per POST: 3 500-6 000 POST/s measured (tests/bench/http.md).
+ *   not per POST: 3 500-6 000 POST/s measured (tests/bench/README.md).
  * - synchronous=NORMAL (--synchronous normal): the commit is written to the
  *   WAL (the OS page cache) but fsync'ed only at checkpoints, so it survives
  *   a killed process (kill -9) — "no accepted job lost" when only the daemon

@@ -477,7 +477,7 @@ static tm_status estimate(const cJSON *scene, tm_estimate *e) {
       (c.want[D3_OUT_SNAPSHOTS] ? 4.0 * c.pixels * c.pixels * 3 +
                                       c.nsnap * 4.0 * c.pixels * c.pixels * 0.5
                                 : 0);
-  /* Measured on this machine (tests/bench/drum3d.md): ~11 ns of one core
+  /* Measured on this machine (tests/bench/README.md): ~11 ns of one core
    * per particle and avalanche at f = 0.25 (4 ns to find the wedge members,
    * ~80 ns per particle moved, about a tenth of the bed). */
   e->seconds = n * events * (4e-9 + 0.1 * 8e-8) + 0.05;

@@ -66,7 +66,7 @@ static tm_status geo_validate(const cJSON *scene, tm_errors *errs) {
   return geo_config_parse(scene, &cfg, errs);
 }
 
-/* Cost model (calibrated on this machine, tests/bench/geometric.md): an
+/* Cost model (calibrated on this machine, tests/bench/README.md): an
  * avalanche costs ~10 ns per cell of its two wedges (under load; ~8 measured)
  * plus a band of ~8 cells along the surface; building the grid ~20 ns a cell;
  * the core geometry is milliseconds; the fit ~2.4 us per avalanche. */
@@ -397,7 +397,7 @@ static tm_status geo_finish(void *state, tm_result *res, tm_errors *errs) {
                             "the per-avalanche interface, inflated for serially "
                             "correlated residuals) times the mixed area fraction; "
                             "the grid error is not included (see the resolution "
-                            "study in tests/bench/geometric.md)");
+                            "study in tests/bench/README.md)");
     tm_result_mark_output(res, "efficiency");
   }
   if (cfg->want_core) {

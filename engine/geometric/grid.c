@@ -9,7 +9,7 @@
  * cells at a time), only the band cells are ranked (histogram selection); the
  * interface counters are updated from the changed cells alone; the random map
  * places the wedge's contents front to back with ~8 random bits a cell.
- * Cost ~ wedge + surface length (tests/bench/geometric.md). */
+ * Cost ~ wedge + surface length (tests/bench/README.md). */
 #include <gsl/gsl_rng.h>
 #include <math.h>
 #ifdef __SSE2__

@@ -406,7 +406,7 @@ static int check_examples(const char *dir, const char *ref, bool want_valid) {
       tm_errors_free(&e);
       continue;
     }
-    /* Cost of one validation (reported for tests/bench/schema.md). */
+    /* Cost of one validation (reported for tests/bench/README.md). */
     struct timespec t0, t1;
     clock_gettime(CLOCK_MONOTONIC, &t0);
     for (int r = 0; r < 200; r++) {

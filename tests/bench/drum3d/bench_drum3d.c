@@ -4,7 +4,7 @@
  *   bench_drum3d perf    moves per second; 1e6 particles over 20 revolutions
  *   bench_drum3d wobble  enhancement D_eff(wobble)/D(no wobble) over the
  *                        wobbling : rotational ratio, 2:1 cylinder, f = 0.4
- * Each prints a Markdown table (tests/bench/drum3d.md holds the figures). */
+ * Each prints a Markdown table (tests/bench/README.md holds the figures). */
 #include <cjson/cJSON.h>
 #include <gsl/gsl_errno.h>
 #include <math.h>

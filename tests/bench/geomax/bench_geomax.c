@@ -1,7 +1,7 @@
 /* Efficiency against fill level with error bars: the Table 1 sweep for the
  * five shapes through the generic sweep driver with sweep.replicates, printing
  * every point's replicate mean and standard error and every turning point with
- * its prominence in standard errors (tests/bench/geomax.md).
+ * its prominence in standard errors (tests/bench/README.md).
  * Usage: bench_geomax CELLS REVS FROM TO STEP REPLICATES THREADS [SHAPES] [CSV]
  *        [STATIC_ANGLE]
  * SHAPES: comma list of circle,hexagon,pentagon,square,triangle (default all);

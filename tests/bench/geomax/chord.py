@@ -1,7 +1,7 @@
 # Mean squared free-surface chord over a revolution at a fixed area fraction m
 # for regular polygons resting on a flat side (pure Python, no dependencies):
 # the base of the avalanching wedge, whose area is ~ chord^2 * delta / 4.
-# Usage: python3 chord.py SIDES   (tests/bench/geomax.md "Pentagon maxima")
+# Usage: python3 chord.py SIDES   (tests/bench/README.md "Pentagon maxima")
 import math, sys
 def poly(n, rot=0.0):
     return [(math.cos(-math.pi/2+math.pi/n+2*math.pi*i/n+rot), math.sin(-math.pi/2+math.pi/n+2*math.pi*i/n+rot)) for i in range(n)]

@@ -1,5 +1,5 @@
 # Benchmarks of the geometric engine (built, not run by ctest; see
-# tests/bench/geometric.md for the commands and the measured numbers).
+# tests/bench/README.md for the commands and the measured numbers).
 add_executable(bench_geo_speed ${CMAKE_CURRENT_SOURCE_DIR}/bench_geo_speed.c)
 target_link_libraries(bench_geo_speed PRIVATE tumbler_lib)
 add_executable(bench_geo_table1 ${CMAKE_CURRENT_SOURCE_DIR}/bench_geo_table1.c

@@ -123,7 +123,7 @@ int main(void) {
    * model with the slices' bed areas as capacity and their wedge areas as
    * conductance; with a step of L/40 the fitted D is within 12 % of the
    * step's D (Metropolis takes the smaller of two wedges, so a longer step
-   * across the cone's waist makes D smaller: tests/bench/drum3d.md). */
+   * across the cone's waist makes D smaller: tests/bench/README.md). */
   const char *cone =
       "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"double_cone\","
       "\"radius\":0.05,\"length\":0.2},\"fill\":{\"level\":0.4},\"rotation\":"

@@ -1,4 +1,4 @@
-/* A cheap check of wobbling (the full curves are in tests/bench/drum3d.md):
+/* A cheap check of wobbling (the full curves are in tests/bench/README.md):
  * cylinder of aspect ratio 2:1 at f = 0.4, the default amplitude (one
  * wobbling avalanche turns the surface along the axis by delta, as a
  * rotational one does across it) and an axial step of 15 mm. The paper

@@ -7,7 +7,7 @@
  * neighbours), core-onset fill within +/-0.03, the number of maxima, a
  * minimum at core onset, the triangle's best efficiency above the circle's,
  * and the best efficiencies within 25 % of the table. The pentagon's third
- * maximum is small (a converged 0.002 bump at f ~ 0.80, tests/bench/geomax.md
+ * maximum is small (a converged 0.002 bump at f ~ 0.80, tests/bench/README.md
  * "Pentagon maxima"): it needs the fine fill step and 16 seeds to stand 3
  * standard errors clear, and is also checked at 1024 cells. Also: the
  * replicate statistics of the sweep driver (standard errors against single
@@ -108,7 +108,7 @@ static void check_replicates(void) {
   tm_errors_free(&e2);
 }
 
-/* The pentagon's third maximum as this model has it (tests/bench/geomax.md
+/* The pentagon's third maximum as this model has it (tests/bench/README.md
  * "Pentagon maxima"): at 1024 cells, steps of 0.01, 8 seeds, a local maximum
  * at f = 0.80-0.82 stands >= 3 standard errors above its col at ~0.79
  * (measured 0.0018, 9 sigma with 16 seeds), yet below 1 % of the efficiency's
