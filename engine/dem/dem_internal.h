@@ -63,6 +63,11 @@ static inline __attribute__((always_inline)) double dem_law(const tm_dem_contact
   return fn;
 }
 
+/* tm_dem_rebuild for a team: called by every thread of the enclosing parallel
+ * region (all must call it), which share its passes; outside a region it runs
+ * on the caller. Same result for any team size (neighbor.c). */
+tm_status tm_dem_rebuild_team(tm_dem_system *s, const tm_dem_model *m);
+
 /* ---- engine side (dem.c, fill.c, output.c) ------------------------------- */
 
 #include <cjson/cJSON.h>

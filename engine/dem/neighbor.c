@@ -125,9 +125,13 @@ double tm_dem_bytes_per_particle(const tm_dem_system *s) {
 /* Applies perm (new k <- old perm[k]) to an array of n records of sz bytes. */
 static void permute(tm_dem_system *s, void *arr, size_t sz) {
   unsigned char *a = arr, *t = s->scratch;
-  for (int k = 0; k < s->n; k++)
+  const int n = s->n;
+#pragma omp for schedule(static)
+  for (int k = 0; k < n; k++)
     memcpy(t + (size_t)k * sz, a + (size_t)s->perm[k] * sz, sz);
-  memcpy(a, t, (size_t)s->n * sz);
+#pragma omp for schedule(static)
+  for (int k = 0; k < n; k++)
+    memcpy(a + (size_t)k * sz, t + (size_t)k * sz, sz);
 }
 
 static int grow_pairs(tm_dem_system *s, size_t need) {
@@ -153,8 +157,18 @@ static inline void cell3(const tm_dem_system *s, const double *lo,
   }
 }
 
-tm_status tm_dem_rebuild(tm_dem_system *s, const tm_dem_model *m) {
+typedef struct {
+  double inv[3], size;
+  int nc[3], stride[3], have_old, old_n;
+  tm_status st;
+} rebuild_geo;
+
+/* Serial part: grid, counting sort by cell, swap of the old list. */
+static tm_status rebuild_prep(tm_dem_system *s, const tm_dem_model *m, rebuild_geo *g) {
   int n = s->n;
+  g->st = TM_OK;
+  g->have_old = 0;
+  g->old_n = 0;
   double rmax = 0, rmin = INFINITY;
   for (int i = 0; i < n; i++) {
     if (s->xr[4 * i + 3] > rmax) rmax = s->xr[4 * i + 3];
@@ -224,7 +238,8 @@ tm_status tm_dem_rebuild(tm_dem_system *s, const tm_dem_model *m) {
   for (int c = ncells; c > 0; c--) cs[c] = cs[c - 1];
   cs[0] = 0;
 
-  /* keep the old list for the history transfer: partner indices -> tags */
+  /* keep the old list for the history transfer: partner indices -> tags
+   * (the conversion loops run on the team, in tm_dem_rebuild_team) */
   int have_old = s->nb_j != NULL && s->rebuilds > 0;
   if (have_old) {
     int32_t *t32 = s->old_start;
@@ -239,11 +254,60 @@ tm_status tm_dem_rebuild(tm_dem_system *s, const tm_dem_model *m) {
     size_t tc = s->old_cap;
     s->old_cap = s->nb_cap;
     s->nb_cap = tc;
-    int old_n = s->old_n;
-    size_t npair = (size_t)s->old_start[old_n];
-    for (size_t k = 0; k < npair; k++) s->old_tag[k] = s->tag[s->old_tag[k]];
     memset(s->old_of_tag, 0xff, sizeof(int32_t) * (size_t)s->cap);
-    for (int i = 0; i < old_n; i++) s->old_of_tag[s->tag[i]] = i;
+  }
+  for (int k = 0; k < 3; k++) {
+    g->inv[k] = inv[k];
+    g->nc[k] = nc[k];
+    g->stride[k] = stride[k];
+  }
+  g->size = size;
+  g->have_old = have_old;
+  g->old_n = have_old ? s->old_n : 0;
+  return TM_OK;
+}
+
+/* Prefix sum of the counts and buffer growth (serial). */
+static tm_status rebuild_grow(tm_dem_system *s) {
+  int n = s->n;
+  int32_t *cnt = s->nb_start;
+  cnt[0] = 0;
+  for (int i = 0; i < n; i++) cnt[i + 1] += cnt[i];
+  if (grow_pairs(s, (size_t)cnt[n])) return TM_ENOMEM;
+  if (s->old_cap < s->nb_cap) {
+    /* keep both buffers the same size so the next swap needs no growth */
+    int32_t *j = realloc(s->old_tag, 4 * s->nb_cap);
+    if (!j) return TM_ENOMEM;
+    s->old_tag = j;
+    double *h = realloc(s->old_s, 24 * s->nb_cap);
+    if (!h) return TM_ENOMEM;
+    s->old_s = h;
+    s->bytes += 28 * (s->nb_cap - s->old_cap);
+    s->old_cap = s->nb_cap;
+  }
+  return TM_OK;
+}
+
+/* The rebuild, called by every thread of the current team (or outside any
+ * parallel region, where the worksharing loops run on the caller alone).
+ * Each particle's count, list and carried history depend on nothing but the
+ * sorted arrays, so the result is the same for any team size. Returns the
+ * same status on every thread. */
+tm_status tm_dem_rebuild_team(tm_dem_system *s, const tm_dem_model *m) {
+  rebuild_geo g;
+#pragma omp single copyprivate(g)
+  { g.st = rebuild_prep(s, m, &g); }
+  if (g.st != TM_OK) return g.st;
+  const int n = s->n;
+  if (g.have_old) {
+    const int old_n = g.old_n;
+    const long npair = (long)s->old_start[old_n];
+    int32_t *otag_w = s->old_tag, *oof_w = s->old_of_tag;
+    const int32_t *tg = s->tag;
+#pragma omp for schedule(static) nowait
+    for (long k = 0; k < npair; k++) otag_w[k] = tg[otag_w[k]];
+#pragma omp for schedule(static)
+    for (int i = 0; i < old_n; i++) oof_w[tg[i]] = i;
   }
 
   /* reorder every per-particle array */
@@ -257,16 +321,21 @@ tm_status tm_dem_rebuild(tm_dem_system *s, const tm_dem_model *m) {
   permute(s, s->frozen, 1);
   permute(s, s->wslot, TM_DEM_WALL_SLOTS);
   permute(s, s->whist, 24 * TM_DEM_WALL_SLOTS);
-  if (s->user_perm) s->user_perm(s->user, s->perm, n);
+#pragma omp single
+  {
+    if (s->user_perm) s->user_perm(s->user, s->perm, n);
+  }
 
   /* pass 1: count partners. owns(i, j): the larger radius, ties by tag. */
-  const double skin = m->skin;
+  const double skin = m->skin, size = g.size;
+  const double *inv = g.inv;
+  const int *nc = g.nc, *stride = g.stride;
+  const int32_t *cs = s->cell_start;
   const double *xr = s->xr;
   const int32_t *tag = s->tag;
   const uint8_t *fz = s->frozen;
   int32_t *cnt = s->nb_start;
-  int T = s->nthreads;
-#pragma omp parallel for num_threads(T) if (T > 1 && n > 2000) schedule(static)
+#pragma omp for schedule(static)
   for (int i = 0; i < n; i++) {
     int c[3];
     cell3(s, m->lo, inv, xr + 4 * i, c);
@@ -289,28 +358,18 @@ tm_status tm_dem_rebuild(tm_dem_system *s, const tm_dem_model *m) {
         }
     cnt[i + 1] = k;
   }
-  cnt[0] = 0;
-  for (int i = 0; i < n; i++) cnt[i + 1] += cnt[i];
-  if (grow_pairs(s, (size_t)cnt[n])) return TM_ENOMEM;
-  if (s->old_cap < s->nb_cap) {
-    /* keep both buffers the same size so the next swap needs no growth */
-    int32_t *j = realloc(s->old_tag, 4 * s->nb_cap);
-    if (!j) return TM_ENOMEM;
-    s->old_tag = j;
-    double *h = realloc(s->old_s, 24 * s->nb_cap);
-    if (!h) return TM_ENOMEM;
-    s->old_s = h;
-    s->bytes += 28 * (s->nb_cap - s->old_cap);
-    s->old_cap = s->nb_cap;
-  }
+  tm_status st = TM_OK;
+#pragma omp single copyprivate(st)
+  { st = rebuild_grow(s); }
+  if (st != TM_OK) return st;
 
   /* pass 2: fill and carry history */
   int32_t *nbj = s->nb_j;
   double *nbs = s->nb_s;
   const int32_t *ostart = s->old_start, *otag = s->old_tag, *oof = s->old_of_tag;
   const double *os = s->old_s;
-  int old_n = have_old ? s->old_n : 0;
-#pragma omp parallel for num_threads(T) if (T > 1 && n > 2000) schedule(static)
+  const int have_old = g.have_old, old_n = g.old_n;
+#pragma omp for schedule(static)
   for (int i = 0; i < n; i++) {
     int c[3];
     cell3(s, m->lo, inv, xr + 4 * i, c);
@@ -354,15 +413,18 @@ tm_status tm_dem_rebuild(tm_dem_system *s, const tm_dem_model *m) {
           }
         }
   }
-  s->old_n = n;
 
   /* reference positions for the skin test; per-thread ranges and the band of
    * foreign indices each thread writes into its own buffer */
+  double *x0 = s->x0;
+#pragma omp for schedule(static) nowait
   for (int i = 0; i < n; i++) {
-    s->x0[3 * i] = xr[4 * i];
-    s->x0[3 * i + 1] = xr[4 * i + 1];
-    s->x0[3 * i + 2] = xr[4 * i + 2];
+    x0[3 * i] = xr[4 * i];
+    x0[3 * i + 1] = xr[4 * i + 1];
+    x0[3 * i + 2] = xr[4 * i + 2];
   }
+  const int T = s->nthreads;
+#pragma omp for schedule(static)
   for (int t = 0; t < T; t++) {
     int i0 = (int)((long)n * t / T), i1 = (int)((long)n * (t + 1) / T);
     int lo = n, hi = -1;
@@ -376,7 +438,25 @@ tm_status tm_dem_rebuild(tm_dem_system *s, const tm_dem_model *m) {
     s->span_lo[t] = lo;
     s->span_hi[t] = hi;
   }
-  s->rebuilds++;
-  s->need_rebuild = 0;
+#pragma omp single
+  {
+    s->old_n = n;
+    s->rebuilds++;
+    s->need_rebuild = 0;
+  }
   return TM_OK;
+}
+
+tm_status tm_dem_rebuild(tm_dem_system *s, const tm_dem_model *m) {
+  int T = s->nthreads;
+  if (T > 1 && s->n > 2000 && !omp_in_parallel()) {
+    tm_status st = TM_OK;
+#pragma omp parallel num_threads(T)
+    {
+      tm_status r = tm_dem_rebuild_team(s, m);
+      if (omp_get_thread_num() == 0) st = r;
+    }
+    return st;
+  }
+  return tm_dem_rebuild_team(s, m);
 }

@@ -561,13 +561,13 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
         for (int u = 0; u < T; u++) fl |= tflags[u];
         if (fl & 6) break;
         if (fl & 1) {
-#pragma omp single
-          {
-            /* nested inside this region, the rebuild's own loops run on
-             * one thread */
-            rst = tm_dem_rebuild(s, m);
+          /* every thread of this region takes part in the rebuild's
+           * passes; the status is the same on all of them */
+          tm_status r = tm_dem_rebuild_team(s, m);
+          if (r != TM_OK) {
+            if (t == 0) rst = r;
+            break;
           }
-          if (rst != TM_OK) break;
         }
         wall_now w[TM_DEM_MAX_WALLS];
         int nw = walls_at(m, angle0 + (step + 1) * m->omega * m->dt, w);
