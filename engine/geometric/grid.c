@@ -690,6 +690,25 @@ double geo_grid_interface(const geo_grid *g) {
   return den > 0 ? (double)g->unlike / den : 0;
 }
 
+#ifdef __SSE2__
+/* For the 16 cells from c: per byte, how many of the right, upper and lower
+ * neighbours are occupied (cp, 0..3; free is -1, wall -2) and how many are
+ * occupied with the other species (cu: a ^ b == 1). */
+static inline void pair_counts16(const int8_t *c, int32_t nx, __m128i *cp, __m128i *cu) {
+  const __m128i none = _mm_set1_epi8(-1), one = _mm_set1_epi8(1), zero = _mm_setzero_si128();
+  __m128i a = _mm_loadu_si128((const __m128i *)c);
+  __m128i r = _mm_loadu_si128((const __m128i *)(c + 1));
+  __m128i t = _mm_loadu_si128((const __m128i *)(c + nx));
+  __m128i b = _mm_loadu_si128((const __m128i *)(c - nx));
+  *cp = _mm_sub_epi8(_mm_sub_epi8(_mm_sub_epi8(zero, _mm_cmpgt_epi8(r, none)),
+                                  _mm_cmpgt_epi8(t, none)),
+                     _mm_cmpgt_epi8(b, none));
+  *cu = _mm_sub_epi8(_mm_sub_epi8(_mm_sub_epi8(zero, _mm_cmpeq_epi8(_mm_xor_si128(a, r), one)),
+                                  _mm_cmpeq_epi8(_mm_xor_si128(a, t), one)),
+                     _mm_cmpeq_epi8(_mm_xor_si128(a, b), one));
+}
+#endif
+
 /* Pairs and unlike pairs between the occupied run cell[id .. id+n) and its
  * occupied 4-neighbours as the grid holds them now; the pairs inside the run
  * are counted once (each cell counts its right, upper and lower neighbour;
@@ -702,38 +721,19 @@ static void count_run(const int8_t *cell, int32_t id, long n, int32_t nx, long *
   long p = c[-1] >= 0, u = (c[-1] ^ c[0]) == 1;
   long k = 0;
 #ifdef __SSE2__
-  const __m128i none = _mm_set1_epi8(-1), one = _mm_set1_epi8(1), zero = _mm_setzero_si128();
+  const __m128i zero = _mm_setzero_si128();
   __m128i ap = zero, au = zero;
   for (; k + 16 <= n; k += 16) {
-    __m128i a = _mm_loadu_si128((const __m128i *)(c + k));
-    __m128i r = _mm_loadu_si128((const __m128i *)(c + k + 1));
-    __m128i t = _mm_loadu_si128((const __m128i *)(c + k + nx));
-    __m128i b = _mm_loadu_si128((const __m128i *)(c + k - nx));
-    /* per byte 0..3 (masks are -1) */
-    __m128i cp = _mm_sub_epi8(_mm_sub_epi8(_mm_sub_epi8(zero, _mm_cmpgt_epi8(r, none)),
-                                           _mm_cmpgt_epi8(t, none)),
-                              _mm_cmpgt_epi8(b, none));
-    __m128i cu = _mm_sub_epi8(
-        _mm_sub_epi8(_mm_sub_epi8(zero, _mm_cmpeq_epi8(_mm_xor_si128(a, r), one)),
-                     _mm_cmpeq_epi8(_mm_xor_si128(a, t), one)),
-        _mm_cmpeq_epi8(_mm_xor_si128(a, b), one));
+    __m128i cp, cu;
+    pair_counts16(c + k, nx, &cp, &cu);
     ap = _mm_add_epi64(ap, _mm_sad_epu8(cp, zero));
     au = _mm_add_epi64(au, _mm_sad_epu8(cu, zero));
   }
   if (k < n) { /* the last 1..15 cells: full loads (the grid is padded), masked */
     const __m128i iota = _mm_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
     __m128i keep = _mm_cmplt_epi8(iota, _mm_set1_epi8((char)(n - k)));
-    __m128i a = _mm_loadu_si128((const __m128i *)(c + k));
-    __m128i r = _mm_loadu_si128((const __m128i *)(c + k + 1));
-    __m128i t = _mm_loadu_si128((const __m128i *)(c + k + nx));
-    __m128i b = _mm_loadu_si128((const __m128i *)(c + k - nx));
-    __m128i cp = _mm_sub_epi8(_mm_sub_epi8(_mm_sub_epi8(zero, _mm_cmpgt_epi8(r, none)),
-                                           _mm_cmpgt_epi8(t, none)),
-                              _mm_cmpgt_epi8(b, none));
-    __m128i cu = _mm_sub_epi8(
-        _mm_sub_epi8(_mm_sub_epi8(zero, _mm_cmpeq_epi8(_mm_xor_si128(a, r), one)),
-                     _mm_cmpeq_epi8(_mm_xor_si128(a, t), one)),
-        _mm_cmpeq_epi8(_mm_xor_si128(a, b), one));
+    __m128i cp, cu;
+    pair_counts16(c + k, nx, &cp, &cu);
     ap = _mm_add_epi64(ap, _mm_sad_epu8(_mm_and_si128(cp, keep), zero));
     au = _mm_add_epi64(au, _mm_sad_epu8(_mm_and_si128(cu, keep), zero));
     k = n;
