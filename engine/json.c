@@ -153,6 +153,29 @@ int tm_json_enum(const cJSON *doc, const char *pointer, const char *def,
   return -1;
 }
 
+bool tm_json_outputs(const cJSON *scene, const char *const *names, bool *want,
+                     tm_errors *errs) {
+  const cJSON *outs = tm_json_at(scene, "/outputs");
+  if (!outs) return false;
+  if (!cJSON_IsArray(outs)) {
+    tm_errors_add(errs, "/outputs", "must be an array of output names");
+    return true;
+  }
+  int k = 0;
+  const cJSON *o;
+  cJSON_ArrayForEach(o, outs) {
+    char p[32];
+    snprintf(p, sizeof p, "/outputs/%d", k++);
+    size_t before = errs ? errs->count : 0;
+    int i = tm_json_enum(o, "", NULL, names, errs);
+    if (i >= 0)
+      want[i] = true;
+    else if (errs && errs->count > before) /* tm_json_enum names "": re-point */
+      snprintf(errs->items[errs->count - 1].pointer, sizeof errs->items[0].pointer, "%s", p);
+  }
+  return true;
+}
+
 bool tm_json_bool(const cJSON *doc, const char *pointer, bool def,
                   tm_errors *errs) {
   const cJSON *n = tm_json_at(doc, pointer);

@@ -22,13 +22,13 @@ tm_limits tm_limits_default(void) {
   return l;
 }
 
-static double now_wall(void) {
+double tm_clock_wall(void) {
   struct timespec t;
   clock_gettime(CLOCK_MONOTONIC, &t);
   return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
-static double now_cpu(void) {
+double tm_clock_cpu(void) {
   struct timespec t;
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
   return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
@@ -44,6 +44,20 @@ cJSON *tm_scene_parse(const char *text, size_t len, size_t *error_offset) {
     if (error_offset)
       *error_offset = (at && at >= text && at <= text + len) ? (size_t)(at - text) : 0;
     return NULL;
+  }
+  /* A \u0000 escape would be cut short in cJSON's C strings (a label would
+   * lose its tail silently): refuse it at its offset. Backslashes only occur
+   * in strings; an odd run of them makes the last one an escape. */
+  for (const char *p = text; p + 6 <= end; p++) {
+    if (*p != '\\') continue;
+    const char *q = p;
+    while (q < end && *q == '\\') q++;
+    if ((q - p) % 2 == 1 && end - q >= 5 && memcmp(q, "u0000", 5) == 0) {
+      if (error_offset) *error_offset = (size_t)(q - 1 - text);
+      cJSON_Delete(doc);
+      return NULL;
+    }
+    p = q - 1;
   }
   /* Only white space may follow the document. */
   for (const char *p = end; p && p < text + len; p++) {
@@ -117,7 +131,7 @@ tm_status tm_scene_check(const cJSON *scene, const tm_limits *limits,
 tm_status tm_run_single(const tm_engine_ops *eng, const cJSON *scene,
                         const tm_run_opts *opts, tm_result *out,
                         tm_errors *errs) {
-  double w0 = now_wall(), c0 = now_cpu();
+  double w0 = tm_clock_wall(), c0 = tm_clock_cpu();
   void *state = NULL;
   tm_status st = eng->init(scene, &state, errs);
   long steps = 0;
@@ -135,7 +149,7 @@ tm_status tm_run_single(const tm_engine_ops *eng, const cJSON *scene,
       break;
     }
     if (eng->observe) st = eng->observe(state, out);
-    double t = now_wall();
+    double t = tm_clock_wall();
     if (opts && opts->progress && (t - last_report > 0.2 || r == TM_STEP_DONE)) {
       opts->progress(opts->user, progress);
       last_report = t;
@@ -145,8 +159,8 @@ tm_status tm_run_single(const tm_engine_ops *eng, const cJSON *scene,
   if (st == TM_OK) st = eng->finish(state, out, errs);
   eng->destroy(state);
   cJSON *cost = tm_json_obj(out->doc, "cost");
-  tm_json_set_num(cost, "wall_seconds", now_wall() - w0);
-  tm_json_set_num(cost, "cpu_seconds", now_cpu() - c0);
+  tm_json_set_num(cost, "wall_seconds", tm_clock_wall() - w0);
+  tm_json_set_num(cost, "cpu_seconds", tm_clock_cpu() - c0);
   tm_json_set_num(cost, "engine_steps", (double)steps);
   return st;
 }
@@ -158,7 +172,7 @@ tm_status tm_run(const cJSON *scene, const tm_run_opts *opts, tm_result *out,
       cJSON_IsString(en) ? tm_engine_find(en->valuestring) : NULL;
   if (!eng) return tm_errors_add(errs, "/engine", "unknown engine");
   if (opts && opts->threads > 0) omp_set_num_threads(opts->threads);
-  double w0 = now_wall(), c0 = now_cpu();
+  double w0 = tm_clock_wall(), c0 = tm_clock_cpu();
   tm_status st = tm_sweep_present(scene)
                      ? tm_sweep_run(eng, scene, opts, out, errs)
                      : tm_run_single(eng, scene, opts, out, errs);
@@ -173,8 +187,8 @@ tm_status tm_run(const cJSON *scene, const tm_run_opts *opts, tm_result *out,
                           : st == TM_ECANCELED ? "dismissed"
                                                : "failed");
   cJSON *cost = tm_json_obj(out->doc, "cost");
-  tm_json_set_num(cost, "wall_seconds", now_wall() - w0);
-  tm_json_set_num(cost, "cpu_seconds", now_cpu() - c0);
+  tm_json_set_num(cost, "wall_seconds", tm_clock_wall() - w0);
+  tm_json_set_num(cost, "cpu_seconds", tm_clock_cpu() - c0);
   tm_json_set_num(cost, "threads",
                   opts && opts->threads > 0 ? opts->threads : omp_get_max_threads());
   /* An empty `outputs` list computes none, and the result says so. */

@@ -14,6 +14,7 @@
 #include <string.h>
 
 #include "tumbler/json.h"
+#include "tumbler/schema.h"
 #include "tumbler/sweep.h"
 
 /* A local extremum counts only if its topographic prominence is at least this
@@ -255,7 +256,10 @@ tm_status tm_sweep_check(const tm_engine_ops *eng, const cJSON *scene,
       break;
     }
     tm_errors perr = {0};
-    if (eng->validate(pt, &perr) != TM_OK || perr.count > 0) {
+    /* the point scene must satisfy the schema too: the swept field may be
+     * one that is not a number (a label, an enum) */
+    tm_schema_validate(pt, &perr);
+    if (perr.count > 0 || eng->validate(pt, &perr) != TM_OK || perr.count > 0) {
       /* Each problem of a point is reported at the swept parameter's pointer
        * (sweep.h), with the value, and the field at fault when it is another
        * one (a cross-field rule). */

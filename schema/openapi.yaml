@@ -282,8 +282,8 @@ paths:
             text/csv:
               schema:
                 type: string
-                description: Header line `x,y`, then one line per point
-                examples: ["x,y\n0,0.02\n1,0.31\n"]
+                description: Header line of the x label and the series name (`revolutions,interface`), then one line `x,y` per point
+                examples: ["revolutions,interface\n0,0.02\n1,0.31\n"]
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/NotFinished"}

@@ -394,7 +394,7 @@ static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
   *con_cls = NULL;
 }
 
-static int listen_socket(const char *spec, int *port, char *err, size_t errlen) {
+int srv_http_listen(const char *spec, int *port, char *err, size_t errlen) {
   char host[256], portstr[16];
   const char *colon = strrchr(spec, ':');
   if (!colon || colon == spec || !colon[1] || strlen(colon + 1) >= sizeof portstr) {
@@ -445,9 +445,7 @@ static int listen_socket(const char *spec, int *port, char *err, size_t errlen) 
   return fd;
 }
 
-void *srv_http_start(srv_app *app, int *port, char *err, size_t errlen) {
-  int fd = listen_socket(app->cfg->listen, port, err, errlen);
-  if (fd < 0) return NULL;
+void *srv_http_start(srv_app *app, int fd, char *err, size_t errlen) {
   unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_EPOLL | MHD_USE_ERROR_LOG |
                    MHD_ALLOW_SUSPEND_RESUME;
   struct MHD_Daemon *d = MHD_start_daemon(

@@ -82,10 +82,14 @@ srv_defer *srv_req_defer(srv_req *rq, srv_resp *rs, srv_defer_finish finish,
                          void (*free_state)(void *state), void *state);
 void srv_defer_resume(srv_defer *d);
 
-/* Listens on cfg->listen (port 0 picks one) with a pool of cfg->http_threads.
- * Returns the daemon (struct MHD_Daemon *) and the bound port, or NULL with a
- * message in err. */
-void *srv_http_start(srv_app *app, int *port, char *err, size_t errlen);
+/* Binds and listens on an ADDR:PORT spec (port 0 picks one): returns the
+ * socket and the bound port, or -1 with a message in err. Done before the
+ * store is opened, so that a daemon that cannot listen changes nothing. */
+int srv_http_listen(const char *spec, int *port, char *err, size_t errlen);
+/* Serves the listening socket fd (taken over, closed on failure) with a pool
+ * of cfg->http_threads. Returns the daemon (struct MHD_Daemon *) or NULL with
+ * a message in err. */
+void *srv_http_start(srv_app *app, int fd, char *err, size_t errlen);
 void srv_http_stop(void *daemon);
 
 #endif

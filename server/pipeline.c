@@ -15,9 +15,14 @@ cJSON *srv_scene_load(const char *text, size_t len, const tm_limits *limits,
   size_t off = 0;
   cJSON *scene = tm_scene_parse(text, len, &off);
   if (!scene) {
-    char detail[160];
-    snprintf(detail, sizeof detail, "the body is not valid JSON (error at byte offset %zu)",
-             off);
+    char detail[200];
+    if (off + 6 <= len && memcmp(text + off, "\\u0000", 6) == 0)
+      snprintf(detail, sizeof detail,
+               "a string holds the escape \\u0000 at byte offset %zu; text fields "
+               "cannot contain NUL characters", off);
+    else
+      snprintf(detail, sizeof detail, "the body is not valid JSON (error at byte offset %zu)",
+               off);
     *problem = srv_problem_new(400, "malformed-json", "Malformed JSON", detail);
     if (*problem) cJSON_AddNumberToObject(*problem, "offset", (double)off);
     return NULL;

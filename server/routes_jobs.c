@@ -281,6 +281,18 @@ static bool wants_csv(const srv_req *rq, bool *bad) {
   return acc && strstr(acc, "text/csv") && !strstr(acc, "application/json");
 }
 
+/* A CSV field (RFC 4180): quoted, with quotes doubled, when it holds a comma,
+ * a quote or a line break. */
+static void csv_field(srv_buf *b, const char *v) {
+  if (!strpbrk(v, ",\"\r\n")) {
+    srv_buf_printf(b, "%s", v);
+    return;
+  }
+  srv_buf_printf(b, "\"");
+  for (const char *c = v; *c; c++) srv_buf_printf(b, *c == '"' ? "\"\"" : "%c", *c);
+  srv_buf_printf(b, "\"");
+}
+
 /* Shortest of %.15g / %.17g that reads back as the same double (as cJSON). */
 static void fmt_num(double v, char out[32]) {
   snprintf(out, 32, "%.15g", v);
@@ -306,7 +318,12 @@ void srv_route_job_series(srv_req *rq, srv_resp *rs) {
   cJSON *pts = cJSON_GetObjectItemCaseSensitive(s, "points");
   if (csv) {
     srv_buf b = {0};
-    srv_buf_printf(&b, "x,y\n");
+    /* header: the x label and the series name (e.g. revolutions,interface) */
+    cJSON *xl = cJSON_GetObjectItemCaseSensitive(s, "x");
+    csv_field(&b, cJSON_IsString(xl) && xl->valuestring[0] ? xl->valuestring : "x");
+    srv_buf_printf(&b, ",");
+    csv_field(&b, rq->seg[3]);
+    srv_buf_printf(&b, "\n");
     cJSON *p;
     cJSON_ArrayForEach(p, pts) {
       cJSON *x = cJSON_GetArrayItem(p, 0), *y = cJSON_GetArrayItem(p, 1);

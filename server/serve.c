@@ -4,13 +4,17 @@
  * Signals are blocked in every thread and taken by sigwait in this one, so
  * no handler runs inside SQLite or an engine. */
 #include <ctype.h>
+#include <errno.h>
+#include <fcntl.h>
 #include <gsl/gsl_errno.h>
 #include <pthread.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include "cli.h"
 #include "config.h"
@@ -33,6 +37,26 @@ static void *second_signal(void *p) {
     srv_jobs_hurry(h->jobs);
   }
   return NULL;
+}
+
+/* An exclusive flock on the database file, held for the daemon's life: one
+ * daemon per database. (flock locks are separate from the POSIX record locks
+ * SQLite takes, and this descriptor is closed only after SQLite closed its
+ * own, so it cannot release SQLite's locks.) */
+static int lock_db(const char *path, char *err, size_t errlen) {
+  int fd = open(path, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    snprintf(err, errlen, "--db %s: %s", path, strerror(errno));
+    return -1;
+  }
+  if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    snprintf(err, errlen, "--db %s: %s", path,
+             errno == EWOULDBLOCK ? "in use by another tumbler serve; stop it or give another --db"
+                                  : strerror(errno));
+    close(fd);
+    return -1;
+  }
+  return fd;
 }
 
 static int load_tokens(const char *path, srv_app *app) {
@@ -118,9 +142,24 @@ int srv_serve_main(int argc, char **argv) {
   int status = 1;
   void *http = NULL;
   srv_jobs *jobs = NULL;
+  srv_store *store = NULL;
   int64_t *seqs = NULL;
   size_t n_seqs = 0;
-  srv_store *store = srv_store_open(cfg.db, strcmp(cfg.synchronous, "full") == 0, err,
+  /* Listen and take the database before touching it: a second daemon (port
+   * taken, or the same --db) must not run crash recovery on the jobs the
+   * first one is running. */
+  int port = 0, db_lock = -1;
+  int listen_fd = srv_http_listen(cfg.listen, &port, err, sizeof err);
+  if (listen_fd < 0) {
+    fprintf(stderr, "tumbler serve: %s\n", err);
+    goto out;
+  }
+  db_lock = lock_db(cfg.db, err, sizeof err);
+  if (db_lock < 0) {
+    fprintf(stderr, "tumbler serve: %s\n", err);
+    goto out;
+  }
+  store = srv_store_open(cfg.db, strcmp(cfg.synchronous, "full") == 0, err,
                                     sizeof err);
   if (!store) {
     fprintf(stderr, "tumbler serve: %s\n", err);
@@ -147,8 +186,8 @@ int srv_serve_main(int argc, char **argv) {
   for (size_t i = 0; i < n_seqs; i++) srv_jobs_enqueue(jobs, seqs[i], false);
   if (n_seqs) fprintf(stderr, "tumbler serve: %zu accepted job(s) queued from the store\n", n_seqs);
 
-  int port = 0;
-  http = srv_http_start(&app, &port, err, sizeof err);
+  http = srv_http_start(&app, listen_fd, err, sizeof err);
+  listen_fd = -1; /* taken over */
   if (!http) {
     fprintf(stderr, "tumbler serve: %s\n", err);
     srv_jobs_drain(jobs, 0);
@@ -184,6 +223,8 @@ out:
   srv_http_stop(http);
   srv_jobs_destroy(jobs);
   srv_store_close(store);
+  if (listen_fd >= 0) close(listen_fd);
+  if (db_lock >= 0) close(db_lock); /* after SQLite let go of the file */
   free(seqs);
   for (size_t i = 0; i < app.n_tokens; i++) free(app.tokens[i]);
   free(app.tokens);

@@ -331,34 +331,19 @@ tm_status dem_cfg_read(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
 
   /* outputs */
   c->seed = tm_json_int_range(scene, "/seed", 1, 0, 4294967295L, errs);
-  const cJSON *outs = tm_json_at(scene, "/outputs");
-  if (outs) {
-    if (!cJSON_IsArray(outs)) {
-      tm_errors_add(errs, "/outputs", "must be a list of output names");
-    } else {
-      int k = 0;
-      const cJSON *o;
-      cJSON_ArrayForEach(o, outs) {
-        char p[32];
-        snprintf(p, sizeof p, "/outputs/%d", k++);
-        int id = -1;
-        for (int q = 0; cJSON_IsString(o) && OUTPUTS[q]; q++)
-          if (strcmp(o->valuestring, OUTPUTS[q]) == 0) id = q;
-        if (id < 0) {
-          tm_errors_add(errs, p,
-                        "must be one of \"lacey\", \"segregation\", "
-                        "\"repose_angle\", \"kinetic_energy\", \"snapshots\", \"vtk\"");
-          continue;
-        }
-        if (id == 0) c->out_lacey = 1;
-        if (id == 1) c->out_seg = 1;
-        if (id == 2) c->out_repose = 1;
-        if (id == 3) c->out_ke = 1;
-        if (id == 4) c->out_snap = 1;
-        if (id == 5) c->out_vtk = 1;
-        if (id <= 1 && c->nspecies < 2)
-          tm_errors_add(errs, p, "\"%s\" needs at least two species", o->valuestring);
-      }
+  bool want[6] = {false};
+  if (tm_json_outputs(scene, OUTPUTS, want, errs)) {
+    c->out_lacey = want[0], c->out_seg = want[1], c->out_repose = want[2];
+    c->out_ke = want[3], c->out_snap = want[4], c->out_vtk = want[5];
+    /* mixing and segregation compare species */
+    const cJSON *o;
+    int k = 0;
+    cJSON_ArrayForEach(o, tm_json_at(scene, "/outputs")) {
+      char p[32];
+      snprintf(p, sizeof p, "/outputs/%d", k++);
+      if (c->nspecies < 2 && cJSON_IsString(o) &&
+          (!strcmp(o->valuestring, OUTPUTS[0]) || !strcmp(o->valuestring, OUTPUTS[1])))
+        tm_errors_add(errs, p, "\"%s\" needs at least two species", o->valuestring);
     }
   } else {
     c->out_ke = c->out_repose = 1;
@@ -499,18 +484,6 @@ typedef struct {
   long rot_particle_steps;
 } dem_state;
 
-static double now_wall(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
-static double now_cpu(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
 static cJSON *describe(void) {
   cJSON *d = cJSON_CreateObject();
   cJSON_AddStringToObject(d, "schema", "engines/dem.schema.json");
@@ -596,10 +569,10 @@ static long snap_step(const dem_state *st, int k) {
 
 static int run_steps(dem_state *st, long n, tm_errors *errs) {
   char why[320] = "";
-  double t0 = now_wall(), c0 = now_cpu();
+  double t0 = tm_clock_wall(), c0 = tm_clock_cpu();
   tm_status r = tm_dem_run(st->s, &st->m, n, why, sizeof why);
-  double w = now_wall() - t0;
-  if (st->phase == 1) st->rot_cpu += now_cpu() - c0;
+  double w = tm_clock_wall() - t0;
+  if (st->phase == 1) st->rot_cpu += tm_clock_cpu() - c0;
   st->step_wall += w;
   st->particle_steps += n * (long)st->s->n;
   if (st->phase == 1) {

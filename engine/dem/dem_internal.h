@@ -5,6 +5,7 @@
 #define TUMBLER_DEM_INTERNAL_H
 
 #include <math.h>
+#include <stdatomic.h>
 
 #include "tumbler/dem.h"
 
@@ -147,5 +148,15 @@ double dem_repose_deg(const dem_cfg *c, const tm_dem_system *s);
 tm_status dem_snapshot_png(const dem_cfg *c, const tm_dem_system *s,
                            double angle, unsigned char **png, size_t *size);
 tm_status dem_vtk(const tm_dem_system *s, unsigned char **out, size_t *size);
+
+/* Barrier of the step loop's team (barrier.c): spins for an adaptive, bounded
+ * time, then sleeps on a futex. */
+typedef struct {
+  _Atomic int arrived, phase, sleepers;
+  _Atomic long spin_ns; /* current spin bound */
+  int nthreads;
+} dem_barrier;
+void dem_barrier_init(dem_barrier *b, int nthreads);
+void dem_barrier_wait(dem_barrier *b);
 
 #endif

@@ -529,11 +529,11 @@ static tm_status run_serial(tm_dem_system *s, tm_dem_model *m, long nsteps,
 #define DEM_MAX_THREADS 256
 
 /* Several threads: one parallel region for all the steps of the call, two
- * barriers a step. Thread t owns particles [n t/T, n (t+1)/T): it kicks and
- * drifts them, zeroes and accumulates their forces (foreign partners go to its
- * buffer), and after the pair-loop barrier adds the other threads' buffers
- * over its range; the next step's first barrier orders that before the
- * buffers are cleared again. */
+ * barriers a step (dem_barrier: an adaptive bounded spin, then sleep). Thread
+ * t owns particles [n t/T, n (t+1)/T): it kicks and drifts them, zeroes and
+ * accumulates their forces (foreign partners go to its buffer), and after the
+ * pair-loop barrier adds the other threads' buffers over its range; the next
+ * step's first barrier orders that before the buffers are cleared again. */
 static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
                               char *why, size_t why_len) {
   const int T = s->nthreads, n = s->n;
@@ -544,6 +544,8 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
   long done = 0;
   int fl_end = 0, fewer = 0;
   tm_status rst = TM_OK;
+  dem_barrier bar;
+  dem_barrier_init(&bar, T);
 #pragma omp parallel num_threads(T)
   {
     int t = omp_get_thread_num();
@@ -556,7 +558,7 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
       int fl = 0;
       for (step = 0; step < nsteps; step++) {
         tflags[t] = kick_drift(s, m, step == 0 ? 0.5 * m->dt : m->dt, i0, i1, &tvmax[t], &tbad[t]);
-#pragma omp barrier
+        dem_barrier_wait(&bar);
         fl = 0;
         for (int u = 0; u < T; u++) fl |= tflags[u];
         if (fl & 6) break;
@@ -577,7 +579,7 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
           memset(buf + 8 * (size_t)s->span_lo[t], 0,
                  64 * (size_t)(s->span_hi[t] - s->span_lo[t] + 1));
         forces_range(s, m, w, nw, i0, i1, buf);
-#pragma omp barrier
+        dem_barrier_wait(&bar);
         for (int u = 0; u < T; u++) {
           if (u == t || s->span_hi[u] < s->span_lo[u]) continue;
           int a = s->span_lo[u] > i0 ? s->span_lo[u] : i0;

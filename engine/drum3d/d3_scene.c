@@ -171,30 +171,9 @@ tm_status d3_cfg_read(const cJSON *sc, d3_cfg *c, tm_errors *errs) {
                 ? (unsigned long)seed->valuedouble
                 : 1;
 
-  const cJSON *outs = tm_json_at(sc, "/outputs");
-  if (!outs) {
+  /* outputs (centroid and the fitted diffusivity when none are named) */
+  if (!tm_json_outputs(sc, d3_output_names, c->want, errs))
     c->want[D3_OUT_CENTROID] = c->want[D3_OUT_DIFFUSIVITY] = true;
-  } else if (!cJSON_IsArray(outs)) {
-    tm_errors_add(errs, "/outputs", "must be an array of output names");
-  } else {
-    int k = 0;
-    const cJSON *o;
-    cJSON_ArrayForEach(o, outs) {
-      char p[32];
-      snprintf(p, sizeof p, "/outputs/%d", k++);
-      int i = -1;
-      for (int j = 0; cJSON_IsString(o) && j < D3_OUT_COUNT; j++)
-        if (strcmp(o->valuestring, d3_output_names[j]) == 0)
-          i = j;
-      if (i < 0)
-        tm_errors_add(errs, p,
-                      "must be one of \"centroid\", \"axial_variance\", "
-                      "\"profiles\", \"interface\", \"axial_diffusivity\", "
-                      "\"snapshots\"");
-      else
-        c->want[i] = true;
-    }
-  }
   if (c->want[D3_OUT_DIFFUSIVITY] && c->layout != D3_AXIAL_HALVES)
     tm_errors_add(errs, "/outputs",
                   "\"axial_diffusivity\" is fitted to the centroid of an "

@@ -292,33 +292,33 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
 
   /* resolution */
   cfg->cells = (int)tm_json_int_range(scene, "/resolution/cells", 256, 4, 65536, errs);
-
-  /* outputs */
-  const cJSON *outs = tm_json_at(scene, "/outputs");
-  if (!outs) {
-    cfg->want_interface = cfg->want_efficiency = true;
-  } else if (!cJSON_IsArray(outs)) {
-    tm_errors_add(errs, "/outputs",
-                  "must be an array of: interface, efficiency, core, snapshots, wedges");
-  } else {
-    int i = 0;
-    const cJSON *o;
-    cJSON_ArrayForEach(o, outs) {
-      char p[64];
-      snprintf(p, sizeof p, "/outputs/%d", i++);
-      int k = tm_json_enum(o, "", NULL, k_outputs, errs);
-      if (k < 0) {
-        /* tm_json_enum names "" as the pointer; re-point it. */
-        if (errs->count > 0 && errs->items)
-          snprintf(errs->items[errs->count - 1].pointer,
-                   sizeof errs->items[0].pointer, "%s", p);
-        continue;
-      }
-      bool *w[] = {&cfg->want_interface, &cfg->want_efficiency, &cfg->want_core,
-                   &cfg->want_snapshots, &cfg->want_wedges};
-      *w[k] = true;
+  /* The bed needs at least 2 cells (an avalanche exchanges cells of one bed).
+   * The area estimate is off by less than the cells along the perimeter of a
+   * convex container (< 2 (nx + ny)); count exactly only when that margin
+   * matters, up to 1,024 cells across (a million point tests). */
+  if (shape_ok && cfg->cells >= 4 && cfg->mass_fraction > 0) {
+    double w = cfg->shape.xmax - cfg->shape.xmin, ht = cfg->shape.ymax - cfg->shape.ymin;
+    double h = fmax(w, ht) / cfg->cells;
+    double est = cfg->shape.area / (h * h), margin = 2 * (w + ht) / h + 8;
+    if (cfg->mass_fraction * (est - margin) < 2) {
+      long inside = cfg->cells <= 1024 ? geo_grid_inside(&cfg->shape, cfg->cells) : lround(est);
+      long bed = geo_grid_bed_cells(cfg->mass_fraction, inside);
+      if (bed < 2)
+        tm_errors_add(errs, has_mf && !has_level ? "/fill/mass_fraction" : "/fill/level",
+                      "leaves %ld of the %ld cells inside the container at "
+                      "resolution.cells = %d; the bed needs at least 2: raise the "
+                      "fill or the resolution", bed, inside, cfg->cells);
     }
   }
+
+  /* outputs (interface and efficiency when none are named) */
+  bool want[5] = {false};
+  if (!tm_json_outputs(scene, k_outputs, want, errs)) want[0] = want[1] = true;
+  cfg->want_interface = want[0];
+  cfg->want_efficiency = want[1];
+  cfg->want_core = want[2];
+  cfg->want_snapshots = want[3];
+  cfg->want_wedges = want[4];
 
   /* snapshots */
   cfg->snap_pixels = (int)tm_json_int_range(scene, "/snapshots/pixels",

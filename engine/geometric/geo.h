@@ -104,6 +104,11 @@ typedef struct {
 } geo_grid;
 
 tm_status geo_grid_build(geo_grid *g, const tm_shape *s, int cells);
+/* Cells of the grid inside the container (what geo_grid_build counts,
+ * without allocating the grid: O(cells^2) point tests). */
+long geo_grid_inside(const tm_shape *s, int cells);
+/* The bed's cell count at a mass fraction: the M lowest cells. */
+long geo_grid_bed_cells(double mass_fraction, long inside);
 void geo_grid_free(geo_grid *g);
 /* Fills the M lowest cells (along +y, the resting orientation) and lays out
  * the species. Returns TM_EINVAL with a message if the layout yields one

@@ -40,8 +40,8 @@ void geo_grid_free(geo_grid *g) {
   memset(g, 0, sizeof *g);
 }
 
-tm_status geo_grid_build(geo_grid *g, const tm_shape *s, int cells) {
-  memset(g, 0, sizeof *g);
+/* Cell size, dimensions (with a wall ring) and origin of the grid. */
+static void grid_dims(geo_grid *g, const tm_shape *s, int cells) {
   double w = s->xmax - s->xmin, hgt = s->ymax - s->ymin;
   g->h = fmax(w, hgt) / cells;
   int cols = (int)ceil(w / g->h - 1e-9), rows = (int)ceil(hgt / g->h - 1e-9);
@@ -49,6 +49,27 @@ tm_status geo_grid_build(geo_grid *g, const tm_shape *s, int cells) {
   g->ny = rows + 2;
   g->x0 = 0.5 * (s->xmin + s->xmax) - 0.5 * (g->nx - 1) * g->h;
   g->y0 = 0.5 * (s->ymin + s->ymax) - 0.5 * (g->ny - 1) * g->h;
+}
+
+long geo_grid_inside(const tm_shape *s, int cells) {
+  geo_grid g;
+  memset(&g, 0, sizeof g);
+  grid_dims(&g, s, cells);
+  long inside = 0;
+  for (int j = 1; j < g.ny - 1; j++)
+    for (int i = 1; i < g.nx - 1; i++)
+      inside += tm_shape_contains(s, (tm_vec2){g.x0 + i * g.h, g.y0 + j * g.h});
+  return inside;
+}
+
+long geo_grid_bed_cells(double mass_fraction, long inside) {
+  long M = lround(mass_fraction * (double)inside);
+  return M > inside ? inside : M;
+}
+
+tm_status geo_grid_build(geo_grid *g, const tm_shape *s, int cells) {
+  memset(g, 0, sizeof *g);
+  grid_dims(g, s, cells);
   size_t n = (size_t)g->nx * (size_t)g->ny;
   /* 64 spare bytes: count_run's 16-byte loads may end past the last row */
   g->cell = calloc(n + 64, 1);
@@ -588,9 +609,8 @@ void geo_random_map(int8_t *a, long n, gsl_rng *rng) {
 }
 
 tm_status geo_grid_fill(geo_grid *g, const geo_config *cfg, tm_errors *errs) {
-  long M = lround(cfg->mass_fraction * (double)g->inside);
-  if (M > g->inside) M = g->inside;
-  if (M < 2)
+  long M = geo_grid_bed_cells(cfg->mass_fraction, g->inside);
+  if (M < 2) /* refused by geo_config_parse; kept for direct callers */
     return tm_errors_add(errs, "/resolution/cells",
                          "the fill holds fewer than 2 cells at %d cells across; "
                          "raise the resolution or the fill", cfg->cells);

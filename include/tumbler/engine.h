@@ -129,7 +129,9 @@ tm_status tm_scene_check(const cJSON *scene, const tm_limits *limits,
                          tm_estimate *est, tm_errors *errs);
 
 /* Parses JSON text into a scene. On a syntax error returns NULL and sets
- * *error_offset to the byte offset of the problem. Caller frees with cJSON_Delete. */
+ * *error_offset to the byte offset of the problem; a string holding the
+ * escape \u0000 (which C strings cannot carry) is refused the same way, the
+ * offset at its backslash. Caller frees with cJSON_Delete. */
 cJSON *tm_scene_parse(const char *text, size_t len, size_t *error_offset);
 
 /* Runs a checked scene to completion (a sweep runs all its points). Fills
@@ -143,6 +145,11 @@ tm_status tm_run(const cJSON *scene, const tm_run_opts *opts, tm_result *out,
 tm_status tm_run_single(const tm_engine_ops *eng, const cJSON *scene,
                         const tm_run_opts *opts, tm_result *out,
                         tm_errors *errs);
+
+/* Seconds of the monotonic wall clock and of the process's CPU time (for the
+ * `cost` every engine reports). */
+double tm_clock_wall(void);
+double tm_clock_cpu(void);
 
 /* Library version string "MAJOR.MINOR.PATCH". */
 const char *tm_version(void);

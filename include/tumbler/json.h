@@ -47,6 +47,14 @@ int tm_json_enum(const cJSON *doc, const char *pointer, const char *def,
 bool tm_json_bool(const cJSON *doc, const char *pointer, bool def,
                   tm_errors *errs);
 
+/* Reads the scene's `outputs` list against an engine's NULL-terminated output
+ * names: want[i] becomes true for each name given (others are left as they
+ * are). Each unknown entry is refused at /outputs/K listing the names; a
+ * non-array at /outputs. Returns false when the scene has no `outputs` (the
+ * caller applies its defaults), true otherwise. */
+bool tm_json_outputs(const cJSON *scene, const char *const *names, bool *want,
+                     tm_errors *errs);
+
 /* True if the string array `outputs` of the scene contains `name`. */
 bool tm_scene_wants(const cJSON *scene, const char *name);
 

@@ -1,13 +1,69 @@
 /* The example configuration that deploy/ ships is accepted by the real daemon
  * and takes effect (workers = 1 in the file shows in /health), command-line
  * options win over the file, and a bad key is refused at start with a message
- * naming it. */
+ * naming it. A second daemon that cannot listen (the port is taken) or whose
+ * --db another daemon holds exits with a message and changes nothing: the
+ * first daemon's running job stays running, at attempt 1. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/wait.h>
 
 #include "harness.h"
+
+/* Runs `tumbler serve ARGS` for at most 10 s; returns its exit code and
+ * output. */
+static int serve_once(const char *bin, const char *args, char *out, size_t cap) {
+  char cmd[2048];
+  snprintf(cmd, sizeof cmd, "timeout 10 '%s' serve %s 2>&1 </dev/null", bin, args);
+  FILE *p = popen(cmd, "r");
+  size_t n = p ? fread(out, 1, cap - 1, p) : 0;
+  out[n] = 0;
+  int st = p ? pclose(p) : -1;
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+static void second_daemon(const char *bin) {
+  th_daemon d;
+  if (th_daemon_init(&d, bin) != 0) return;
+  th_daemon_arg(&d, "--workers");
+  th_daemon_arg(&d, "1");
+  if (!TH_CHECK(th_daemon_start(&d) == 0, "first daemon starts")) {
+    th_daemon_cleanup(&d);
+    return;
+  }
+  char id[64] = "";
+  th_submit(&d, th_scene_long("held", 1), id, sizeof id);
+  cJSON_Delete(th_wait_job(&d, id, "running", 20));
+  char args[1024], out[2048];
+  const struct {
+    const char *what, *listen, *word;
+  } cases[] = {{"port taken", d.base + strlen("http://"), "in use"},
+               {"same --db", "127.0.0.1:0", "another tumbler serve"}};
+  for (int k = 0; k < 2; k++) {
+    snprintf(args, sizeof args, "--listen %s --db '%s'", cases[k].listen, d.db);
+    int code = serve_once(bin, args, out, sizeof out);
+    TH_CHECK(code != 0 && code != -1 && code != 124,
+             "second daemon, %s: exit status %d, want non-zero (124: it kept running)",
+             cases[k].what, code);
+    TH_CHECK(strstr(out, cases[k].word) != NULL, "second daemon, %s: message says \"%s\" (%.300s)",
+             cases[k].what, cases[k].word, out);
+    cJSON *j = th_job(&d, id);
+    TH_CHECK(j && strcmp(th_str(j, "status") ? th_str(j, "status") : "", "running") == 0 &&
+                 th_num(j, "attempts", 0) == 1,
+             "after the second daemon (%s) the first one's job is still running at attempt 1 "
+             "(status %s, attempts %g)", cases[k].what, j ? th_str(j, "status") : "?",
+             j ? th_num(j, "attempts", 0) : -1);
+    cJSON_Delete(j);
+  }
+  th_resp r;
+  char path[160];
+  snprintf(path, sizeof path, "/jobs/%s", id);
+  th_delete(&d, path, &r);
+  th_resp_free(&r);
+  TH_CHECK(th_daemon_stop(&d) == 0, "first daemon: SIGTERM, exit 0");
+  th_daemon_cleanup(&d);
+}
 
 int main(int argc, char **argv) {
   if (argc < 3) {
@@ -69,6 +125,7 @@ int main(int argc, char **argv) {
     TH_CHECK(code != 0 && code != -1 && code != 124, "--listen port 99999: exit status %d, want non-zero (124: it kept running)", code);
     TH_CHECK(strstr(out, "65535") != NULL, "--listen port 99999: message gives the range (%.200s)", out);
   }
+  second_daemon(argv[1]);
   th_daemon_cleanup(&d);
   return th_finish("integration_config");
 }

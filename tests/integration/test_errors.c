@@ -114,6 +114,13 @@ int main(int argc, char **argv) {
            r.body);
   cJSON_Delete(p);
   th_resp_free(&r);
+  /* A NUL escape in a label would be cut short: 400 at its offset (32). */
+  post_raw(&d, "{\"engine\":\"geometric\",\"label\":\"a\\u0000b\"}", "application/json", &r);
+  p = th_check_problem(&r, 400, 0, "POST a label holding \\u0000");
+  TH_CHECK(p && names_offset(p, 32, 32) && strstr(th_str(p, "detail") ? th_str(p, "detail") : "", "u0000"),
+           "\\u0000: problem names the escape and its offset 32: %.300s", r.body);
+  cJSON_Delete(p);
+  th_resp_free(&r);
   post_raw(&d, "", "application/json", &r);
   cJSON_Delete(th_check_problem(&r, 400, 0, "POST empty body"));
   th_resp_free(&r);

@@ -209,8 +209,9 @@ int main(int argc, char **argv) {
     th_header(&r, "Content-Type", ct, sizeof ct);
     TH_CHECK(r.status == 200, "CSV (%s): status %ld", way ? "?format=csv" : "Accept", r.status);
     TH_CHECK(strncasecmp(ct, "text/csv", 8) == 0, "CSV Content-Type '%s'", ct);
-    TH_CHECK(r.body && (strncmp(r.body, "x,y\n", 4) == 0 || strncmp(r.body, "x,y\r\n", 5) == 0),
-             "CSV header line is x,y (got %.20s)", r.body ? r.body : "");
+    TH_CHECK(r.body && strncmp(r.body, "revolutions,interface\n", 22) == 0,
+             "CSV header line is the x label and the series name, "
+             "revolutions,interface (got %.30s)", r.body ? r.body : "");
     int lines = 0;
     for (const char *p = r.body; p && *p; p++)
       if (*p == '\n') lines++;

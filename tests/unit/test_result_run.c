@@ -61,6 +61,9 @@ static const parse_case bad_parses[] = {
     {"{\"a\": tru}", 6},
     {"[1, 2", 4},
     {"{\"a\" 1}", 5},
+    /* valid JSON, but a NUL would cut the C string: refused at the escape */
+    {"{\"label\": \"ab\\u0000cd\"}", 13},
+    {"{\"label\": \"\\\\\\u0000\"}", 13},
 };
 
 static void test_parse(void) {
@@ -74,6 +77,11 @@ static void test_parse(void) {
     CHECK(off == bad_parses[i].offset);
     cJSON_Delete(d);
   }
+  /* an escaped backslash before u0000 is plain text, and other escapes pass */
+  const char *text_u = "{\"label\": \"a\\\\u0000 \\u0041\"}";
+  cJSON *l = tm_scene_parse(text_u, strlen(text_u), NULL);
+  CHECK(l != NULL && strcmp(tm_json_at(l, "/label")->valuestring, "a\\u0000 A") == 0);
+  cJSON_Delete(l);
   const char *ok = " {\"engine\": \"geometric\", \"seed\": 2}\n\t ";
   size_t off = 999;
   cJSON *d = tm_scene_parse(ok, strlen(ok), &off);

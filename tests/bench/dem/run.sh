@@ -55,10 +55,12 @@ for r in $(seq 1 "$reps"); do
   echo "liggghts rep $r: $gr particle-steps/s (cpu share $gu, corrected $gc)"
   read -r u1r u1c u1u < <(tumbler "$here/drum-liggghts.json" 1)
   echo "tumbler  rep $r, liggghts scene, 1 thread: $u1r (cpu share $u1u, corrected $u1c)"
-  rows+=("| $r | $lr | $t1r | $(python3 -c "print(f'{$t1r/$lr:.2f}')") | $(python3 -c "print(f'{$t1c/$lc:.2f}')") | $gr | $u1r | $(python3 -c "print(f'{$u1r/$gr:.2f}')") | $(python3 -c "print(f'{$u1c/$gc:.2f}')") | $t2r | $(python3 -c "print(f'{$t2r/$t1r:.2f}')") |")
+  read -r u2r u2c u2u < <(tumbler "$here/drum-liggghts.json" 2)
+  echo "tumbler  rep $r, liggghts scene, 2 threads: $u2r (cpu share $u2u)"
+  rows+=("| $r | $lr | $t1r | $(python3 -c "print(f'{$t1r/$lr:.2f}')") | $(python3 -c "print(f'{$t1c/$lc:.2f}')") | $gr | $u1r | $(python3 -c "print(f'{$u1r/$gr:.2f}')") | $(python3 -c "print(f'{$u1c/$gc:.2f}')") | $t2r | $(python3 -c "print(f'{$t2r/$t1r:.2f}')") ($t2u) | $u2r | $(python3 -c "print(f'{$u2r/$u1r:.2f}')") ($u2u) |")
 done
 echo
-echo "| rep | LAMMPS | Tumbler (LAMMPS scene) | ratio | ratio, CPU-corrected | LIGGGHTS | Tumbler (LIGGGHTS scene) | ratio | ratio, CPU-corrected | Tumbler 2 threads | 2 threads / 1 |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| rep | LAMMPS | Tumbler (LAMMPS scene) | ratio | ratio, CPU-corrected | LIGGGHTS | Tumbler (LIGGGHTS scene) | ratio | ratio, CPU-corrected | Tumbler 2 threads (LAMMPS scene) | 2 threads / 1 (CPU share) | Tumbler 2 threads (LIGGGHTS scene) | 2 threads / 1 (CPU share) |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 printf '%s\n' "${rows[@]}"
 echo "load at the end: $(cut -d' ' -f1-3 /proc/loadavg)"

@@ -1,7 +1,8 @@
 /* Bad and extreme input. Every invalid field is refused with its own message
  * at its own JSON pointer (saying what would be accepted); several faults in
  * one scene give several errors; extreme but legal scenes (f = 0.01, f = 0.99,
- * f = 1, delta = 0.1 and 45 deg, 8,192 cells across) run to a sane result, and
+ * f = 1, a 2-cell bed, delta = 0.1 and 45 deg, 8,192 cells across) run to a
+ * sane result, a bed of fewer than 2 cells is refused before it runs, and
  * absurd ones are refused by the cost estimate naming the limit and the field
  * that drives it. */
 #include <gsl/gsl_errno.h>
@@ -47,6 +48,15 @@ static const bad_case k_bad[] = {
     {"\"initial\":{\"layout\":\"region\",\"region\":[[1,1],[2,1],[2,2]]}", "/initial/region",
      "none"},
     {"\"resolution\":{\"cells\":2}", "/resolution/cells", "integer"},
+    /* a bed of fewer than 2 cells: counted exactly (8 cells across: 52
+     * inside) and, beyond 1,024 cells, by area */
+    {"\"fill\":{\"level\":0.01},\"resolution\":{\"cells\":8}", "/fill/level", "at least 2"},
+    {"\"fill\":{\"mass_fraction\":0.0288},\"resolution\":{\"cells\":8}",
+     "/fill/mass_fraction", "1 of the 52"},
+    {"\"fill\":{\"mass_fraction\":1e-9},\"resolution\":{\"cells\":4096}",
+     "/fill/mass_fraction", "at least 2"},
+    {"\"resolution\":{\"cells\":8},\"sweep\":{\"parameter\":\"fill.level\",\"values\":[0.5,0.01]}",
+     "/fill/level", "at least 2"},
     {"\"resolution\":{\"cells\":100.5}", "/resolution/cells", "integer"},
     {"\"outputs\":[\"interface\",\"colour\"]", "/outputs/1", "efficiency"},
     {"\"fil\":{\"level\":0.3}", "/fil", "unknown"},
@@ -61,6 +71,11 @@ static const bad_case k_bad[] = {
      "sweep value"},
     {"\"sweep\":{\"parameter\":\"fill.level\",\"from\":0,\"to\":1,\"step\":1e-5}",
      "/sweep/step", "at most"},
+    /* a swept field that the schema says is not a number */
+    {"\"label\":\"a\",\"sweep\":{\"parameter\":\"label\",\"values\":[1,2]}", "/label",
+     "sweep value"},
+    {"\"initial\":{\"layout\":\"top_bottom\"},\"sweep\":{\"parameter\":\"initial.layout\",\"values\":[1]}",
+     "/initial/layout", "sweep value"},
 };
 
 static int has_error(const tm_errors *e, const char *ptr, const char *word) {
@@ -130,6 +145,21 @@ int main(void) {
     CHECK(st == TM_ELIMIT && has_error(&e, "/rotation/revolutions", "max_steps"),
           "3.6e10 avalanches refused naming max_steps at /rotation/revolutions");
     geo_print_errors(&e);
+    tm_errors_free(&e);
+  }
+  /* The smallest bed, 2 of the 52 cells of an 8-cell circle, is accepted
+   * and runs. */
+  {
+    tm_result r;
+    tm_errors e = {0};
+    tm_status st = geo_run_text("{\"engine\":\"geometric\",\"resolution\":{\"cells\":8},"
+                                "\"fill\":{\"mass_fraction\":0.0385}}",
+                                1, &r, &e);
+    CHECK(st == TM_OK, "a 2-cell bed runs");
+    geo_print_errors(&e);
+    CHECK(geo_num(&r, "/fill/cells") == 2, "the bed holds 2 cells (got %g)",
+          geo_num(&r, "/fill/cells"));
+    tm_result_free(&r);
     tm_errors_free(&e);
   }
   /* Extreme but legal: each runs and gives a sane result. */
