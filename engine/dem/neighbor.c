@@ -288,6 +288,72 @@ static tm_status rebuild_grow(tm_dem_system *s) {
   return TM_OK;
 }
 
+/* Where pass 2 writes: the new list and the previous one to carry the
+ * tangential history from (matched by the partner's tag). */
+typedef struct {
+  int32_t *nbj;
+  double *nbs;
+  const int32_t *ostart, *otag, *oof;
+  const double *os;
+  int have_old, old_n;
+} list_fill;
+
+/* The partners particle i owns (the larger radius, ties by the lower tag;
+ * never two frozen ones) within the skin, found in the cells around it.
+ * Without `f` it counts them; with `f` it writes them at nb_start[i].. (the
+ * counts' running total), touching pairs first and the others from the back
+ * so the pair loop's contact branch flips about once per particle, each with
+ * its history carried over. Inlined into both passes, so the count-only one
+ * carries no writes. */
+static inline __attribute__((always_inline)) int visit_partners(
+    tm_dem_system *s, const tm_dem_model *m, const rebuild_geo *g, int i,
+    const list_fill *f) {
+  const double *xr = s->xr;
+  const int32_t *tag = s->tag, *cs = s->cell_start;
+  const uint8_t *fz = s->frozen;
+  const double skin = m->skin;
+  int c[3];
+  cell3(s, m->lo, g->inv, xr + 4 * i, c);
+  double xi = xr[4 * i], yi = xr[4 * i + 1], zi = xr[4 * i + 2], ri = xr[4 * i + 3];
+  int k = 0, kf = 0, kb = 0, o0 = 0, o1 = 0;
+  if (f) {
+    kf = s->nb_start[i], kb = s->nb_start[i + 1];
+    if (f->have_old && tag[i] < s->cap) {
+      int io = f->oof[tag[i]];
+      if (io >= 0 && io < f->old_n) o0 = f->ostart[io], o1 = f->ostart[io + 1];
+    }
+  }
+  int nr = (int)ceil((2 * ri + skin) / g->size - 1e-12);
+  if (nr < 1) nr = 1;
+  for (int a = c[0] > nr ? c[0] - nr : 0; a <= c[0] + nr && a < g->nc[0]; a++)
+    for (int b = c[1] > nr ? c[1] - nr : 0; b <= c[1] + nr && b < g->nc[1]; b++)
+      for (int e = c[2] > nr ? c[2] - nr : 0; e <= c[2] + nr && e < g->nc[2]; e++) {
+        int id = a * g->stride[0] + b * g->stride[1] + e * g->stride[2];
+        for (int j = cs[id]; j < cs[id + 1]; j++) {
+          double rj = xr[4 * j + 3];
+          if (rj > ri || (rj == ri && tag[j] <= tag[i]) || (fz[i] && fz[j])) continue;
+          double dx = xr[4 * j] - xi, dy = xr[4 * j + 1] - yi, dz = xr[4 * j + 2] - zi,
+                 rc = ri + rj + skin;
+          double d2 = dx * dx + dy * dy + dz * dz;
+          if (d2 >= rc * rc) continue;
+          k++;
+          if (!f) continue;
+          int slot = d2 < (ri + rj) * (ri + rj) ? kf++ : --kb;
+          f->nbj[slot] = j;
+          double *h = f->nbs + 3 * (size_t)slot;
+          h[0] = h[1] = h[2] = 0;
+          for (int q = o0; q < o1; q++)
+            if (f->otag[q] == tag[j]) {
+              h[0] = f->os[3 * (size_t)q];
+              h[1] = f->os[3 * (size_t)q + 1];
+              h[2] = f->os[3 * (size_t)q + 2];
+              break;
+            }
+        }
+      }
+  return k;
+}
+
 /* The rebuild, called by every thread of the current team (or outside any
  * parallel region, where the worksharing loops run on the caller alone).
  * Each particle's count, list and carried history depend on nothing but the
@@ -326,96 +392,24 @@ tm_status tm_dem_rebuild_team(tm_dem_system *s, const tm_dem_model *m) {
     if (s->user_perm) s->user_perm(s->user, s->perm, n);
   }
 
-  /* pass 1: count partners. owns(i, j): the larger radius, ties by tag. */
-  const double skin = m->skin, size = g.size;
-  const double *inv = g.inv;
-  const int *nc = g.nc, *stride = g.stride;
-  const int32_t *cs = s->cell_start;
-  const double *xr = s->xr;
-  const int32_t *tag = s->tag;
-  const uint8_t *fz = s->frozen;
+  /* pass 1: count partners; pass 2: fill the list and carry the history */
   int32_t *cnt = s->nb_start;
 #pragma omp for schedule(static)
-  for (int i = 0; i < n; i++) {
-    int c[3];
-    cell3(s, m->lo, inv, xr + 4 * i, c);
-    double xi = xr[4 * i], yi = xr[4 * i + 1], zi = xr[4 * i + 2],
-           ri = xr[4 * i + 3];
-    int k = 0;
-    int nr = (int)ceil((2 * ri + skin) / size - 1e-12);
-    if (nr < 1) nr = 1;
-    for (int a = c[0] > nr ? c[0] - nr : 0; a <= c[0] + nr && a < nc[0]; a++)
-      for (int b = c[1] > nr ? c[1] - nr : 0; b <= c[1] + nr && b < nc[1]; b++)
-        for (int e = c[2] > nr ? c[2] - nr : 0; e <= c[2] + nr && e < nc[2]; e++) {
-          int id = a * stride[0] + b * stride[1] + e * stride[2];
-          for (int j = cs[id]; j < cs[id + 1]; j++) {
-            double rj = xr[4 * j + 3];
-            if (rj > ri || (rj == ri && tag[j] <= tag[i]) || (fz[i] && fz[j])) continue;
-            double dx = xr[4 * j] - xi, dy = xr[4 * j + 1] - yi,
-                   dz = xr[4 * j + 2] - zi, rc = ri + rj + skin;
-            if (dx * dx + dy * dy + dz * dz < rc * rc) k++;
-          }
-        }
-    cnt[i + 1] = k;
-  }
+  for (int i = 0; i < n; i++) cnt[i + 1] = visit_partners(s, m, &g, i, NULL);
   tm_status st = TM_OK;
 #pragma omp single copyprivate(st)
   { st = rebuild_grow(s); }
   if (st != TM_OK) return st;
-
-  /* pass 2: fill and carry history */
-  int32_t *nbj = s->nb_j;
-  double *nbs = s->nb_s;
-  const int32_t *ostart = s->old_start, *otag = s->old_tag, *oof = s->old_of_tag;
-  const double *os = s->old_s;
-  const int have_old = g.have_old, old_n = g.old_n;
+  const list_fill fill = {.nbj = s->nb_j, .nbs = s->nb_s, .ostart = s->old_start,
+                          .otag = s->old_tag, .oof = s->old_of_tag, .os = s->old_s,
+                          .have_old = g.have_old, .old_n = g.old_n};
 #pragma omp for schedule(static)
-  for (int i = 0; i < n; i++) {
-    int c[3];
-    cell3(s, m->lo, inv, xr + 4 * i, c);
-    double xi = xr[4 * i], yi = xr[4 * i + 1], zi = xr[4 * i + 2],
-           ri = xr[4 * i + 3];
-    int kf = cnt[i], kb = cnt[i + 1];
-    int o0 = 0, o1 = 0;
-    if (have_old && tag[i] < s->cap) {
-      int io = oof[tag[i]];
-      if (io >= 0 && io < old_n) {
-        o0 = ostart[io];
-        o1 = ostart[io + 1];
-      }
-    }
-    int nr = (int)ceil((2 * ri + skin) / size - 1e-12);
-    if (nr < 1) nr = 1;
-    for (int a = c[0] > nr ? c[0] - nr : 0; a <= c[0] + nr && a < nc[0]; a++)
-      for (int b = c[1] > nr ? c[1] - nr : 0; b <= c[1] + nr && b < nc[1]; b++)
-        for (int e = c[2] > nr ? c[2] - nr : 0; e <= c[2] + nr && e < nc[2]; e++) {
-          int id = a * stride[0] + b * stride[1] + e * stride[2];
-          for (int j = cs[id]; j < cs[id + 1]; j++) {
-            double rj = xr[4 * j + 3];
-            if (rj > ri || (rj == ri && tag[j] <= tag[i]) || (fz[i] && fz[j])) continue;
-            double dx = xr[4 * j] - xi, dy = xr[4 * j + 1] - yi,
-                   dz = xr[4 * j + 2] - zi, rc = ri + rj + skin;
-            double d2 = dx * dx + dy * dy + dz * dz;
-            if (d2 >= rc * rc) continue;
-            /* touching pairs first, the others from the back: the pair loop's
-             * contact branch then flips about once per particle */
-            int slot = d2 < (ri + rj) * (ri + rj) ? kf++ : --kb;
-            nbj[slot] = j;
-            double *h = nbs + 3 * (size_t)slot;
-            h[0] = h[1] = h[2] = 0;
-            for (int q = o0; q < o1; q++)
-              if (otag[q] == tag[j]) {
-                h[0] = os[3 * (size_t)q];
-                h[1] = os[3 * (size_t)q + 1];
-                h[2] = os[3 * (size_t)q + 2];
-                break;
-              }
-          }
-        }
-  }
+  for (int i = 0; i < n; i++) visit_partners(s, m, &g, i, &fill);
 
   /* reference positions for the skin test; per-thread ranges and the band of
    * foreign indices each thread writes into its own buffer */
+  const double *xr = s->xr;
+  const int32_t *nbj = s->nb_j;
   double *x0 = s->x0;
 #pragma omp for schedule(static) nowait
   for (int i = 0; i < n; i++) {

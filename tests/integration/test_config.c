@@ -98,30 +98,18 @@ int main(int argc, char **argv) {
   }
   /* A misspelt key is an error at start, not silently ignored. */
   {
-    char bad[400], cmd[1600];
+    char bad[400], args[1200], out[2048];
     th_write_file(&d, "bad.conf", "workers = 1\nmax-queu = 5\n", bad, sizeof bad);
-    snprintf(cmd, sizeof cmd, "timeout 10 '%s' serve --config '%s' --listen 127.0.0.1:0 --db '%s/x.db' 2>&1 </dev/null",
-             argv[1], bad, d.dir);
-    FILE *p = popen(cmd, "r");
-    char out[2048] = "";
-    size_t n = p ? fread(out, 1, sizeof out - 1, p) : 0;
-    out[n] = 0;
-    int st = p ? pclose(p) : -1;
-    int code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    snprintf(args, sizeof args, "--config '%s' --listen 127.0.0.1:0 --db '%s/x.db'", bad, d.dir);
+    int code = serve_once(argv[1], args, out, sizeof out);
     TH_CHECK(code != 0 && code != -1 && code != 124, "bad config key: exit status %d, want non-zero (124: it kept running)", code);
     TH_CHECK(strstr(out, "max-queu") != NULL, "bad config key: message names it (%.200s)", out);
   }
   /* A port beyond 65535 is refused, not wrapped (99999 listened on 34463). */
   {
-    char cmd[1600];
-    snprintf(cmd, sizeof cmd, "timeout 10 '%s' serve --listen 127.0.0.1:99999 --db '%s/y.db' 2>&1 </dev/null",
-             argv[1], d.dir);
-    FILE *p = popen(cmd, "r");
-    char out[2048] = "";
-    size_t n = p ? fread(out, 1, sizeof out - 1, p) : 0;
-    out[n] = 0;
-    int st = p ? pclose(p) : -1;
-    int code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    char args[1200], out[2048];
+    snprintf(args, sizeof args, "--listen 127.0.0.1:99999 --db '%s/y.db'", d.dir);
+    int code = serve_once(argv[1], args, out, sizeof out);
     TH_CHECK(code != 0 && code != -1 && code != 124, "--listen port 99999: exit status %d, want non-zero (124: it kept running)", code);
     TH_CHECK(strstr(out, "65535") != NULL, "--listen port 99999: message gives the range (%.200s)", out);
   }
