@@ -18,8 +18,8 @@ cJSON *srv_scene_load(const char *text, size_t len, const tm_limits *limits,
     char detail[200];
     if (off + 6 <= len && memcmp(text + off, "\\u0000", 6) == 0)
       snprintf(detail, sizeof detail,
-               "a string holds the escape \\u0000 at byte offset %zu; text fields "
-               "cannot contain NUL characters", off);
+               "the escape \\u0000 at byte offset %zu: text fields cannot contain NUL "
+               "characters (and outside a string it is not JSON)", off);
     else
       snprintf(detail, sizeof detail, "the body is not valid JSON (error at byte offset %zu)",
                off);

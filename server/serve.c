@@ -4,15 +4,12 @@
  * Signals are blocked in every thread and taken by sigwait in this one, so
  * no handler runs inside SQLite or an engine. */
 #include <ctype.h>
-#include <errno.h>
-#include <fcntl.h>
 #include <gsl/gsl_errno.h>
 #include <pthread.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/file.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -37,26 +34,6 @@ static void *second_signal(void *p) {
     srv_jobs_hurry(h->jobs);
   }
   return NULL;
-}
-
-/* An exclusive flock on the database file, held for the daemon's life: one
- * daemon per database. (flock locks are separate from the POSIX record locks
- * SQLite takes, and this descriptor is closed only after SQLite closed its
- * own, so it cannot release SQLite's locks.) */
-static int lock_db(const char *path, char *err, size_t errlen) {
-  int fd = open(path, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (fd < 0) {
-    snprintf(err, errlen, "--db %s: %s", path, strerror(errno));
-    return -1;
-  }
-  if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
-    snprintf(err, errlen, "--db %s: %s", path,
-             errno == EWOULDBLOCK ? "in use by another tumbler serve; stop it or give another --db"
-                                  : strerror(errno));
-    close(fd);
-    return -1;
-  }
-  return fd;
 }
 
 static int load_tokens(const char *path, srv_app *app) {
@@ -145,17 +122,12 @@ int srv_serve_main(int argc, char **argv) {
   srv_store *store = NULL;
   int64_t *seqs = NULL;
   size_t n_seqs = 0;
-  /* Listen and take the database before touching it: a second daemon (port
-   * taken, or the same --db) must not run crash recovery on the jobs the
-   * first one is running. */
-  int port = 0, db_lock = -1;
+  /* Listen before opening the store: a second daemon whose port is taken
+   * must not run crash recovery on the jobs the first one is running (the
+   * store's lock on the file covers a second daemon on another port). */
+  int port = 0;
   int listen_fd = srv_http_listen(cfg.listen, &port, err, sizeof err);
   if (listen_fd < 0) {
-    fprintf(stderr, "tumbler serve: %s\n", err);
-    goto out;
-  }
-  db_lock = lock_db(cfg.db, err, sizeof err);
-  if (db_lock < 0) {
     fprintf(stderr, "tumbler serve: %s\n", err);
     goto out;
   }
@@ -224,7 +196,6 @@ out:
   srv_jobs_destroy(jobs);
   srv_store_close(store);
   if (listen_fd >= 0) close(listen_fd);
-  if (db_lock >= 0) close(db_lock); /* after SQLite let go of the file */
   free(seqs);
   for (size_t i = 0; i < app.n_tokens; i++) free(app.tokens[i]);
   free(app.tokens);

@@ -24,7 +24,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/stat.h>
+#include <unistd.h>
 #include <time.h>
 
 #include "metrics.h"
@@ -117,6 +120,7 @@ typedef struct write_op {
 
 struct srv_store {
   char path[1024];
+  int lock_fd; /* flock held on the database file: one daemon per database */
   conn *w; /* the writer's connection, used by the writer thread only */
   pthread_t writer;
   pthread_mutex_t mu;
@@ -444,6 +448,22 @@ srv_store *srv_store_open(const char *path, bool sync_full, char *err,
     free(s);
     return NULL;
   }
+  /* An exclusive flock on the database file for the store's life, taken
+   * before SQLite reads it: a second daemon on the same file must not run
+   * crash recovery on the jobs the first one is running. flock locks are
+   * separate from the POSIX record locks SQLite takes, and this descriptor is
+   * closed only after SQLite closed its connections (closing any descriptor
+   * of the file would drop the process's POSIX locks on it). */
+  s->lock_fd = open(path, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (s->lock_fd < 0 || flock(s->lock_fd, LOCK_EX | LOCK_NB) != 0) {
+    snprintf(err, errlen, "%s: %s", path,
+             s->lock_fd >= 0 && errno == EWOULDBLOCK
+                 ? "in use by another tumbler serve; stop it or give another --db"
+                 : strerror(errno));
+    if (s->lock_fd >= 0) close(s->lock_fd);
+    free(s);
+    return NULL;
+  }
   s->w = calloc(1, sizeof *s->w);
   if (!s->w ||
       sqlite3_open_v2(path, &s->w->db,
@@ -452,6 +472,7 @@ srv_store *srv_store_open(const char *path, bool sync_full, char *err,
     snprintf(err, errlen, "cannot open %s: %s", path,
              s->w ? sqlite3_errmsg(s->w->db) : "out of memory");
     conn_close(s->w);
+    close(s->lock_fd);
     free(s);
     return NULL;
   }
@@ -463,11 +484,13 @@ srv_store *srv_store_open(const char *path, bool sync_full, char *err,
       exec(db, "PRAGMA foreign_keys = ON") != SQLITE_OK) {
     snprintf(err, errlen, "cannot configure %s: %s", path, sqlite3_errmsg(db));
     conn_close(s->w);
+    close(s->lock_fd);
     free(s);
     return NULL;
   }
   if (migrate(db, err, errlen) != 0) {
     conn_close(s->w);
+    close(s->lock_fd);
     free(s);
     return NULL;
   }
@@ -485,6 +508,7 @@ srv_store *srv_store_open(const char *path, bool sync_full, char *err,
     snprintf(err, errlen, "cannot start the writer thread");
     ckpt_stop(s);
     conn_close(s->w);
+    close(s->lock_fd);
     free(s);
     return NULL;
   }
@@ -508,6 +532,7 @@ void srv_store_close(srv_store *s) {
    * stays allocated because those destructors still refer to it. */
   exec(s->w->db, "PRAGMA wal_checkpoint(TRUNCATE)");
   conn_close(s->w);
+  close(s->lock_fd);
   pthread_mutex_destroy(&s->mu);
   pthread_cond_destroy(&s->work_cv);
   pthread_cond_destroy(&s->done_cv);

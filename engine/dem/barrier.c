@@ -4,8 +4,8 @@
  * a preempted partner costs the spinner its time slice). This one spins for a
  * bounded time that adapts: it doubles when a sleeping thread's partner came
  * soon after all (the cores are ours, the step was merely unbalanced) and
- * halves when the partner took longer than the longest spin (another job
- * holds a core: spinning would only give our share of it away). */
+ * halves when the partner came later than the longest spin after that
+ * (another job holds a core: spinning would only give our share of it away). */
 #include <limits.h>
 #include <stdatomic.h>
 #include <time.h>
@@ -84,10 +84,11 @@ void dem_barrier_wait(dem_barrier *b) {
   atomic_fetch_add(&b->sleepers, 1);
   while (atomic_load(&b->phase) == phase) sleep_while(&b->phase, phase);
   atomic_fetch_sub(&b->sleepers, 1);
-  /* a partner that came within the longest spin was merely late: spin
-   * longer next time; one that took longer was away (preempted): shorter */
+  /* a partner that came within the longest spin after ours ended was merely
+   * late: spin longer next time; one that took longer was away (preempted):
+   * shorter */
   long waited = now_ns() - t0;
-  long next = waited < DEM_SPIN_MAX_NS ? 2 * limit : limit / 2;
+  long next = waited < limit + DEM_SPIN_MAX_NS ? 2 * limit : limit / 2;
   if (next > DEM_SPIN_MAX_NS) next = DEM_SPIN_MAX_NS;
   if (next < DEM_SPIN_MIN_NS) next = DEM_SPIN_MIN_NS;
   atomic_store_explicit(&b->spin_ns, next, memory_order_relaxed);

@@ -336,9 +336,9 @@ tm_status dem_cfg_read(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
     c->out_lacey = want[0], c->out_seg = want[1], c->out_repose = want[2];
     c->out_ke = want[3], c->out_snap = want[4], c->out_vtk = want[5];
     /* mixing and segregation compare species */
-    const cJSON *o;
+    const cJSON *o, *outs = tm_json_at(scene, "/outputs");
     int k = 0;
-    cJSON_ArrayForEach(o, tm_json_at(scene, "/outputs")) {
+    if (cJSON_IsArray(outs)) cJSON_ArrayForEach(o, outs) {
       char p[32];
       snprintf(p, sizeof p, "/outputs/%d", k++);
       if (c->nspecies < 2 && cJSON_IsString(o) &&

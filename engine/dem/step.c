@@ -601,6 +601,7 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
   m->angle = angle0 + done * m->omega * m->dt;
   s->time = time0 + done * m->dt;
   s->steps = steps0 + done;
+  s->team_steps += done;
   if (rst != TM_OK) {
     snprintf(why, why_len, "out of memory rebuilding the neighbour list");
     return rst;

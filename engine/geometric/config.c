@@ -294,14 +294,14 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
   cfg->cells = (int)tm_json_int_range(scene, "/resolution/cells", 256, 4, 65536, errs);
   /* The bed needs at least 2 cells (an avalanche exchanges cells of one bed).
    * The area estimate is off by less than the cells along the perimeter of a
-   * convex container (< 2 (nx + ny)); count exactly only when that margin
-   * matters, up to 1,024 cells across (a million point tests). */
+   * convex container (< 2 (nx + ny)); count exactly (a chord per row) only
+   * when that margin matters. */
   if (shape_ok && cfg->cells >= 4 && cfg->mass_fraction > 0) {
     double w = cfg->shape.xmax - cfg->shape.xmin, ht = cfg->shape.ymax - cfg->shape.ymin;
     double h = fmax(w, ht) / cfg->cells;
     double est = cfg->shape.area / (h * h), margin = 2 * (w + ht) / h + 8;
     if (cfg->mass_fraction * (est - margin) < 2) {
-      long inside = cfg->cells <= 1024 ? geo_grid_inside(&cfg->shape, cfg->cells) : lround(est);
+      long inside = geo_grid_inside(&cfg->shape, cfg->cells);
       long bed = geo_grid_bed_cells(cfg->mass_fraction, inside);
       if (bed < 2)
         tm_errors_add(errs, has_mf && !has_level ? "/fill/mass_fraction" : "/fill/level",

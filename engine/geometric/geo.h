@@ -105,7 +105,7 @@ typedef struct {
 
 tm_status geo_grid_build(geo_grid *g, const tm_shape *s, int cells);
 /* Cells of the grid inside the container (what geo_grid_build counts,
- * without allocating the grid: O(cells^2) point tests). */
+ * without allocating the grid: one chord per row, O(cells x vertices)). */
 long geo_grid_inside(const tm_shape *s, int cells);
 /* The bed's cell count at a mass fraction: the M lowest cells. */
 long geo_grid_bed_cells(double mass_fraction, long inside);

@@ -51,14 +51,48 @@ static void grid_dims(geo_grid *g, const tm_shape *s, int cells) {
   g->y0 = 0.5 * (s->ymin + s->ymax) - 0.5 * (g->ny - 1) * g->h;
 }
 
+/* The x-extent [*xl, *xr] of the convex shape's chord at height y; false if
+ * the line misses it. */
+static bool chord_at(const tm_shape *s, double y, double *xl, double *xr) {
+  if (s->kind == TM_SHAPE_CIRCLE) {
+    double q = s->radius * s->radius - y * y;
+    if (q < 0) return false;
+    *xr = sqrt(q), *xl = -*xr;
+    return true;
+  }
+  double lo = INFINITY, hi = -INFINITY;
+  for (int i = 0; i < s->n; i++) {
+    tm_vec2 a = s->v[i], b = s->v[(i + 1) % s->n];
+    if (y < fmin(a.y, b.y) || y > fmax(a.y, b.y)) continue;
+    double x0 = a.x, x1 = b.x; /* a horizontal edge at y: both ends */
+    if (a.y != b.y) x0 = x1 = a.x + (y - a.y) * (b.x - a.x) / (b.y - a.y);
+    lo = fmin(lo, fmin(x0, x1));
+    hi = fmax(hi, fmax(x0, x1));
+  }
+  *xl = lo, *xr = hi;
+  return lo <= hi;
+}
+
 long geo_grid_inside(const tm_shape *s, int cells) {
   geo_grid g;
   memset(&g, 0, sizeof g);
   grid_dims(&g, s, cells);
   long inside = 0;
-  for (int j = 1; j < g.ny - 1; j++)
-    for (int i = 1; i < g.nx - 1; i++)
-      inside += tm_shape_contains(s, (tm_vec2){g.x0 + i * g.h, g.y0 + j * g.h});
+  for (int j = 1; j < g.ny - 1; j++) {
+    double y = g.y0 + j * g.h, xl, xr;
+    if (!chord_at(s, y, &xl, &xr)) continue;
+    /* the inside cells of a row of a convex shape are one run: start from
+     * the chord's columns, then settle its two ends with the same point test
+     * geo_grid_build uses */
+#define IN(i) tm_shape_contains(s, (tm_vec2){g.x0 + (i) * g.h, y})
+    int lo = (int)fmax(1, ceil((xl - g.x0) / g.h)), hi = (int)fmin(g.nx - 2, floor((xr - g.x0) / g.h));
+    while (lo > 1 && IN(lo - 1)) lo--;
+    while (lo <= hi && !IN(lo)) lo++;
+    while (hi < g.nx - 2 && hi >= lo && IN(hi + 1)) hi++;
+    while (hi >= lo && !IN(hi)) hi--;
+#undef IN
+    if (hi >= lo) inside += hi - lo + 1;
+  }
   return inside;
 }
 

@@ -123,8 +123,8 @@ typedef struct {
   double **fbuf;       /* nthreads buffers of 8 cap (buffer 0 is unused) */
   int *span_lo, *span_hi;
 
-  /* counters */
-  long steps, rebuilds;
+  /* counters (team_steps: those taken by a team of nthreads threads) */
+  long steps, rebuilds, team_steps;
   double time;
   int need_rebuild;
   size_t bytes; /* memory held (reported per particle) */

@@ -4,12 +4,12 @@
  * 2,000-particle threshold where the team takes over. After each thread count
  * (1, 2, 3 and 4 threads; 3 and 4 oversubscribe a 2-core machine, so threads
  * are preempted at barriers and take the futex path) every particle, found
- * by tag, must sit where the one-thread run put it: the teams sum the forces
- * of particles at a range boundary in another order, so the runs may differ
- * in the last bits, which a dense bed amplifies; the tolerance is 1e-9 of a
- * radius after 400 steps (measured: the differences are below that or zero).
- * A longer run on 3 threads must conserve the particle count and keep every
- * particle in the box. */
+ * by tag, must sit where the one-thread run put it, and every step must have
+ * been taken by the team (not the serial fallback). The teams sum the forces
+ * on particles at a range boundary in another order, so the runs could differ
+ * in the last bits; the tolerance is 1e-9 of a radius after 400 steps
+ * (measured: 0, the runs are identical). A longer run on 3 threads must
+ * conserve the particle count and keep every particle in the box. */
 #include <gsl/gsl_rng.h>
 #include <omp.h>
 #include <stdlib.h>
@@ -74,6 +74,9 @@ static int run(int threads, long steps, double *pos) {
     st = tm_dem_run(s, &m, 100, why, sizeof why);
   CHECK(st == TM_OK, "%d threads: run failed: %s", threads, why);
   CHECK(s->n == N, "%d threads: %d particles left of %d", threads, s->n, N);
+  if (threads > 1)
+    CHECK(s->team_steps == s->steps, "%d threads: %ld of %ld steps taken by the team", threads,
+          s->team_steps, s->steps);
   for (int i = 0; i < s->n; i++)
     for (int q = 0; q < 3; q++) pos[3 * s->tag[i] + q] = s->xr[4 * i + q];
   long rebuilds = s->rebuilds;
@@ -112,8 +115,9 @@ int main(void) {
   run(3, 4000, got);
   int outside = 0;
   for (int i = 0; i < N; i++)
-    for (int q = 0; q < 2; q++)
-      if (!(fabs(got[3 * i + q]) <= half)) outside++;
+    for (int q = 0; q < 3; q++)
+      if (!(q < 2 ? fabs(got[3 * i + q]) <= half : got[3 * i + q] >= 0 && got[3 * i + q] <= 2 * half))
+        outside++;
   printf("3 threads, 4000 steps: %d coordinates outside the box\n", outside);
   CHECK(outside == 0, "%d coordinates left the box", outside);
   printf("%s (%d failures)\n", dem_failures ? "FAILED" : "passed", dem_failures);

@@ -3,7 +3,8 @@
  * steps, the incrementally kept interface counters equal to a full recount
  * after every avalanche, the occupied set always the M lowest cells along the
  * current normal (rank invariant), and a random species field scoring 1.00
- * +/- 0.02 on the interface measure. */
+ * +/- 0.02 on the interface measure. The grid-free inside-cell count used by
+ * validate equals the built grid's for five shapes at 4 to 300 cells. */
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_rng.h>
 
@@ -96,6 +97,28 @@ int main(void) {
   tm_shape_regular(&hex, 6, 0.1);
   tm_vec2 v[5] = {{0, 0}, {0.2, 0}, {0.25, 0.1}, {0.1, 0.18}, {-0.05, 0.08}};
   CHECK(tm_shape_polygon(&poly, v, 5), "irregular pentagon");
+  /* validate's grid-free count of the inside cells (one chord per row) must
+   * equal what building the grid counts, at every size from 4 cells up */
+  {
+    tm_shape sq;
+    tm_shape_regular(&sq, 4, 0.1);
+    const tm_shape *all[] = {&c, &tri, &sq, &hex, &poly};
+    int wrong = 0, tried = 0;
+    for (int k = 0; k < 5; k++)
+      for (int cells = 4; cells <= 300; cells += (cells < 40 ? 1 : 37)) {
+        geo_grid g;
+        geo_grid_build(&g, all[k], cells);
+        long direct = geo_grid_inside(all[k], cells);
+        tried++;
+        if (direct != g.inside) {
+          if (wrong++ < 5)
+            printf("shape %d, %d cells: chord count %ld, grid %ld\n", k, cells, direct, g.inside);
+        }
+        geo_grid_free(&g);
+      }
+    CHECK(wrong == 0, "chord count differs from the grid in %d of %d cases", wrong, tried);
+    printf("inside-cell count without the grid: %d cases, %d differ\n", tried, wrong);
+  }
   run_shape("circle", &c, 0.3, 0, 96);
   run_shape("circle", &c, 0.8, 0, 96);
   run_shape("triangle", &tri, 0.15, 0, 96);
