@@ -156,7 +156,7 @@ paths:
           schema: {type: string}
         - name: shape
           in: query
-          description: Container shape - circle, regular_polygon, polygon, cylinder, double_cone, v_blender, sphere, or a regular polygon by its number of sides (triangle, square, pentagon, hexagon).
+          description: Container shape - circle, regular_polygon, polygon, cylinder, double_cone, v_blender, sphere, slab, or a regular polygon (2-D section or 3-D polygonal drum) by its number of sides (triangle, square, pentagon, hexagon).
           schema: {type: string, examples: [triangle]}
         - name: fill_min
           in: query

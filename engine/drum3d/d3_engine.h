@@ -9,7 +9,7 @@
 
 #include "d3_internal.h"
 
-enum { D3_CYL, D3_CONE, D3_VEE, D3_SPHERE };
+enum { D3_CYL, D3_CONE, D3_VEE, D3_SPHERE, D3_PRISM };
 enum { D3_AXIAL_HALVES, D3_SIDE_BY_SIDE, D3_TOP_BOTTOM };
 enum {
   D3_OUT_CENTROID,
@@ -29,6 +29,7 @@ extern const char *const d3_output_names[D3_OUT_COUNT + 1];
 typedef struct {
   int shape;
   double radius, length, end_radius, angle; /* m, m, m, rad */
+  int sides;                                /* regular_polygon (prism) */
   double L;                                 /* axial extent, m */
   bool by_level;
   double level, mass_fraction;

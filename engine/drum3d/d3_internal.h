@@ -34,6 +34,9 @@ typedef struct {
 } d3_section;
 
 bool d3_section_circle(d3_section *s, double r);
+/* A regular polygon of `sides` sides on circumradius r, resting on a flat
+ * side (the prism's slice). */
+bool d3_section_polygon(d3_section *s, int sides, double r);
 /* The V-blender slice: two arms of width w and length len leaving the
  * junction (the origin) at +-half_angle from the vertical. */
 bool d3_section_vee(d3_section *s, double w, double len, double half_angle);

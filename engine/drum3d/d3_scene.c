@@ -9,7 +9,7 @@
 #include "tumbler/json.h"
 
 static const char *const shapes[] = {"cylinder", "double_cone", "v_blender",
-                                     "sphere", NULL};
+                                     "sphere", "regular_polygon", NULL};
 static const char *const dirs[] = {"cw", "ccw", NULL};
 static const char *const sequences[] = {"alternate", "swing", NULL};
 static const char *const layouts[] = {"axial_halves", "side_by_side",
@@ -86,6 +86,14 @@ tm_status d3_cfg_read(const cJSON *sc, d3_cfg *c, tm_errors *errs) {
   c->angle = tm_json_num_range(sc, "/container/angle", 75, 10, false, 170,
                                false, errs) *
              M_PI / 180;
+  if (c->shape == D3_PRISM && !tm_json_has(sc, "/container/sides"))
+    tm_errors_add(errs, "/container/sides",
+                  "is required for a regular_polygon: the sides of its "
+                  "section, an integer from 3 to 12");
+  else if (c->shape == D3_PRISM)
+    c->sides = (int)tm_json_int_range(sc, "/container/sides", 4, 3, 12, errs);
+  else if (tm_json_has(sc, "/container/sides"))
+    tm_errors_add(errs, "/container/sides", "applies to a regular_polygon only; omit it for this shape");
   if (c->shape == D3_SPHERE && has_len)
     tm_errors_add(errs, "/container/length",
                   "a sphere's length is its diameter; omit this field");
@@ -224,9 +232,9 @@ tm_status d3_cfg_read(const cJSON *sc, d3_cfg *c, tm_errors *errs) {
                   "is given but \"snapshots\" is not in outputs; add it or "
                   "drop this block");
 
-  /* A run needs axial state unless it is a plain 2-D drum: a cylinder with
-   * no axial step, no wobble, a radial layout and no axial outputs. */
-  c->axial = !(c->shape == D3_CYL && !(c->axial_step > 0) && !hd &&
+  /* A run needs axial state unless it is a plain 2-D drum: a cylinder or a
+   * prism with no axial step, no wobble, a radial layout and no axial outputs. */
+  c->axial = !((c->shape == D3_CYL || c->shape == D3_PRISM) && !(c->axial_step > 0) && !hd &&
                !(c->wobble_ratio > 0) && c->layout != D3_AXIAL_HALVES &&
                !c->want[D3_OUT_CENTROID] && !c->want[D3_OUT_VARIANCE] &&
                !c->want[D3_OUT_PROFILES] && !c->want[D3_OUT_DIFFUSIVITY]);

@@ -37,6 +37,15 @@ bool d3_section_circle(d3_section *s, double r) {
   return true;
 }
 
+bool d3_section_polygon(d3_section *s, int sides, double r) {
+  memset(s, 0, sizeof *s);
+  s->np = 1;
+  if (!tm_shape_regular(&s->part[0].shape, sides, r))
+    return false;
+  section_finish(s);
+  return true;
+}
+
 /* Drops vertices that repeat their predecessor (a clip through a vertex). */
 static int dedupe(tm_vec2 *v, int n, double eps) {
   int m = 0;

@@ -53,6 +53,9 @@ static bool build_sections(d3_state *st) {
                           0.5 * c->angle);
       break;
     }
+    case D3_PRISM:
+      ok = d3_section_polygon(&st->sec[s], c->sides, c->radius);
+      break;
     default:
       ok = d3_section_circle(&st->sec[s], c->radius);
     }
@@ -91,6 +94,8 @@ static void set_fill(d3_state *st) {
   bool ok = st->cfg.shape == D3_VEE
                 ? d3_section_vee(&widest, 2 * st->cfg.radius, st->cfg.length,
                                  0.5 * st->cfg.angle)
+            : st->cfg.shape == D3_PRISM
+                ? d3_section_polygon(&widest, st->cfg.sides, st->cfg.radius)
                 : d3_section_circle(&widest, st->cfg.radius);
   double ymin = ok ? widest.ymin : INFINITY,
          ymax = ok ? widest.ymax : -INFINITY;
@@ -903,7 +908,9 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
     double *t = malloc((n + 1) * sizeof *t);
     double *tab = NULL;
     fd_ctx fc = {0};
-    bool cyl = c->shape == D3_CYL;
+    /* one section all along: the MODEL.md series fits; else the
+     * finite-volume model of the varying sections */
+    bool cyl = c->shape == D3_CYL || c->shape == D3_PRISM;
     if (t) {
       /* Event times shifted to the diffusion origin: after k rotational
        * avalanches the step has acted k times, as continuous diffusion does
@@ -1084,8 +1091,8 @@ static cJSON *describe(void) {
   if (!d)
     return NULL;
   cJSON_AddStringToObject(d, "schema", "engines/drum3d.schema.json");
-  const char *shp[] = {"cylinder", "double_cone", "v_blender", "sphere"};
-  cJSON_AddItemToObject(d, "containers", cJSON_CreateStringArray(shp, 4));
+  const char *shp[] = {"cylinder", "double_cone", "v_blender", "sphere", "regular_polygon"};
+  cJSON_AddItemToObject(d, "containers", cJSON_CreateStringArray(shp, 5));
   cJSON_AddItemToObject(d, "outputs",
                         cJSON_CreateStringArray(d3_output_names, D3_OUT_COUNT));
   const char *lay[] = {"axial_halves", "side_by_side", "top_bottom"};

@@ -3,7 +3,8 @@
  * of L/2 at every recorded avalanche, with time made dimensionless by the
  * fitted D, and the fitted D must match D = p sigma^2 omega / (2 delta) from
  * the axial step within 5 %. Half-full drum: D = sigma^2 x revolutions per
- * second whatever delta is (p = delta / pi), within 5 %. Also checks that a
+ * second whatever delta is (p = delta / pi), within 5 %, and so in half-full
+ * square and hexagonal prisms (mean p = delta / pi). Also checks that a
  * requested diffusivity gives back that diffusivity. */
 #include "d3_test.h"
 #include "drum3d/d3_internal.h"
@@ -98,6 +99,41 @@ int main(void) {
                (deltas[k][0] - deltas[k][1]) / 180) < 1e-9,
           "wedge fraction p = delta/pi exactly (%.6f)",
           d3_num(d, "/summary/wedge_fraction"));
+    cJSON_Delete(d);
+  }
+
+  /* Half-full prisms of centrally symmetric section (square, hexagon): the
+   * free surface always passes through the axis, so over a revolution the
+   * upper wedges sweep the section once: mean p = delta / pi as for the
+   * circle, and again D = sigma^2 rev/s (p varies from avalanche to
+   * avalanche; the axial variance adds p sigma^2 each time, so the mean is
+   * what counts). */
+  for (int sides = 4; sides <= 6; sides += 2) {
+    char sc[1024];
+    double sigma = 0.02, rpm = 30, delta = 8;
+    snprintf(sc, sizeof sc,
+             "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"regular_polygon\",\"sides\":%d,"
+             "\"radius\":0.05,\"length\":0.2},\"fill\":{\"mass_fraction\":0.5},"
+             "\"rotation\":{\"revolutions\":16,\"rpm\":%g},\"material\":{"
+             "\"dynamic_angle\":40,\"static_angle\":%g,\"axial_step\":%g},"
+             "\"resolution\":{\"particles\":60000,\"slices\":16},\"outputs\":"
+             "[\"centroid\",\"axial_diffusivity\"],\"seed\":%d}",
+             sides, rpm, 40 - delta, sigma, 21 + sides);
+    d = d3_run(sc, 0, NULL);
+    CHECK(d != NULL, "half-full prism of %d sides runs", sides);
+    if (!d)
+      continue;
+    double D = d3_num(d, "/summary/axial_diffusivity");
+    double want = sigma * sigma * rpm / 60;
+    double p = d3_num(d, "/summary/wedge_fraction");
+    printf("prism, %d sides, half full: D = %.4g vs sigma^2 x rev/s = %.4g (ratio %.4f), "
+           "mean p %.5f vs delta/pi %.5f\n", sides, D, want, D / want, p, delta / 180);
+    CHECK(fabs(D / want - 1) < 0.05,
+          "half-full prism of %d sides: D = %.4g vs sigma^2 x rev/s = %.4g (ratio %.4f)",
+          sides, D, want, D / want);
+    CHECK(fabs(p / (delta / 180) - 1) < 0.01,
+          "half-full prism of %d sides: mean wedge fraction %.5f vs delta/pi %.5f", sides, p,
+          delta / 180);
     cJSON_Delete(d);
   }
 

@@ -223,6 +223,12 @@ int main(void) {
        "/container/end_radius", "cone end wider than its middle"},
       {"{\"engine\":\"drum3d\",\"outputs\":[\"lacey\"]}", NULL,
        "unknown output"},
+      {"{\"engine\":\"drum3d\",\"container\":{\"shape\":\"regular_polygon\"}}",
+       "/container/sides", "prism without sides"},
+      {"{\"engine\":\"drum3d\",\"container\":{\"shape\":\"regular_polygon\",\"sides\":13}}",
+       "/container/sides", "prism of 13 sides"},
+      {"{\"engine\":\"drum3d\",\"container\":{\"shape\":\"cylinder\",\"sides\":4}}",
+       "/container/sides", "sides for a cylinder"},
   };
   for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
     tm_errors e = {0};
