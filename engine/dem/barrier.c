@@ -52,11 +52,12 @@ static void wake_all(_Atomic int *word) {
 #endif
 }
 
-void dem_barrier_init(dem_barrier *b, int nthreads) {
+void dem_barrier_init(dem_barrier *b, int nthreads, long spin_ns) {
   atomic_init(&b->arrived, 0);
   atomic_init(&b->phase, 0);
   atomic_init(&b->sleepers, 0);
-  atomic_init(&b->spin_ns, DEM_SPIN_MAX_NS / 4);
+  if (spin_ns < DEM_SPIN_MIN_NS || spin_ns > DEM_SPIN_MAX_NS) spin_ns = DEM_SPIN_MAX_NS / 4;
+  atomic_init(&b->spin_ns, spin_ns);
   b->nthreads = nthreads;
 }
 

@@ -156,7 +156,8 @@ typedef struct {
   _Atomic long spin_ns; /* current spin bound */
   int nthreads;
 } dem_barrier;
-void dem_barrier_init(dem_barrier *b, int nthreads);
+/* spin_ns: the bound to start from (0: the default) */
+void dem_barrier_init(dem_barrier *b, int nthreads, long spin_ns);
 void dem_barrier_wait(dem_barrier *b);
 
 #endif

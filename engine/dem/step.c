@@ -545,7 +545,7 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
   int fl_end = 0, fewer = 0;
   tm_status rst = TM_OK;
   dem_barrier bar;
-  dem_barrier_init(&bar, T);
+  dem_barrier_init(&bar, T, s->barrier_spin_ns);
 #pragma omp parallel num_threads(T)
   {
     int t = omp_get_thread_num();
@@ -602,6 +602,7 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
   s->time = time0 + done * m->dt;
   s->steps = steps0 + done;
   s->team_steps += done;
+  s->barrier_spin_ns = atomic_load(&bar.spin_ns);
   if (rst != TM_OK) {
     snprintf(why, why_len, "out of memory rebuilding the neighbour list");
     return rst;

@@ -120,6 +120,7 @@ typedef struct {
 
   /* threads: per-thread force buffers over the index span each one writes */
   int nthreads;
+  long barrier_spin_ns; /* the step barrier's spin bound, kept across calls */
   double **fbuf;       /* nthreads buffers of 8 cap (buffer 0 is unused) */
   int *span_lo, *span_hi;
 
