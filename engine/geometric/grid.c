@@ -492,11 +492,7 @@ static tm_status rebalance(geo_grid *g, double co, double so, double t_old,
 /* Uniform integers from a full 32-bit GSL generator (mt19937, taus2, ...),
  * its get function called through a cached pointer (no gsl_rng_get call).
  * below1: one integer in [0, b) (Lemire's multiply-shift with rejection:
- * unbiased). below2: j1 in [0, b) and j2 in [0, b - 1) from ONE draw while
- * b (b - 1) < 2^32 (b <= 65,535): x b = j1 2^32 + l, l (b - 1) = j2 2^32 +
- * l2, the pair rejected when l2 < 2^32 mod (b (b - 1)) — the batched form of
- * the same method, after which every (j1, j2) has exactly as many accepted
- * x as any other. */
+ * unbiased). */
 typedef struct {
   unsigned long (*get)(void *);
   void *st;
@@ -509,26 +505,6 @@ static inline uint32_t below1(fast_rng r, uint32_t b) {
     while ((uint32_t)m < thr) m = (uint64_t)(uint32_t)r.get(r.st) * b;
   }
   return (uint32_t)(m >> 32);
-}
-
-static inline void below2(fast_rng r, uint32_t b, uint32_t *j1, uint32_t *j2) {
-  uint32_t b2 = b - 1, p = b * b2;
-  uint64_t m1, m2;
-  for (;;) {
-    m1 = (uint64_t)(uint32_t)r.get(r.st) * b;
-    m2 = (uint64_t)(uint32_t)m1 * b2;
-    uint32_t l2 = (uint32_t)m2;
-    if (l2 >= p) break;
-    /* 2^32 mod p: p is mostly > 2^32 / 4 when this is reached, so a few
-     * subtractions replace the division */
-    uint32_t thr = (uint32_t)(-p);
-    if (thr >= p) thr -= p;
-    if (thr >= p) thr -= p;
-    if (thr >= p) thr %= p;
-    if (l2 >= thr) break;
-  }
-  *j1 = (uint32_t)(m1 >> 32);
-  *j2 = (uint32_t)(m2 >> 32);
 }
 
 static int full32(const gsl_rng *rng) {
