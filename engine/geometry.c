@@ -104,9 +104,17 @@ int tm_polygon_check(const tm_vec2 *v, int n, const char **why) {
     return 0;
   }
   for (int i = 0; i < n; i++) {
-    double cr = cross3(v[(i + n - 1) % n], v[i], v[(i + 1) % n]);
+    const tm_vec2 a = v[(i + n - 1) % n], b = v[i], c = v[(i + 1) % n];
+    double cr = cross3(a, b, c);
     if (cr < -1e-12 * scale * scale) {
       *why = "makes the polygon non-convex (a reflex corner)";
+      return i;
+    }
+    /* in line with its neighbours but going back: a zero-width spike, which
+     * no point inside could lie left of */
+    if (cr <= 1e-12 * scale * scale &&
+        (b.x - a.x) * (c.x - b.x) + (b.y - a.y) * (c.y - b.y) < 0) {
+      *why = "turns back along its own edge (a zero-width spike)";
       return i;
     }
   }

@@ -2,7 +2,8 @@
  * and tight cost limits, and run what passes. The contract under test is the
  * one the service relies on: bad input is refused with errors (never a
  * crash, a sanitizer report or a hang), and a scene the check accepts runs to
- * a result or fails with an error. The limits keep each accepted run under
+ * a result or fails with an error (never "invalid": that would be a 201
+ * followed by a failed job). The limits keep each accepted run under
  * about a second (estimated 0.5 s), so the fuzzer explores inputs rather than
  * long runs. */
 #include <stddef.h>
@@ -47,6 +48,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     tm_errors rerr = {0};
     tm_status rs = tm_run(scene, &opts, &res, &rerr);
     if (rs != TM_OK && rerr.count == 0) abort(); /* a failed run says why */
+    /* what the check accepted must not turn out invalid once it runs: that
+     * would be a 201 followed by a failed job */
+    if (rs == TM_EINVAL) {
+      fprintf(stderr, "fuzz_scene: accepted, then invalid at run: %s: %s\n",
+              rerr.count ? rerr.items[0].pointer : "", rerr.count ? rerr.items[0].detail : "");
+      abort();
+    }
     report("run", rs);
     tm_errors_free(&rerr);
     tm_result_free(&res);

@@ -29,6 +29,11 @@ static const bad_case k_bad[] = {
      "/container/vertices/0", "zero area"},
     {"\"container\":{\"shape\":\"polygon\",\"vertices\":[[0,0],[2,0],[2,2],[1,0.5],[0,2]]}",
      "/container/vertices/3", "non-convex"},
+    /* found by tests/fuzz: (4,0) -> (0.2,0) -> (0.25,0) doubles back on the
+     * x axis; it passed the convexity test (cross product 0) and then no
+     * cell lay inside (201, then a failed run) */
+    {"\"container\":{\"shape\":\"polygon\",\"vertices\":[[4,0],[0.2,0],[0.25,0],[0.1,0.18],[-0.05,-0.04]]}",
+     "/container/vertices/1", "spike"},
     {"\"container\":{\"shape\":\"polygon\",\"vertices\":[[0,0],[0,1],[1,0]]}",
      "/container/vertices/0", "clockwise"},
     {"\"container\":{\"shape\":\"polygon\",\"vertices\":[[0,0],[1,0]]}", "/container/vertices",
