@@ -71,68 +71,49 @@ int main(void) {
     cJSON_Delete(d);
   }
 
-  /* Half full: D = sigma^2 rev/s independent of delta. */
-  const double deltas[3][2] = {{60, 56}, {60, 52}, {60, 45}};
-  for (int k = 0; k < 3; k++) {
+  /* Half full: D = sigma^2 rev/s independent of delta, in the cylinder (p =
+   * delta / pi exactly) and in prisms of centrally symmetric section (square,
+   * hexagon): there the free surface always passes through the axis, so over
+   * a revolution the upper wedges sweep the section once and the mean p is
+   * delta / pi again (p varies from avalanche to avalanche; the axial
+   * variance adds p sigma^2 each time, so the mean is what counts). */
+  const struct {
+    const char *container;
+    double dyn, sta, p_tol; /* p_tol: relative tolerance on the mean p */
+  } half[] = {
+      {"{\"shape\":\"cylinder\",\"radius\":0.05,\"length\":0.2}", 60, 56, 1e-9},
+      {"{\"shape\":\"cylinder\",\"radius\":0.05,\"length\":0.2}", 60, 52, 1e-9},
+      {"{\"shape\":\"cylinder\",\"radius\":0.05,\"length\":0.2}", 60, 45, 1e-9},
+      {"{\"shape\":\"regular_polygon\",\"sides\":4,\"radius\":0.05,\"length\":0.2}", 40, 32,
+       0.01},
+      {"{\"shape\":\"regular_polygon\",\"sides\":6,\"radius\":0.05,\"length\":0.2}", 40, 32,
+       0.01},
+  };
+  for (size_t k = 0; k < sizeof half / sizeof half[0]; k++) {
     char sc[1024];
-    double sigma = 0.02, rpm = 30;
+    double sigma = 0.02, rpm = 30, delta = half[k].dyn - half[k].sta;
     snprintf(sc, sizeof sc,
-             "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"cylinder\","
-             "\"radius\":0.05,\"length\":0.2},\"fill\":{\"level\":0.5},"
+             "{\"engine\":\"drum3d\",\"container\":%s,\"fill\":{\"mass_fraction\":0.5},"
              "\"rotation\":{\"revolutions\":16,\"rpm\":%g},\"material\":{"
              "\"dynamic_angle\":%g,\"static_angle\":%g,\"axial_step\":%g},"
              "\"resolution\":{\"particles\":60000,\"slices\":16},\"outputs\":"
              "[\"centroid\",\"axial_diffusivity\"],\"seed\":%d}",
-             rpm, deltas[k][0], deltas[k][1], sigma, 11 + k);
+             half[k].container, rpm, half[k].dyn, half[k].sta, sigma, 11 + (int)k);
     d = d3_run(sc, 0, NULL);
-    CHECK(d != NULL, "half-full drum, delta = %g deg, runs",
-          deltas[k][0] - deltas[k][1]);
-    if (!d)
-      continue;
-    double D = d3_num(d, "/summary/axial_diffusivity");
-    double want = sigma * sigma * rpm / 60;
-    CHECK(fabs(D / want - 1) < 0.05,
-          "half full, delta = %g deg: D = %.4g vs sigma^2 x rev/s = %.4g "
-          "(ratio %.4f)",
-          deltas[k][0] - deltas[k][1], D, want, D / want);
-    CHECK(fabs(d3_num(d, "/summary/wedge_fraction") -
-               (deltas[k][0] - deltas[k][1]) / 180) < 1e-9,
-          "wedge fraction p = delta/pi exactly (%.6f)",
-          d3_num(d, "/summary/wedge_fraction"));
-    cJSON_Delete(d);
-  }
-
-  /* Half-full prisms of centrally symmetric section (square, hexagon): the
-   * free surface always passes through the axis, so over a revolution the
-   * upper wedges sweep the section once: mean p = delta / pi as for the
-   * circle, and again D = sigma^2 rev/s (p varies from avalanche to
-   * avalanche; the axial variance adds p sigma^2 each time, so the mean is
-   * what counts). */
-  for (int sides = 4; sides <= 6; sides += 2) {
-    char sc[1024];
-    double sigma = 0.02, rpm = 30, delta = 8;
-    snprintf(sc, sizeof sc,
-             "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"regular_polygon\",\"sides\":%d,"
-             "\"radius\":0.05,\"length\":0.2},\"fill\":{\"mass_fraction\":0.5},"
-             "\"rotation\":{\"revolutions\":16,\"rpm\":%g},\"material\":{"
-             "\"dynamic_angle\":40,\"static_angle\":%g,\"axial_step\":%g},"
-             "\"resolution\":{\"particles\":60000,\"slices\":16},\"outputs\":"
-             "[\"centroid\",\"axial_diffusivity\"],\"seed\":%d}",
-             sides, rpm, 40 - delta, sigma, 21 + sides);
-    d = d3_run(sc, 0, NULL);
-    CHECK(d != NULL, "half-full prism of %d sides runs", sides);
+    CHECK(d != NULL, "half full, %s, delta = %g deg, runs", half[k].container, delta);
     if (!d)
       continue;
     double D = d3_num(d, "/summary/axial_diffusivity");
     double want = sigma * sigma * rpm / 60;
     double p = d3_num(d, "/summary/wedge_fraction");
-    printf("prism, %d sides, half full: D = %.4g vs sigma^2 x rev/s = %.4g (ratio %.4f), "
-           "mean p %.5f vs delta/pi %.5f\n", sides, D, want, D / want, p, delta / 180);
+    printf("half full, %s, delta = %g deg: D = %.4g vs sigma^2 x rev/s = %.4g (ratio %.4f), "
+           "mean p %.5f vs delta/pi %.5f\n",
+           half[k].container, delta, D, want, D / want, p, delta / 180);
     CHECK(fabs(D / want - 1) < 0.05,
-          "half-full prism of %d sides: D = %.4g vs sigma^2 x rev/s = %.4g (ratio %.4f)",
-          sides, D, want, D / want);
-    CHECK(fabs(p / (delta / 180) - 1) < 0.01,
-          "half-full prism of %d sides: mean wedge fraction %.5f vs delta/pi %.5f", sides, p,
+          "half full, %s, delta = %g deg: D = %.4g vs sigma^2 x rev/s = %.4g (ratio %.4f)",
+          half[k].container, delta, D, want, D / want);
+    CHECK(fabs(p / (delta / 180) - 1) < half[k].p_tol,
+          "half full, %s: mean wedge fraction %.6f vs delta/pi %.6f", half[k].container, p,
           delta / 180);
     cJSON_Delete(d);
   }
