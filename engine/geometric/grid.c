@@ -86,9 +86,11 @@ long geo_grid_inside(const tm_shape *s, int cells) {
      * geo_grid_build uses */
 #define IN(i) tm_shape_contains(s, (tm_vec2){g.x0 + (i) * g.h, y})
     int lo = (int)fmax(1, ceil((xl - g.x0) / g.h)), hi = (int)fmin(g.nx - 2, floor((xr - g.x0) / g.h));
+    if (hi < lo) hi = lo - 1; /* a chord narrower than a column: empty, at lo */
+    /* widen over rounding at the ends, then trim what is not inside */
     while (lo > 1 && IN(lo - 1)) lo--;
+    while (hi < g.nx - 2 && IN(hi + 1)) hi++;
     while (lo <= hi && !IN(lo)) lo++;
-    while (hi < g.nx - 2 && hi >= lo && IN(hi + 1)) hi++;
     while (hi >= lo && !IN(hi)) hi--;
 #undef IN
     if (hi >= lo) inside += hi - lo + 1;

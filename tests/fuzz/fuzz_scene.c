@@ -44,7 +44,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   if (st == TM_OK) {
     tm_result res;
     tm_result_init(&res);
-    tm_run_opts opts = {.threads = 1, .limits = lim};
+    /* one or two threads, by the input's length, so the parallel paths (the
+     * dem team and its barrier, drum3d's blocks, sweep points) are fuzzed too */
+    tm_run_opts opts = {.threads = 1 + (int)(size & 1), .limits = lim};
     tm_errors rerr = {0};
     tm_status rs = tm_run(scene, &opts, &res, &rerr);
     if (rs != TM_OK && rerr.count == 0) abort(); /* a failed run says why */

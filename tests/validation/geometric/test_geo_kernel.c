@@ -4,7 +4,8 @@
  * after every avalanche, the occupied set always the M lowest cells along the
  * current normal (rank invariant), and a random species field scoring 1.00
  * +/- 0.02 on the interface measure. The grid-free inside-cell count used by
- * validate equals the built grid's for five shapes at 4 to 300 cells. */
+ * validate equals the built grid's for five shapes at 4 to 300 cells and for
+ * 400 random convex polygons at 4 to 64 cells. */
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_rng.h>
 
@@ -116,6 +117,44 @@ int main(void) {
         }
         geo_grid_free(&g);
       }
+    /* random convex polygons (points at sorted angles on random ellipses) and
+     * grid-aligned corners, where a row's chord can be narrower than a
+     * column (the case a review found: the triangle (0,0),(1,0),(0,1)) */
+    gsl_rng *pr = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(pr, 5);
+    for (int k = 0; k < 400; k++) {
+      tm_vec2 pv[8];
+      int nv = 3 + (int)gsl_rng_uniform_int(pr, 6);
+      if (k == 0) {
+        nv = 3;
+        pv[0] = (tm_vec2){0, 0}, pv[1] = (tm_vec2){1, 0}, pv[2] = (tm_vec2){0, 1};
+      } else {
+        double ang[8], ax = 0.2 + gsl_rng_uniform(pr), ay = 0.2 + gsl_rng_uniform(pr);
+        for (int q = 0; q < nv; q++) ang[q] = 2 * M_PI * gsl_rng_uniform(pr);
+        for (int a = 1; a < nv; a++) /* insertion sort: counter-clockwise */
+          for (int b = a; b > 0 && ang[b] < ang[b - 1]; b--) {
+            double t = ang[b];
+            ang[b] = ang[b - 1], ang[b - 1] = t;
+          }
+        for (int q = 0; q < nv; q++) pv[q] = (tm_vec2){ax * cos(ang[q]), ay * sin(ang[q])};
+      }
+      tm_shape ps;
+      if (tm_polygon_check(pv, nv, NULL) >= 0 || !tm_shape_polygon(&ps, pv, nv)) continue;
+      for (int cells = 4; cells <= 64; cells += 3) {
+        geo_grid g;
+        if (geo_grid_build(&g, &ps, cells) != TM_OK) {
+          geo_grid_free(&g);
+          continue;
+        }
+        long direct = geo_grid_inside(&ps, cells);
+        tried++;
+        if (direct != g.inside && wrong++ < 5)
+          printf("random polygon %d, %d cells: chord count %ld, grid %ld\n", k, cells, direct,
+                 g.inside);
+        geo_grid_free(&g);
+      }
+    }
+    gsl_rng_free(pr);
     CHECK(wrong == 0, "chord count differs from the grid in %d of %d cases", wrong, tried);
     printf("inside-cell count without the grid: %d cases, %d differ\n", tried, wrong);
   }
