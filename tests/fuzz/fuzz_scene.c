@@ -15,17 +15,20 @@
 
 /* FUZZ_REPORT=1: one line per input on stderr (parsed, checked, ran), to see
  * how deep a corpus reaches. */
-static void report(const char *stage, tm_status st) {
+static void report(const char *stage, tm_status st, const tm_errors *e) {
   static int on = -1;
   if (on < 0) on = getenv("FUZZ_REPORT") != NULL;
-  if (on) fprintf(stderr, "fuzz_scene: %s %s\n", stage, tm_status_name(st));
+  if (!on) return;
+  fprintf(stderr, "fuzz_scene: %s %s\n", stage, tm_status_name(st));
+  if (st != TM_OK && e && e->count)
+    fprintf(stderr, "  %s: %s\n", e->items[0].pointer, e->items[0].detail);
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   size_t off = 0;
   cJSON *scene = tm_scene_parse((const char *)data, size, &off);
   if (!scene) {
-    report("parse", TM_EINVAL);
+    report("parse", TM_EINVAL, NULL);
     if (off > size) abort(); /* the offset must point into the input */
     return 0;
   }
@@ -37,9 +40,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   if (st != TM_OK && errs.count == 0) abort(); /* a refusal always says why */
   for (size_t i = 0; i < errs.count; i++)
     if (errs.items[i].pointer[0] && errs.items[i].pointer[0] != '/') abort();
-  report("check", st);
-  if (st != TM_OK && getenv("FUZZ_REPORT"))
-    fprintf(stderr, "  %s: %s\n", errs.items[0].pointer, errs.items[0].detail);
+  report("check", st, &errs);
   tm_errors_free(&errs);
   if (st == TM_OK) {
     tm_result res;
@@ -57,7 +58,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
               rerr.count ? rerr.items[0].pointer : "", rerr.count ? rerr.items[0].detail : "");
       abort();
     }
-    report("run", rs);
+    report("run", rs, &rerr);
     tm_errors_free(&rerr);
     tm_result_free(&res);
   }
