@@ -12,46 +12,127 @@
 
 static double vol(double r) { return r * r * r; } /* 4/3 pi cancels out */
 
-double dem_lacey(const dem_cfg *c, const tm_dem_system *s) {
-  if (s->n < 2 || c->nspecies < 2) return NAN;
-  double dm = 0;
-  for (int i = 0; i < s->n; i++) dm += 2 * s->xr[4 * i + 3];
-  dm /= s->n;
-  double l = 3 * dm, R = c->radius, L = c->length;
-  int nx = (int)ceil(2 * R / l), nz = L > 2 * l ? (int)ceil(L / l) : 1;
-  size_t nc = (size_t)nx * nx * nz;
-  double *acc = calloc(nc * 3, sizeof(double));
-  if (!acc) return NAN;
-  double va = 0, vt = 0;
-  for (int i = 0; i < s->n; i++) {
-    const double *p = s->xr + 4 * i;
-    int ix = (int)floor((p[0] + R) / l), iy = (int)floor((p[1] + R) / l);
-    int iz = nz == 1 ? 0 : (int)floor(p[2] / l);
-    if (ix < 0 || ix >= nx || iy < 0 || iy >= nx || iz < 0 || iz >= nz) continue;
-    size_t q = ((size_t)iz * nx + iy) * nx + ix;
-    double v = vol(p[3]);
-    acc[3 * q] += 1;
-    acc[3 * q + 1] += v;
-    if (s->species[i] == 0) acc[3 * q + 2] += v, va += v;
-    vt += v;
+double tm_dem_lacey_cell(int n, const double *xr) {
+  /* 3 volume-weighted mean diameters: a sample then holds a few of the large
+   * particles of a 3:1 bed, not a fraction of one (the number mean is set
+   * by the small ones, 27 per large one at equal volume) */
+  double sv = 0, svd = 0;
+  for (int i = 0; i < n; i++) {
+    double r = xr[4 * i + 3], v = vol(r);
+    sv += v;
+    svd += v * 2 * r;
   }
-  double pm = va / vt;
-  double sum_n = 0, sum_w = 0, var = 0;
+  return sv > 0 ? 3 * svd / sv : NAN;
+}
+
+/* The Lacey index M = (s0^2 - s^2) / (s0^2 - sR^2) of the volume fraction x of
+ * species a in the sample cells, each cell weighted by the solid volume V_q it
+ * holds (x is a volume fraction, so its natural weight is the volume):
+ *   p     = sum V_q x_q / sum V_q                (mean over the sampled cells)
+ *   s^2   = sum V_q (x_q - p)^2 / sum V_q
+ *   s0^2  = p (1 - p)                            (fully segregated)
+ *   sR^2  = p (1 - p) (p w_b + (1 - p) w_a) / Vbar   (random mixture)
+ * with w_k = <v^2> / <v> the volume-weighted mean particle volume of
+ * component k (a: species a, b: the others) and Vbar the mean solid volume
+ * of a sampled cell. sR^2 is the random-mixture variance for unequal sizes
+ * of Stange (Chem.-Ing.-Tech. 26, 331, 1954) and Poole, Taylor & Walker
+ * (Trans. Instn Chem. Engrs 42, T305, 1964), written with volumes in place of
+ * masses: for independent (Poisson) counts N_k = V x_k / <v_k> the linearised
+ * fraction dx = ((1-p) dV_a - p dV_b) / V has exactly this variance; for
+ * equal sizes it reduces to Lacey's p(1-p)/n with n particles per sample.
+ * Cells holding less than a quarter of the fullest cell's solid volume (the
+ * free surface, the wall) are not sampled. */
+double tm_dem_lacey_index(int n, const double *xr, const int32_t *species, int a,
+                          double cell, const double lo[3], const double hi[3],
+                          tm_dem_lacey_info *info) {
+  if (info) memset(info, 0, sizeof *info);
+  if (n < 2 || !(cell > 0)) return NAN;
+  double ext[3];
+  int nc[3];
+  for (int k = 0; k < 3; k++) {
+    ext[k] = hi[k] - lo[k];
+    if (!(ext[k] > 0)) return NAN;
+    nc[k] = (int)ceil(ext[k] / cell);
+    if (nc[k] < 1) nc[k] = 1;
+  }
+  /* a thin slab (less than two cells deep) is sampled through its depth */
+  if (ext[2] < 2 * cell) nc[2] = 1;
+  size_t ncell = (size_t)nc[0] * nc[1] * nc[2];
+  if (ncell > 50000000) return NAN;
+  double *acc = calloc(ncell * 2, sizeof(double));
+  if (!acc) return NAN;
+  double m1[2] = {0, 0}, m2[2] = {0, 0}; /* sum v, sum v^2 of a and b */
+  for (int i = 0; i < n; i++) {
+    const double *p = xr + 4 * i;
+    int ix = (int)floor((p[0] - lo[0]) / cell), iy = (int)floor((p[1] - lo[1]) / cell);
+    int iz = nc[2] == 1 ? 0 : (int)floor((p[2] - lo[2]) / cell);
+    if (ix < 0 || ix >= nc[0] || iy < 0 || iy >= nc[1] || iz < 0 || iz >= nc[2]) continue;
+    size_t q = ((size_t)iz * nc[1] + iy) * nc[0] + ix;
+    double v = vol(p[3]);
+    int isa = species[i] == a;
+    acc[2 * q] += v;
+    if (isa) acc[2 * q + 1] += v;
+    m1[!isa] += v;
+    m2[!isa] += v * v;
+  }
+  double vmax = 0;
+  for (size_t q = 0; q < ncell; q++)
+    if (acc[2 * q] > vmax) vmax = acc[2 * q];
+  double sv = 0, sva = 0;
   int cells = 0;
-  for (size_t q = 0; q < nc; q++) {
-    if (acc[3 * q] < 4) continue; /* surface cells: too few to sample */
-    double cq = acc[3 * q + 2] / acc[3 * q + 1];
-    var += acc[3 * q] * (cq - pm) * (cq - pm);
-    sum_w += acc[3 * q];
-    sum_n += acc[3 * q];
+  for (size_t q = 0; q < ncell; q++) {
+    if (acc[2 * q] <= 0 || acc[2 * q] < 0.25 * vmax) continue;
+    sv += acc[2 * q];
+    sva += acc[2 * q + 1];
     cells++;
   }
+  double pm = sv > 0 ? sva / sv : NAN, var = 0;
+  for (size_t q = 0; q < ncell; q++) {
+    if (acc[2 * q] <= 0 || acc[2 * q] < 0.25 * vmax) continue;
+    double x = acc[2 * q + 1] / acc[2 * q];
+    var += acc[2 * q] * (x - pm) * (x - pm);
+  }
   free(acc);
-  if (cells < 2 || pm <= 0 || pm >= 1) return NAN;
-  var /= sum_w;
-  double nbar = sum_n / cells;
-  double s0 = pm * (1 - pm), sr = s0 / nbar;
-  return (s0 - var) / (s0 - sr);
+  if (cells < 2 || !(m1[0] > 0) || !(m1[1] > 0) || !(pm > 0 && pm < 1)) return NAN;
+  var /= sv;
+  double vbar = sv / cells, wa = m2[0] / m1[0], wb = m2[1] / m1[1];
+  double s0 = pm * (1 - pm), sr = s0 * (pm * wb + (1 - pm) * wa) / vbar;
+  double M = (s0 - var) / (s0 - sr);
+  if (info) {
+    info->cells = cells;
+    info->mean = pm;
+    info->variance = var;
+    info->variance_segregated = s0;
+    info->variance_random = sr;
+    info->cell = cell;
+  }
+  return M;
+}
+
+double tm_dem_segregation_index(int n, const double *xr, const int32_t *species, int small) {
+  if (n < 2) return NAN;
+  double cx = 0, cy = 0;
+  for (int i = 0; i < n; i++) cx += xr[4 * i], cy += xr[4 * i + 1];
+  cx /= n;
+  cy /= n;
+  double ds = 0, dl = 0, da = 0;
+  long ns = 0, nl = 0;
+  for (int i = 0; i < n; i++) {
+    double d = hypot(xr[4 * i] - cx, xr[4 * i + 1] - cy);
+    da += d;
+    if (species[i] == small) ds += d, ns++;
+    else dl += d, nl++;
+  }
+  if (!ns || !nl || da <= 0) return NAN;
+  da /= n;
+  return (dl / nl - ds / ns) / da;
+}
+
+double dem_lacey(const dem_cfg *c, const tm_dem_system *s) {
+  if (s->n < 2 || c->nspecies < 2) return NAN;
+  double R = c->radius, lo[3] = {-R, -R, 0}, hi[3] = {R, R, c->length};
+  return tm_dem_lacey_index(s->n, s->xr, s->species, 0, tm_dem_lacey_cell(s->n, s->xr), lo, hi,
+                            NULL);
 }
 
 double dem_segregation(const dem_cfg *c, const tm_dem_system *s) {
@@ -60,21 +141,7 @@ double dem_segregation(const dem_cfg *c, const tm_dem_system *s) {
   int small = 0;
   for (int k = 1; k < c->nspecies; k++)
     if (c->sp[k].radius < c->sp[small].radius) small = k;
-  double cx = 0, cy = 0;
-  for (int i = 0; i < s->n; i++) cx += s->xr[4 * i], cy += s->xr[4 * i + 1];
-  cx /= s->n;
-  cy /= s->n;
-  double ds = 0, dl = 0, da = 0;
-  long ns = 0, nl = 0;
-  for (int i = 0; i < s->n; i++) {
-    double d = hypot(s->xr[4 * i] - cx, s->xr[4 * i + 1] - cy);
-    da += d;
-    if (s->species[i] == small) ds += d, ns++;
-    else dl += d, nl++;
-  }
-  if (!ns || !nl || da <= 0) return NAN;
-  da /= s->n;
-  return (dl / nl - ds / ns) / da;
+  return tm_dem_segregation_index(s->n, s->xr, s->species, small);
 }
 
 double dem_repose_deg(const dem_cfg *c, const tm_dem_system *s) {

@@ -226,4 +226,40 @@ void tm_dem_energy(const tm_dem_system *s, const tm_dem_model *m, double *ke,
 /* Bytes held by the system, divided by its particle count (or capacity). */
 double tm_dem_bytes_per_particle(const tm_dem_system *s);
 
+
+/* ---- mixing measures on a plain particle array ---------------------------- */
+/* These take n particles as records of 4 doubles (x, y, z, radius), e.g. a
+ * system's tm_dem_xr, or any engine's own array, and species ids; no system
+ * or scene is needed. */
+
+/* What tm_dem_lacey_index measured (for reports and tests). */
+typedef struct {
+  int cells;                  /* sampled cells */
+  double mean;                /* volume fraction of species a over them */
+  double variance;            /* volume-weighted variance of that fraction */
+  double variance_segregated; /* mean (1 - mean) */
+  double variance_random;     /* random mixture of these sizes */
+  double cell;                /* cell side, m */
+} tm_dem_lacey_info;
+
+/* The default sample cell side: 3 volume-weighted mean diameters. NAN when
+ * n == 0. */
+double tm_dem_lacey_cell(int n, const double *xr);
+/* Lacey index of species a against the others in cubic cells of side `cell`
+ * tiling the box [lo, hi] (one layer through z when the box is less than two
+ * cells deep). Volume fractions, volume weights, the mean over the sampled
+ * cells and the random-mixture variance for unequal sizes (output.c gives
+ * the formula and its source): about 0 when segregated, 1 for a random
+ * mixture. Cells with less than a quarter of the fullest cell's solid volume
+ * are not sampled. NAN when fewer than two cells are sampled or one
+ * component is missing. info may be NULL. */
+double tm_dem_lacey_index(int n, const double *xr, const int32_t *species, int a,
+                          double cell, const double lo[3], const double hi[3],
+                          tm_dem_lacey_info *info);
+/* Radial segregation index: (mean distance of the other species from the
+ * bed's centroid in x-y - that of species `small`) / mean distance of all.
+ * 0 mixed, > 0 when the small ones gather in the core. NAN if one is
+ * missing. */
+double tm_dem_segregation_index(int n, const double *xr, const int32_t *species, int small);
+
 #endif
