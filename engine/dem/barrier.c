@@ -23,7 +23,7 @@
 #define DEM_PAUSE() ((void)0)
 #endif
 
-#include "dem_internal.h"
+#include "dem_kernel.h"
 
 /* bounds of the spin before a thread sleeps */
 #define DEM_SPIN_MIN_NS 1000L

@@ -3,7 +3,7 @@
  * time scales (Hertz, Rayleigh, dashpot) that bound the step. */
 #include <math.h>
 
-#include "dem_internal.h"
+#include "dem_kernel.h"
 
 /* Dimensionless head-on impact, alpha = alpha0 x, t = (alpha0/v) tau, with
  * alpha0 = (m* v^2 / kn)^(2/5): x'' = -max(0, x^1.5 + g D(x) x'), D = x^0.25

@@ -29,12 +29,12 @@ static double mass_of(double r, double rho) {
 }
 
 /* Mean particle volume of a species (m^3). */
-static double mean_volume(const dem_species *s) {
-  if (s->dist == DEM_RADIUS_UNIFORM) {
+static double mean_volume(const tm_dem_species_cfg *s) {
+  if (s->dist == TM_DEM_RADIUS_UNIFORM) {
     double a = s->rmin, b = s->rmax;
     return (4.0 / 3.0) * M_PI * (b * b * b * b - a * a * a * a) / (4 * (b - a));
   }
-  if (s->dist == DEM_RADIUS_NORMAL) {
+  if (s->dist == TM_DEM_RADIUS_NORMAL) {
     double m = s->radius, d = s->rstd;
     return (4.0 / 3.0) * M_PI * (m * m * m + 3 * m * d * d);
   }
@@ -58,14 +58,14 @@ static double cached_gamma(gcache *gc, double e) {
   return g;
 }
 
-static void model_coefs(const dem_cfg *c, tm_dem_model *m, gcache *gc) {
+static void model_coefs(const tm_dem_scene *c, tm_dem_model *m, gcache *gc) {
   m->damping = c->damping;
   m->nspecies = c->nspecies;
   double v = c->impact_speed;
   for (int i = 0; i < c->nspecies; i++) {
-    const dem_species *a = &c->sp[i];
+    const tm_dem_species_cfg *a = &c->sp[i];
     for (int j = 0; j < c->nspecies; j++) {
-      const dem_species *b = &c->sp[j];
+      const tm_dem_species_cfg *b = &c->sp[j];
       tm_dem_contact_coef *k = &m->pair[i][j];
       /* coef_init with the calibrated model would solve gamma itself; fill the
        * moduli with the paper model, then set the damping here */
@@ -89,16 +89,16 @@ static void model_coefs(const dem_cfg *c, tm_dem_model *m, gcache *gc) {
 }
 
 /* Time scales at the smallest radius of each species (all scale with size). */
-static void time_scales(dem_cfg *c, const tm_dem_model *m) {
+static void time_scales(tm_dem_scene *c, const tm_dem_model *m) {
   double v = c->impact_speed;
   double tc = INFINITY, tr = INFINITY, td = INFINITY;
   for (int i = 0; i < c->nspecies; i++) {
-    const dem_species *a = &c->sp[i];
+    const tm_dem_species_cfg *a = &c->sp[i];
     double ra = a->rmin, ma = mass_of(ra, a->mat.density);
     double r = tm_dem_rayleigh_time(ra, a->mat.density, a->mat.youngs, a->mat.poisson);
     if (r < tr) tr = r;
     for (int j = 0; j < c->nspecies; j++) {
-      const dem_species *b = &c->sp[j];
+      const tm_dem_species_cfg *b = &c->sp[j];
       double rb = b->rmin, mb = mass_of(rb, b->mat.density);
       double ms = ma * mb / (ma + mb), rs = ra * rb / (ra + rb);
       double t = tm_dem_hertz_time(ms, rs, m->pair[i][j].ystar, v);
@@ -137,7 +137,7 @@ static double wetted_perimeter(const tm_shape *sh, double h) {
   return p;
 }
 
-static void read_species(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
+static void read_species(const cJSON *scene, tm_dem_scene *c, tm_errors *errs) {
   const cJSON *arr = tm_json_at(scene, "/species");
   if (!cJSON_IsArray(arr) || cJSON_GetArraySize(arr) < 1) {
     tm_errors_add(errs, "/species",
@@ -157,7 +157,7 @@ static void read_species(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
   int n_count = 0, n_mass = 0;
   double mass_sum = 0;
   for (int k = 0; k < n; k++) {
-    dem_species *s = &c->sp[k];
+    tm_dem_species_cfg *s = &c->sp[k];
     char p[96], q[128];
     snprintf(p, sizeof p, "/species/%d", k);
     if (!cJSON_IsObject(tm_json_at(scene, p))) {
@@ -172,13 +172,13 @@ static void read_species(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
       tm_errors_add(errs, has_r ? F("radius_distribution") : F("radius"),
                     "give exactly one of radius (m) or radius_distribution "
                     "{kind uniform|normal, min, max | mean, std}");
-    s->dist = DEM_RADIUS_FIXED;
+    s->dist = TM_DEM_RADIUS_FIXED;
     s->radius = tm_json_num_range(scene, F("radius"), 1e-3, 0, true, 1, false, errs);
     s->rmin = s->rmax = s->radius;
     if (has_d) {
       int kind = tm_json_enum(scene, F("radius_distribution/kind"), "uniform", RDISTS, errs);
       if (kind == 0) {
-        s->dist = DEM_RADIUS_UNIFORM;
+        s->dist = TM_DEM_RADIUS_UNIFORM;
         s->rmin = tm_json_num_range(scene, F("radius_distribution/min"), 0.9e-3, 0, true, 1, false, errs);
         s->rmax = tm_json_num_range(scene, F("radius_distribution/max"), 1.1e-3, 0, true, 1, false, errs);
         if (!(s->rmax > s->rmin))
@@ -186,7 +186,7 @@ static void read_species(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
                         "must be larger than radius_distribution/min (%g m)", s->rmin);
         s->radius = 0.5 * (s->rmin + s->rmax);
       } else if (kind == 1) {
-        s->dist = DEM_RADIUS_NORMAL;
+        s->dist = TM_DEM_RADIUS_NORMAL;
         s->radius = tm_json_num_range(scene, F("radius_distribution/mean"), 1e-3, 0, true, 1, false, errs);
         s->rstd = tm_json_num_range(scene, F("radius_distribution/std"), 0.1e-3, 0, false, 1, false, errs);
         if (s->rstd > 0.25 * s->radius)
@@ -228,7 +228,7 @@ static void read_species(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
                   "the mass_fraction values must sum to 1 (they sum to %.6g)", mass_sum);
 }
 
-tm_status dem_cfg_read(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
+tm_status tm_dem_scene_read(const cJSON *scene, tm_dem_scene *c, tm_errors *errs) {
   size_t before = errs->count;
   memset(c, 0, sizeof *c);
   read_species(scene, c, errs);
@@ -244,10 +244,10 @@ tm_status dem_cfg_read(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
   c->shape = tm_json_enum(scene, "/container/shape", "cylinder", SHAPES, errs);
   c->radius = tm_json_num_range(scene, "/container/radius", 0.05, 0, true, 100, false, errs);
   c->sides = (int)tm_json_int_range(scene, "/container/sides", 6, 3, 12, errs);
-  double ldef = c->shape == DEM_SLAB ? 4 * dmax : 0.02;
+  double ldef = c->shape == TM_DEM_SLAB ? 4 * dmax : 0.02;
   c->length = tm_json_num_range(scene, "/container/length", ldef, 0, true, 100, false, errs);
   c->end_walls_rotate = tm_json_enum(scene, "/container/end_walls", "rotating", ENDS, errs) != 1;
-  if (c->shape == DEM_POLYGON)
+  if (c->shape == TM_DEM_POLYGON)
     tm_shape_regular(&c->cross, c->sides, c->radius);
   else
     tm_shape_circle(&c->cross, c->radius);
@@ -255,7 +255,7 @@ tm_status dem_cfg_read(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
     tm_errors_add(errs, "/container/length",
                   "must be at least one particle diameter (%.4g m) plus clearance, got %g m",
                   2.05 * c->rmax_all, c->length);
-  double inner = c->shape == DEM_POLYGON ? c->radius * cos(M_PI / c->sides) : c->radius;
+  double inner = c->shape == TM_DEM_POLYGON ? c->radius * cos(M_PI / c->sides) : c->radius;
   if (inner < 3 * dmax)
     tm_errors_add(errs, "/container/radius",
                   "the container is too small for these particles: its inner "
@@ -272,12 +272,12 @@ tm_status dem_cfg_read(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
                     "the species give particle counts, so the fill follows from "
                     "them (it is reported after settling); remove this field or "
                     "give each species a mass_fraction instead of a count");
-    c->fill_kind = DEM_FILL_NONE;
+    c->fill_kind = TM_DEM_FILL_NONE;
   } else if (has_mf) {
-    c->fill_kind = DEM_FILL_MASS;
+    c->fill_kind = TM_DEM_FILL_MASS;
     c->fill_value = tm_json_num_range(scene, "/fill/mass_fraction", 0.3, 0, true, 0.9, false, errs);
   } else {
-    c->fill_kind = DEM_FILL_LEVEL;
+    c->fill_kind = TM_DEM_FILL_LEVEL;
     c->fill_value = tm_json_num_range(scene, "/fill/level", 0.3, 0, true, 0.9, false, errs);
   }
 
@@ -359,7 +359,7 @@ tm_status dem_cfg_read(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
       snprintf(p, sizeof p, "/snapshots/revolutions/%d", k);
       if (!cJSON_IsNumber(o) || o->valuedouble < 0 || o->valuedouble > c->revolutions + 1e-9) {
         tm_errors_add(errs, p, "must be a number of revolutions in [0, %g]", c->revolutions);
-      } else if (c->nsnap < DEM_MAX_SNAP) {
+      } else if (c->nsnap < TM_DEM_MAX_SNAP) {
         c->snap_rev[c->nsnap++] = o->valuedouble;
       }
       k++;
@@ -377,7 +377,7 @@ tm_status dem_cfg_read(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
     c->n = 0;
     for (int k = 0; k < c->nspecies; k++) c->n += c->sp[k].count;
   } else if (errs->count == before) {
-    double level = c->fill_kind == DEM_FILL_MASS ? tm_fill_level(&c->cross, c->fill_value)
+    double level = c->fill_kind == TM_DEM_FILL_MASS ? tm_fill_level(&c->cross, c->fill_value)
                                                  : c->fill_value;
     double h = c->cross.ymin + level * (c->cross.ymax - c->cross.ymin);
     double area = tm_shape_area_below(&c->cross, M_PI / 2, h);
@@ -395,7 +395,7 @@ tm_status dem_cfg_read(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
     double mtot = phi * vbed / inv_rho;
     c->n = 0;
     for (int k = 0; k < c->nspecies; k++) {
-      dem_species *s = &c->sp[k];
+      tm_dem_species_cfg *s = &c->sp[k];
       s->count = lround(s->mass_fraction * mtot / (s->mat.density * mean_volume(s)));
       c->n += s->count;
     }
@@ -423,13 +423,13 @@ tm_status dem_cfg_read(const cJSON *scene, dem_cfg *c, tm_errors *errs) {
   return errs->count > before ? TM_EINVAL : TM_OK;
 }
 
-void dem_model_build(const dem_cfg *c, tm_dem_model *m) {
+void tm_dem_scene_model(const tm_dem_scene *c, tm_dem_model *m) {
   memset(m, 0, sizeof *m);
   gcache gc = {0};
   model_coefs(c, m, &gc);
   double R = c->radius, L = c->length, mg = 2 * c->rmax_all;
   int nw = 0;
-  if (c->shape == DEM_POLYGON) {
+  if (c->shape == TM_DEM_POLYGON) {
     for (int k = 0; k < c->cross.n; k++) {
       tm_vec2 a = c->cross.v[k], b = c->cross.v[(k + 1) % c->cross.n];
       double ex = b.x - a.x, ey = b.y - a.y, l = hypot(ex, ey);
@@ -462,10 +462,69 @@ void dem_model_build(const dem_cfg *c, tm_dem_model *m) {
   m->v_bound = 4 * (c->impact_speed + omega * R) + 1.0;
 }
 
+tm_status tm_dem_scene_build(const tm_dem_scene *c, int nthreads, gsl_rng *rng,
+                             tm_dem_model *m, tm_dem_system **out, tm_errors *errs) {
+  tm_dem_scene_model(c, m);
+  tm_dem_system *s = tm_dem_create((int)(c->n > 0 ? c->n : 1), nthreads);
+  *out = s;
+  if (!s) return TM_ENOMEM;
+  tm_status r = tm_dem_scene_fill(c, s, rng, errs);
+  if (r != TM_OK) return r;
+  return tm_dem_forces(s, m);
+}
+
+tm_status tm_dem_scene_settle_step(const tm_dem_scene *c, tm_dem_system *s, tm_dem_model *m,
+                                   tm_dem_settle *st, long max_particle_steps, char *why,
+                                   size_t why_len) {
+  if (st->done) return TM_OK;
+  long max_steps = (long)ceil(c->settle_max_time / c->dt);
+  if (st->chunk_left <= 0) {
+    /* the speed is checked every 0.01 s of settling */
+    st->chunk_left = (long)ceil(0.01 / c->dt);
+    if (st->chunk_left > max_steps - st->steps) st->chunk_left = max_steps - st->steps;
+  }
+  long n = st->chunk_left, cap = max_particle_steps / (s->n > 0 ? s->n : 1);
+  if (cap < 1) cap = 1;
+  if (n > cap) n = cap;
+  if (n > 0) {
+    tm_status r = tm_dem_run(s, m, n, why, why_len);
+    if (r != TM_OK) return r;
+    st->steps += n;
+    st->chunk_left -= n;
+  }
+  if (st->chunk_left > 0) return TM_OK;
+  /* settled: rms speed below the threshold, after at least the free-fall
+   * time across the container */
+  double v2 = 0;
+  for (int i = 0; i < s->n; i++) {
+    const double *v = s->vm + 4 * i;
+    v2 += v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+  }
+  double rms = s->n ? sqrt(v2 / s->n) : 0;
+  double tmin = sqrt(2 * 2 * c->radius / (c->gravity > 0 ? c->gravity : 1));
+  double t = st->steps * c->dt;
+  st->settled = rms < c->settle_speed && t >= fmin(tmin, c->settle_max_time);
+  if (st->settled || st->steps >= max_steps) {
+    double h = tm_dem_scene_surface_height(c, s);
+    double lv = isnan(h) ? 0 : (h - c->cross.ymin) / (c->cross.ymax - c->cross.ymin);
+    if (lv < 0) lv = 0;
+    if (lv > 1) lv = 1;
+    st->fill_level = lv;
+    st->fill_mass = tm_fill_mass_fraction(&c->cross, lv);
+    st->done = 1;
+  }
+  return TM_OK;
+}
+
 /* ---- engine ops ------------------------------------------------------------ */
 
+/* A unit of work (one call of step) runs at most this many particle-steps,
+ * so that cancellation is seen within a fraction of a second at any size
+ * (about 0.1-0.4 s at 5e6-2e7 particle-steps per second). */
+#define DEM_UNIT_PARTICLE_STEPS 2000000L
+
 typedef struct {
-  dem_cfg c;
+  tm_dem_scene c;
   tm_dem_model m;
   tm_dem_system *s;
   gsl_rng *rng;
@@ -473,9 +532,8 @@ typedef struct {
   double omega;           /* signed, rad/s */
   long rot_total, rot_done, settle_steps;
   long obs_every;
-  int obs_due, snap_next, snap_due[DEM_MAX_SNAP];
-  int settled;
-  double fill_level, fill_mass;
+  int obs_due, snap_next, snap_due[TM_DEM_MAX_SNAP];
+  tm_dem_settle settle;
   double lacey, seg, repose, ke;
   double step_wall;       /* seconds spent in the step kernels */
   long particle_steps;
@@ -499,9 +557,9 @@ static cJSON *describe(void) {
 }
 
 static tm_status validate(const cJSON *scene, tm_errors *errs) {
-  dem_cfg *c = malloc(sizeof *c);
+  tm_dem_scene *c = malloc(sizeof *c);
   if (!c) return TM_ENOMEM;
-  tm_status st = dem_cfg_read(scene, c, errs);
+  tm_status st = tm_dem_scene_read(scene, c, errs);
   free(c);
   return st;
 }
@@ -511,10 +569,10 @@ static tm_status validate(const cJSON *scene, tm_errors *errs) {
 #define DEM_BYTES_PER_PARTICLE 900.0
 
 static tm_status estimate(const cJSON *scene, tm_estimate *est) {
-  dem_cfg *c = malloc(sizeof *c);
+  tm_dem_scene *c = malloc(sizeof *c);
   if (!c) return TM_ENOMEM;
   tm_errors e = {0};
-  tm_status st = dem_cfg_read(scene, c, &e);
+  tm_status st = tm_dem_scene_read(scene, c, &e);
   tm_errors_free(&e);
   if (st == TM_OK) {
     double turn = c->revolutions * 60 / c->rpm / c->dt;
@@ -542,17 +600,12 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   dem_state *st = calloc(1, sizeof *st);
   *out = st;
   if (!st) return TM_ENOMEM;
-  tm_status r = dem_cfg_read(scene, &st->c, errs);
+  tm_status r = tm_dem_scene_read(scene, &st->c, errs);
   if (r != TM_OK) return r;
-  dem_model_build(&st->c, &st->m);
   st->rng = gsl_rng_alloc(gsl_rng_mt19937);
   if (!st->rng) return TM_ENOMEM;
   gsl_rng_set(st->rng, (unsigned long)st->c.seed);
-  st->s = tm_dem_create((int)(st->c.n > 0 ? st->c.n : 1), 0);
-  if (!st->s) return TM_ENOMEM;
-  r = dem_fill_place(&st->c, st->s, st->rng, errs);
-  if (r != TM_OK) return r;
-  r = tm_dem_forces(st->s, &st->m);
+  r = tm_dem_scene_build(&st->c, 0, st->rng, &st->m, &st->s, errs);
   if (r != TM_OK) return r;
   st->omega = (st->c.ccw ? 1 : -1) * 2 * M_PI * st->c.rpm / 60;
   st->rot_total = (long)ceil(st->c.revolutions * 60 / st->c.rpm / st->c.dt);
@@ -588,40 +641,28 @@ static int run_steps(dem_state *st, long n, tm_errors *errs) {
 
 static int step(void *p, double *progress, tm_errors *errs) {
   dem_state *st = p;
-  const dem_cfg *c = &st->c;
+  const tm_dem_scene *c = &st->c;
   if (st->phase == 0) {
-    long chunk = (long)ceil(0.01 / c->dt);
-    long max_steps = (long)ceil(c->settle_max_time / c->dt);
-    if (chunk > max_steps - st->settle_steps) chunk = max_steps - st->settle_steps;
-    if (chunk > 0) {
-      int r = run_steps(st, chunk, errs);
-      if (r) return r;
-      st->settle_steps += chunk;
+    char why[320] = "";
+    long before = st->settle.steps;
+    double t0 = tm_clock_wall();
+    tm_status r = tm_dem_scene_settle_step(c, st->s, &st->m, &st->settle,
+                                           DEM_UNIT_PARTICLE_STEPS, why, sizeof why);
+    st->step_wall += tm_clock_wall() - t0;
+    st->particle_steps += (st->settle.steps - before) * (long)st->s->n;
+    if (r != TM_OK) {
+      tm_errors_add(errs, "", "%s", why[0] ? why : tm_status_message(r));
+      return -(int)r;
     }
-    /* settled: rms speed below the threshold, after at least the free-fall
-     * time across the container */
-    double v2 = 0;
-    for (int i = 0; i < st->s->n; i++) {
-      const double *v = st->s->vm + 4 * i;
-      v2 += v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-    }
-    double rms = st->s->n ? sqrt(v2 / st->s->n) : 0;
-    double tmin = sqrt(2 * 2 * c->radius / (c->gravity > 0 ? c->gravity : 1));
-    double t = st->settle_steps * c->dt;
-    st->settled = rms < c->settle_speed && t >= fmin(tmin, c->settle_max_time);
-    if (st->settled || st->settle_steps >= max_steps) {
-      double h = dem_surface_height(c, st->s);
-      double lv = isnan(h) ? 0 : (h - c->cross.ymin) / (c->cross.ymax - c->cross.ymin);
-      if (lv < 0) lv = 0;
-      if (lv > 1) lv = 1;
-      st->fill_level = lv;
-      st->fill_mass = tm_fill_mass_fraction(&c->cross, lv);
+    st->settle_steps = st->settle.steps;
+    if (st->settle.done) {
       st->phase = 1;
       st->m.omega = st->omega;
       st->obs_due = 1;
       for (int k = 0; k < c->nsnap; k++)
         if (snap_step(st, k) <= 0) st->snap_due[k] = 1;
     }
+    double t = st->settle_steps * c->dt;
     *progress = 0.1 * fmin(1.0, t / fmax(c->settle_max_time, 1e-30));
     return TM_STEP_MORE;
   }
@@ -632,7 +673,9 @@ static int step(void *p, double *progress, tm_errors *errs) {
     long q = snap_step(st, k);
     if (q > st->rot_done && q < next) next = q;
   }
-  if (next - st->rot_done > 5000) next = st->rot_done + 5000; /* cancellation */
+  long unit = DEM_UNIT_PARTICLE_STEPS / (st->s->n > 0 ? st->s->n : 1);
+  if (unit < 1) unit = 1;
+  if (next - st->rot_done > unit) next = st->rot_done + unit; /* cancellation */
   long n = next - st->rot_done;
   if (n > 0) {
     int r = run_steps(st, n, errs);
@@ -657,7 +700,7 @@ static double revs(const dem_state *st) {
 
 static tm_status observe(void *p, tm_result *res) {
   dem_state *st = p;
-  const dem_cfg *c = &st->c;
+  const tm_dem_scene *c = &st->c;
   if (st->obs_due) {
     st->obs_due = 0;
     double x = revs(st);
@@ -668,18 +711,18 @@ static tm_status observe(void *p, tm_result *res) {
       tm_series_add(tm_result_series(res, "kinetic_energy", "revolutions", "J"), x, ke);
     }
     if (c->out_lacey) {
-      st->lacey = dem_lacey(c, st->s);
+      st->lacey = tm_dem_scene_lacey(c, st->s);
       if (isfinite(st->lacey))
         tm_series_add(tm_result_series(res, "lacey", "revolutions", "Lacey index"), x, st->lacey);
     }
     if (c->out_seg) {
-      st->seg = dem_segregation(c, st->s);
+      st->seg = tm_dem_scene_segregation(c, st->s);
       if (isfinite(st->seg))
         tm_series_add(tm_result_series(res, "segregation", "revolutions",
                                        "radial segregation index"), x, st->seg);
     }
     if (c->out_repose && st->rot_done > 0) {
-      st->repose = dem_repose_deg(c, st->s);
+      st->repose = tm_dem_scene_repose_deg(c, st->s);
       if (isfinite(st->repose))
         tm_series_add(tm_result_series(res, "repose_angle", "revolutions", "degrees"), x, st->repose);
     }
@@ -691,7 +734,7 @@ static tm_status observe(void *p, tm_result *res) {
     if (c->out_snap) {
       unsigned char *png = NULL;
       size_t size = 0;
-      if (dem_snapshot_png(c, st->s, st->m.angle, &png, &size) == TM_OK) {
+      if (tm_dem_scene_snapshot_png(c, st->s, st->m.angle, &png, &size) == TM_OK) {
         snprintf(name, sizeof name, "snapshot-rev%g.png", c->snap_rev[k]);
         tm_result_add_artifact(res, name, "image/png", png, size);
       }
@@ -699,7 +742,7 @@ static tm_status observe(void *p, tm_result *res) {
     if (c->out_vtk) {
       unsigned char *v = NULL;
       size_t size = 0;
-      if (dem_vtk(st->s, &v, &size) == TM_OK) {
+      if (tm_dem_vtk(st->s, &v, &size) == TM_OK) {
         snprintf(name, sizeof name, "particles-rev%g.vtk", c->snap_rev[k]);
         tm_result_add_artifact(res, name, "application/vnd.vtk", v, size);
       }
@@ -711,8 +754,8 @@ static tm_status observe(void *p, tm_result *res) {
 /* Restitution error of a head-on impact between two species-0 spheres at the
  * run's dt and impact speed, against the exact dimensionless calibration. */
 static void dt_error(const dem_state *st, double *err, double *e_target) {
-  const dem_cfg *c = &st->c;
-  const dem_species *sp = &c->sp[0];
+  const tm_dem_scene *c = &st->c;
+  const tm_dem_species_cfg *sp = &c->sp[0];
   tm_dem_model m = st->m;
   m.nwalls = 0;
   m.gravity[0] = m.gravity[1] = m.gravity[2] = 0;
@@ -727,8 +770,8 @@ static void dt_error(const dem_state *st, double *err, double *e_target) {
   double gap = 2 * v * m.dt;
   tm_dem_add(s, -a - gap, 0, 0, a, sp->mat.density, 0);
   tm_dem_add(s, a + gap, 0, 0, a, sp->mat.density, 0);
-  s->vm[0] = 0.5 * v;
-  s->vm[4] = -0.5 * v;
+  tm_dem_set_velocity(s, 0, 0.5 * v, 0, 0);
+  tm_dem_set_velocity(s, 1, -0.5 * v, 0, 0);
   char why[64];
   int touched = 0;
   for (long k = 0; k < 1000000; k++) {
@@ -757,12 +800,12 @@ static void dt_error(const dem_state *st, double *err, double *e_target) {
 static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   (void)errs;
   dem_state *st = p;
-  const dem_cfg *c = &st->c;
+  const tm_dem_scene *c = &st->c;
   cJSON *doc = res->doc;
-  tm_json_set_num(doc, "fill.level", st->fill_level);
-  tm_json_set_num(doc, "fill.mass_fraction", st->fill_mass);
+  tm_json_set_num(doc, "fill.level", st->settle.fill_level);
+  tm_json_set_num(doc, "fill.mass_fraction", st->settle.fill_mass);
   cJSON *fill = tm_json_obj(doc, "fill");
-  cJSON_AddBoolToObject(fill, "settled", st->settled);
+  cJSON_AddBoolToObject(fill, "settled", st->settle.settled);
   tm_json_set_num(doc, "fill.settle_seconds", st->settle_steps * c->dt);
   cJSON *sm = tm_json_obj(doc, "summary");
   double ke;
@@ -784,13 +827,7 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   {
     /* neighbour pairs and touching pairs per particle (the step's cost) */
     const tm_dem_system *S = st->s;
-    long pairs = S->nb_start && S->n ? S->nb_start[S->n] : 0, touch = 0;
-    for (int i = 0; i < S->n; i++)
-      for (int k = S->nb_start[i]; k < S->nb_start[i + 1]; k++) {
-        const double *a = S->xr + 4 * i, *b = S->xr + 4 * S->nb_j[k];
-        double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2], rs = a[3] + b[3];
-        if (dx * dx + dy * dy + dz * dz < rs * rs) touch++;
-      }
+    long pairs = tm_dem_pairs(S), touch = tm_dem_contacts(S);
     tm_json_set_num(sm, "pairs_per_particle", S->n ? (double)pairs / S->n : 0);
     tm_json_set_num(sm, "contacts_per_particle", S->n ? 2.0 * touch / S->n : 0);
   }

@@ -11,9 +11,9 @@
 #include "dem_internal.h"
 
 /* Is p inside the container with clearance cl? (container frame, angle 0) */
-static int inside(const dem_cfg *c, double x, double y, double z, double cl) {
+static int inside(const tm_dem_scene *c, double x, double y, double z, double cl) {
   if (z < cl || z > c->length - cl) return 0;
-  if (c->shape == DEM_POLYGON) {
+  if (c->shape == TM_DEM_POLYGON) {
     for (int k = 0; k < c->cross.n; k++) {
       tm_vec2 a = c->cross.v[k], b = c->cross.v[(k + 1) % c->cross.n];
       double ex = b.x - a.x, ey = b.y - a.y, l = hypot(ex, ey);
@@ -26,18 +26,18 @@ static int inside(const dem_cfg *c, double x, double y, double z, double cl) {
   return r > 0 && x * x + y * y <= r * r;
 }
 
-static double mean_vol(const dem_species *s) {
-  if (s->dist == DEM_RADIUS_UNIFORM) {
+static double mean_vol(const tm_dem_species_cfg *s) {
+  if (s->dist == TM_DEM_RADIUS_UNIFORM) {
     double a = s->rmin, b = s->rmax;
     return (4.0 / 3.0) * M_PI * (b * b * b * b - a * a * a * a) / (4 * (b - a));
   }
-  double m = s->radius, d = s->dist == DEM_RADIUS_NORMAL ? s->rstd : 0;
+  double m = s->radius, d = s->dist == TM_DEM_RADIUS_NORMAL ? s->rstd : 0;
   return (4.0 / 3.0) * M_PI * (m * m * m + 3 * m * d * d);
 }
 
-static double draw_radius(const dem_species *s, gsl_rng *rng) {
-  if (s->dist == DEM_RADIUS_UNIFORM) return s->rmin + (s->rmax - s->rmin) * gsl_rng_uniform(rng);
-  if (s->dist == DEM_RADIUS_NORMAL) {
+static double draw_radius(const tm_dem_species_cfg *s, gsl_rng *rng) {
+  if (s->dist == TM_DEM_RADIUS_UNIFORM) return s->rmin + (s->rmax - s->rmin) * gsl_rng_uniform(rng);
+  if (s->dist == TM_DEM_RADIUS_NORMAL) {
     for (;;) {
       double g = gsl_ran_gaussian(rng, 1.0);
       if (fabs(g) <= 3) return s->radius + s->rstd * g;
@@ -48,7 +48,7 @@ static double draw_radius(const dem_species *s, gsl_rng *rng) {
 
 /* Visits lattice sites bottom-up (y, then x, then z); returns how many of at
  * most `want` sites were written to xyz (NULL: only count). */
-static long sites(const dem_cfg *c, double sp, double cl, long want, double *xyz) {
+static long sites(const tm_dem_scene *c, double sp, double cl, long want, double *xyz) {
   long k = 0;
   double R = c->radius, L = c->length;
   int nz = (int)floor((L - 2 * cl) / sp) + 1;
@@ -76,7 +76,7 @@ typedef struct {
   int *head, *next;
 } phash;
 
-static int ph_init(phash *g, const dem_cfg *c, long cap) {
+static int ph_init(phash *g, const tm_dem_scene *c, long cap) {
   g->h = 2 * c->rmax_all;
   g->lo[0] = g->lo[1] = -c->radius - g->h;
   g->lo[2] = -g->h;
@@ -121,7 +121,7 @@ static void ph_add(phash *g, const tm_dem_system *s, int i) {
   g->head[c] = i;
 }
 
-tm_status dem_fill_place(const dem_cfg *c, tm_dem_system *s, gsl_rng *rng,
+tm_status tm_dem_scene_fill(const tm_dem_scene *c, tm_dem_system *s, gsl_rng *rng,
                          tm_errors *errs) {
   long n = c->n;
   if (n == 0) return TM_OK;
@@ -234,7 +234,7 @@ tm_status dem_fill_place(const dem_cfg *c, tm_dem_system *s, gsl_rng *rng,
     gsl_ran_shuffle(rng, lab, (size_t)nlat, sizeof(int));
     long placed = 0;
     for (long i = 0; i < cap && placed < nlat; i++) {
-      const dem_species *q = &c->sp[lab[placed]];
+      const tm_dem_species_cfg *q = &c->sp[lab[placed]];
       double r = draw_radius(q, rng);
       double p[3] = {xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]};
       if (jit > 0) {
@@ -278,7 +278,7 @@ static int cmp_double(const void *a, const void *b) {
   return x < y ? -1 : x > y;
 }
 
-double dem_surface_height(const dem_cfg *c, const tm_dem_system *s) {
+double tm_dem_scene_surface_height(const tm_dem_scene *c, const tm_dem_system *s) {
   if (s->n == 0) return NAN;
   double w = 2 * (2 * c->rmax_all);
   double half = 0.5 * c->radius;

@@ -7,7 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "dem_internal.h"
+#include "dem_kernel.h"
 
 static void *xalloc(tm_dem_system *s, size_t n) {
   void *p = calloc(1, n ? n : 1);
@@ -37,6 +37,7 @@ tm_dem_system *tm_dem_create(int cap, int nthreads) {
   s->nb_start = xalloc(s, 4 * (c + 1));
   s->old_start = xalloc(s, 4 * (c + 1));
   s->old_of_tag = xalloc(s, 4 * c);
+  s->index_of_tag = xalloc(s, 4 * c);
   s->cell_of = xalloc(s, 4 * c);
   s->perm = xalloc(s, 4 * c);
   s->scratch = xalloc(s, 24 * TM_DEM_WALL_SLOTS * c > 64 * c ? 24 * TM_DEM_WALL_SLOTS * c : 64 * c);
@@ -45,7 +46,7 @@ tm_dem_system *tm_dem_create(int cap, int nthreads) {
   s->span_hi = calloc((size_t)s->nthreads, sizeof(int));
   if (!s->xr || !s->vm || !s->wi || !s->ft || !s->mass || !s->species ||
       !s->tag || !s->frozen || !s->wslot || !s->whist || !s->x0 ||
-      !s->nb_start || !s->old_start || !s->old_of_tag || !s->cell_of ||
+      !s->nb_start || !s->old_start || !s->old_of_tag || !s->index_of_tag || !s->cell_of ||
       !s->perm || !s->scratch || !s->fbuf || !s->span_lo || !s->span_hi) {
     tm_dem_destroy(s);
     return NULL;
@@ -83,6 +84,7 @@ void tm_dem_destroy(tm_dem_system *s) {
   free(s->old_tag);
   free(s->old_s);
   free(s->old_of_tag);
+  free(s->index_of_tag);
   free(s->cell_start);
   free(s->cell_of);
   free(s->perm);
@@ -109,6 +111,7 @@ int tm_dem_add(tm_dem_system *s, double x, double y, double z, double radius,
   s->mass[i] = m;
   s->species[i] = species;
   s->tag[i] = i;
+  s->index_of_tag[i] = i;
   s->frozen[i] = 0;
   memset(s->wslot + TM_DEM_WALL_SLOTS * i, -1, TM_DEM_WALL_SLOTS);
   memset(s->whist + 3 * TM_DEM_WALL_SLOTS * i, 0,
@@ -391,6 +394,8 @@ tm_status tm_dem_rebuild_team(tm_dem_system *s, const tm_dem_model *m) {
   {
     if (s->user_perm) s->user_perm(s->user, s->perm, n);
   }
+#pragma omp for schedule(static)
+  for (int i = 0; i < n; i++) s->index_of_tag[s->tag[i]] = i;
 
   /* pass 1: count partners; pass 2: fill the list and carry the history */
   int32_t *cnt = s->nb_start;

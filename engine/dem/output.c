@@ -128,14 +128,14 @@ double tm_dem_segregation_index(int n, const double *xr, const int32_t *species,
   return (dl / nl - ds / ns) / da;
 }
 
-double dem_lacey(const dem_cfg *c, const tm_dem_system *s) {
+double tm_dem_scene_lacey(const tm_dem_scene *c, const tm_dem_system *s) {
   if (s->n < 2 || c->nspecies < 2) return NAN;
   double R = c->radius, lo[3] = {-R, -R, 0}, hi[3] = {R, R, c->length};
   return tm_dem_lacey_index(s->n, s->xr, s->species, 0, tm_dem_lacey_cell(s->n, s->xr), lo, hi,
                             NULL);
 }
 
-double dem_segregation(const dem_cfg *c, const tm_dem_system *s) {
+double tm_dem_scene_segregation(const tm_dem_scene *c, const tm_dem_system *s) {
   if (s->n < 2 || c->nspecies < 2) return NAN;
   /* the small species (smallest mean radius; species 0 on a tie) */
   int small = 0;
@@ -144,7 +144,7 @@ double dem_segregation(const dem_cfg *c, const tm_dem_system *s) {
   return tm_dem_segregation_index(s->n, s->xr, s->species, small);
 }
 
-double dem_repose_deg(const dem_cfg *c, const tm_dem_system *s) {
+double tm_dem_scene_repose_deg(const tm_dem_scene *c, const tm_dem_system *s) {
   if (s->n < 10) return NAN;
   double dm = 0, xmin = INFINITY, xmax = -INFINITY;
   for (int i = 0; i < s->n; i++) {
@@ -191,7 +191,7 @@ static int cmp_z(const void *a, const void *b, void *ctx) {
   return za < zb ? -1 : za > zb;
 }
 
-tm_status dem_snapshot_png(const dem_cfg *c, const tm_dem_system *s,
+tm_status tm_dem_scene_snapshot_png(const tm_dem_scene *c, const tm_dem_system *s,
                            double angle, unsigned char **png, size_t *size) {
   int W = c->pixels;
   uint8_t *img = malloc((size_t)W * W * 3);
@@ -204,10 +204,10 @@ tm_status dem_snapshot_png(const dem_cfg *c, const tm_dem_system *s,
   memset(img, 255, (size_t)W * W * 3);
   double R = c->radius, scale = W / (2.1 * R);
   /* container outline (lab frame: turned by the container angle) */
-  int nv = c->shape == DEM_POLYGON ? c->cross.n : 720;
+  int nv = c->shape == TM_DEM_POLYGON ? c->cross.n : 720;
   for (int k = 0; k < nv; k++) {
     tm_vec2 a, b;
-    if (c->shape == DEM_POLYGON) {
+    if (c->shape == TM_DEM_POLYGON) {
       a = tm_vec2_rot(c->cross.v[k], angle);
       b = tm_vec2_rot(c->cross.v[(k + 1) % nv], angle);
     } else {
@@ -286,7 +286,7 @@ static void tb_printf(tbuf *b, const char *fmt, ...) {
   }
 }
 
-tm_status dem_vtk(const tm_dem_system *s, unsigned char **out, size_t *size) {
+tm_status tm_dem_vtk(const tm_dem_system *s, unsigned char **out, size_t *size) {
   tbuf b = {malloc(4096), 0, 4096, 0};
   if (!b.p) return TM_ENOMEM;
   int n = s->n;

@@ -11,7 +11,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "dem_internal.h"
+#include "dem_kernel.h"
 
 /* Current wall geometry: rotating planes turned by the container angle. */
 typedef struct {
@@ -506,6 +506,7 @@ static tm_status run_serial(tm_dem_system *s, tm_dem_model *m, long nsteps,
     m->angle += m->omega * m->dt;
     s->time += m->dt;
     s->steps++;
+    s->work += s->n;
     if (flags & 6) {
       explain(s, m, flags, vmax2, bad, why, why_len);
       return TM_EUNSTABLE;
@@ -602,6 +603,7 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
   s->time = time0 + done * m->dt;
   s->steps = steps0 + done;
   s->team_steps += done;
+  s->work += done * n;
   s->barrier_spin_ns = atomic_load(&bar.spin_ns);
   if (rst != TM_OK) {
     snprintf(why, why_len, "out of memory rebuilding the neighbour list");

@@ -79,57 +79,68 @@ typedef struct {
   double v_bound;    /* any speed above this is a blow-up (m/s); 0 = no check */
 } tm_dem_model;
 
-/* Particle data. Packed small records (x,y,z,radius), (v, 1/m), (w, 1/I) so
- * the pair loop gathers one cache line per partner and array. */
-typedef struct {
-  int n, cap;
-  double *xr;     /* 4n: x, y, z, radius */
-  double *vm;     /* 4n: vx, vy, vz, 1/mass (0 while frozen) */
-  double *wi;     /* 4n: wx, wy, wz, 1/moment of inertia */
-  double *ft;     /* 8n: fx, fy, fz, tx, ty, tz, -, - (last force evaluation) */
-  double *mass;   /* n: kg */
-  int32_t *species;
-  int32_t *tag;   /* persistent id, 0..n-1; survives reordering */
-  uint8_t *frozen;/* 1: moves with the container (tm_dem_set_frozen) */
-  int8_t *wslot;  /* TM_DEM_WALL_SLOTS n: wall id of each history slot, -1 free */
-  double *whist;  /* 3 TM_DEM_WALL_SLOTS n: tangential displacement per slot */
-  double *x0;     /* 3n: positions at the last neighbour build */
+/* The particle system: opaque; read and change it through the accessors
+ * below (engine/dem/dem_kernel.h holds the layout). */
+typedef struct tm_dem_system tm_dem_system;
 
-  /* neighbour list (half list; a pair is stored under its lower tag) */
-  int32_t *nb_start; /* n+1 */
-  int32_t *nb_j;
-  double *nb_s;      /* 3 per pair: tangential displacement history */
-  size_t nb_cap;
-  int32_t *old_start, *old_tag; /* previous list, for history transfer */
-  double *old_s;
-  size_t old_cap;
-  int32_t *old_of_tag;          /* tag -> index before the last reordering */
-  int old_n;                    /* particle count of the previous list */
-  /* optional: called at each reordering so a caller can permute arrays of its
-   * own (new index k holds what old index perm[k] held) */
-  void (*user_perm)(void *user, const int32_t *perm, int n);
-  void *user;
+/* ---- reading and changing a system ---------------------------------------- */
+/* Indices change at every neighbour rebuild (particles are sorted by cell);
+ * tags (0..n-1 in the order of tm_dem_add) never do. The arrays returned stay
+ * valid until the next tm_dem_run, tm_dem_forces or tm_dem_rebuild. */
 
-  /* cell list */
-  int ncell[3], ncells;
-  double cell_size;
-  int32_t *cell_start; /* ncells + 1 */
-  int32_t *cell_of;    /* n */
-  int32_t *perm;       /* n */
-  unsigned char *scratch; /* reordering buffer, the largest record per particle */
+int tm_dem_count(const tm_dem_system *s);
+int tm_dem_capacity(const tm_dem_system *s);
+/* 4n doubles: x, y, z, radius. */
+const double *tm_dem_positions(const tm_dem_system *s);
+/* 4n doubles: vx, vy, vz, 1/mass (1/mass is 0 while frozen). */
+const double *tm_dem_velocities(const tm_dem_system *s);
+/* 4n doubles: wx, wy, wz, 1/moment of inertia. */
+const double *tm_dem_spins(const tm_dem_system *s);
+/* 8n doubles: fx, fy, fz, tx, ty, tz, -, - of the last force evaluation. */
+const double *tm_dem_forces_now(const tm_dem_system *s);
+const double *tm_dem_masses(const tm_dem_system *s);
+const int32_t *tm_dem_species(const tm_dem_system *s);
+const int32_t *tm_dem_tags(const tm_dem_system *s);
+/* n flags: 1 frozen (tm_dem_set_frozen). */
+const uint8_t *tm_dem_frozen_flags(const tm_dem_system *s);
+/* Current index of a tag, -1 if none. */
+int tm_dem_index_of(const tm_dem_system *s, int tag);
 
-  /* threads: per-thread force buffers over the index span each one writes */
-  int nthreads;
-  long barrier_spin_ns; /* the step barrier's spin bound, kept across calls */
-  double **fbuf;       /* nthreads buffers of 8 cap (buffer 0 is unused) */
-  int *span_lo, *span_hi;
+/* Moves particle i (a jump, not a step: its contacts' histories stay; the
+ * next step's skin test rebuilds the neighbour list if it moved more than
+ * skin/2 from where the list was built). */
+void tm_dem_set_position(tm_dem_system *s, int i, double x, double y, double z);
+void tm_dem_set_velocity(tm_dem_system *s, int i, double vx, double vy, double vz);
+void tm_dem_set_spin(tm_dem_system *s, int i, double wx, double wy, double wz);
+/* Rigid rotation by `angle` (rad, counter-clockwise from +z) about the z axis
+ * of the particles idx[0..count) (idx NULL: all of them). Positions,
+ * velocities and spins turn. Turning all particles keeps the neighbour list
+ * (distances are unchanged; reference positions and tangential histories
+ * turn with them); a turned subset is caught by the next step's skin test. */
+void tm_dem_rotate(tm_dem_system *s, double angle, const int *idx, int count);
+/* Sets every particle's velocity and spin to zero. */
+void tm_dem_stop(tm_dem_system *s);
+/* Kinetic energy (J, translational + rotational) of the mobile particles
+ * only (frozen ones move with the container). */
+double tm_dem_kinetic_mobile(const tm_dem_system *s);
+/* Forces a neighbour rebuild at the next step. */
+void tm_dem_invalidate(tm_dem_system *s);
+/* Called at each reordering so a caller can permute arrays of its own (new
+ * index k holds what old index perm[k] held); NULL removes it. */
+void tm_dem_set_perm_callback(tm_dem_system *s,
+                              void (*fn)(void *user, const int32_t *perm, int n), void *user);
 
-  /* counters (team_steps: those taken by a team of nthreads threads) */
-  long steps, rebuilds, team_steps;
-  double time;
-  int need_rebuild;
-  size_t bytes; /* memory held (reported per particle) */
-} tm_dem_system;
+/* Counters. */
+long tm_dem_steps(const tm_dem_system *s);       /* steps taken */
+long tm_dem_team_steps(const tm_dem_system *s);  /* of which by a team of threads */
+long tm_dem_rebuilds(const tm_dem_system *s);    /* neighbour-list rebuilds */
+double tm_dem_time(const tm_dem_system *s);      /* simulated time, s */
+long tm_dem_pairs(const tm_dem_system *s);       /* pairs in the neighbour list */
+long tm_dem_contacts(const tm_dem_system *s);    /* of which touching now */
+int tm_dem_threads(const tm_dem_system *s);
+/* Particle-steps the force loop has processed (mobile particles plus the
+ * frozen ones it visited), the measure of a step's cost. */
+long tm_dem_work(const tm_dem_system *s);
 
 /* ---- set-up ------------------------------------------------------------- */
 

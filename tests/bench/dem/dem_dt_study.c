@@ -39,22 +39,23 @@ static void impact(const tm_dem_material *mat, double a, double v, double dt,
   double gap = 3 * v * dt;
   tm_dem_add(s, -a - 0.5 * gap, 0, 0, a, mat->density, 0);
   tm_dem_add(s, a + 0.5 * gap, 0, 0, a, mat->density, 0);
-  s->vm[0] = 0.5 * v;
-  s->vm[4] = -0.5 * v;
+  tm_dem_set_velocity(s, 0, 0.5 * v, 0, 0);
+  tm_dem_set_velocity(s, 1, -0.5 * v, 0, 0);
   char why[256];
   tm_dem_forces(s, &m);
   double aprev = -gap, t0 = -1, t1 = -1;
   int i0 = 0, i1 = 1;
   for (long k = 0; k < 10000000 && t1 < 0; k++) {
     if (tm_dem_run(s, &m, 1, why, sizeof why) != TM_OK) break;
-    i0 = s->tag[0] == 0 ? 0 : 1;
+    i0 = tm_dem_index_of(s, 0);
     i1 = 1 - i0;
-    double al = 2 * a - (s->xr[4 * i1] - s->xr[4 * i0]);
-    if (t0 < 0 && al > 0) t0 = s->time - dt * al / (al - aprev);
-    if (t0 >= 0 && al <= 0) t1 = s->time - dt * al / (al - aprev);
+    const double *xr = tm_dem_positions(s);
+    double al = 2 * a - (xr[4 * i1] - xr[4 * i0]);
+    if (t0 < 0 && al > 0) t0 = tm_dem_time(s) - dt * al / (al - aprev);
+    if (t0 >= 0 && al <= 0) t1 = tm_dem_time(s) - dt * al / (al - aprev);
     aprev = al;
   }
-  *e = (s->vm[4 * i1] - s->vm[4 * i0]) / v;
+  *e = (tm_dem_velocities(s)[4 * i1] - tm_dem_velocities(s)[4 * i0]) / v;
   *dur = t1 - t0;
   tm_dem_destroy(s);
 }
@@ -87,8 +88,9 @@ static double box(double dt, double tsim, double *wall, long *steps) {
       for (int k = 0; k < 10; k++) {
         int id = tm_dem_add(s, -half + (i + 0.5) * sp, -half + (j + 0.5) * sp, (k + 0.5) * sp,
                             a, mat.density, 0);
-        for (int q = 0; q < 3; q++)
-          s->vm[4 * id + q] = 0.3 * (2 * gsl_rng_uniform(rng) - 1) * sqrt(3.0);
+        double u[3];
+        for (int q = 0; q < 3; q++) u[q] = 0.3 * (2 * gsl_rng_uniform(rng) - 1) * sqrt(3.0);
+        tm_dem_set_velocity(s, id, u[0], u[1], u[2]);
       }
   tm_dem_forces(s, &m);
   double ke, pg, pe;

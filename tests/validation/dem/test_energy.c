@@ -45,12 +45,11 @@ int main(void) {
       for (int k = 0; k < 10; k++) {
         int id = tm_dem_add(s, -half + (i + 0.5) * sp, -half + (j + 0.5) * sp,
                             (k + 0.5) * sp, a, mat.density, 0);
-        for (int q = 0; q < 3; q++) {
-          double v = 0.3 * (2 * gsl_rng_uniform(rng) - 1) * sqrt(3.0);
-          s->vm[4 * id + q] = v;
-        }
+        double u[3];
+        for (int q = 0; q < 3; q++) u[q] = 0.3 * (2 * gsl_rng_uniform(rng) - 1) * sqrt(3.0);
+        tm_dem_set_velocity(s, id, u[0], u[1], u[2]);
         double v2 = 0;
-        for (int q = 0; q < 3; q++) v2 += s->vm[4 * id + q] * s->vm[4 * id + q];
+        for (int q = 0; q < 3; q++) v2 += u[q] * u[q];
         if (sqrt(v2) > vmax) vmax = sqrt(v2);
       }
   /* automatic step, as the engine picks it: largest impact speed = twice the
@@ -78,9 +77,10 @@ int main(void) {
     if (rel > worst) worst = rel;
   }
   printf("1e5 steps, %ld rebuilds: largest relative energy change %.3e\n",
-         s->rebuilds, worst);
+         tm_dem_rebuilds(s), worst);
   CHECK(worst < 1e-4, "relative energy drift %.3e >= 1e-4", worst);
-  CHECK(s->rebuilds > 10, "the neighbour list should have been rebuilt (got %ld)", s->rebuilds);
+  CHECK(tm_dem_rebuilds(s) > 10, "the neighbour list should have been rebuilt (got %ld)",
+        tm_dem_rebuilds(s));
   tm_dem_destroy(s);
   gsl_rng_free(rng);
   printf("%s (%d failures)\n", dem_failures ? "FAILED" : "passed", dem_failures);

@@ -174,10 +174,10 @@ int main(void) {
                          mat.density, 0);
       CHECK(tm_dem_rebuild(s, &m) == TM_OK, "rebuild of 1e6 failed");
       double bpp = tm_dem_bytes_per_particle(s);
-      double pairs = (double)s->nb_start[s->n] / s->n;
+      double pairs = (double)tm_dem_pairs(s) / tm_dem_count(s);
       printf("1e6 test: %d particles, %.2f pairs per particle, %.0f bytes per particle, "
              "%.3f GiB for 1e6\n",
-             s->n, pairs, bpp, bpp * 1e6 / 1073741824.0);
+             tm_dem_count(s), pairs, bpp, bpp * 1e6 / 1073741824.0);
       CHECK(bpp * 1e6 < 1073741824.0, "1e6 particles need %.0f bytes each: above 1 GiB", bpp);
       tm_dem_destroy(s);
     }

@@ -146,7 +146,8 @@ int main(void) {
     tm_dem_system *s = tm_dem_create(2, 1);
     tm_dem_add(s, -1.2 * a, 0, 0, a, mat.density, 0);
     tm_dem_add(s, 1.2 * a, 0, 0, a, mat.density, 0);
-    s->vm[0] = 0.5, s->vm[4] = -0.5;
+    tm_dem_set_velocity(s, 0, 0.5, 0, 0);
+    tm_dem_set_velocity(s, 1, -0.5, 0, 0);
     char why[320] = "";
     tm_status st = tm_dem_run(s, &m, 100, why, sizeof why);
     printf("  blow-up at dt = 3 t_c: %s: %s\n", tm_status_name(st), why);

@@ -79,7 +79,7 @@ static double slope(double theta_deg, double mu, double *omega_ratio) {
       printf("run failed: %s\n", why);
       return NAN;
     }
-    double t = s->time, x = s->xr[0];
+    double t = tm_dem_time(s), x = tm_dem_positions(s)[0];
     if (t < t0) continue;
     double p[3] = {1, t, 0.5 * t * t};
     for (int i = 0; i < 3; i++) B[i] += p[i] * x;
@@ -98,7 +98,7 @@ static double slope(double theta_deg, double mu, double *omega_ratio) {
                 B[0] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]);
   double acc = det3 / det;
   /* rolling: -omega_z a = v_x */
-  *omega_ratio = -s->wi[2] * a / s->vm[0];
+  *omega_ratio = -tm_dem_spins(s)[2] * a / tm_dem_velocities(s)[0];
   tm_dem_destroy(s);
   return acc;
 }
@@ -126,22 +126,21 @@ static void history_rebuilds(void) {
     for (int k = 0; k < 50; k++) {
       /* keep the overlap, shear along z at 1 cm/s (stays below mu fn) */
       for (int i = 0; i < 2; i++) {
-        double *v = s->vm + 4 * i, *w = s->wi + 4 * i;
-        v[0] = v[1] = 0;
-        v[2] = s->tag[i] == 0 ? 0.01 : 0;
-        w[0] = w[1] = w[2] = 0;
-        s->xr[4 * i + 1] = 0;
-        s->xr[4 * i] = s->tag[i] == 0 ? 0.02 : 0.02 - 2 * a + 2e-6;
+        int t0 = tm_dem_tags(s)[i] == 0;
+        tm_dem_set_velocity(s, i, 0, 0, t0 ? 0.01 : 0);
+        tm_dem_set_spin(s, i, 0, 0, 0);
+        tm_dem_set_position(s, i, t0 ? 0.02 : 0.02 - 2 * a + 2e-6, 0, tm_dem_positions(s)[4 * i + 2]);
       }
       if (run == 1) tm_dem_rebuild(s, &m);
       tm_dem_run(s, &m, 1, why, sizeof why);
     }
-    int i0 = s->tag[0] == 0 ? 0 : 1;
-    for (int q = 0; q < 3; q++) f[run][q] = s->ft[8 * i0 + q];
+    int i0 = tm_dem_index_of(s, 0);
+    for (int q = 0; q < 3; q++) f[run][q] = tm_dem_forces_now(s)[8 * i0 + q];
     printf("history %s: %ld rebuilds, force on tag 0 (%.9g, %.9g, %.9g) N, first index %d\n",
-           run ? "rebuilt every step" : "built once", s->rebuilds, f[run][0], f[run][1],
-           f[run][2], s->tag[0]);
-    CHECK(run == 0 ? s->rebuilds == 1 : s->rebuilds >= 50, "rebuild count %ld", s->rebuilds);
+           run ? "rebuilt every step" : "built once", tm_dem_rebuilds(s), f[run][0], f[run][1],
+           f[run][2], tm_dem_tags(s)[0]);
+    CHECK(run == 0 ? tm_dem_rebuilds(s) == 1 : tm_dem_rebuilds(s) >= 50, "rebuild count %ld",
+          tm_dem_rebuilds(s));
     tm_dem_destroy(s);
   }
   /* the spring holds the whole shear: kt u dt steps (kt = 8 G* sqrt(R* alpha)) */
@@ -172,15 +171,15 @@ static void frozen_subset(void) {
   tm_dem_set_frozen(s, f, 1);
   int r = tm_dem_add(s, 0.03, 0, 0, a, mat.density, 0); /* frozen, turning */
   tm_dem_set_frozen(s, r, 1);
-  s->vm[4 * 1] = v;
+  tm_dem_set_velocity(s, 1, v, 0, 0);
   m.omega = 0; /* the impact first, without rotation */
   char why[256];
   tm_dem_forces(s, &m);
   tm_dem_run(s, &m, 4 * (long)(tc / m.dt), why, sizeof why);
   double vm = 0, x0 = 0;
   for (int i = 0; i < 3; i++) {
-    if (s->tag[i] == 1) vm = s->vm[4 * i];
-    if (s->tag[i] == 0) x0 = s->xr[4 * i];
+    if (tm_dem_tags(s)[i] == 1) vm = tm_dem_velocities(s)[4 * i];
+    if (tm_dem_tags(s)[i] == 0) x0 = tm_dem_positions(s)[4 * i];
   }
   printf("frozen partner: rebound %.6f m/s of %.3f (e = %.6f, calibrated %.3f), frozen x %.3g\n",
          -vm, v, -vm / v, mat.restitution, x0);
@@ -189,15 +188,16 @@ static void frozen_subset(void) {
   CHECK(x0 == 0, "the frozen sphere moved (x = %g)", x0);
   /* now turn a quarter revolution: the frozen sphere at (0.03, 0) goes to (0, 0.03) */
   for (int i = 0; i < 3; i++)
-    if (!s->frozen[i]) s->vm[4 * i] = 0; /* park the mobile sphere */
+    if (!tm_dem_frozen_flags(s)[i]) tm_dem_set_velocity(s, i, 0, 0, 0); /* park it */
   m.omega = 2 * M_PI;
   m.dt = 1e-4;
   tm_status st = tm_dem_run(s, &m, 2500, why, sizeof why);
   CHECK(st == TM_OK, "turning run failed: %s", why);
   for (int i = 0; i < 3; i++)
-    if (s->tag[i] == 2) {
-      printf("frozen sphere after a quarter turn: (%.9f, %.9f)\n", s->xr[4 * i], s->xr[4 * i + 1]);
-      CHECK(fabs(s->xr[4 * i]) < 1e-9 && fabs(s->xr[4 * i + 1] - 0.03) < 1e-9,
+    if (tm_dem_tags(s)[i] == 2) {
+      const double *xr = tm_dem_positions(s);
+      printf("frozen sphere after a quarter turn: (%.9f, %.9f)\n", xr[4 * i], xr[4 * i + 1]);
+      CHECK(fabs(xr[4 * i]) < 1e-9 && fabs(xr[4 * i + 1] - 0.03) < 1e-9,
             "frozen sphere not on its circle");
     }
   tm_dem_destroy(s);

@@ -77,23 +77,24 @@ static void engine_impact(const tm_dem_material *mat, tm_dem_damping model,
   tm_dem_add(s, a + 0.5 * gap, 0, 0, a, mat->density, 0);
   /* tags 0 and 1 survive reordering; find them each step */
   int i0 = 0, i1 = 1;
-  s->vm[0] = 0.5 * v;
-  s->vm[4] = -0.5 * v;
+  tm_dem_set_velocity(s, 0, 0.5 * v, 0, 0);
+  tm_dem_set_velocity(s, 1, -0.5 * v, 0, 0);
   char why[256];
   tm_dem_forces(s, &m);
   double aprev = -gap, t0 = -1, t1 = -1;
   for (long k = 0; k < 10000000 && t1 < 0; k++) {
     if (tm_dem_run(s, &m, 1, why, sizeof why) != TM_OK) break;
-    i0 = s->tag[0] == 0 ? 0 : 1;
+    i0 = tm_dem_index_of(s, 0);
     i1 = 1 - i0;
-    double al = 2 * a - (s->xr[4 * i1] - s->xr[4 * i0]);
-    double t = s->time;
+    const double *xr = tm_dem_positions(s);
+    double al = 2 * a - (xr[4 * i1] - xr[4 * i0]);
+    double t = tm_dem_time(s);
     if (t0 < 0 && al > 0) t0 = t - dt * al / (al - aprev);
     if (t0 >= 0 && al <= 0) t1 = t - dt * al / (al - aprev);
     aprev = al;
   }
   /* velocities now carry only the post-impact motion */
-  *e = (s->vm[4 * i1] - s->vm[4 * i0]) / v;
+  *e = (tm_dem_velocities(s)[4 * i1] - tm_dem_velocities(s)[4 * i0]) / v;
   *dur = t1 - t0;
   tm_dem_destroy(s);
 }

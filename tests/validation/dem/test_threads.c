@@ -57,7 +57,9 @@ static tm_dem_system *bed(int threads) {
       for (int k = 0; k < SIDE; k++) {
         int id = tm_dem_add(s, -half + (i + 0.5) * sp, -half + (j + 0.5) * sp,
                             (k + 0.5) * sp, a * (0.9 + 0.1 * gsl_rng_uniform(rng)), 2500, 0);
-        for (int q = 0; q < 3; q++) s->vm[4 * id + q] = 0.5 * (2 * gsl_rng_uniform(rng) - 1);
+        double u[3];
+        for (int q = 0; q < 3; q++) u[q] = 0.5 * (2 * gsl_rng_uniform(rng) - 1);
+        tm_dem_set_velocity(s, id, u[0], u[1], u[2]);
       }
   gsl_rng_free(rng);
   return s;
@@ -73,13 +75,16 @@ static int run(int threads, long steps, double *pos) {
   for (long done = 0; st == TM_OK && done < steps; done += 100)
     st = tm_dem_run(s, &m, 100, why, sizeof why);
   CHECK(st == TM_OK, "%d threads: run failed: %s", threads, why);
-  CHECK(s->n == N, "%d threads: %d particles left of %d", threads, s->n, N);
+  int n = tm_dem_count(s);
+  CHECK(n == N, "%d threads: %d particles left of %d", threads, n, N);
   if (threads > 1)
-    CHECK(s->team_steps == s->steps, "%d threads: %ld of %ld steps taken by the team", threads,
-          s->team_steps, s->steps);
-  for (int i = 0; i < s->n; i++)
-    for (int q = 0; q < 3; q++) pos[3 * s->tag[i] + q] = s->xr[4 * i + q];
-  long rebuilds = s->rebuilds;
+    CHECK(tm_dem_team_steps(s) == tm_dem_steps(s), "%d threads: %ld of %ld steps taken by the team",
+          threads, tm_dem_team_steps(s), tm_dem_steps(s));
+  const double *xr = tm_dem_positions(s);
+  const int32_t *tag = tm_dem_tags(s);
+  for (int i = 0; i < n; i++)
+    for (int q = 0; q < 3; q++) pos[3 * tag[i] + q] = xr[4 * i + q];
+  long rebuilds = tm_dem_rebuilds(s);
   tm_dem_destroy(s);
   return (int)rebuilds;
 }
