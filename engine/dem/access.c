@@ -115,3 +115,11 @@ long tm_dem_contacts(const tm_dem_system *s) {
     }
   return touch;
 }
+
+void tm_dem_set_frozen_many(tm_dem_system *s, const int *idx, int count, int frozen) {
+  if (!idx) {
+    for (int i = 0; i < s->n; i++) tm_dem_set_frozen(s, i, frozen);
+    return;
+  }
+  for (int k = 0; k < count; k++) tm_dem_set_frozen(s, idx[k], frozen);
+}

@@ -157,8 +157,10 @@ int tm_dem_add(tm_dem_system *s, double x, double y, double z, double radius,
 /* Freezes (1) or releases (0) particle i: a frozen particle turns with the
  * container and acts on mobile ones as a moving boundary of infinite mass.
  * The next step rebuilds the neighbour list (pairs of two frozen ones are
- * dropped). Use this rather than writing s->frozen. */
+ * dropped). */
 void tm_dem_set_frozen(tm_dem_system *s, int i, int frozen);
+/* tm_dem_set_frozen for idx[0..count) (idx NULL: every particle). */
+void tm_dem_set_frozen_many(tm_dem_system *s, const int *idx, int count, int frozen);
 
 /* Dimensionless damping gamma giving restitution e (0 < e <= 1) for the
  * calibrated model; exact for Hertz + alpha^(1/4) damping (independent of
@@ -240,7 +242,7 @@ double tm_dem_bytes_per_particle(const tm_dem_system *s);
 
 /* ---- mixing measures on a plain particle array ---------------------------- */
 /* These take n particles as records of 4 doubles (x, y, z, radius), e.g. a
- * system's tm_dem_xr, or any engine's own array, and species ids; no system
+ * system's tm_dem_positions, or any engine's own array, and species ids; no system
  * or scene is needed. */
 
 /* What tm_dem_lacey_index measured (for reports and tests). */
