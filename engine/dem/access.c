@@ -6,9 +6,20 @@
 
 int tm_dem_count(const tm_dem_system *s) { return s->n; }
 int tm_dem_capacity(const tm_dem_system *s) { return s->cap; }
-const double *tm_dem_positions(const tm_dem_system *s) { return s->xr; }
-const double *tm_dem_velocities(const tm_dem_system *s) { return s->vm; }
-const double *tm_dem_spins(const tm_dem_system *s) { return s->wi; }
+/* The passive frozen particles turn lazily: bring them up to date before
+ * anyone reads them (the system is logically unchanged). */
+const double *tm_dem_positions(const tm_dem_system *s) {
+  dem_sync((tm_dem_system *)s);
+  return s->xr;
+}
+const double *tm_dem_velocities(const tm_dem_system *s) {
+  dem_sync((tm_dem_system *)s);
+  return s->vm;
+}
+const double *tm_dem_spins(const tm_dem_system *s) {
+  dem_sync((tm_dem_system *)s);
+  return s->wi;
+}
 const double *tm_dem_forces_now(const tm_dem_system *s) { return s->ft; }
 const double *tm_dem_masses(const tm_dem_system *s) { return s->mass; }
 const int32_t *tm_dem_species(const tm_dem_system *s) { return s->species; }
@@ -21,18 +32,27 @@ int tm_dem_index_of(const tm_dem_system *s, int tag) {
 
 void tm_dem_set_position(tm_dem_system *s, int i, double x, double y, double z) {
   if (i < 0 || i >= s->n) return;
+  dem_sync(s);
   double *p = s->xr + 4 * i;
   p[0] = x, p[1] = y, p[2] = z;
+  if (s->frozen[i]) {
+    /* its place in the frozen grid moves too */
+    if (s->fg_valid && s->fg_npending < s->cap) s->fg_pending[s->fg_npending++] = s->tag[i];
+    else s->fg_valid = 0;
+    s->need_rebuild = 1;
+  }
 }
 
 void tm_dem_set_velocity(tm_dem_system *s, int i, double vx, double vy, double vz) {
   if (i < 0 || i >= s->n) return;
+  dem_sync(s);
   double *v = s->vm + 4 * i;
   v[0] = vx, v[1] = vy, v[2] = vz;
 }
 
 void tm_dem_set_spin(tm_dem_system *s, int i, double wx, double wy, double wz) {
   if (i < 0 || i >= s->n) return;
+  dem_sync(s);
   double *w = s->wi + 4 * i;
   w[0] = wx, w[1] = wy, w[2] = wz;
 }
@@ -45,7 +65,8 @@ static inline void turn(double *p, double c, double sn) {
 void tm_dem_rotate(tm_dem_system *s, double angle, const int *idx, int count) {
   double c = cos(angle), sn = sin(angle);
   if (!idx) {
-    for (int i = 0; i < s->n; i++) {
+    /* the passive ones take the turn lazily, like the container's */
+    for (int i = 0; i < s->na; i++) {
       turn(s->xr + 4 * i, c, sn);
       turn(s->vm + 4 * i, c, sn);
       turn(s->wi + 4 * i, c, sn);
@@ -53,20 +74,30 @@ void tm_dem_rotate(tm_dem_system *s, double angle, const int *idx, int count) {
       for (int q = 0; q < TM_DEM_WALL_SLOTS; q++)
         turn(s->whist + 3 * (TM_DEM_WALL_SLOTS * (size_t)i + q), c, sn);
     }
-    size_t np = s->nb_j && s->n ? (size_t)s->nb_start[s->n] : 0;
+    if (s->na < s->n) {
+      /* velocities of the passive ones are omega x r at sync: turn the
+       * positions only, through the pending angle */
+      s->passive_turn += angle;
+    }
+    s->fz_angle += angle;
+    size_t np = tm_dem_pairs(s);
     for (size_t k = 0; k < np; k++) turn(s->nb_s + 3 * k, c, sn);
     return;
   }
+  dem_sync(s);
   for (int k = 0; k < count; k++) {
     int i = idx[k];
     if (i < 0 || i >= s->n) continue;
     turn(s->xr + 4 * i, c, sn);
     turn(s->vm + 4 * i, c, sn);
     turn(s->wi + 4 * i, c, sn);
+    if (s->frozen[i]) s->fg_valid = 0; /* rebin the frozen ones */
   }
+  s->need_rebuild = 1;
 }
 
 void tm_dem_stop(tm_dem_system *s) {
+  dem_sync(s);
   for (int i = 0; i < s->n; i++) {
     double *v = s->vm + 4 * i, *w = s->wi + 4 * i;
     v[0] = v[1] = v[2] = 0;
@@ -76,7 +107,9 @@ void tm_dem_stop(tm_dem_system *s) {
 
 double tm_dem_kinetic_mobile(const tm_dem_system *s) {
   double k = 0;
-  for (int i = 0; i < s->n; i++) {
+  /* mobile ones sit in the prefix, unless released since the last rebuild */
+  int end = s->join_scan ? s->n : s->na;
+  for (int i = 0; i < end; i++) {
     if (s->frozen[i]) continue;
     const double *v = s->vm + 4 * i, *w = s->wi + 4 * i;
     k += 0.5 * s->mass[i] * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) +
@@ -101,13 +134,13 @@ int tm_dem_threads(const tm_dem_system *s) { return s->nthreads; }
 long tm_dem_work(const tm_dem_system *s) { return s->work; }
 
 long tm_dem_pairs(const tm_dem_system *s) {
-  return s->nb_j && s->n ? (long)s->nb_start[s->n] : 0;
+  return s->nb_j && s->na ? (long)s->nb_start[s->na] : 0;
 }
 
 long tm_dem_contacts(const tm_dem_system *s) {
   long touch = 0;
   if (!s->nb_j) return 0;
-  for (int i = 0; i < s->n; i++)
+  for (int i = 0; i < s->na; i++)
     for (int k = s->nb_start[i]; k < s->nb_start[i + 1]; k++) {
       const double *a = s->xr + 4 * i, *b = s->xr + 4 * s->nb_j[k];
       double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2], rs = a[3] + b[3];

@@ -36,6 +36,26 @@ struct tm_dem_system {
   size_t old_cap;
   int32_t *old_of_tag;          /* tag -> index before the last reordering */
   int32_t *index_of_tag;        /* tag -> current index */
+  int32_t *old_owner;           /* old list owner tags (during a rebuild) */
+
+  /* the active prefix [0, na): every mobile particle and the frozen ones
+   * within reach of one; [na, n) are frozen ones out of reach, which the
+   * step does not visit (they turn lazily: passive_turn, dem_sync) */
+  int na, na_next, nfrozen, join_scan;
+  double passive_turn;  /* rotation not yet applied to [na, n) */
+  double omega_last;    /* container angular velocity of the last run */
+  double turn_left;     /* rotation allowed before the next rebuild (rad) */
+  int32_t *mv_dst;      /* rebuild move list: slot mv_dst[k] <- slot perm[k] */
+  int mv_n;
+  int32_t *mark, *joiners; /* by tag: rebuild epoch; slots joining the prefix */
+  int epoch;
+  /* frozen grid, container frame: lab = R(fz_angle) fg_x (neighbor.c) */
+  int fg_valid, fg_n[3], fg_npending;
+  double fg_lo[3], fg_inv[3], fg_size, fg_rho, fg_rmax, fz_angle;
+  size_t fg_cells;
+  int32_t *fg_head, *fg_next, *fg_cell; /* next and cell by tag */
+  double *fg_x;         /* 3 per tag */
+  int32_t *fg_pending;  /* tags frozen since the last rebuild */
   int old_n;                    /* particle count of the previous list */
   /* optional: called at each reordering so a caller can permute arrays of its
    * own (new index k holds what old index perm[k] held) */
@@ -118,6 +138,9 @@ static inline __attribute__((always_inline)) double dem_law(const tm_dem_contact
   f[2] = -fn * n[2] + kt * s2;
   return fn;
 }
+
+/* Applies the passive particles' pending rotation (neighbor.c). */
+void dem_sync(tm_dem_system *s);
 
 /* tm_dem_rebuild for a team: called by every thread of the enclosing parallel
  * region (all must call it), which share its passes; outside a region it runs

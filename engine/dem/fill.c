@@ -279,6 +279,7 @@ static int cmp_double(const void *a, const void *b) {
 }
 
 double tm_dem_scene_surface_height(const tm_dem_scene *c, const tm_dem_system *s) {
+  dem_sync((tm_dem_system *)s);
   if (s->n == 0) return NAN;
   double w = 2 * (2 * c->rmax_all);
   double half = 0.5 * c->radius;

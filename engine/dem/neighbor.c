@@ -38,6 +38,14 @@ tm_dem_system *tm_dem_create(int cap, int nthreads) {
   s->old_start = xalloc(s, 4 * (c + 1));
   s->old_of_tag = xalloc(s, 4 * c);
   s->index_of_tag = xalloc(s, 4 * c);
+  s->old_owner = xalloc(s, 4 * c);
+  s->mv_dst = xalloc(s, 4 * c);
+  s->mark = xalloc(s, 4 * c);
+  s->joiners = xalloc(s, 4 * c);
+  s->fg_next = xalloc(s, 4 * c);
+  s->fg_cell = xalloc(s, 4 * c);
+  s->fg_x = xalloc(s, 24 * c);
+  s->fg_pending = xalloc(s, 4 * c);
   s->cell_of = xalloc(s, 4 * c);
   s->perm = xalloc(s, 4 * c);
   s->scratch = xalloc(s, 24 * TM_DEM_WALL_SLOTS * c > 64 * c ? 24 * TM_DEM_WALL_SLOTS * c : 64 * c);
@@ -46,7 +54,9 @@ tm_dem_system *tm_dem_create(int cap, int nthreads) {
   s->span_hi = calloc((size_t)s->nthreads, sizeof(int));
   if (!s->xr || !s->vm || !s->wi || !s->ft || !s->mass || !s->species ||
       !s->tag || !s->frozen || !s->wslot || !s->whist || !s->x0 ||
-      !s->nb_start || !s->old_start || !s->old_of_tag || !s->index_of_tag || !s->cell_of ||
+      !s->nb_start || !s->old_start || !s->old_of_tag || !s->index_of_tag ||
+      !s->old_owner || !s->mv_dst || !s->mark || !s->joiners || !s->fg_next || !s->fg_cell ||
+      !s->fg_x || !s->fg_pending || !s->cell_of ||
       !s->perm || !s->scratch || !s->fbuf || !s->span_lo || !s->span_hi) {
     tm_dem_destroy(s);
     return NULL;
@@ -60,6 +70,8 @@ tm_dem_system *tm_dem_create(int cap, int nthreads) {
       }
     }
   memset(s->wslot, -1, TM_DEM_WALL_SLOTS * c);
+  memset(s->old_of_tag, 0xff, 4 * c);
+  memset(s->fg_cell, 0xff, 4 * c);
   s->need_rebuild = 1;
   return s;
 }
@@ -85,6 +97,15 @@ void tm_dem_destroy(tm_dem_system *s) {
   free(s->old_s);
   free(s->old_of_tag);
   free(s->index_of_tag);
+  free(s->old_owner);
+  free(s->mv_dst);
+  free(s->mark);
+  free(s->joiners);
+  free(s->fg_next);
+  free(s->fg_cell);
+  free(s->fg_x);
+  free(s->fg_pending);
+  free(s->fg_head);
   free(s->cell_start);
   free(s->cell_of);
   free(s->perm);
@@ -118,6 +139,7 @@ int tm_dem_add(tm_dem_system *s, double x, double y, double z, double radius,
          sizeof(double) * 3 * TM_DEM_WALL_SLOTS);
   memset(s->ft + 8 * i, 0, 64);
   s->need_rebuild = 1;
+  s->join_scan = 1; /* a mobile particle beyond the active prefix */
   return i;
 }
 
@@ -125,16 +147,18 @@ double tm_dem_bytes_per_particle(const tm_dem_system *s) {
   return (double)s->bytes / (double)(s->n > 0 ? s->n : s->cap);
 }
 
-/* Applies perm (new k <- old perm[k]) to an array of n records of sz bytes. */
+/* Applies the move list of the rebuild (slot mv_dst[k] <- slot perm[k], a
+ * permutation of the slots it names) to an array of records of sz bytes. */
 static void permute(tm_dem_system *s, void *arr, size_t sz) {
   unsigned char *a = arr, *t = s->scratch;
-  const int n = s->n;
+  const int nm = s->mv_n;
+  const int32_t *src = s->perm, *dst = s->mv_dst;
 #pragma omp for schedule(static)
-  for (int k = 0; k < n; k++)
-    memcpy(t + (size_t)k * sz, a + (size_t)s->perm[k] * sz, sz);
+  for (int k = 0; k < nm; k++)
+    memcpy(t + (size_t)k * sz, a + (size_t)src[k] * sz, sz);
 #pragma omp for schedule(static)
-  for (int k = 0; k < n; k++)
-    memcpy(a + (size_t)k * sz, t + (size_t)k * sz, sz);
+  for (int k = 0; k < nm; k++)
+    memcpy(a + (size_t)dst[k] * sz, t + (size_t)k * sz, sz);
 }
 
 static int grow_pairs(tm_dem_system *s, size_t need) {
@@ -166,16 +190,196 @@ typedef struct {
   tm_status st;
 } rebuild_geo;
 
-/* Serial part: grid, counting sort by cell, swap of the old list. */
+/* ---- the frozen grid --------------------------------------------------------
+ * Frozen particles binned once, in the container's frame (lab = R(fz_angle)
+ * p): as the container turns they stay in their cells, so the rebuild finds
+ * the frozen ones within reach of the mobile particles without visiting the
+ * others. Entries are by tag; a released particle keeps its entry until it is
+ * frozen again (queries skip mobile ones). */
+
+static inline int fg_cell_of(const tm_dem_system *s, const double *p) {
+  int c[3];
+  for (int k = 0; k < 3; k++) {
+    int q = (int)((p[k] - s->fg_lo[k]) * s->fg_inv[k]);
+    c[k] = q < 0 ? 0 : q >= s->fg_n[k] ? s->fg_n[k] - 1 : q;
+  }
+  return (c[2] * s->fg_n[1] + c[1]) * s->fg_n[0] + c[0];
+}
+
+static void fg_remove(tm_dem_system *s, int tag) {
+  int c = s->fg_cell[tag];
+  if (c < 0) return;
+  int32_t *q = &s->fg_head[c];
+  while (*q >= 0 && *q != tag) q = &s->fg_next[*q];
+  if (*q == tag) *q = s->fg_next[tag];
+  s->fg_cell[tag] = -1;
+}
+
+/* Enters particle i (frozen, position current) at its container-frame spot. */
+static void fg_insert(tm_dem_system *s, int i) {
+  int tag = s->tag[i];
+  fg_remove(s, tag);
+  const double *x = s->xr + 4 * i;
+  double c = cos(s->fz_angle), sn = sin(s->fz_angle);
+  double *p = s->fg_x + 3 * (size_t)tag;
+  p[0] = c * x[0] + sn * x[1];
+  p[1] = -sn * x[0] + c * x[1];
+  p[2] = x[2];
+  double rho = hypot(x[0], x[1]);
+  if (rho > s->fg_rho) s->fg_rho = rho;
+  int cell = fg_cell_of(s, p);
+  s->fg_next[tag] = s->fg_head[cell];
+  s->fg_head[cell] = tag;
+  s->fg_cell[tag] = cell;
+}
+
+/* (Re)creates the grid over the model's box with every frozen particle. */
+static tm_status fg_build(tm_dem_system *s, const tm_dem_model *m, double rmax) {
+  double size = 2 * rmax + m->skin, ext[3];
+  if (!(size > 0)) size = 1;
+  for (int k = 0; k < 3; k++) {
+    /* the box turned about z must stay inside: square in x-y */
+    ext[k] = m->hi[k] - m->lo[k] > 0 ? m->hi[k] - m->lo[k] : size;
+  }
+  double half = 0;
+  for (int k = 0; k < 2; k++) half = fmax(half, fmax(fabs(m->lo[k]), fabs(m->hi[k])));
+  s->fg_lo[0] = s->fg_lo[1] = -half;
+  s->fg_lo[2] = m->lo[2];
+  ext[0] = ext[1] = 2 * half > 0 ? 2 * half : size;
+  for (;;) {
+    double cells = 1;
+    for (int k = 0; k < 3; k++) cells *= fmax(1, ext[k] / size);
+    if (cells <= 2.0 * s->cap + 4096) break;
+    size *= 1.25;
+  }
+  size_t nc = 1;
+  for (int k = 0; k < 3; k++) {
+    s->fg_n[k] = (int)(ext[k] / size);
+    if (s->fg_n[k] < 1) s->fg_n[k] = 1;
+    s->fg_inv[k] = s->fg_n[k] / ext[k];
+    nc *= (size_t)s->fg_n[k];
+  }
+  s->fg_size = size;
+  if (nc != s->fg_cells || !s->fg_head) {
+    free(s->fg_head);
+    s->fg_head = malloc(4 * nc);
+    if (!s->fg_head) return TM_ENOMEM;
+    s->fg_cells = nc;
+  }
+  memset(s->fg_head, 0xff, 4 * nc);
+  memset(s->fg_cell, 0xff, 4 * (size_t)s->cap);
+  s->fg_rho = 0;
+  s->fz_angle = 0;
+  s->fg_rmax = rmax;
+  for (int i = 0; i < s->n; i++)
+    if (s->frozen[i]) fg_insert(s, i);
+  s->fg_npending = 0;
+  s->fg_valid = 1;
+  return TM_OK;
+}
+
+/* Marks (mark[tag] = epoch) the frozen particles within reach (radii plus
+ * skin) of the mobile particle i; the ones outside the active prefix are
+ * appended to the joiner list. */
+static void fg_reach(tm_dem_system *s, const tm_dem_model *m, int i, int *nj) {
+  const double *x = s->xr + 4 * i;
+  double c = cos(s->fz_angle), sn = sin(s->fz_angle);
+  double p[3] = {c * x[0] + sn * x[1], -sn * x[0] + c * x[1], x[2]};
+  double ri = x[3], reach = ri + s->fg_rmax + m->skin;
+  int lo[3], hi[3];
+  for (int k = 0; k < 3; k++) {
+    double a = (p[k] - reach - s->fg_lo[k]) * s->fg_inv[k], b = (p[k] + reach - s->fg_lo[k]) * s->fg_inv[k];
+    lo[k] = a < 0 ? 0 : a >= s->fg_n[k] ? s->fg_n[k] - 1 : (int)a;
+    hi[k] = b < 0 ? 0 : b >= s->fg_n[k] ? s->fg_n[k] - 1 : (int)b;
+  }
+  const int ep = s->epoch;
+  for (int e = lo[2]; e <= hi[2]; e++)
+    for (int bb = lo[1]; bb <= hi[1]; bb++)
+      for (int a = lo[0]; a <= hi[0]; a++)
+        for (int t = s->fg_head[(e * s->fg_n[1] + bb) * s->fg_n[0] + a]; t >= 0; t = s->fg_next[t]) {
+          if (s->mark[t] == ep) continue;
+          int j = s->index_of_tag[t];
+          if (!s->frozen[j]) continue;
+          const double *q = s->fg_x + 3 * (size_t)t;
+          double dx = q[0] - p[0], dy = q[1] - p[1], dz = q[2] - p[2];
+          double rc = ri + s->xr[4 * j + 3] + m->skin;
+          if (dx * dx + dy * dy + dz * dz >= rc * rc) continue;
+          s->mark[t] = ep;
+          if (j >= s->na) s->joiners[(*nj)++] = j;
+        }
+}
+
+/* Applies the rotation the passive particles [na, n) have not been given
+ * yet (they turn with the container, lazily). */
+void dem_sync(tm_dem_system *s) {
+  if (s->passive_turn == 0) return;
+  double c = cos(s->passive_turn), sn = sin(s->passive_turn), om = s->omega_last;
+  for (int i = s->na; i < s->n; i++) {
+    double *p = s->xr + 4 * i, *v = s->vm + 4 * i, *w = s->wi + 4 * i;
+    double x = c * p[0] - sn * p[1], y = sn * p[0] + c * p[1];
+    p[0] = x, p[1] = y;
+    v[0] = -om * y, v[1] = om * x, v[2] = 0;
+    w[0] = w[1] = 0, w[2] = om;
+  }
+  s->passive_turn = 0;
+}
+
+
+/* Serial part: which particles are active (every mobile one and the frozen
+ * ones within reach of one), the grid over them, their counting sort by cell
+ * into the prefix [0, na) (the move list, applied by the team), and the swap
+ * of the old list. Frozen particles out of reach are not visited (beyond the
+ * slots the active ones leave or take). */
 static tm_status rebuild_prep(tm_dem_system *s, const tm_dem_model *m, rebuild_geo *g) {
-  int n = s->n;
   g->st = TM_OK;
   g->have_old = 0;
   g->old_n = 0;
+  dem_sync(s);
+  const int n = s->n, na_old = s->na < n ? s->na : n;
+  int nj = 0;
+  if (++s->epoch == 0x7fffffff) {
+    memset(s->mark, 0, 4 * (size_t)s->cap);
+    s->epoch = 1;
+  }
+  const int ep = s->epoch;
+  int32_t *items = s->cell_of; /* reused: the slots of the active ones */
+  int na = 0;
+  if (s->nfrozen == 0) {
+    /* the common case: everything is active */
+    for (int i = 0; i < n; i++) s->mark[s->tag[i]] = ep, items[na++] = i;
+  } else {
+    double rmax = 0;
+    for (int i = 0; i < n && !s->fg_valid; i++) rmax = fmax(rmax, s->xr[4 * i + 3]);
+    if (!s->fg_valid) {
+      tm_status st = fg_build(s, m, rmax);
+      if (st != TM_OK) return st;
+    } else {
+      for (int k = 0; k < s->fg_npending; k++) {
+        int i = s->index_of_tag[s->fg_pending[k]];
+        if (s->frozen[i]) fg_insert(s, i);
+      }
+      s->fg_npending = 0;
+    }
+    /* mobile ones: in the prefix, and beyond it after an add or a release */
+    for (int i = 0; i < na_old; i++)
+      if (!s->frozen[i]) s->mark[s->tag[i]] = ep;
+    if (s->join_scan)
+      for (int i = na_old; i < n; i++)
+        if (!s->frozen[i]) s->mark[s->tag[i]] = ep, s->joiners[nj++] = i;
+    int nmob = nj;
+    for (int i = 0; i < na_old; i++)
+      if (!s->frozen[i]) fg_reach(s, m, i, &nj);
+    for (int k = 0; k < nmob; k++) fg_reach(s, m, s->joiners[k], &nj);
+    for (int i = 0; i < na_old; i++)
+      if (s->mark[s->tag[i]] == ep) items[na++] = i;
+    for (int k = 0; k < nj; k++) items[na++] = s->joiners[k];
+  }
+  s->join_scan = 0;
   double rmax = 0, rmin = INFINITY;
-  for (int i = 0; i < n; i++) {
-    if (s->xr[4 * i + 3] > rmax) rmax = s->xr[4 * i + 3];
-    if (s->xr[4 * i + 3] < rmin) rmin = s->xr[4 * i + 3];
+  for (int k = 0; k < na; k++) {
+    double r = s->xr[4 * items[k] + 3];
+    if (r > rmax) rmax = r;
+    if (r < rmin) rmin = r;
   }
   /* A pair is found (and owned) by its larger particle, which searches as
    * far as twice its own radius plus the skin. Cells fit the largest particle
@@ -193,7 +397,7 @@ static tm_status rebuild_prep(tm_dem_system *s, const tm_dem_model *m, rebuild_g
       double q = ext[k] / size;
       cells *= q < 1 ? 1 : q;
     }
-    if (cells <= 8.0 * n + 4096) break;
+    if (cells <= 8.0 * na + 4096) break;
     size *= 1.25;
   }
   int nc[3];
@@ -226,20 +430,38 @@ static tm_status rebuild_prep(tm_dem_system *s, const tm_dem_model *m, rebuild_g
   stride[ax[1]] = nc[ax[2]];
   stride[ax[0]] = nc[ax[2]] * nc[ax[1]];
 
-  /* counting sort by cell */
-  int32_t *cs = s->cell_start;
+  /* counting sort of the active ones by cell: perm[k] (k < na) is the slot
+   * of the particle that goes to k; mv_dst[k] = k */
+  int32_t *cs = s->cell_start, *cid = s->mv_dst; /* mv_dst: cell ids for now */
   memset(cs, 0, sizeof(int32_t) * ((size_t)ncells + 2));
-  for (int i = 0; i < n; i++) {
+  for (int k = 0; k < na; k++) {
     int c[3];
-    cell3(s, m->lo, inv, s->xr + 4 * i, c);
+    cell3(s, m->lo, inv, s->xr + 4 * items[k], c);
     int id = c[0] * stride[0] + c[1] * stride[1] + c[2] * stride[2];
-    s->cell_of[i] = id;
+    cid[k] = id;
     cs[id + 1]++;
   }
   for (int c = 0; c < ncells; c++) cs[c + 1] += cs[c];
-  for (int i = 0; i < n; i++) s->perm[cs[s->cell_of[i]]++] = i;
+  for (int k = 0; k < na; k++) s->perm[cs[cid[k]]++] = items[k];
   for (int c = ncells; c > 0; c--) cs[c] = cs[c - 1];
   cs[0] = 0;
+  for (int k = 0; k < na; k++) s->mv_dst[k] = k;
+  /* the others of the slots involved ([0, max(na, na_old)) and the joiners'
+   * own slots) fill the slots the prefix does not use */
+  int top = na > na_old ? na : na_old, nm = na, nf = 0;
+  int32_t *fre = items; /* free slots (items is no longer needed) */
+  for (int q = na; q < top; q++) fre[nf++] = q;
+  for (int k = 0; k < nj; k++)
+    if (s->joiners[k] >= top) fre[nf++] = s->joiners[k];
+  for (int q = 0; q < top; q++)
+    if (s->mark[s->tag[q]] != ep) {
+      s->perm[nm] = q;
+      s->mv_dst[nm] = fre[nm - na];
+      nm++;
+    }
+  (void)nf;
+  s->mv_n = nm;
+  s->na_next = na;
 
   /* keep the old list for the history transfer: partner indices -> tags
    * (the conversion loops run on the team, in tm_dem_rebuild_team) */
@@ -257,7 +479,6 @@ static tm_status rebuild_prep(tm_dem_system *s, const tm_dem_model *m, rebuild_g
     size_t tc = s->old_cap;
     s->old_cap = s->nb_cap;
     s->nb_cap = tc;
-    memset(s->old_of_tag, 0xff, sizeof(int32_t) * (size_t)s->cap);
   }
   for (int k = 0; k < 3; k++) {
     g->inv[k] = inv[k];
@@ -272,7 +493,7 @@ static tm_status rebuild_prep(tm_dem_system *s, const tm_dem_model *m, rebuild_g
 
 /* Prefix sum of the counts and buffer growth (serial). */
 static tm_status rebuild_grow(tm_dem_system *s) {
-  int n = s->n;
+  int n = s->na_next;
   int32_t *cnt = s->nb_start;
   cnt[0] = 0;
   for (int i = 0; i < n; i++) cnt[i + 1] += cnt[i];
@@ -367,16 +588,17 @@ tm_status tm_dem_rebuild_team(tm_dem_system *s, const tm_dem_model *m) {
 #pragma omp single copyprivate(g)
   { g.st = rebuild_prep(s, m, &g); }
   if (g.st != TM_OK) return g.st;
-  const int n = s->n;
+  const int n = s->na_next;
   if (g.have_old) {
+    /* old_of_tag is -1 outside a rebuild; set for the old list's owners */
     const int old_n = g.old_n;
     const long npair = (long)s->old_start[old_n];
-    int32_t *otag_w = s->old_tag, *oof_w = s->old_of_tag;
+    int32_t *otag_w = s->old_tag, *oof_w = s->old_of_tag, *own = s->old_owner;
     const int32_t *tg = s->tag;
 #pragma omp for schedule(static) nowait
     for (long k = 0; k < npair; k++) otag_w[k] = tg[otag_w[k]];
 #pragma omp for schedule(static)
-    for (int i = 0; i < old_n; i++) oof_w[tg[i]] = i;
+    for (int i = 0; i < old_n; i++) oof_w[tg[i]] = i, own[i] = tg[i];
   }
 
   /* reorder every per-particle array */
@@ -392,10 +614,23 @@ tm_status tm_dem_rebuild_team(tm_dem_system *s, const tm_dem_model *m) {
   permute(s, s->whist, 24 * TM_DEM_WALL_SLOTS);
 #pragma omp single
   {
-    if (s->user_perm) s->user_perm(s->user, s->perm, n);
+    if (s->user_perm) {
+      /* the caller's contract is a whole permutation: new k <- old full[k] */
+      int32_t *full = malloc(4 * (size_t)(s->n ? s->n : 1));
+      if (full) {
+        for (int k = 0; k < s->n; k++) full[k] = k;
+        for (int k = 0; k < s->mv_n; k++) full[s->mv_dst[k]] = s->perm[k];
+        s->user_perm(s->user, full, s->n);
+        free(full);
+      }
+    }
   }
+  {
+    const int nm = s->mv_n;
+    const int32_t *dst = s->mv_dst;
 #pragma omp for schedule(static)
-  for (int i = 0; i < n; i++) s->index_of_tag[s->tag[i]] = i;
+    for (int k = 0; k < nm; k++) s->index_of_tag[s->tag[dst[k]]] = dst[k];
+  }
 
   /* pass 1: count partners; pass 2: fill the list and carry the history */
   int32_t *cnt = s->nb_start;
@@ -437,18 +672,29 @@ tm_status tm_dem_rebuild_team(tm_dem_system *s, const tm_dem_model *m) {
     s->span_lo[t] = lo;
     s->span_hi[t] = hi;
   }
+  if (g.have_old) {
+    const int old_n = g.old_n;
+    int32_t *oof_w = s->old_of_tag;
+    const int32_t *own = s->old_owner;
+#pragma omp for schedule(static)
+    for (int i = 0; i < old_n; i++) oof_w[own[i]] = -1;
+  }
 #pragma omp single
   {
     s->old_n = n;
+    s->na = n;
     s->rebuilds++;
     s->need_rebuild = 0;
+    /* passive frozen ones are not skin-tested: rebuild before the turn of
+     * the container could have carried one skin/2 (rho |dtheta|) */
+    s->turn_left = s->n > n && s->fg_rho > 0 ? 0.5 * m->skin / s->fg_rho : INFINITY;
   }
   return TM_OK;
 }
 
 tm_status tm_dem_rebuild(tm_dem_system *s, const tm_dem_model *m) {
   int T = s->nthreads;
-  if (T > 1 && s->n > 2000 && !omp_in_parallel()) {
+  if (T > 1 && s->n > 2000 && s->na > 2000 && !omp_in_parallel()) {
     tm_status st = TM_OK;
 #pragma omp parallel num_threads(T)
     {

@@ -129,6 +129,7 @@ double tm_dem_segregation_index(int n, const double *xr, const int32_t *species,
 }
 
 double tm_dem_scene_lacey(const tm_dem_scene *c, const tm_dem_system *s) {
+  dem_sync((tm_dem_system *)s);
   if (s->n < 2 || c->nspecies < 2) return NAN;
   double R = c->radius, lo[3] = {-R, -R, 0}, hi[3] = {R, R, c->length};
   return tm_dem_lacey_index(s->n, s->xr, s->species, 0, tm_dem_lacey_cell(s->n, s->xr), lo, hi,
@@ -136,6 +137,7 @@ double tm_dem_scene_lacey(const tm_dem_scene *c, const tm_dem_system *s) {
 }
 
 double tm_dem_scene_segregation(const tm_dem_scene *c, const tm_dem_system *s) {
+  dem_sync((tm_dem_system *)s);
   if (s->n < 2 || c->nspecies < 2) return NAN;
   /* the small species (smallest mean radius; species 0 on a tie) */
   int small = 0;
@@ -145,6 +147,7 @@ double tm_dem_scene_segregation(const tm_dem_scene *c, const tm_dem_system *s) {
 }
 
 double tm_dem_scene_repose_deg(const tm_dem_scene *c, const tm_dem_system *s) {
+  dem_sync((tm_dem_system *)s);
   if (s->n < 10) return NAN;
   double dm = 0, xmin = INFINITY, xmax = -INFINITY;
   for (int i = 0; i < s->n; i++) {
@@ -193,6 +196,7 @@ static int cmp_z(const void *a, const void *b, void *ctx) {
 
 tm_status tm_dem_scene_snapshot_png(const tm_dem_scene *c, const tm_dem_system *s,
                            double angle, unsigned char **png, size_t *size) {
+  dem_sync((tm_dem_system *)s);
   int W = c->pixels;
   uint8_t *img = malloc((size_t)W * W * 3);
   int *order = malloc(sizeof(int) * (size_t)(s->n ? s->n : 1));
@@ -287,6 +291,7 @@ static void tb_printf(tbuf *b, const char *fmt, ...) {
 }
 
 tm_status tm_dem_vtk(const tm_dem_system *s, unsigned char **out, size_t *size) {
+  dem_sync((tm_dem_system *)s);
   tbuf b = {malloc(4096), 0, 4096, 0};
   if (!b.p) return TM_ENOMEM;
   int n = s->n;

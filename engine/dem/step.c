@@ -354,7 +354,7 @@ static void forces_range(tm_dem_system *s, const tm_dem_model *m,
 static void forces_now(tm_dem_system *s, const tm_dem_model *m) {
   wall_now w[TM_DEM_MAX_WALLS];
   int nw = walls_at(m, m->angle, w);
-  int n = s->n, T = s->nthreads;
+  int n = s->na, T = s->nthreads;
   if (T == 1 || n < 2000) {
     memset(s->ft, 0, 64 * (size_t)n);
     double *dummy = s->ft; /* every partner is in range */
@@ -499,14 +499,19 @@ static void explain(const tm_dem_system *s, const tm_dem_model *m, int flags,
 /* One thread: the plain loop. */
 static tm_status run_serial(tm_dem_system *s, tm_dem_model *m, long nsteps,
                             char *why, size_t why_len) {
+  const double turn = m->omega * m->dt;
   for (long step = 0; step < nsteps; step++) {
     double vmax2;
     int bad;
-    int flags = kick_drift(s, m, step == 0 ? 0.5 * m->dt : m->dt, 0, s->n, &vmax2, &bad);
-    m->angle += m->omega * m->dt;
+    int flags = kick_drift(s, m, step == 0 ? 0.5 * m->dt : m->dt, 0, s->na, &vmax2, &bad);
+    m->angle += turn;
+    s->passive_turn += turn;
+    s->fz_angle += turn;
+    s->turn_left -= fabs(turn);
+    if (s->turn_left < 0) flags |= 1;
     s->time += m->dt;
     s->steps++;
-    s->work += s->n;
+    s->work += s->na;
     if (flags & 6) {
       explain(s, m, flags, vmax2, bad, why, why_len);
       return TM_EUNSTABLE;
@@ -520,10 +525,10 @@ static tm_status run_serial(tm_dem_system *s, tm_dem_model *m, long nsteps,
     }
     wall_now w[TM_DEM_MAX_WALLS];
     int nw = walls_at(m, m->angle, w);
-    memset(s->ft, 0, 64 * (size_t)s->n);
-    forces_range(s, m, w, nw, 0, s->n, s->ft);
+    memset(s->ft, 0, 64 * (size_t)s->na);
+    forces_range(s, m, w, nw, 0, s->na, s->ft);
   }
-  half_kick(s, m, 0, s->n);
+  half_kick(s, m, 0, s->na);
   return TM_OK;
 }
 
@@ -537,7 +542,8 @@ static tm_status run_serial(tm_dem_system *s, tm_dem_model *m, long nsteps,
  * step's first barrier orders that before the buffers are cleared again. */
 static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
                               char *why, size_t why_len) {
-  const int T = s->nthreads, n = s->n;
+  const int T = s->nthreads, n = s->na;
+  const double turn = m->omega * m->dt;
   int tflags[DEM_MAX_THREADS], tbad[DEM_MAX_THREADS];
   double tvmax[DEM_MAX_THREADS];
   const double angle0 = m->angle, time0 = s->time;
@@ -559,6 +565,11 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
       int fl = 0;
       for (step = 0; step < nsteps; step++) {
         tflags[t] = kick_drift(s, m, step == 0 ? 0.5 * m->dt : m->dt, i0, i1, &tvmax[t], &tbad[t]);
+        if (t == 0) {
+          /* the passive frozen ones turn with the container unseen */
+          s->turn_left -= fabs(turn);
+          if (s->turn_left < 0) tflags[0] |= 1;
+        }
         dem_barrier_wait(&bar);
         fl = 0;
         for (int u = 0; u < T; u++) fl |= tflags[u];
@@ -604,6 +615,8 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
   s->steps = steps0 + done;
   s->team_steps += done;
   s->work += done * n;
+  s->passive_turn += done * turn;
+  s->fz_angle += done * turn;
   s->barrier_spin_ns = atomic_load(&bar.spin_ns);
   if (rst != TM_OK) {
     snprintf(why, why_len, "out of memory rebuilding the neighbour list");
@@ -629,21 +642,33 @@ tm_status tm_dem_run(tm_dem_system *s, tm_dem_model *m, long nsteps,
     if (st != TM_OK) return st;
   }
   if (nsteps <= 0) return TM_OK;
-  if (s->nthreads > 1 && s->nthreads <= DEM_MAX_THREADS && s->n >= 2000)
+  if (s->passive_turn != 0 && s->omega_last != m->omega) dem_sync(s);
+  s->omega_last = m->omega;
+  if (s->nthreads > 1 && s->nthreads <= DEM_MAX_THREADS && s->na >= 2000)
     return run_parallel(s, m, nsteps, why, why_len);
   return run_serial(s, m, nsteps, why, why_len);
 }
 
 void tm_dem_set_frozen(tm_dem_system *s, int i, int frozen) {
   if (i < 0 || i >= s->n) return;
-  s->frozen[i] = frozen ? 1 : 0;
+  frozen = frozen ? 1 : 0;
+  if (s->frozen[i] == frozen) return;
+  if (i >= s->na) dem_sync(s);
+  s->frozen[i] = (uint8_t)frozen;
   s->vm[4 * i + 3] = frozen ? 0 : 1.0 / s->mass[i];
+  s->nfrozen += frozen ? 1 : -1;
+  if (frozen && s->fg_valid) {
+    if (s->fg_npending < s->cap) s->fg_pending[s->fg_npending++] = s->tag[i];
+    else s->fg_valid = 0; /* rebin them all at the next rebuild */
+  }
+  if (!frozen && i >= s->na) s->join_scan = 1;
   s->need_rebuild = 1;
 }
 
 void tm_dem_energy(const tm_dem_system *s, const tm_dem_model *m, double *ke,
                    double *pe_grav, double *pe_elastic) {
   double k = 0, g = 0, e = 0;
+  dem_sync((tm_dem_system *)s);
   for (int i = 0; i < s->n; i++) {
     const double *v = s->vm + 4 * i, *w = s->wi + 4 * i, *p = s->xr + 4 * i;
     double mass = s->mass[i];
@@ -652,7 +677,7 @@ void tm_dem_energy(const tm_dem_system *s, const tm_dem_model *m, double *ke,
          0.5 * inertia * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
     g -= mass * (m->gravity[0] * p[0] + m->gravity[1] * p[1] +
                  m->gravity[2] * p[2]);
-    for (int q = s->nb_start[i]; s->nb_j && q < s->nb_start[i + 1]; q++) {
+    for (int q = s->nb_start[i]; s->nb_j && i < s->na && q < s->nb_start[i + 1]; q++) {
       int j = s->nb_j[q];
       const double *pj = s->xr + 4 * j;
       double dx = pj[0] - p[0], dy = pj[1] - p[1], dz = pj[2] - p[2];

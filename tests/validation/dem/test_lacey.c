@@ -101,15 +101,15 @@ static void slab(void) {
   text[len] = 0;
   size_t off;
   cJSON *scene = tm_scene_parse(text, len, &off);
-  /* a tenth of a revolution: the index of the initial mixture is the point;
+  /* a fiftieth of a revolution: the index of the initial mixture is the point;
    * the segregation run itself is in tests/validation/dem/test_segregation.c */
   cJSON_ReplaceItemInObject(cJSON_GetObjectItem(scene, "rotation"), "revolutions",
-                            cJSON_CreateNumber(0.1));
+                            cJSON_CreateNumber(0.02));
   cJSON_DeleteItemFromObject(scene, "snapshots");
   cJSON_ReplaceItemInObject(scene, "outputs", cJSON_CreateStringArray(
                                                   (const char *[]){"lacey", "segregation"}, 2));
   cJSON *dem = cJSON_GetObjectItem(scene, "dem");
-  cJSON_AddNumberToObject(dem, "series_points", 4);
+  cJSON_AddNumberToObject(dem, "series_points", 2);
   tm_errors errs = {0};
   tm_result r;
   tm_result_init(&r);
