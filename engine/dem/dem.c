@@ -14,7 +14,7 @@
 
 /* ---- configuration -------------------------------------------------------- */
 
-static const char *const SHAPES[] = {"cylinder", "regular_polygon", "slab", NULL};
+static const char *const SHAPES[] = {"cylinder", "regular_polygon", "slab", "polygon", NULL};
 static const char *const DIRS[] = {"cw", "ccw", NULL};
 static const char *const METHODS[] = {"pour", "lattice", NULL};
 static const char *const DAMPINGS[] = {"calibrated", "paper", NULL};
@@ -137,6 +137,73 @@ static double wetted_perimeter(const tm_shape *sh, double h) {
   return p;
 }
 
+/* Outlines through the cross-section routines of engine/geometry.c clip
+ * against a straight surface into TM_POLY_MAX + 1 vertices; a non-convex
+ * outline gains up to half its vertex count doing so. */
+#define DEM_OUTLINE_MAX (2 * TM_POLY_MAX / 3)
+
+/* container.shape "polygon": the vertices, re-centred on their centroid (the
+ * rotation axis), as the cross-section and as a profile wall. */
+static void read_outline(const cJSON *scene, tm_dem_scene *c, tm_errors *errs) {
+  const cJSON *arr = tm_json_at(scene, "/container/vertices");
+  int n = cJSON_IsArray(arr) ? cJSON_GetArraySize(arr) : 0;
+  if (n < 3 || n > DEM_OUTLINE_MAX) {
+    tm_errors_add(errs, "/container/vertices",
+                  "a polygon container needs 3 to %d vertices [[x, y], ...] in m, "
+                  "counter-clockwise (got %d)", DEM_OUTLINE_MAX, n);
+    return;
+  }
+  if (tm_json_has(scene, "/container/radius") || tm_json_has(scene, "/container/sides"))
+    tm_errors_add(errs, tm_json_has(scene, "/container/radius") ? "/container/radius"
+                                                               : "/container/sides",
+                  "a polygon container takes its size from vertices; remove this field");
+  tm_vec2 v[TM_POLY_MAX];
+  for (int k = 0; k < n; k++) {
+    const cJSON *p = cJSON_GetArrayItem(arr, k);
+    const cJSON *x = cJSON_GetArrayItem(p, 0), *y = cJSON_GetArrayItem(p, 1);
+    if (!cJSON_IsArray(p) || cJSON_GetArraySize(p) != 2 || !cJSON_IsNumber(x) ||
+        !cJSON_IsNumber(y) || !isfinite(x->valuedouble) || !isfinite(y->valuedouble)) {
+      char ptr[64];
+      snprintf(ptr, sizeof ptr, "/container/vertices/%d", k);
+      tm_errors_add(errs, ptr, "must be a point [x, y] in m");
+      return;
+    }
+    v[k].x = x->valuedouble, v[k].y = y->valuedouble;
+  }
+  tm_vec2 g;
+  double area = tm_polygon_area(v, n, &g);
+  double xy[2 * TM_POLY_MAX];
+  for (int k = 0; k < n; k++) xy[2 * k] = v[k].x - g.x, xy[2 * k + 1] = v[k].y - g.y;
+  const char *why = "";
+  int bad = area > 0 ? tm_dem_profile_set(&c->profile, xy, n, 1, &why) : 0;
+  if (!(area > 0)) why = "the polygon is clockwise or has zero area (give it counter-clockwise)";
+  if (bad >= 0) {
+    char ptr[64];
+    snprintf(ptr, sizeof ptr, "/container/vertices/%d", bad);
+    tm_errors_add(errs, ptr, "vertex %d: %s", bad, why);
+    return;
+  }
+  if (!(c->profile.clear > 0)) {
+    tm_errors_add(errs, "/container/vertices",
+                  "the centroid of the outline (the rotation axis) lies outside it or on it");
+    return;
+  }
+  tm_shape *s = &c->cross;
+  memset(s, 0, sizeof *s);
+  s->kind = TM_SHAPE_POLYGON;
+  s->n = n;
+  s->area = area;
+  s->xmin = s->ymin = INFINITY;
+  s->xmax = s->ymax = -INFINITY;
+  for (int k = 0; k < n; k++) {
+    s->v[k].x = xy[2 * k], s->v[k].y = xy[2 * k + 1];
+    s->radius = fmax(s->radius, hypot(xy[2 * k], xy[2 * k + 1]));
+    s->xmin = fmin(s->xmin, xy[2 * k]), s->xmax = fmax(s->xmax, xy[2 * k]);
+    s->ymin = fmin(s->ymin, xy[2 * k + 1]), s->ymax = fmax(s->ymax, xy[2 * k + 1]);
+  }
+  c->radius = s->radius;
+}
+
 static void read_species(const cJSON *scene, tm_dem_scene *c, tm_errors *errs) {
   const cJSON *arr = tm_json_at(scene, "/species");
   if (!cJSON_IsArray(arr) || cJSON_GetArraySize(arr) < 1) {
@@ -247,15 +314,20 @@ tm_status tm_dem_scene_read(const cJSON *scene, tm_dem_scene *c, tm_errors *errs
   double ldef = c->shape == TM_DEM_SLAB ? 4 * dmax : 0.02;
   c->length = tm_json_num_range(scene, "/container/length", ldef, 0, true, 100, false, errs);
   c->end_walls_rotate = tm_json_enum(scene, "/container/end_walls", "rotating", ENDS, errs) != 1;
-  if (c->shape == TM_DEM_POLYGON)
+  if (c->shape == TM_DEM_OUTLINE)
+    read_outline(scene, c, errs);
+  else if (c->shape == TM_DEM_POLYGON)
     tm_shape_regular(&c->cross, c->sides, c->radius);
   else
     tm_shape_circle(&c->cross, c->radius);
+  if (c->shape == TM_DEM_OUTLINE && c->cross.n < 3) return TM_EINVAL;
   if (c->length < 2.05 * c->rmax_all)
     tm_errors_add(errs, "/container/length",
                   "must be at least one particle diameter (%.4g m) plus clearance, got %g m",
                   2.05 * c->rmax_all, c->length);
   double inner = c->shape == TM_DEM_POLYGON ? c->radius * cos(M_PI / c->sides) : c->radius;
+  if (c->shape == TM_DEM_OUTLINE)
+    inner = 0.5 * fmin(c->cross.xmax - c->cross.xmin, c->cross.ymax - c->cross.ymin);
   if (inner < 3 * dmax)
     tm_errors_add(errs, "/container/radius",
                   "the container is too small for these particles: its inner "
@@ -439,6 +511,8 @@ void tm_dem_scene_model(const tm_dem_scene *c, tm_dem_model *m) {
       w->d = w->n[0] * a.x + w->n[1] * a.y;
       w->rotates = 1;
     }
+  } else if (c->shape == TM_DEM_OUTLINE) {
+    m->profile = c->profile; /* rotates with the container */
   } else {
     tm_dem_wall *w = &m->walls[nw++];
     w->kind = TM_DEM_WALL_CYLINDER;

@@ -10,6 +10,8 @@
 
 #include "tumbler/dem.h"
 
+#define DEM_PROFILE_ID TM_DEM_MAX_WALLS /* first slot id of profile features */
+
 /* Particle data. Packed small records (x,y,z,radius), (v, 1/m), (w, 1/I) so
  * the pair loop gathers one cache line per partner and array. */
 struct tm_dem_system {
@@ -22,7 +24,8 @@ struct tm_dem_system {
   int32_t *species;
   int32_t *tag;   /* persistent id, 0..n-1; survives reordering */
   uint8_t *frozen;/* 1: moves with the container (tm_dem_set_frozen) */
-  int8_t *wslot;  /* TM_DEM_WALL_SLOTS n: wall id of each history slot, -1 free */
+  int16_t *wslot; /* TM_DEM_WALL_SLOTS n: wall feature of each history slot, -1 free
+                     (walls 0.., profile edges DEM_PROFILE_ID + k, vertices + n + k) */
   double *whist;  /* 3 TM_DEM_WALL_SLOTS n: tangential displacement per slot */
   double *x0;     /* 3n: positions at the last neighbour build */
 

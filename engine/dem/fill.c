@@ -13,6 +13,7 @@
 /* Is p inside the container with clearance cl? (container frame, angle 0) */
 static int inside(const tm_dem_scene *c, double x, double y, double z, double cl) {
   if (z < cl || z > c->length - cl) return 0;
+  if (c->shape == TM_DEM_OUTLINE) return tm_dem_profile_distance(&c->profile, x, y) >= cl;
   if (c->shape == TM_DEM_POLYGON) {
     for (int k = 0; k < c->cross.n; k++) {
       tm_vec2 a = c->cross.v[k], b = c->cross.v[(k + 1) % c->cross.n];

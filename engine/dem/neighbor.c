@@ -31,7 +31,7 @@ tm_dem_system *tm_dem_create(int cap, int nthreads) {
   s->species = xalloc(s, 4 * c);
   s->tag = xalloc(s, 4 * c);
   s->frozen = xalloc(s, c);
-  s->wslot = xalloc(s, TM_DEM_WALL_SLOTS * c);
+  s->wslot = xalloc(s, 2 * TM_DEM_WALL_SLOTS * c);
   s->whist = xalloc(s, 3 * 8 * TM_DEM_WALL_SLOTS * c);
   s->x0 = xalloc(s, 24 * c);
   s->nb_start = xalloc(s, 4 * (c + 1));
@@ -69,7 +69,7 @@ tm_dem_system *tm_dem_create(int cap, int nthreads) {
         return NULL;
       }
     }
-  memset(s->wslot, -1, TM_DEM_WALL_SLOTS * c);
+  memset(s->wslot, -1, 2 * TM_DEM_WALL_SLOTS * c);
   memset(s->old_of_tag, 0xff, 4 * c);
   memset(s->fg_cell, 0xff, 4 * c);
   s->need_rebuild = 1;
@@ -134,7 +134,7 @@ int tm_dem_add(tm_dem_system *s, double x, double y, double z, double radius,
   s->tag[i] = i;
   s->index_of_tag[i] = i;
   s->frozen[i] = 0;
-  memset(s->wslot + TM_DEM_WALL_SLOTS * i, -1, TM_DEM_WALL_SLOTS);
+  memset(s->wslot + TM_DEM_WALL_SLOTS * i, -1, 2 * TM_DEM_WALL_SLOTS);
   memset(s->whist + 3 * TM_DEM_WALL_SLOTS * i, 0,
          sizeof(double) * 3 * TM_DEM_WALL_SLOTS);
   memset(s->ft + 8 * i, 0, 64);
@@ -610,7 +610,7 @@ tm_status tm_dem_rebuild_team(tm_dem_system *s, const tm_dem_model *m) {
   permute(s, s->species, 4);
   permute(s, s->tag, 4);
   permute(s, s->frozen, 1);
-  permute(s, s->wslot, TM_DEM_WALL_SLOTS);
+  permute(s, s->wslot, 2 * TM_DEM_WALL_SLOTS);
   permute(s, s->whist, 24 * TM_DEM_WALL_SLOTS);
 #pragma omp single
   {

@@ -208,10 +208,11 @@ tm_status tm_dem_scene_snapshot_png(const tm_dem_scene *c, const tm_dem_system *
   memset(img, 255, (size_t)W * W * 3);
   double R = c->radius, scale = W / (2.1 * R);
   /* container outline (lab frame: turned by the container angle) */
-  int nv = c->shape == TM_DEM_POLYGON ? c->cross.n : 720;
+  int poly = c->shape == TM_DEM_POLYGON || c->shape == TM_DEM_OUTLINE;
+  int nv = poly ? c->cross.n : 720;
   for (int k = 0; k < nv; k++) {
     tm_vec2 a, b;
-    if (c->shape == TM_DEM_POLYGON) {
+    if (poly) {
       a = tm_vec2_rot(c->cross.v[k], angle);
       b = tm_vec2_rot(c->cross.v[(k + 1) % nv], angle);
     } else {

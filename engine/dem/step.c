@@ -19,8 +19,13 @@ typedef struct {
   double n[3], d, radius;
 } wall_now;
 
+/* The walls at a container angle; the entry after the last possible wall
+ * (w[TM_DEM_MAX_WALLS]) carries cos and sin of the profile's angle. */
+#define TM_DEM_WALLS_NOW (TM_DEM_MAX_WALLS + 1)
 static int walls_at(const tm_dem_model *m, double angle, wall_now *w) {
   double c = cos(angle), sn = sin(angle);
+  w[TM_DEM_MAX_WALLS].n[0] = m->profile.rotates ? c : 1;
+  w[TM_DEM_MAX_WALLS].n[1] = m->profile.rotates ? sn : 0;
   for (int k = 0; k < m->nwalls; k++) {
     const tm_dem_wall *W = &m->walls[k];
     w[k].kind = W->kind;
@@ -39,68 +44,153 @@ static int walls_at(const tm_dem_model *m, double angle, wall_now *w) {
   return m->nwalls;
 }
 
+/* One wall contact of particle i with feature id (its history slot is
+ * found or taken, and marked in *touched): nc the unit normal from the centre
+ * towards the wall, dist the centre's distance to the wall surface. */
+static inline void wall_contact(tm_dem_system *s, const tm_dem_model *m, int i, int id,
+                                const double nc[3], double dist, int rotates, double *F,
+                                unsigned *touched) {
+  const double *p = s->xr + 4 * i;
+  double r = p[3];
+  int16_t *slot = s->wslot + TM_DEM_WALL_SLOTS * i;
+  double alpha = r - dist;
+  if (dist < 0) alpha = r; /* beyond the wall: cap the push (blow-up
+                              detection reports it if it keeps going) */
+  double arm = r - 0.5 * alpha;
+  double cp[3] = {p[0] + arm * nc[0], p[1] + arm * nc[1], p[2] + arm * nc[2]};
+  const double *v = s->vm + 4 * i, *om = s->wi + 4 * i;
+  double vw0 = 0, vw1 = 0;
+  if (rotates) vw0 = -m->omega * cp[1], vw1 = m->omega * cp[0];
+  /* surface velocity of i at the contact: v + om x (arm nc) */
+  double vr[3] = {vw0 - (v[0] + arm * (om[1] * nc[2] - om[2] * nc[1])),
+                  vw1 - (v[1] + arm * (om[2] * nc[0] - om[0] * nc[2])),
+                  -(v[2] + arm * (om[0] * nc[1] - om[1] * nc[0]))};
+  int q = -1, freeq = -1;
+  for (int z = 0; z < TM_DEM_WALL_SLOTS; z++) {
+    if (slot[z] == id) q = z;
+    else if (slot[z] < 0 && freeq < 0 && !(*touched >> z & 1)) freeq = z;
+  }
+  double tmp[3] = {0, 0, 0}, *h = tmp;
+  if (q < 0 && freeq >= 0) {
+    q = freeq;
+    slot[q] = (int16_t)id;
+    double *hh = s->whist + 3 * (TM_DEM_WALL_SLOTS * (size_t)i + q);
+    hh[0] = hh[1] = hh[2] = 0;
+  }
+  if (q >= 0) {
+    h = s->whist + 3 * (TM_DEM_WALL_SLOTS * (size_t)i + q);
+    *touched |= 1u << q;
+  }
+  double f[3];
+  const tm_dem_contact_coef *c = &m->wall[s->species[i]];
+  dem_law(c, m->damping == TM_DEM_DAMP_PAPER, r, 1.0 / v[3], alpha, nc, vr, h, m->dt, f);
+  F[0] += f[0], F[1] += f[1], F[2] += f[2];
+  F[3] += arm * (nc[1] * f[2] - nc[2] * f[1]);
+  F[4] += arm * (nc[2] * f[0] - nc[0] * f[2]);
+  F[5] += arm * (nc[0] * f[1] - nc[1] * f[0]);
+}
+
+/* The features of the profile wall that particle i touches, in the container
+ * frame (q: its centre turned back by the container angle): callback per
+ * contact with the feature id, the unit normal towards the wall (container
+ * frame) and the distance. Returns the count. Shared by the step and the
+ * energy (so both see the same contacts). */
+typedef struct {
+  int id;
+  double nx, ny, dist;
+} profile_hit;
+
+static int profile_hits(const tm_dem_profile *P, double qx, double qy, double r,
+                        profile_hit *out, int cap) {
+  int n = P->n, k = 0;
+  if (qx * qx + qy * qy < (P->clear - r) * (P->clear - r) && P->clear > r) return 0;
+  /* closest point parameters of every edge near enough, and the nearest
+   * feature overall (for a centre outside the outline) */
+  double best = INFINITY;
+  profile_hit near = {-1, 0, 0, 0};
+  int inside_cross = 0; /* crossings of a ray towards +x: point in polygon */
+  double tprev = 0; /* clamp state of the previous edge: t >= len */
+  int prev_clamped_end = 0;
+  int first_clamped_start = 0;
+  for (int e = 0; e < n; e++) {
+    int e1 = e + 1 == n ? 0 : e + 1;
+    double ax = P->x[e], ay = P->y[e], bx = P->x[e1], by = P->y[e1];
+    if ((ay > qy) != (by > qy) && qx < ax + (qy - ay) * (bx - ax) / (by - ay)) inside_cross ^= 1;
+    double dx = qx - ax, dy = qy - ay;
+    double t = dx * P->ex[e] + dy * P->ey[e];
+    int cs = t <= 0, ce = t >= P->len[e];
+    if (e == 0) first_clamped_start = cs;
+    /* vertex e: the closest point of edge e-1 (clamped at its end) and of
+     * edge e (clamped at its start) */
+    if (e > 0 && cs && prev_clamped_end) {
+      double d = hypot(dx, dy);
+      if (d < best) best = d, near = (profile_hit){DEM_PROFILE_ID + n + e, -dx / d, -dy / d, d};
+      if (d < r && k < cap) out[k++] = (profile_hit){DEM_PROFILE_ID + n + e, -dx / d, -dy / d, d};
+    }
+    if (!cs && !ce) {
+      /* inward normal of a counter-clockwise edge: (-ey, ex) */
+      double dist = -dx * P->ey[e] + dy * P->ex[e];
+      double ad = fabs(dist);
+      if (ad < best) best = ad, near = (profile_hit){DEM_PROFILE_ID + e, P->ey[e], -P->ex[e], ad};
+      if (dist >= 0 && dist < r && k < cap)
+        out[k++] = (profile_hit){DEM_PROFILE_ID + e, P->ey[e], -P->ex[e], dist};
+    }
+    prev_clamped_end = ce;
+    (void)tprev;
+  }
+  /* vertex 0: closes the loop */
+  if (prev_clamped_end && first_clamped_start) {
+    double dx = qx - P->x[0], dy = qy - P->y[0], d = hypot(dx, dy);
+    if (d < best) best = d, near = (profile_hit){DEM_PROFILE_ID + n, -dx / d, -dy / d, d};
+    if (d < r && k < cap) out[k++] = (profile_hit){DEM_PROFILE_ID + n, -dx / d, -dy / d, d};
+  }
+  if (!inside_cross && near.id >= 0) {
+    /* escaped: the nearest feature pushes it back (normal reversed, capped) */
+    out[0] = (profile_hit){near.id, -near.nx, -near.ny, -near.dist};
+    return 1;
+  }
+  return k;
+}
+
 /* Wall contacts of particle i, added to F (8 doubles). */
 static inline void wall_forces(tm_dem_system *s, const tm_dem_model *m,
                                const wall_now *w, int nw, int i, double *F) {
   const double *p = s->xr + 4 * i;
   double r = p[3];
-  int8_t *slot = s->wslot + TM_DEM_WALL_SLOTS * i;
-  int paper = m->damping == TM_DEM_DAMP_PAPER;
+  unsigned touched = 0;
   for (int k = 0; k < nw; k++) {
     double dist, nc[3];
     if (w[k].kind == TM_DEM_WALL_PLANE) {
       dist = w[k].n[0] * p[0] + w[k].n[1] * p[1] + w[k].n[2] * p[2] - w[k].d;
-      if (dist >= r) goto nocontact;
+      if (dist >= r) continue;
       nc[0] = -w[k].n[0], nc[1] = -w[k].n[1], nc[2] = -w[k].n[2];
     } else {
       double rp2 = p[0] * p[0] + p[1] * p[1];
       double lim = w[k].radius - r;
-      if (lim > 0 && rp2 <= lim * lim) goto nocontact;
+      if (lim > 0 && rp2 <= lim * lim) continue;
       double rp = dem_sqrt(rp2);
       dist = w[k].radius - rp;
-      if (dist >= r || rp <= 0) goto nocontact;
+      if (dist >= r || rp <= 0) continue;
       nc[0] = p[0] / rp, nc[1] = p[1] / rp, nc[2] = 0;
     }
-    {
-      double alpha = r - dist;
-      if (dist < 0) alpha = r; /* beyond the wall: cap the push (blow-up
-                                  detection reports it if it keeps going) */
-      double arm = r - 0.5 * alpha;
-      double cp[3] = {p[0] + arm * nc[0], p[1] + arm * nc[1], p[2] + arm * nc[2]};
-      const double *v = s->vm + 4 * i, *om = s->wi + 4 * i;
-      double vw0 = 0, vw1 = 0;
-      if (w[k].rotates) vw0 = -m->omega * cp[1], vw1 = m->omega * cp[0];
-      /* surface velocity of i at the contact: v + om x (arm nc) */
-      double vr[3] = {
-          vw0 - (v[0] + arm * (om[1] * nc[2] - om[2] * nc[1])),
-          vw1 - (v[1] + arm * (om[2] * nc[0] - om[0] * nc[2])),
-          -(v[2] + arm * (om[0] * nc[1] - om[1] * nc[0]))};
-      int q = -1, freeq = -1;
-      for (int z = 0; z < TM_DEM_WALL_SLOTS; z++) {
-        if (slot[z] == k) q = z;
-        else if (slot[z] < 0 && freeq < 0) freeq = z;
-      }
-      double tmp[3] = {0, 0, 0}, *h = tmp;
-      if (q < 0 && freeq >= 0) {
-        q = freeq;
-        slot[q] = (int8_t)k;
-        double *hh = s->whist + 3 * (TM_DEM_WALL_SLOTS * (size_t)i + q);
-        hh[0] = hh[1] = hh[2] = 0;
-      }
-      if (q >= 0) h = s->whist + 3 * (TM_DEM_WALL_SLOTS * (size_t)i + q);
-      double f[3];
-      const tm_dem_contact_coef *c = &m->wall[s->species[i]];
-      dem_law(c, paper, r, 1.0 / v[3], alpha, nc, vr, h, m->dt, f);
-      F[0] += f[0], F[1] += f[1], F[2] += f[2];
-      F[3] += arm * (nc[1] * f[2] - nc[2] * f[1]);
-      F[4] += arm * (nc[2] * f[0] - nc[0] * f[2]);
-      F[5] += arm * (nc[0] * f[1] - nc[1] * f[0]);
-      continue;
-    }
-  nocontact:
-    for (int z = 0; z < TM_DEM_WALL_SLOTS; z++)
-      if (slot[z] == k) slot[z] = -1;
+    wall_contact(s, m, i, k, nc, dist, w[k].rotates, F, &touched);
   }
+  const tm_dem_profile *P = &m->profile;
+  if (P->n >= 3) {
+    double c = w[TM_DEM_MAX_WALLS].n[0], sn = w[TM_DEM_MAX_WALLS].n[1];
+    double qx = c * p[0] + sn * p[1], qy = -sn * p[0] + c * p[1];
+    profile_hit hit[TM_DEM_WALL_SLOTS + 2];
+    int nh = profile_hits(P, qx, qy, r, hit, TM_DEM_WALL_SLOTS + 2);
+    for (int h = 0; h < nh; h++) {
+      /* the normal back in the lab frame */
+      double nc[3] = {c * hit[h].nx - sn * hit[h].ny, sn * hit[h].nx + c * hit[h].ny, 0};
+      wall_contact(s, m, i, hit[h].id, nc, hit[h].dist, P->rotates, F, &touched);
+    }
+  }
+  /* contacts that ended free their history slots */
+  int16_t *slot = s->wslot + TM_DEM_WALL_SLOTS * i;
+  for (int z = 0; z < TM_DEM_WALL_SLOTS; z++)
+    if (!(touched >> z & 1)) slot[z] = -1;
 }
 
 /* The pair loop runs in three phases over batches of touching pairs: a
@@ -346,13 +436,13 @@ static void forces_range(tm_dem_system *s, const tm_dem_model *m,
         cnt = 0;
       }
     }
-    if (nw && !fz[i]) wall_forces(s, m, w, nw, i, ft + 8 * (size_t)i);
+    if ((nw || m->profile.n) && !fz[i]) wall_forces(s, m, w, nw, i, ft + 8 * (size_t)i);
   }
   if (cnt) batch_flush(&b, cnt, paper, dt, ft, buf, i0, span, hist);
 }
 
 static void forces_now(tm_dem_system *s, const tm_dem_model *m) {
-  wall_now w[TM_DEM_MAX_WALLS];
+  wall_now w[TM_DEM_WALLS_NOW];
   int nw = walls_at(m, m->angle, w);
   int n = s->na, T = s->nthreads;
   if (T == 1 || n < 2000) {
@@ -523,7 +613,7 @@ static tm_status run_serial(tm_dem_system *s, tm_dem_model *m, long nsteps,
         return st;
       }
     }
-    wall_now w[TM_DEM_MAX_WALLS];
+    wall_now w[TM_DEM_WALLS_NOW];
     int nw = walls_at(m, m->angle, w);
     memset(s->ft, 0, 64 * (size_t)s->na);
     forces_range(s, m, w, nw, 0, s->na, s->ft);
@@ -583,7 +673,7 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
             break;
           }
         }
-        wall_now w[TM_DEM_MAX_WALLS];
+        wall_now w[TM_DEM_WALLS_NOW];
         int nw = walls_at(m, angle0 + (step + 1) * m->omega * m->dt, w);
         memset(s->ft + 8 * (size_t)i0, 0, 64 * (size_t)(i1 - i0));
         double *buf = s->fbuf[t];
@@ -693,7 +783,7 @@ void tm_dem_energy(const tm_dem_system *s, const tm_dem_model *m, double *ke,
     }
   }
   /* walls */
-  wall_now w[TM_DEM_MAX_WALLS];
+  wall_now w[TM_DEM_WALLS_NOW];
   int nw = walls_at(m, m->angle, w);
   for (int i = 0; i < s->n; i++) {
     const double *p = s->xr + 4 * i;
@@ -705,6 +795,17 @@ void tm_dem_energy(const tm_dem_system *s, const tm_dem_model *m, double *ke,
       double a = p[3] - dist;
       const tm_dem_contact_coef *c = &m->wall[s->species[i]];
       e += (8.0 / 15.0) * c->ystar * sqrt(p[3]) * a * a * sqrt(a);
+    }
+    if (m->profile.n >= 3 && !s->frozen[i]) {
+      double c = w[TM_DEM_MAX_WALLS].n[0], sn = w[TM_DEM_MAX_WALLS].n[1];
+      profile_hit hit[TM_DEM_WALL_SLOTS + 2];
+      int nh = profile_hits(&m->profile, c * p[0] + sn * p[1], -sn * p[0] + c * p[1], p[3], hit,
+                            TM_DEM_WALL_SLOTS + 2);
+      for (int h = 0; h < nh; h++) {
+        double a = p[3] - hit[h].dist;
+        const tm_dem_contact_coef *cc = &m->wall[s->species[i]];
+        e += (8.0 / 15.0) * cc->ystar * sqrt(p[3]) * a * a * sqrt(a);
+      }
     }
   }
   if (ke) *ke = k;

@@ -22,7 +22,8 @@
 
 #define TM_DEM_MAX_SPECIES 8
 #define TM_DEM_MAX_WALLS 16
-#define TM_DEM_WALL_SLOTS 3 /* walls a particle can touch at once (history) */
+#define TM_DEM_WALL_SLOTS 4 /* wall contacts a particle can have at once (history) */
+#define TM_DEM_PROFILE_MAX 256 /* vertices of a polygon profile wall */
 
 typedef enum {
   TM_DEM_DAMP_CALIBRATED = 0, /* c = gamma sqrt(m* kn) alpha^(1/4): e fixed */
@@ -62,6 +63,39 @@ typedef struct {
   int rotates;
 } tm_dem_wall;
 
+/* A polygon profile wall: a simple polygon outline (counter-clockwise,
+ * convex or not) in the container's x-y frame, extruded along z, the
+ * material inside. A sphere meets it at the closest points of its edges and
+ * vertices: every edge whose closest point to the centre is inside the edge
+ * (so a sphere in a concave corner of the material, where two edges meet at
+ * an interior angle below 180 degrees, gets both), and a vertex when it is
+ * the closest point of both its edges (a vertex that pokes into the material
+ * acts as a point). Each feature keeps its own tangential history. A sphere
+ * whose centre has left the outline is pushed back by its closest feature
+ * (overlap capped at its radius). Turns with the container angle when
+ * `rotates`. Fill it with tm_dem_profile_set. */
+typedef struct {
+  int n; /* vertices; 0: no profile wall */
+  int rotates;
+  double x[TM_DEM_PROFILE_MAX], y[TM_DEM_PROFILE_MAX];
+  /* derived: unit edge k (vertex k to k+1) and its length; the smallest
+   * distance from the axis to the outline (particles closer to the axis than
+   * this minus their radius skip the profile) */
+  double ex[TM_DEM_PROFILE_MAX], ey[TM_DEM_PROFILE_MAX], len[TM_DEM_PROFILE_MAX];
+  double clear;
+} tm_dem_profile;
+
+/* Sets a profile from n vertices xy[2k], xy[2k+1] (m, container frame).
+ * Returns -1 when it is a simple counter-clockwise polygon of 3 to
+ * TM_DEM_PROFILE_MAX vertices, else the index of a vertex at fault (p->n is
+ * then 0) and a static reason in *why. The rotation axis (the origin) should
+ * lie inside (p->clear > 0 then; else every particle is tested against
+ * every edge). */
+int tm_dem_profile_set(tm_dem_profile *p, const double *xy, int n, int rotates,
+                       const char **why);
+/* Distance from (x, y) to the outline, signed: > 0 inside. */
+double tm_dem_profile_distance(const tm_dem_profile *p, double x, double y);
+
 /* The model: contact coefficients, walls, gravity, container motion, step. */
 typedef struct {
   tm_dem_damping damping;
@@ -70,6 +104,7 @@ typedef struct {
   tm_dem_contact_coef wall[TM_DEM_MAX_SPECIES];
   int nwalls;
   tm_dem_wall walls[TM_DEM_MAX_WALLS];
+  tm_dem_profile profile; /* polygon profile wall (profile.n 0: none) */
   double gravity[3]; /* m/s^2 */
   double omega;      /* container angular velocity about z, rad/s */
   double angle;      /* container angle, rad (advanced by the step) */

@@ -42,6 +42,7 @@ typedef struct {
   int sides;
   int end_walls_rotate;
   tm_shape cross;            /* cross-section (centroid at the origin) */
+  tm_dem_profile profile;    /* TM_DEM_OUTLINE: the outline as a profile wall */
   int fill_kind;             /* TM_DEM_FILL_* */
   double fill_value;
   int lattice;               /* fill.method lattice (else pour) */
