@@ -156,3 +156,20 @@ void tm_dem_set_frozen_many(tm_dem_system *s, const int *idx, int count, int fro
   }
   for (int k = 0; k < count; k++) tm_dem_set_frozen(s, idx[k], frozen);
 }
+
+void tm_dem_set_step_hook(tm_dem_system *s,
+                          int (*fn)(void *user, tm_dem_system *s, const tm_dem_model *m,
+                                    long step),
+                          void *user) {
+  s->hook = fn;
+  s->hook_user = user;
+}
+
+void tm_dem_add_force(tm_dem_system *s, int i, const double f[3], const double torque[3]) {
+  if (i < 0 || i >= s->na) return; /* frozen far ones feel nothing */
+  double *F = s->ft + 8 * (size_t)i;
+  for (int q = 0; q < 3; q++) {
+    if (f) F[q] += f[q];
+    if (torque) F[3 + q] += torque[q];
+  }
+}

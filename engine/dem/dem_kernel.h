@@ -64,6 +64,9 @@ struct tm_dem_system {
    * own (new index k holds what old index perm[k] held) */
   void (*user_perm)(void *user, const int32_t *perm, int n);
   void *user;
+  /* step hook (tm_dem_set_step_hook) */
+  int (*hook)(void *user, tm_dem_system *s, const tm_dem_model *m, long step);
+  void *hook_user;
 
   /* cell list */
   int ncell[3], ncells;

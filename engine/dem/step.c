@@ -617,6 +617,7 @@ static tm_status run_serial(tm_dem_system *s, tm_dem_model *m, long nsteps,
     int nw = walls_at(m, m->angle, w);
     memset(s->ft, 0, 64 * (size_t)s->na);
     forces_range(s, m, w, nw, 0, s->na, s->ft);
+    if (s->hook && s->hook(s->hook_user, s, m, s->steps)) break;
   }
   half_kick(s, m, 0, s->na);
   return TM_OK;
@@ -639,7 +640,7 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
   const double angle0 = m->angle, time0 = s->time;
   const long steps0 = s->steps;
   long done = 0;
-  int fl_end = 0, fewer = 0;
+  int fl_end = 0, fewer = 0, hook_stop = 0;
   tm_status rst = TM_OK;
   dem_barrier bar;
   dem_barrier_init(&bar, T, s->barrier_spin_ns);
@@ -653,7 +654,8 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
       int i0 = (int)((long)n * t / T), i1 = (int)((long)n * (t + 1) / T);
       long step;
       int fl = 0;
-      for (step = 0; step < nsteps; step++) {
+      int stop = 0;
+      for (step = 0; step < nsteps && !stop; step++) {
         tflags[t] = kick_drift(s, m, step == 0 ? 0.5 * m->dt : m->dt, i0, i1, &tvmax[t], &tbad[t]);
         if (t == 0) {
           /* the passive frozen ones turn with the container unseen */
@@ -691,11 +693,24 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
           for (int i = a; i < b; i++)
             for (int q = 0; q < 6; q++) dst[8 * (size_t)i + q] += src[8 * (size_t)i + q];
         }
+        if (s->hook) {
+          /* forces complete on every range: the hook runs alone, then the
+           * team reads its verdict */
+          dem_barrier_wait(&bar);
+          if (t == 0) {
+            /* the caller's view of the counters as of this step */
+            s->steps = steps0 + step + 1;
+            m->angle = angle0 + (step + 1) * m->omega * m->dt;
+            hook_stop = s->hook(s->hook_user, s, m, s->steps);
+          }
+          dem_barrier_wait(&bar);
+          stop = hook_stop;
+        }
       }
-      if (step == nsteps) half_kick(s, m, i0, i1);
+      if (step == nsteps || stop) half_kick(s, m, i0, i1);
       if (t == 0) {
-        done = step < nsteps ? step + 1 : nsteps;
-        fl_end = step < nsteps ? fl : 0;
+        done = stop ? step : step < nsteps ? step + 1 : nsteps;
+        fl_end = step < nsteps && !stop ? fl : 0;
       }
     }
   }

@@ -165,6 +165,21 @@ void tm_dem_invalidate(tm_dem_system *s);
 void tm_dem_set_perm_callback(tm_dem_system *s,
                               void (*fn)(void *user, const int32_t *perm, int n), void *user);
 
+/* Hook point of the step loop: fn runs once per step, after the step's
+ * forces are complete and before the kick that uses them (positions at the
+ * new time, velocities at the half step), on one thread while the team
+ * waits. It may read the system and add forces (tm_dem_add_force); a
+ * non-zero return ends tm_dem_run after this step (velocities get their
+ * closing half kick, so the state is consistent). `step` is tm_dem_steps
+ * after it. NULL removes it; without a hook the loop is unchanged. */
+void tm_dem_set_step_hook(tm_dem_system *s,
+                          int (*fn)(void *user, tm_dem_system *s, const tm_dem_model *m,
+                                    long step),
+                          void *user);
+/* Adds an external force and torque (N, N m) on particle i to the current
+ * force evaluation (from a step hook: it acts in the next kick). */
+void tm_dem_add_force(tm_dem_system *s, int i, const double f[3], const double torque[3]);
+
 /* Counters. */
 long tm_dem_steps(const tm_dem_system *s);       /* steps taken */
 long tm_dem_team_steps(const tm_dem_system *s);  /* of which by a team of threads */

@@ -12,7 +12,11 @@
  *    rebuild from scratch: release a second patch, freeze the first; the
  *    work per step follows the new subset.
  * 4. A dem job of 1e5 particles through tm_run stops within 1 s of a cancel
- *    request (a unit of work is bounded by particle-steps, dem.c). */
+ *    request (a unit of work is bounded by particle-steps, dem.c).
+ * 5. The step hook: a hook adding m g to every particle moves a bed exactly
+ *    as gravity does (to 1e-12 m: m g / m is not g to the last bit), and a
+ *    hook returning non-zero ends the run at that step, on one thread and on
+ *    a team of two. */
 #include <gsl/gsl_errno.h>
 #include <stdlib.h>
 #include <time.h>
@@ -236,12 +240,86 @@ static void cancel(void) {
   cJSON_Delete(scene);
 }
 
+static int add_weight(void *user, tm_dem_system *s, const tm_dem_model *m, long step) {
+  (void)m, (void)step;
+  const double g = *(const double *)user;
+  const double *mass = tm_dem_masses(s);
+  for (int i = 0; i < tm_dem_count(s); i++) {
+    double f[3] = {0, -mass[i] * g, 0};
+    tm_dem_add_force(s, i, f, NULL);
+  }
+  return 0;
+}
+
+static int stop_at(void *user, tm_dem_system *s, const tm_dem_model *m, long step) {
+  (void)s, (void)m;
+  return step >= *(const long *)user;
+}
+
+static void hooks(void) {
+  int nm;
+  tm_dem_model m1, m2;
+  double sp = 2.02 * A, h = 0.5 * 29 * sp, g = 9.81;
+  model(&m1, h + sp);
+  model(&m2, h + sp);
+  m1.gravity[1] = 0;
+  m2.gravity[1] = -g;
+  /* every particle mobile, lifted a little so the bed falls and collides */
+  tm_dem_system *a = bed(30, 2, 1, -1e9, &nm, -1e9, 1e9);
+  tm_dem_system *b = bed(30, 2, 1, -1e9, &nm, -1e9, 1e9);
+  tm_dem_set_step_hook(a, add_weight, &g);
+  char why[256];
+  tm_dem_forces(a, &m1);
+  tm_dem_forces(b, &m2);
+  /* the hook acts from the first step's forces on; so that both start the
+   * same, give a its first weight by hand (tm_dem_forces runs no hook) */
+  add_weight(&g, a, &m1, 0);
+  tm_dem_run(a, &m1, 3000, why, sizeof why);
+  tm_dem_run(b, &m2, 3000, why, sizeof why);
+  double worst = 0;
+  const double *xa = tm_dem_positions(a), *xb = tm_dem_positions(b);
+  for (int t = 0; t < tm_dem_count(a); t++) {
+    int i = tm_dem_index_of(a, t), j = tm_dem_index_of(b, t);
+    worst = fmax(worst, fabs(xa[4 * i + 1] - xb[4 * j + 1]));
+  }
+  double fall = xb[4 * tm_dem_index_of(b, 0) + 1] - (-0.5 * 29 * sp);
+  printf("hook: weight by hook against gravity, 3000 steps: max difference %.3g m (particle 0 moved %.3g m in y)\n",
+         worst, fall);
+  CHECK(worst < 1e-12, "the weight hook differs from gravity by %.3g m", worst);
+  tm_dem_destroy(a);
+  tm_dem_destroy(b);
+  /* stop: serial (900 particles) and a team of two (14,400) */
+  for (int pass = 0; pass < 2; pass++) {
+    int side = pass ? 60 : 30;
+    tm_dem_system *s = tm_dem_create(side * side * 4, pass ? 2 : 1);
+    double hh = 0.5 * (side - 1) * sp;
+    for (int i = 0; i < side; i++)
+      for (int j = 0; j < side; j++)
+        for (int k = 0; k < 4; k++)
+          tm_dem_add(s, -hh + i * sp, -hh + j * sp, A + k * sp, A, MAT.density, 0);
+    tm_dem_model m;
+    model(&m, hh + sp);
+    tm_dem_forces(s, &m);
+    long at = 37;
+    tm_dem_set_step_hook(s, stop_at, &at);
+    tm_status st = tm_dem_run(s, &m, 500, why, sizeof why);
+    printf("hook: stop at step %ld, %d threads: stopped at %ld (%ld by the team), angle %.6g\n",
+           at, tm_dem_threads(s), tm_dem_steps(s), tm_dem_team_steps(s), m.angle);
+    CHECK(st == TM_OK && tm_dem_steps(s) == at, "stopped at %ld, expected %ld", tm_dem_steps(s),
+          at);
+    CHECK(fabs(tm_dem_time(s) - at * m.dt) < 1e-15, "time %.17g after %ld steps", tm_dem_time(s),
+          at);
+    tm_dem_destroy(s);
+  }
+}
+
 int main(void) {
   setvbuf(stdout, NULL, _IOLBF, 0);
   gsl_set_error_handler_off();
   cost();
   invisible();
   cancel();
+  hooks();
   printf("%s (%d failures)\n", dem_failures ? "FAILED" : "passed", dem_failures);
   return dem_failures ? 1 : 0;
 }
