@@ -95,55 +95,46 @@ struct tm_dem_system {
  * intrinsic version without libm's errno branch measured 10 % slower. */
 static inline __attribute__((always_inline)) double dem_sqrt(double x) { return sqrt(x); }
 
-/* Hertz + damping normal force, Mindlin spring with Coulomb cap. alpha > 0 is
- * the overlap, n the unit normal from i towards j (or the wall), vr the
- * velocity of j's surface minus i's at the contact. The history s is projected
- * onto the current tangent plane, advanced by vt dt and
- * capped so that kt|s| <= mu fn. Writes the force on i; returns fn. */
+/* Scalar lanes for law_core.h (also the portable batch loop in step.c). */
+#define V_ADD(a, b) ((a) + (b))
+#define V_SUB(a, b) ((a) - (b))
+#define V_MUL(a, b) ((a) * (b))
+#define V_DIV(a, b) ((a) / (b))
+#define V_SQRT(a) dem_sqrt(a)
+#define V_SET1(x) ((double)(x))
+#define V_LT(a, b) ((a) < (b))
+#define V_GT(a, b) ((a) > (b))
+#define V_SELECT(m, a, b) ((m) ? (a) : (b))
+#define V_T double
+
+/* The contact law (law_core.h) for one contact. alpha > 0 is the overlap, n
+ * the unit normal from i towards j (or the wall), vr the velocity of j's
+ * surface minus i's at the contact, s the tangential history (updated).
+ * Writes the force on i; returns fn. */
 static inline __attribute__((always_inline)) double dem_law(const tm_dem_contact_coef *c, int paper,
-                             double rstar, double mstar, double alpha,
+                             double rstar_, double mstar_, double alpha_,
                              const double n[3], const double vr[3], double *s,
                              double dt, double f[3]) {
-  double sra = dem_sqrt(rstar * alpha);
-  double ys = c->ystar;
-  double fel = (4.0 / 3.0) * ys * sra * alpha;
-  double vn = vr[0] * n[0] + vr[1] * n[1] + vr[2] * n[2];
-  /* calibrated: gamma dem_sqrt(m* kn) alpha^(1/4) with kn = 4/3 Y* dem_sqrt(R*) */
-  double cd = paper ? c->damp * alpha
-                    : c->damp * dem_sqrt((4.0 / 3.0) * ys * mstar * sra);
-  double fn = fel - cd * vn;
-  if (fn < 0) fn = 0; /* no attraction: the dashpot cannot pull */
-  double vt0 = vr[0] - vn * n[0], vt1 = vr[1] - vn * n[1],
-         vt2 = vr[2] - vn * n[2];
-  double s0 = s[0], s1 = s[1], s2 = s[2];
-  /* the contact plane turns: project the spring back onto it. The length
-   * lost per step is (angle turned)^2 / 2 of it, negligible at DEM steps, so
-   * it is not restored (saves a square root and a division per contact). */
-  double sn = s0 * n[0] + s1 * n[1] + s2 * n[2];
-  s0 -= sn * n[0];
-  s1 -= sn * n[1];
-  s2 -= sn * n[2];
-  s0 += vt0 * dt;
-  s1 += vt1 * dt;
-  s2 += vt2 * dt;
-  double kt = 8.0 * c->gstar * sra;
-  double t2 = kt * kt * (s0 * s0 + s1 * s1 + s2 * s2);
-  double lim = c->mu * fn;
-  if (t2 > lim * lim) {
-    /* sliding: the spring stretches no further than the Coulomb limit */
-    double k = lim / dem_sqrt(t2);
-    s0 *= k;
-    s1 *= k;
-    s2 *= k;
-  }
-  s[0] = s0;
-  s[1] = s1;
-  s[2] = s2;
-  f[0] = -fn * n[0] + kt * s0;
-  f[1] = -fn * n[1] + kt * s1;
-  f[2] = -fn * n[2] + kt * s2;
+  V_T alpha = alpha_, rstar = rstar_, mstar = mstar_, vdt = dt;
+  V_T n0 = n[0], n1 = n[1], n2 = n[2], vr0 = vr[0], vr1 = vr[1], vr2 = vr[2];
+  V_T ys = c->ystar, gs = c->gstar, mu = c->mu, dmp = c->damp;
+  V_T s0 = s[0], s1 = s[1], s2 = s[2];
+#include "law_core.h"
+  (void)kt;
+  s[0] = s0, s[1] = s1, s[2] = s2;
+  f[0] = f0, f[1] = f1, f[2] = f2;
   return fn;
 }
+#undef V_ADD
+#undef V_SUB
+#undef V_MUL
+#undef V_DIV
+#undef V_SQRT
+#undef V_SET1
+#undef V_LT
+#undef V_GT
+#undef V_SELECT
+#undef V_T
 
 /* Applies the passive particles' pending rotation (neighbor.c). */
 void dem_sync(tm_dem_system *s);

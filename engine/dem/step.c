@@ -219,66 +219,38 @@ typedef struct {
   int32_t i[DEM_BATCH], j[DEM_BATCH], k[DEM_BATCH];
 } __attribute__((aligned(64))) dem_batch;
 
-/* dem_law of dem_internal.h over a batch, the same operations in the same
- * order (so the numbers match the scalar law); the portable fallback of the
- * intrinsics versions below (7.9e6 on the same drum). */
+/* The portable batch loop: law_simd.h with scalar lanes (the fallback of
+ * the intrinsics versions below; 7.9e6 particle-steps/s on the LIGGGHTS
+ * drum against 1.27e7 with AVX2). */
+#define V_T double
+#define V_W 1
+#define V_LOAD(p) (*(p))
+#define V_STORE(p, v) (*(p) = (v))
+#define V_ADD(a, b) ((a) + (b))
+#define V_SUB(a, b) ((a) - (b))
+#define V_MUL(a, b) ((a) * (b))
+#define V_DIV(a, b) ((a) / (b))
+#define V_SQRT(a) sqrt(a)
+#define V_SET1(x) ((double)(x))
+#define V_LT(a, b) ((a) < (b))
+#define V_GT(a, b) ((a) > (b))
+#define V_SELECT(m, a, b) ((m) ? (a) : (b))
 static inline __attribute__((always_inline)) void batch_law_body(
-    dem_batch *restrict b, int cnt, const int paper, const double dt) {
-  for (int q = 0; q < cnt; q++) {
-    double dist = sqrt(b->d2[q]), id = 1.0 / dist;
-    double n0 = b->dx[q] * id, n1 = b->dy[q] * id, n2 = b->dz[q] * id;
-    double ri = b->ri[q], rj = b->rj[q], rs = ri + rj;
-    double alpha = rs - dist;
-    double li = ri - 0.5 * alpha, lj = rj - 0.5 * alpha;
-    double ax = li * b->oix[q] + lj * b->ojx[q], ay = li * b->oiy[q] + lj * b->ojy[q],
-           az = li * b->oiz[q] + lj * b->ojz[q];
-    double vr0 = b->vx[q] - (ay * n2 - az * n1), vr1 = b->vy[q] - (az * n0 - ax * n2),
-           vr2 = b->vz[q] - (ax * n1 - ay * n0);
-    double sm = b->sm[q];
-    double qi = 1.0 / (sm * rs);
-    double mstar = rs * qi;
-    double rstar = ri * rj * sm * qi;
-    double sra = sqrt(rstar * alpha);
-    double ys = b->ys[q];
-    double fel = (4.0 / 3.0) * ys * sra * alpha;
-    double vn = vr0 * n0 + vr1 * n1 + vr2 * n2;
-    double cd = paper ? b->dmp[q] * alpha : b->dmp[q] * sqrt((4.0 / 3.0) * ys * mstar * sra);
-    double fn = fel - cd * vn;
-    fn = fn < 0 ? 0 : fn;
-    double vt0 = vr0 - vn * n0, vt1 = vr1 - vn * n1, vt2 = vr2 - vn * n2;
-    double s0 = b->s0[q], s1 = b->s1[q], s2 = b->s2[q];
-    double sn = s0 * n0 + s1 * n1 + s2 * n2;
-    s0 -= sn * n0;
-    s1 -= sn * n1;
-    s2 -= sn * n2;
-    s0 += vt0 * dt;
-    s1 += vt1 * dt;
-    s2 += vt2 * dt;
-    double kt = 8.0 * b->gs[q] * sra;
-    double t2 = kt * kt * (s0 * s0 + s1 * s1 + s2 * s2);
-    double lim = b->mu[q] * fn;
-    /* sliding: the spring stretches no further than the Coulomb limit */
-    double kc = t2 > lim * lim ? lim / sqrt(t2) : 1.0;
-    s0 *= kc;
-    s1 *= kc;
-    s2 *= kc;
-    b->s0[q] = s0;
-    b->s1[q] = s1;
-    b->s2[q] = s2;
-    double f0 = -fn * n0 + kt * s0, f1 = -fn * n1 + kt * s1, f2 = -fn * n2 + kt * s2;
-    b->f0[q] = f0;
-    b->f1[q] = f1;
-    b->f2[q] = f2;
-    /* torque: l n x f on both (see dem.h) */
-    double cx = n1 * f2 - n2 * f1, cy = n2 * f0 - n0 * f2, cz = n0 * f1 - n1 * f0;
-    b->ti0[q] = li * cx;
-    b->ti1[q] = li * cy;
-    b->ti2[q] = li * cz;
-    b->tj0[q] = lj * cx;
-    b->tj1[q] = lj * cy;
-    b->tj2[q] = lj * cz;
-  }
-}
+    dem_batch *restrict b, int cnt, const int paper, const double dt)
+#include "law_simd.h"
+#undef V_T
+#undef V_W
+#undef V_LOAD
+#undef V_STORE
+#undef V_ADD
+#undef V_SUB
+#undef V_MUL
+#undef V_DIV
+#undef V_SQRT
+#undef V_SET1
+#undef V_LT
+#undef V_GT
+#undef V_SELECT
 
 static void batch_law_base(dem_batch *restrict b, int cnt, int paper, double dt) {
   if (paper) batch_law_body(b, cnt, 1, dt);
@@ -361,6 +333,81 @@ static void batch_law(dem_batch *restrict b, int cnt, int paper, double dt) {
   (void)batch_pad;
   batch_law_base(b, cnt, paper, dt);
 #endif
+}
+
+int tm_dem_law_eval(int path, tm_dem_damping model, double dt, int n,
+                    const tm_dem_law_case *c, tm_dem_law_out *out) {
+  int paper = model == TM_DEM_DAMP_PAPER;
+#ifdef DEM_HAVE_SIMD
+  if (path == 3) {
+#ifdef DEM_HAVE_AVX2
+    if (!__builtin_cpu_supports("avx2")) return 0;
+#else
+    return 0;
+#endif
+  }
+#else
+  if (path >= 2) return 0;
+#endif
+  if (path < 0 || path > 3) return 0;
+  static dem_batch b; /* tests only: 6 KB off the stack */
+  for (int k0 = 0; k0 < n; k0 += DEM_BATCH) {
+    int cnt = n - k0 < DEM_BATCH ? n - k0 : DEM_BATCH;
+    for (int q = 0; q < cnt; q++) {
+      const tm_dem_law_case *x = c + k0 + q;
+      b.dx[q] = x->d[0], b.dy[q] = x->d[1], b.dz[q] = x->d[2];
+      b.d2[q] = x->d[0] * x->d[0] + x->d[1] * x->d[1] + x->d[2] * x->d[2];
+      b.ri[q] = x->ri, b.rj[q] = x->rj, b.sm[q] = x->mi_inv + x->mj_inv;
+      b.vx[q] = x->v[0], b.vy[q] = x->v[1], b.vz[q] = x->v[2];
+      b.oix[q] = x->wi[0], b.oiy[q] = x->wi[1], b.oiz[q] = x->wi[2];
+      b.ojx[q] = x->wj[0], b.ojy[q] = x->wj[1], b.ojz[q] = x->wj[2];
+      b.ys[q] = x->ystar, b.gs[q] = x->gstar, b.mu[q] = x->mu, b.dmp[q] = x->damp;
+      b.s0[q] = x->s[0], b.s1[q] = x->s[1], b.s2[q] = x->s[2];
+    }
+    if (path == 0) {
+      /* the batch's geometry in scalar, then dem_law */
+      for (int q = 0; q < cnt; q++) {
+        double dist = sqrt(b.d2[q]), id = 1.0 / dist;
+        double nn[3] = {b.dx[q] * id, b.dy[q] * id, b.dz[q] * id};
+        double ri = b.ri[q], rj = b.rj[q], rs = ri + rj, alpha = rs - dist, ha = 0.5 * alpha;
+        double li = ri - ha, lj = rj - ha;
+        double ax = li * b.oix[q] + lj * b.ojx[q], ay = li * b.oiy[q] + lj * b.ojy[q],
+               az = li * b.oiz[q] + lj * b.ojz[q];
+        double vr[3] = {b.vx[q] - (ay * nn[2] - az * nn[1]), b.vy[q] - (az * nn[0] - ax * nn[2]),
+                        b.vz[q] - (ax * nn[1] - ay * nn[0])};
+        double sm = b.sm[q], qi = 1.0 / (sm * rs), mstar = rs * qi, rstar = ri * rj * sm * qi;
+        tm_dem_contact_coef cf = {b.ys[q], b.gs[q], b.mu[q], b.dmp[q], 0};
+        double sv[3] = {b.s0[q], b.s1[q], b.s2[q]}, f[3];
+        dem_law(&cf, paper, rstar, mstar, alpha, nn, vr, sv, dt, f);
+        b.s0[q] = sv[0], b.s1[q] = sv[1], b.s2[q] = sv[2];
+        b.f0[q] = f[0], b.f1[q] = f[1], b.f2[q] = f[2];
+        double cx = nn[1] * f[2] - nn[2] * f[1], cy = nn[2] * f[0] - nn[0] * f[2],
+               cz = nn[0] * f[1] - nn[1] * f[0];
+        b.ti0[q] = li * cx, b.ti1[q] = li * cy, b.ti2[q] = li * cz;
+        b.tj0[q] = lj * cx, b.tj1[q] = lj * cy, b.tj2[q] = lj * cz;
+      }
+    } else if (path == 1) {
+      batch_law_base(&b, cnt, paper, dt);
+    }
+#ifdef DEM_HAVE_SIMD
+    else if (path == 2) {
+      batch_law_sse2(&b, batch_pad(&b, cnt), paper, dt);
+    }
+#ifdef DEM_HAVE_AVX2
+    else {
+      batch_law_avx2(&b, batch_pad(&b, cnt), paper, dt);
+    }
+#endif
+#endif
+    for (int q = 0; q < cnt; q++) {
+      tm_dem_law_out *o = out + k0 + q;
+      o->f[0] = b.f0[q], o->f[1] = b.f1[q], o->f[2] = b.f2[q];
+      o->ti[0] = b.ti0[q], o->ti[1] = b.ti1[q], o->ti[2] = b.ti2[q];
+      o->tj[0] = b.tj0[q], o->tj[1] = b.tj1[q], o->tj[2] = b.tj2[q];
+      o->s[0] = b.s0[q], o->s[1] = b.s1[q], o->s[2] = b.s2[q];
+    }
+  }
+  return 1;
 }
 
 /* Law + scatter of one batch: forces on i (always in this thread's range) and

@@ -266,6 +266,30 @@ double tm_dem_contact(const tm_dem_contact_coef *c, tm_dem_damping model,
                       const double d[3], const double vrel[3], double s[3],
                       double dt, int wall, double f[3], double *fn);
 
+/* One pair contact in the batch form of the pair loop (for tests of the
+ * law's paths). */
+typedef struct {
+  double d[3];            /* xj - xi, |d| < ri + rj */
+  double ri, rj;          /* radii */
+  double mi_inv, mj_inv;  /* 1/masses (0: frozen) */
+  double v[3];            /* vj - vi */
+  double wi[3], wj[3];    /* spins */
+  double ystar, gstar, mu, damp;
+  double s[3];            /* tangential history before the step */
+} tm_dem_law_case;
+typedef struct {
+  double f[3];            /* force on i */
+  double ti[3], tj[3];    /* torques on i and j */
+  double s[3];            /* history after */
+} tm_dem_law_out;
+/* Evaluates n contacts on one path of the contact law (tests; not
+ * thread-safe): 0 the scalar dem_law
+ * one contact at a time (the one the walls use), 1 the portable batch loop,
+ * 2 SSE2, 3 AVX2 (the pair loop uses the widest the CPU has). Returns 0
+ * when this build or CPU lacks the path, else 1. */
+int tm_dem_law_eval(int path, tm_dem_damping model, double dt, int n,
+                    const tm_dem_law_case *c, tm_dem_law_out *out);
+
 /* ---- running -------------------------------------------------------------- */
 
 /* Rebuilds the cell list and neighbour list now: reorders particles by cell

@@ -2,7 +2,7 @@
 # linked with tumbler_lib that calls the dem kernels (include/tumbler/dem.h) or
 # tm_scene_check + tm_run; references are GSL rk8pd integrations and closed
 # forms. Budget: about 3 minutes for the whole folder on a loaded 2-core machine.
-set(dem_validation_tests impact energy friction extreme segregation engine threads lacey subset walls)
+set(dem_validation_tests impact energy friction extreme segregation engine threads lacey subset walls law)
 foreach(t ${dem_validation_tests})
   add_executable(dem_${t} ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.c)
   target_link_libraries(dem_${t} PRIVATE tumbler_lib)
@@ -13,3 +13,4 @@ foreach(t ${dem_validation_tests})
 endforeach()
 target_compile_definitions(dem_engine PRIVATE TUMBLER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 target_compile_definitions(dem_lacey PRIVATE TUMBLER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_compile_definitions(dem_law PRIVATE TUMBLER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
