@@ -296,6 +296,11 @@ static void read_species(const cJSON *scene, tm_dem_scene *c, tm_errors *errs) {
 }
 
 tm_status tm_dem_scene_read(const cJSON *scene, tm_dem_scene *c, tm_errors *errs) {
+  return tm_dem_scene_read_ex(scene, c, errs, NULL);
+}
+
+tm_status tm_dem_scene_read_ex(const cJSON *scene, tm_dem_scene *c, tm_errors *errs,
+                               const char *const *extra_outputs) {
   size_t before = errs->count;
   memset(c, 0, sizeof *c);
   read_species(scene, c, errs);
@@ -403,8 +408,14 @@ tm_status tm_dem_scene_read(const cJSON *scene, tm_dem_scene *c, tm_errors *errs
 
   /* outputs */
   c->seed = tm_json_int_range(scene, "/seed", 1, 0, 4294967295L, errs);
-  bool want[6] = {false};
-  if (tm_json_outputs(scene, OUTPUTS, want, errs)) {
+  /* dem's outputs first, then the caller's own (accepted, not read here) */
+  const char *names[64];
+  int nn = 0;
+  for (int i = 0; OUTPUTS[i]; i++) names[nn++] = OUTPUTS[i];
+  for (int i = 0; extra_outputs && extra_outputs[i] && nn < 63; i++) names[nn++] = extra_outputs[i];
+  names[nn] = NULL;
+  bool want[64] = {false};
+  if (tm_json_outputs(scene, names, want, errs)) {
     c->out_lacey = want[0], c->out_seg = want[1], c->out_repose = want[2];
     c->out_ke = want[3], c->out_snap = want[4], c->out_vtk = want[5];
     /* mixing and segregation compare species */

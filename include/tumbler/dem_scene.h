@@ -68,6 +68,12 @@ typedef struct {
 /* Reads and checks a scene. Adds errors (by JSON pointer) to errs; returns
  * TM_OK or TM_EINVAL (TM_ENOMEM never: c is the caller's). */
 tm_status tm_dem_scene_read(const cJSON *scene, tm_dem_scene *c, tm_errors *errs);
+/* The same, also accepting the output names of extra_outputs (a NULL-ended
+ * list, e.g. an engine's own outputs on top of dem's; NULL: none) in
+ * "outputs"; dem's own out_* flags are set as usual, the extra ones are the
+ * caller's to read. */
+tm_status tm_dem_scene_read_ex(const cJSON *scene, tm_dem_scene *c, tm_errors *errs,
+                               const char *const *extra_outputs);
 
 /* Builds the contact coefficients and walls of the model (m is overwritten;
  * omega 0: the container at rest, as for settling). */

@@ -1,7 +1,8 @@
 /* Runs one scene file through tm_scene_check + tm_run (the CLI's path) and
  * prints the result document without its long series; used by the dem
  * benchmark script while `tumbler run` is not relied on.
- * usage: dem_run scene.json [threads] [artifact-dir] */
+ * usage: dem_run scene.json [threads] [artifact-dir]
+ * (DEM_RUN_SERIES=full prints whole series) */
 #include <gsl/gsl_errno.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -56,10 +57,12 @@ int main(int argc, char **argv) {
         fclose(g);
       }
     }
-  /* shorten series to their last point for printing */
+  /* shorten series to their last point for printing (DEM_RUN_SERIES=full
+   * keeps them) */
   cJSON *series = cJSON_GetObjectItem(r.doc, "series");
   cJSON *s;
-  cJSON_ArrayForEach(s, series) {
+  const char *keep = getenv("DEM_RUN_SERIES");
+  if (!keep || strcmp(keep, "full")) cJSON_ArrayForEach(s, series) {
     cJSON *pts = cJSON_GetObjectItem(s, "points");
     int n = cJSON_GetArraySize(pts);
     cJSON_AddNumberToObject(s, "count", n);
