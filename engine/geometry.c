@@ -179,9 +179,12 @@ bool tm_shape_polygon(tm_shape *s, const tm_vec2 *v, int n) {
   return true;
 }
 
+static int crossing_inside(const tm_vec2 *v, int n, tm_vec2 p);
+
 bool tm_shape_contains(const tm_shape *s, tm_vec2 p) {
   if (s->kind == TM_SHAPE_CIRCLE)
     return p.x * p.x + p.y * p.y <= s->radius * s->radius;
+  if (s->nonconvex) return crossing_inside(s->v, s->n, p);
   for (int i = 0; i < s->n; i++) {
     const tm_vec2 a = s->v[i], b = s->v[(i + 1) % s->n];
     if ((b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x) < 0) return false;
@@ -428,4 +431,284 @@ double tm_shape_area_in_convex(const tm_shape *s, const tm_vec2 *poly, int n) {
   }
   double a = m >= 3 ? tm_polygon_area(buf[cur], m, NULL) : 0;
   return a > 0 ? a : 0;
+}
+
+/* ---- non-convex outlines -------------------------------------------------
+ * Added for non-convex containers (additive; convex shapes never reach this
+ * code except through tm_shape_contains' unchanged convex branch). */
+
+int tm_polygon_check_simple(const tm_vec2 *v, int n, const char **why) {
+  static const char *reason;
+  if (!why) why = &reason;
+  const char *w = NULL;
+  int bad = tm_polygon_check(v, n, &w);
+  *why = w;
+  if (bad < 0) return -1;
+  /* tm_polygon_check refuses a reflex corner only after every other test has
+   * passed (distinct vertices, no crossing edges, positive counter-clockwise
+   * area), so a refusal for that reason means the polygon is simple. A spike
+   * (an edge doubling back) is still refused: it has no inside. */
+  if (!(w && strstr(w, "non-convex"))) return bad;
+  double scale = 0;
+  for (int i = 0; i < n; i++) scale = fmax(scale, fmax(fabs(v[i].x), fabs(v[i].y)));
+  for (int i = 0; i < n; i++) {
+    const tm_vec2 a = v[(i + n - 1) % n], b = v[i], c = v[(i + 1) % n];
+    if (fabs(cross3(a, b, c)) <= 1e-12 * scale * scale &&
+        (b.x - a.x) * (c.x - b.x) + (b.y - a.y) * (c.y - b.y) < 0) {
+      *why = "turns back along its own edge (a zero-width spike)";
+      return i;
+    }
+  }
+  *why = NULL;
+  return -1;
+}
+
+/* Crossing number (half-open in y, so a point exactly on a vertex row counts
+ * once): any simple polygon. */
+static int crossing_inside(const tm_vec2 *v, int n, tm_vec2 p) {
+  int in = 0;
+  for (int i = 0, j = n - 1; i < n; j = i++)
+    if ((v[i].y > p.y) != (v[j].y > p.y)) {
+      double x = v[j].x + (p.y - v[j].y) * (v[i].x - v[j].x) / (v[i].y - v[j].y);
+      if (p.x < x) in = !in;
+    }
+  return in;
+}
+
+static bool polygon_is_convex(const tm_vec2 *v, int n) {
+  const char *why = NULL;
+  return tm_polygon_check(v, n, &why) < 0;
+}
+
+bool tm_shape_outline_polygon(tm_shape *s, const tm_vec2 *v, int n) {
+  if (tm_polygon_check_simple(v, n, NULL) >= 0) return false;
+  if (polygon_is_convex(v, n)) return tm_shape_polygon(s, v, n);
+  memset(s, 0, sizeof *s);
+  s->kind = TM_SHAPE_POLYGON;
+  s->n = n;
+  tm_vec2 c;
+  tm_polygon_area(v, n, &c);
+  for (int i = 0; i < n; i++) {
+    s->v[i].x = v[i].x - c.x;
+    s->v[i].y = v[i].y - c.y;
+  }
+  polygon_finish(s);
+  s->nonconvex = true;
+  return true;
+}
+
+/* Distance from the origin to the base's boundary along the unit vector u
+ * (the base contains the origin and is convex). */
+static double ray_to_boundary(const tm_vec2 *b, int n, tm_vec2 u) {
+  double best = INFINITY;
+  for (int i = 0; i < n; i++) {
+    tm_vec2 p = b[i], q = b[(i + 1) % n];
+    double ex = q.x - p.x, ey = q.y - p.y;
+    double den = u.x * ey - u.y * ex;
+    if (fabs(den) < 1e-300) continue;
+    double t = (p.x * ey - p.y * ex) / den;       /* along u */
+    double s = (p.x * u.y - p.y * u.x) / den;     /* along the edge */
+    if (t > 0 && s >= -1e-12 && s <= 1 + 1e-12) best = fmin(best, t);
+  }
+  return best;
+}
+
+/* Cuts one slot into the polygon in[0..n): the boundary between the two
+ * lines at lateral -w/2 and +w/2 (along v, on the side u > 0) is replaced by
+ * the slot's three faces, whose far face is at `reach` along u. */
+static int apply_slot(const tm_vec2 *in, int n, tm_vec2 u, double w, double reach,
+                      tm_vec2 *out, int cap) {
+  tm_vec2 v = {-u.y, u.x};
+  double hw = 0.5 * w;
+  int m = 0, entered = 0, left = 0;
+#define LAT(p) ((p).x * v.x + (p).y * v.y)
+#define RAD(p) ((p).x * u.x + (p).y * u.y)
+#define EMIT(P)                  \
+  do {                           \
+    if (m >= cap) return -1;     \
+    out[m++] = (P);              \
+  } while (0)
+  /* start the walk outside the slot, so its entry comes before its exit */
+  int s0 = 0;
+  while (s0 < n && fabs(LAT(in[s0])) <= hw && RAD(in[s0]) > 0) s0++;
+  if (s0 == n) return -1;
+  for (int i0 = 0; i0 < n; i0++) {
+    int i = (i0 + s0) % n;
+    tm_vec2 p = in[i], q = in[(i + 1) % n];
+    double lp = LAT(p), lq = LAT(q);
+    bool inside = fabs(lp) <= hw && RAD(p) > 0;
+    if (!inside) EMIT(p);
+    if (lp < -hw && lq >= -hw) {
+      double t = (-hw - lp) / (lq - lp);
+      tm_vec2 x = {p.x + t * (q.x - p.x), p.y + t * (q.y - p.y)};
+      if (RAD(x) > 0 && !entered) {
+        entered = 1;
+        EMIT(x);
+        tm_vec2 q1 = {reach * u.x - hw * v.x, reach * u.y - hw * v.y};
+        tm_vec2 q2 = {reach * u.x + hw * v.x, reach * u.y + hw * v.y};
+        EMIT(q1);
+        EMIT(q2);
+      }
+    }
+    if (lp <= hw && lq > hw) {
+      double t = (hw - lp) / (lq - lp);
+      tm_vec2 x = {p.x + t * (q.x - p.x), p.y + t * (q.y - p.y)};
+      if (RAD(x) > 0 && entered && !left) {
+        left = 1;
+        EMIT(x);
+      }
+    }
+  }
+#undef LAT
+#undef RAD
+#undef EMIT
+  return entered && left ? m : -1;
+}
+
+int tm_baffle_outline(int sides, double radius, const tm_baffles *b, tm_vec2 *out,
+                      int cap, int *bad, const char **why) {
+  static const char *reason;
+  int bad_local;
+  if (!why) why = &reason;
+  if (!bad) bad = &bad_local;
+  *bad = -1;
+  if (!(radius > 0) || !isfinite(radius) || b->count < 1 || b->count > TM_BAFFLES_MAX ||
+      cap < TM_POLY_MAX) {
+    *why = "needs a positive radius and 1 to 16 baffles";
+    return -1;
+  }
+  tm_vec2 base[TM_POLY_MAX], tmp[TM_POLY_MAX];
+  int n;
+  if (sides == 0) {
+    /* A circle sampled finely, leaving room for four vertices a slot (area
+     * short of the true disk by ~(2 pi^2 / 3) / n^2 ~ 2e-4 at n = 192). */
+    n = TM_POLY_MAX - 4 * b->count - 4;
+    if (n > 192) n = 192;
+    for (int i = 0; i < n; i++) {
+      double a = 2 * M_PI * (i + 0.5) / n;
+      base[i].x = radius * cos(a);
+      base[i].y = radius * sin(a);
+    }
+  } else {
+    tm_shape reg;
+    if (!tm_shape_regular(&reg, sides, radius)) {
+      *why = "needs a regular polygon of 3 to 12 sides";
+      return -1;
+    }
+    n = reg.n;
+    for (int i = 0; i < n; i++) base[i] = reg.v[i];
+  }
+  double ang[TM_BAFFLES_MAX];
+  for (int k = 0; k < b->count; k++)
+    ang[k] = (b->n_angles == b->count ? b->angles_deg[k] : 90.0 + 360.0 * k / b->count) *
+             M_PI / 180.0;
+  double w = b->width, d = b->depth;
+  if (!(w > 0) || !(d > 0) || !isfinite(w) || !isfinite(d)) {
+    *why = "depth and width must be positive";
+    return -1;
+  }
+  /* Each slot must sit on the wall (narrower than the base there), an inward
+   * plate must stop short of the centre, and two slots must not overlap:
+   * their nearest corners are farther apart than the width. */
+  for (int k = 0; k < b->count; k++) {
+    tm_vec2 u = {cos(ang[k]), sin(ang[k])};
+    double rho = ray_to_boundary(base, n, u);
+    if (w >= rho) {
+      *bad = k;
+      *why = "is as wide as the container's radius there: make it narrower";
+      return -1;
+    }
+    if (b->inward && d > 0.8 * rho) {
+      *bad = k;
+      *why = "intrudes past 0.8 of the way to the centre: make it shallower";
+      return -1;
+    }
+    for (int j = 0; j < k; j++) {
+      double da = fabs(remainder(ang[k] - ang[j], 2 * M_PI));
+      double reach = b->inward ? rho : rho + d;
+      if (da < 1e-9 || (da < M_PI / 2 && reach * sin(da) <= 1.5 * w) ||
+          (!b->inward && da < M_PI / 2 && (rho - w) * sin(da) <= w)) {
+        *bad = k;
+        *why = "overlaps another baffle: space them further apart or make them narrower";
+        return -1;
+      }
+    }
+  }
+  int m = n;
+  tm_vec2 *cur = base, *nxt = tmp;
+  for (int k = 0; k < b->count; k++) {
+    tm_vec2 u = {cos(ang[k]), sin(ang[k])};
+    double rho = ray_to_boundary(cur == base ? base : cur, m, u);
+    /* the far face: depth beyond the wall (out) or short of it (in) */
+    double reach = b->inward ? rho - d : rho + d;
+    m = apply_slot(cur, m, u, w, reach, nxt, TM_POLY_MAX);
+    if (m < 0) {
+      *bad = k;
+      *why = "does not fit on the wall (too many vertices or overlapping baffles)";
+      return -1;
+    }
+    tm_vec2 *t = cur;
+    cur = nxt;
+    nxt = t;
+  }
+  const char *w2 = NULL;
+  if (tm_polygon_check_simple(cur, m, &w2) >= 0) {
+    *why = "gives a self-intersecting outline: space the baffles further apart";
+    return -1;
+  }
+  for (int i = 0; i < m; i++) out[i] = cur[i];
+  return m;
+}
+
+int tm_bent_star_outline(int arms, double radius, double inner_radius, double bend_deg,
+                         tm_vec2 *out, int cap, const char **why) {
+  static const char *reason;
+  if (!why) why = &reason;
+  if (arms < 3 || arms > 12 || !(radius > 0) || !isfinite(radius)) {
+    *why = "needs 3 to 12 arms and a positive radius";
+    return -1;
+  }
+  if (!(inner_radius > 0) || !(inner_radius < radius)) {
+    *why = "inner_radius must be positive and below radius";
+    return -1;
+  }
+  if (!isfinite(bend_deg) || fabs(bend_deg) > 180) {
+    *why = "bend must be between -180 and 180 degrees";
+    return -1;
+  }
+  int S = (cap < TM_POLY_MAX ? cap : TM_POLY_MAX) / (2 * arms);
+  if (S > 10) S = 10;
+  if (S < 1) {
+    *why = "too many vertices";
+    return -1;
+  }
+  double bend = bend_deg * M_PI / 180.0, half = M_PI / arms;
+  int m = 0;
+  /* Each side runs from a valley to the tip of the straight star, every point
+   * turned about the centre by bend x (its share of the way out): the arm
+   * bends progressively, valleys stay put. */
+  for (int k = 0; k < arms; k++) {
+    double th = M_PI / 2 + 2 * M_PI * k / arms;
+    tm_vec2 va = {inner_radius * cos(th - half), inner_radius * sin(th - half)};
+    tm_vec2 vb = {inner_radius * cos(th + half), inner_radius * sin(th + half)};
+    tm_vec2 tip = {radius * cos(th), radius * sin(th)};
+    for (int side = 0; side < 2; side++)
+      for (int i = 0; i < S; i++) {
+        /* side 0: valley a -> just before the tip; side 1: tip -> just
+         * before valley b (the next arm starts at its valley a = this b) */
+        double s = side == 0 ? (double)i / S : 1.0 - (double)i / S;
+        tm_vec2 from = side == 0 ? va : vb;
+        tm_vec2 p = {from.x + s * (tip.x - from.x), from.y + s * (tip.y - from.y)};
+        double share = (hypot(p.x, p.y) - inner_radius) / (radius - inner_radius);
+        if (share < 0) share = 0;
+        out[m++] = tm_vec2_rot(p, bend * share);
+      }
+  }
+  const char *w2 = NULL;
+  int bad = tm_polygon_check_simple(out, m, &w2);
+  if (bad >= 0) {
+    *why = "gives a self-intersecting outline: the bend is too large for these arms";
+    return -1;
+  }
+  return m;
 }

@@ -14,7 +14,9 @@ static const char *const k_top[] = {"engine", "label", "seed", "outputs", "sweep
                                     "container", "fill", "rotation", "material",
                                     "boundary_layer", "initial", "resolution",
                                     "snapshots", NULL};
-static const char *const k_container[] = {"shape", "radius", "sides", "vertices", NULL};
+static const char *const k_container[] = {"shape", "radius", "sides", "vertices", "baffles",
+                                          "arms", "inner_radius", "bend", NULL};
+static const char *const k_baffles[] = {"count", "depth", "width", "direction", "angles", NULL};
 static const char *const k_fill[] = {"level", "mass_fraction", NULL};
 static const char *const k_rotation[] = {"direction", "revolutions", "rpm", NULL};
 static const char *const k_material[] = {"dynamic_angle", "static_angle", "delta",
@@ -24,7 +26,7 @@ static const char *const k_initial[] = {"layout", "region", NULL};
 static const char *const k_resolution[] = {"cells", NULL};
 static const char *const k_snapshots[] = {"revolutions", "pixels", NULL};
 static const char *const k_outputs[] = {"interface", "efficiency", "core",
-                                        "snapshots", "wedges", NULL};
+                                        "snapshots", "wedges", "voids", NULL};
 
 /* Refuses members not in `allowed` (a misspelt field must not be ignored). */
 static void check_keys(const cJSON *obj, const char *ptr,
@@ -144,6 +146,7 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
   if (!cJSON_IsObject(scene)) return tm_errors_add(errs, "", "a scene must be a JSON object");
   check_keys(scene, "", k_top, errs);
   check_keys(tm_json_at(scene, "/container"), "/container", k_container, errs);
+  check_keys(tm_json_at(scene, "/container/baffles"), "/container/baffles", k_baffles, errs);
   check_keys(tm_json_at(scene, "/fill"), "/fill", k_fill, errs);
   check_keys(tm_json_at(scene, "/rotation"), "/rotation", k_rotation, errs);
   check_keys(tm_json_at(scene, "/material"), "/material", k_material, errs);
@@ -153,7 +156,8 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
   check_keys(tm_json_at(scene, "/snapshots"), "/snapshots", k_snapshots, errs);
 
   /* container */
-  static const char *const shapes[] = {"circle", "regular_polygon", "polygon", NULL};
+  static const char *const shapes[] = {"circle", "regular_polygon", "polygon", "bent_star",
+                                       NULL};
   int shape = tm_json_enum(scene, "/container/shape", "circle", shapes, errs);
   double radius = tm_json_num_range(scene, "/container/radius", 0.1, 0, true, 1e4,
                                     false, errs);
@@ -180,17 +184,114 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
     int n = read_points(scene, "/container/vertices", v, TM_POLY_MAX, errs);
     if (n >= 3) {
       const char *why = "";
-      int bad = tm_polygon_check(v, n, &why);
+      int bad = tm_polygon_check_simple(v, n, &why);
       if (bad >= 0) {
         char p[96];
         snprintf(p, sizeof p, "/container/vertices/%d", bad);
         tm_errors_add(errs, p,
-                      "vertex %d %s; a container polygon must be simple, convex, "
-                      "counter-clockwise, with at least 3 distinct vertices and "
-                      "non-zero area (non-convex containers are not supported yet)",
+                      "vertex %d %s; a container polygon must be simple (not "
+                      "self-intersecting), counter-clockwise, with at least 3 "
+                      "distinct vertices and non-zero area; it may be non-convex",
                       bad, why);
       } else {
-        shape_ok = tm_shape_polygon(&cfg->shape, v, n);
+        shape_ok = tm_shape_outline_polygon(&cfg->shape, v, n);
+      }
+    }
+  } else if (shape == 3) {
+    double inner = tm_json_num_range(scene, "/container/inner_radius", 0.5 * radius, 0, true,
+                                     1e4, false, errs);
+    long arms = tm_json_int_range(scene, "/container/arms", 5, 3, 12, errs);
+    double bend = tm_json_num_range(scene, "/container/bend", 0, -180, false, 180, false, errs);
+    if (tm_json_has(scene, "/container/inner_radius") && !(inner < radius)) {
+      tm_errors_add(errs, "/container/inner_radius",
+                    "is %g m; must be below radius (%g m): the valleys between the arms",
+                    inner, radius);
+    } else if (arms >= 3 && isfinite(bend) && inner > 0) {
+      tm_vec2 v[TM_POLY_MAX];
+      const char *why = "";
+      int n = tm_bent_star_outline((int)arms, radius, inner, bend, v, TM_POLY_MAX, &why);
+      if (n < 0)
+        tm_errors_add(errs, "/container/bend", "%s (bend %g deg, %ld arms, inner_radius %g of "
+                      "radius)", why, bend, arms, inner / radius);
+      else
+        shape_ok = tm_shape_outline_polygon(&cfg->shape, v, n);
+    }
+  }
+  if (shape != 3)
+    for (int k = 0; k < 3; k++) {
+      static const char *const star[] = {"/container/arms", "/container/inner_radius",
+                                         "/container/bend"};
+      if (tm_json_has(scene, star[k]))
+        tm_errors_add(errs, star[k], "is only used with shape \"bent_star\"; remove it or "
+                      "set the shape");
+    }
+  /* baffles on a circle or a regular polygon: one outline polygon */
+  if (tm_json_has(scene, "/container/baffles")) {
+    if (shape != 0 && shape != 1) {
+      tm_errors_add(errs, "/container/baffles",
+                    "baffles go on a circle or a regular_polygon; a polygon or bent_star "
+                    "already gives its whole outline");
+    } else if (shape_ok) {
+      tm_baffles b;
+      memset(&b, 0, sizeof b);
+      b.count = (int)tm_json_int_range(scene, "/container/baffles/count", 0, 1, TM_BAFFLES_MAX,
+                                       errs);
+      if (!tm_json_has(scene, "/container/baffles/count"))
+        tm_errors_add(errs, "/container/baffles/count",
+                      "is required: the number of baffles, 1 to %d", TM_BAFFLES_MAX);
+      b.depth = radius * tm_json_num_range(scene, "/container/baffles/depth", 0.2, 0, true, 1,
+                                           false, errs);
+      b.width = radius * tm_json_num_range(scene, "/container/baffles/width", 0.15, 0, true, 1,
+                                           false, errs);
+      static const char *const bdir[] = {"out", "in", NULL};
+      int d = tm_json_enum(scene, "/container/baffles/direction", "out", bdir, errs);
+      b.inward = d == 1;
+      const cJSON *an = tm_json_at(scene, "/container/baffles/angles");
+      bool angles_ok = true;
+      if (an) {
+        if (!cJSON_IsArray(an) || cJSON_GetArraySize(an) != b.count) {
+          tm_errors_add(errs, "/container/baffles/angles",
+                        "must be an array of count (%d) angles in degrees, counter-clockwise "
+                        "from +x", b.count);
+          angles_ok = false;
+        } else {
+          int i = 0;
+          const cJSON *a;
+          cJSON_ArrayForEach(a, an) {
+            if (!cJSON_IsNumber(a) || !isfinite(a->valuedouble) || fabs(a->valuedouble) > 720) {
+              char p[80];
+              snprintf(p, sizeof p, "/container/baffles/angles/%d", i);
+              tm_errors_add(errs, p, "must be an angle in degrees in [-720, 720]");
+              angles_ok = false;
+            } else {
+              b.angles_deg[i] = a->valuedouble;
+            }
+            i++;
+          }
+          b.n_angles = b.count;
+        }
+      }
+      if (b.count >= 1 && b.depth > 0 && b.width > 0 && angles_ok) {
+        tm_vec2 v[TM_POLY_MAX];
+        const char *why = "";
+        int bad = -1;
+        int n = tm_baffle_outline(shape == 1 ? cfg->sides : 0, radius, &b, v, TM_POLY_MAX,
+                                  &bad, &why);
+        if (n < 0) {
+          char p[80];
+          if (bad >= 0 && b.n_angles)
+            snprintf(p, sizeof p, "/container/baffles/angles/%d", bad);
+          else
+            snprintf(p, sizeof p, "/container/baffles");
+          tm_errors_add(errs, p, "baffle %d %s", bad, why);
+          shape_ok = false;
+        } else {
+          shape_ok = tm_shape_outline_polygon(&cfg->shape, v, n);
+          cfg->baffled = shape_ok;
+          if (!shape_ok)
+            tm_errors_add(errs, "/container/baffles", "the baffled outline is not a simple "
+                          "polygon: space the baffles further apart");
+        }
       }
     }
   }
@@ -265,6 +366,10 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
                   "is required when boundary_layer.depth > 0: the particle diameter "
                   "in metres (> 0)");
   cfg->bl_depth = cfg->bl_diameters * cfg->particle_diameter;
+  if (cfg->bl_depth > 0 && shape_ok && cfg->shape.nonconvex)
+    tm_errors_add(errs, "/boundary_layer/depth",
+                  "the boundary layer is not modelled in non-convex containers yet; "
+                  "set it to 0 or use a convex container");
 
   /* initial layout */
   static const char *const layouts[] = {"side_by_side", "top_bottom", "region", NULL};
@@ -312,13 +417,14 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
   }
 
   /* outputs (interface and efficiency when none are named) */
-  bool want[5] = {false};
+  bool want[6] = {false};
   if (!tm_json_outputs(scene, k_outputs, want, errs)) want[0] = want[1] = true;
   cfg->want_interface = want[0];
   cfg->want_efficiency = want[1];
   cfg->want_core = want[2];
   cfg->want_snapshots = want[3];
   cfg->want_wedges = want[4];
+  cfg->want_voids = want[5];
 
   /* snapshots */
   cfg->snap_pixels = (int)tm_json_int_range(scene, "/snapshots/pixels",

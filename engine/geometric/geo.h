@@ -20,7 +20,7 @@ enum { GEO_LAYOUT_SIDE, GEO_LAYOUT_TOP, GEO_LAYOUT_REGION };
 /* Everything the engine reads from a scene, with defaults applied. */
 typedef struct {
   tm_shape shape;          /* container in its resting orientation, centroid at 0 */
-  int shape_kind;          /* 0 circle, 1 regular polygon, 2 polygon */
+  int shape_kind;          /* 0 circle, 1 regular polygon, 2 polygon, 3 bent star */
   int sides;               /* regular polygon side count */
   double level, mass_fraction; /* fill, both always set */
   int direction;           /* +1 cw container rotation (surface normal turns ccw
@@ -39,7 +39,8 @@ typedef struct {
   double snap_rev[GEO_MAX_SNAPSHOTS];
   int snap_pixels;
   unsigned long seed;
-  bool want_interface, want_efficiency, want_core, want_snapshots, want_wedges;
+  bool want_interface, want_efficiency, want_core, want_snapshots, want_wedges, want_voids;
+  bool baffled;            /* circle or regular polygon carrying baffles */
 } geo_config;
 
 /* Parses and checks a scene (robust to any input). Adds one error per invalid
@@ -52,6 +53,9 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
  * 4-neighbours of an inside cell always exist. */
 #define GEO_WALL ((int8_t)-2)
 #define GEO_FREE ((int8_t)-1)
+/* Free space sealed under an overhang (non-convex containers only): not
+ * available to the bed until its arch collapses or it meets the open air. */
+#define GEO_VOID ((int8_t)-3)
 
 typedef struct {
   double key;  /* projection on the new surface normal, in cell units */
@@ -101,6 +105,17 @@ typedef struct {
   int8_t *tmp_species; long cap_tmp;
   uint8_t *touched;    /* core tracking (NULL unless wanted): 1 once material
                           from a wedge or the boundary layer sat here */
+  /* ---- non-convex containers (nc.c; all zero/NULL for convex ones) ---- */
+  int nc;              /* the container is non-convex: avalanches take nc.c */
+  uint8_t *role;       /* per-cell scratch of an avalanche (0 when idle) */
+  int32_t *nc_leave, *nc_join, *nc_void, *nc_stack, *nc_bucket;
+  long cap_leave, cap_join, cap_void, cap_stack, cap_bucket;
+  long n_void_list;    /* ids in nc_void (some may have stopped being VOID) */
+  long void_cells;     /* cells in the VOID state now */
+  long voids_formed;   /* cells sealed so far */
+  long arches_collapsed, voids_opened; /* void components so far */
+  long shifted_cells;  /* cell moves made by collapses (core shifts) */
+  double ox, oy;       /* the container's centroid (rotation axis), cell units */
 } geo_grid;
 
 tm_status geo_grid_build(geo_grid *g, const tm_shape *s, int cells);
@@ -133,6 +148,23 @@ tm_status geo_grid_avalanche(geo_grid *g, double phi_new, double bl_cells,
  * full bits take a Fisher-Yates shuffle. Exposed for the statistical check in
  * tests/bench/geometric/bench_geo_randmap.c. */
 void geo_random_map(int8_t *a, long n, gsl_rng *rng);
+/* ---- non-convex containers (nc.c) ---------------------------------------
+ * The rule (README "Non-convex containers"): after each turn by delta the
+ * bed is the M lowest cells along the new normal among the cells the flow
+ * can fill; a free cell below that level that cannot pass its air to the open
+ * air above without dipping below its own height is sealed as a void; a void
+ * whose highest cell has bed material (not the wall) straight above it
+ * collapses: each of its cells is filled by shifting the bed one cell along
+ * the line from it through the container's centroid to the free surface. */
+
+/* Fills the M lowest cells (resting orientation), no voids. */
+tm_status geo_nc_fill(geo_grid *g, long M);
+/* One avalanche of the non-convex rule (see above); the moved material is
+ * placed by geo_random_map. TM_OK or TM_ENOMEM. */
+tm_status geo_nc_avalanche(geo_grid *g, double phi_new, double c_metres, gsl_rng *rng);
+/* Current void components (4-connected VOID cells) and their cells. */
+long geo_nc_void_count(geo_grid *g, long *cells);
+
 /* Crossing-number point-in-polygon test (any simple polygon). */
 int geo_point_in_polygon(const tm_vec2 *v, int n, tm_vec2 p);
 

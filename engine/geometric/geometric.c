@@ -40,6 +40,12 @@ typedef struct {
   size_t snap_size[GEO_MAX_SNAPSHOTS];
   double snap_at[GEO_MAX_SNAPSHOTS];
   int n_snaps_taken;
+  /* per whole revolution (with rev 0): share of the bed never in an
+   * avalanche (core output), void components and cells (voids output) */
+  double *core_x, *core_y;
+  long n_core, cap_core;
+  double *void_x, *void_n, *void_a_x, *void_a;
+  long n_void, cap_void, n_void_a, cap_void_a;
 } geo_state;
 
 static int push2(double **a, double **b, long *n, long *cap, double x, double y) {
@@ -146,6 +152,8 @@ static tm_status take_snapshot(geo_state *s, double rev) {
         tm_palette_species(st, px);
       } else if (st == GEO_FREE) {
         px[0] = px[1] = px[2] = 225; /* empty container */
+      } else if (st == GEO_VOID) {
+        px[0] = 40, px[1] = 40, px[2] = 40; /* sealed under an arch */
       } else {
         px[0] = px[1] = px[2] = 255;
       }
@@ -163,6 +171,8 @@ static tm_status take_snapshot(geo_state *s, double rev) {
 }
 
 /* ---- init / step ---------------------------------------------------------- */
+
+static tm_status record_bed(geo_state *s, double rev);
 
 static tm_status geo_init(const cJSON *scene, void **state, tm_errors *errs) {
   geo_state *s = calloc(1, sizeof *s);
@@ -191,6 +201,8 @@ static tm_status geo_init(const cJSON *scene, void **state, tm_errors *errs) {
   double I = geo_grid_interface(&s->g);
   if (push2(&s->sx, &s->sy, &s->ns, &s->cap_s, 0, I)) return TM_ENOMEM;
   if (push2(&s->px, &s->py, &s->np, &s->cap_p, 0, I)) return TM_ENOMEM;
+  st = record_bed(s, 0);
+  if (st != TM_OK) return st;
   s->next_rev = 1;
   return TM_OK;
 }
@@ -207,11 +219,34 @@ static double draw_delta(geo_state *s) {
   return m;
 }
 
+/* The core and voids values of the current bed at revolution `rev`. */
+static tm_status record_bed(geo_state *s, double rev) {
+  if (s->cfg.want_core) {
+    long never = 0;
+    for (long k = 0; k < (long)s->g.nx * s->g.ny; k++)
+      if (s->g.cell[k] >= 0 && !s->g.touched[k]) never++;
+    if (push2(&s->core_x, &s->core_y, &s->n_core, &s->cap_core, rev,
+              (double)never / (double)s->g.occupied))
+      return TM_ENOMEM;
+  }
+  if (s->cfg.want_voids) {
+    long cells = 0, comps = s->g.nc ? geo_nc_void_count(&s->g, &cells) : 0;
+    if (comps < 0) return TM_ENOMEM;
+    if (push2(&s->void_x, &s->void_n, &s->n_void, &s->cap_void, rev, (double)comps) ||
+        push2(&s->void_a_x, &s->void_a, &s->n_void_a, &s->cap_void_a, rev,
+              (double)cells / (double)s->g.inside))
+      return TM_ENOMEM;
+  }
+  return TM_OK;
+}
+
 /* Records everything due before the container turns past `upto` degrees. */
 static tm_status record_until(geo_state *s, double upto) {
   double I = geo_grid_interface(&s->g);
   while (s->next_rev * 360.0 <= upto + 1e-9 && s->next_rev <= s->cfg.revolutions + 1e-9) {
     if (push2(&s->px, &s->py, &s->np, &s->cap_p, s->next_rev, I)) return TM_ENOMEM;
+    tm_status st = record_bed(s, s->next_rev);
+    if (st != TM_OK) return st;
     s->next_rev++;
   }
   if (s->cfg.want_snapshots)
@@ -246,7 +281,8 @@ static int geo_step(void *state, double *progress, tm_errors *errs) {
   double bl = s->cfg.bl_depth / s->g.h;
   s->phi_old = s->g.phi;
   s->c_old = s->c_new;
-  st = geo_grid_avalanche(&s->g, phi_new, bl, c, s->rng);
+  st = s->g.nc ? geo_nc_avalanche(&s->g, phi_new, c, s->rng)
+               : geo_grid_avalanche(&s->g, phi_new, bl, c, s->rng);
   if (st != TM_OK) {
     tm_errors_add(errs, "", "out of memory during an avalanche");
     return -(int)st;
@@ -405,6 +441,19 @@ static tm_status geo_finish(void *state, tm_result *res, tm_errors *errs) {
     for (long k = 0; k < (long)s->g.nx * s->g.ny; k++)
       if (s->g.cell[k] >= 0 && !s->g.touched[k]) never++;
     tm_json_set_num(sum, "cells_never_in_wedge_fraction", (double)never / (double)s->g.inside);
+    /* the series: share of the bed never in an avalanche, per revolution */
+    cJSON *cp = tm_result_series(res, "core", "revolutions", "bed_fraction_never_avalanched");
+    for (long i = 0; i < s->n_core; i++) tm_series_add(cp, s->core_x[i], s->core_y[i]);
+    tm_json_set_num(sum, "core_bed_fraction", (double)never / (double)s->g.occupied);
+    if (s->g.nc) {
+      /* no half-plane core in a non-convex container (material shifts): the
+       * core is what the run tracked, as a share of the container as for
+       * convex ones; the half-plane value stays as geometric_core_fraction */
+      tm_json_set_num(sum, "core_fraction", (double)never / (double)s->g.inside);
+      cJSON_AddStringToObject(sum, "core_fraction_method",
+                              "tracked: cells never in an avalanche over the container's "
+                              "cells (non-convex container)");
+    }
     double lvl = 1;
     double mf = tm_shape_core_onset(&cfg->shape, cfg->bl_depth, 512, 2e-5, &lvl);
     tm_json_set_num(sum, "core_onset.level", lvl);
@@ -434,6 +483,19 @@ static tm_status geo_finish(void *state, tm_result *res, tm_errors *errs) {
     }
     tm_result_mark_output(res, "snapshots");
   }
+  if (cfg->want_voids) {
+    cJSON *vn = tm_result_series(res, "voids_count", "revolutions", "void_components");
+    for (long i = 0; i < s->n_void; i++) tm_series_add(vn, s->void_x[i], s->void_n[i]);
+    cJSON *va = tm_result_series(res, "voids_area", "revolutions", "container_fraction");
+    for (long i = 0; i < s->n_void_a; i++) tm_series_add(va, s->void_a_x[i], s->void_a[i]);
+    cJSON *v = tm_json_obj(sum, "voids");
+    tm_json_set_num(v, "cells_sealed", (double)s->g.voids_formed);
+    tm_json_set_num(v, "arches_collapsed", (double)s->g.arches_collapsed);
+    tm_json_set_num(v, "opened_at_surface", (double)s->g.voids_opened);
+    tm_json_set_num(v, "cells_shifted", (double)s->g.shifted_cells);
+    tm_json_set_num(v, "area_fraction_final", (double)s->g.void_cells / (double)s->g.inside);
+    tm_result_mark_output(res, "voids");
+  }
   if (cfg->want_wedges) {
     add_wedges(s, res);
     tm_result_mark_output(res, "wedges");
@@ -455,6 +517,12 @@ static void geo_destroy(void *state) {
   free(s->sy);
   free(s->px);
   free(s->py);
+  free(s->core_x);
+  free(s->core_y);
+  free(s->void_x);
+  free(s->void_n);
+  free(s->void_a_x);
+  free(s->void_a);
   for (int i = 0; i < GEO_MAX_SNAPSHOTS; i++) free(s->snap_png[i]);
   free(s);
 }
@@ -462,10 +530,10 @@ static void geo_destroy(void *state) {
 static cJSON *geo_describe(void) {
   cJSON *d = cJSON_CreateObject();
   cJSON_AddStringToObject(d, "schema", "engines/geometric.schema.json");
-  const char *outs[] = {"interface", "efficiency", "core", "snapshots", "wedges"};
-  cJSON_AddItemToObject(d, "outputs", cJSON_CreateStringArray(outs, 5));
-  const char *shapes[] = {"circle", "regular_polygon", "polygon"};
-  cJSON_AddItemToObject(d, "containers", cJSON_CreateStringArray(shapes, 3));
+  const char *outs[] = {"interface", "efficiency", "core", "snapshots", "wedges", "voids"};
+  cJSON_AddItemToObject(d, "outputs", cJSON_CreateStringArray(outs, 6));
+  const char *shapes[] = {"circle", "regular_polygon", "polygon", "bent_star"};
+  cJSON_AddItemToObject(d, "containers", cJSON_CreateStringArray(shapes, 4));
   cJSON_AddStringToObject(d, "model",
                           "2-D wedge mapping with a random map inside the wedge "
                           "(MODEL.md section 1)");

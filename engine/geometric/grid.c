@@ -37,6 +37,12 @@ void geo_grid_free(geo_grid *g) {
   free(g->touched);
   free(g->up_run);
   free(g->down_run);
+  free(g->role);
+  free(g->nc_leave);
+  free(g->nc_join);
+  free(g->nc_void);
+  free(g->nc_stack);
+  free(g->nc_bucket);
   memset(g, 0, sizeof *g);
 }
 
@@ -78,6 +84,12 @@ long geo_grid_inside(const tm_shape *s, int cells) {
   memset(&g, 0, sizeof g);
   grid_dims(&g, s, cells);
   long inside = 0;
+  if (s->nonconvex) { /* rows of several runs: the same point test as the build */
+    for (int j = 1; j < g.ny - 1; j++)
+      for (int i = 1; i < g.nx - 1; i++)
+        inside += tm_shape_contains(s, (tm_vec2){g.x0 + i * g.h, g.y0 + j * g.h});
+    return inside;
+  }
   for (int j = 1; j < g.ny - 1; j++) {
     double y = g.y0 + j * g.h, xl, xr;
     if (!chord_at(s, y, &xl, &xr)) continue;
@@ -106,6 +118,7 @@ long geo_grid_bed_cells(double mass_fraction, long inside) {
 tm_status geo_grid_build(geo_grid *g, const tm_shape *s, int cells) {
   memset(g, 0, sizeof *g);
   grid_dims(g, s, cells);
+  g->nc = s->nonconvex;
   size_t n = (size_t)g->nx * (size_t)g->ny;
   /* 64 spare bytes: count_run's 16-byte loads may end past the last row */
   g->cell = calloc(n + 64, 1);
@@ -629,7 +642,11 @@ tm_status geo_grid_fill(geo_grid *g, const geo_config *cfg, tm_errors *errs) {
   g->occupied = M;
   g->phi = M_PI / 2;
   double c = cos(g->phi), s = sin(g->phi);
-  if (M == g->inside) {
+  if (g->nc) {
+    /* non-convex: the M lowest cells, pockets below the line filled */
+    tm_status st = geo_nc_fill(g, M);
+    if (st != TM_OK) return st;
+  } else if (M == g->inside) {
     /* Full: every inside cell is occupied; no avalanche ever moves one. */
     for (long k = 0; k < (long)g->nx * g->ny; k++)
       if (g->cell[k] == GEO_FREE) g->cell[k] = 0;

@@ -28,6 +28,8 @@ typedef struct {
   tm_vec2 v[TM_POLY_MAX];
   double area;     /* cached */
   double ymin, ymax, xmin, xmax; /* bounding box in the resting orientation */
+  bool nonconvex; /* a simple polygon with a reflex corner (baffles, stars, any
+                     non-convex outline): only tm_shape_outline_polygon sets it */
 } tm_shape;
 
 /* Builders. Each returns false (and leaves *s unusable) on a degenerate input;
@@ -116,5 +118,69 @@ double tm_shape_core_onset(const tm_shape *s, double offset, int nphi,
  * empty intersection or a degenerate polygon. Kernel: no allocation;
  * thread-safe. */
 double tm_shape_area_in_convex(const tm_shape *s, const tm_vec2 *poly, int n);
+
+/* ---- non-convex outlines (added by nonconvex; additive) ------------------
+ * Every non-convex container (a polygon given by its vertices, a circle or
+ * regular polygon with baffles, a bent star) becomes one outline polygon, a
+ * tm_shape with kind TM_SHAPE_POLYGON and nonconvex set when it has a reflex
+ * corner. tm_shape_contains then uses the crossing number; area_below,
+ * cut_for_area, the fill conversions and area_in_convex clip the outline by
+ * half planes, which is exact for any simple polygon (the clipped polygon may
+ * have zero-width bridges along the cut, which add no area). Fill level is the
+ * height of a flat bed in the resting orientation over the outline's height;
+ * mass fraction the area below that line over the outline's area (pockets
+ * below the line count as filled). */
+
+/* Checks a vertex list like tm_polygon_check but accepts reflex corners:
+ * returns -1 for a simple, counter-clockwise polygon of positive area,
+ * otherwise the index of the vertex at fault and a static reason in *why.
+ * Thread-safe. */
+int tm_polygon_check_simple(const tm_vec2 *v, int n, const char **why);
+
+/* Builds a shape from any vertex list that tm_polygon_check_simple accepts,
+ * re-centred on its centroid; sets nonconvex if a corner is reflex. A convex
+ * list gives exactly the shape tm_shape_polygon gives. Returns false (and
+ * leaves *s unusable) when the list is refused. */
+bool tm_shape_outline_polygon(tm_shape *s, const tm_vec2 *v, int n);
+
+/* Does the shape have a reflex corner (so engines that assume a convex
+ * cross-section must refuse it or take their non-convex path)? */
+static inline bool tm_shape_is_nonconvex(const tm_shape *s) { return s->nonconvex; }
+
+#define TM_BAFFLES_MAX 16
+
+/* Baffles on a circle or regular polygon: `count` rectangular slots (out:
+ * protruding beyond the wall, a pocket the bed can fill; in: plates intruding
+ * into the container), `depth` radially and `width` across, both in metres;
+ * centred at angles_deg[k] (degrees counter-clockwise from +x, container frame
+ * before re-centring) when n_angles == count, else uniformly at
+ * 90 + 360 k / count (the first one at the top). */
+typedef struct {
+  int count;
+  double depth, width; /* m */
+  bool inward;
+  int n_angles;        /* 0 (uniform) or count */
+  double angles_deg[TM_BAFFLES_MAX];
+} tm_baffles;
+
+/* Writes the outline of a base (sides == 0: circle of radius `radius`, sampled
+ * at up to 192 points; sides >= 3: the regular polygon of tm_shape_regular)
+ * carrying the baffles, counter-clockwise, to out (cap >= TM_POLY_MAX).
+ * Returns the vertex count, or -1 with a static reason in *why (and the index
+ * of the baffle at fault in *bad, -1 when the whole set is) when the baffles
+ * do not fit: a slot as wide as the base, an inward plate reaching past the
+ * centre, or slots that overlap. */
+int tm_baffle_outline(int sides, double radius, const tm_baffles *b, tm_vec2 *out,
+                      int cap, int *bad, const char **why);
+
+/* Writes the outline of a bent star: `arms` arms (3 to 12) whose tips lie on
+ * `radius` and whose valleys lie on `inner_radius` (< radius); each side of an
+ * arm is a polar spiral from its valley to its tip, the tip turned by
+ * `bend_deg` from the arm's axis (positive: counter-clockwise, so the sign is
+ * the handedness; 0 a straight star). Arm 0 points up (+y). Returns the
+ * vertex count or -1 with a static reason in *why (self-intersecting for too
+ * large a bend, inner_radius out of range). */
+int tm_bent_star_outline(int arms, double radius, double inner_radius, double bend_deg,
+                         tm_vec2 *out, int cap, const char **why);
 
 #endif

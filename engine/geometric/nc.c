@@ -1,0 +1,510 @@
+/* The geometric engine in non-convex containers (baffles, stars, any simple
+ * polygon). Convex containers never come here: grid.c's wedge exchange is
+ * exact for them and stays byte for byte what it was.
+ *
+ * The rule, per avalanche (new surface normal n, key = n.p in cell units):
+ *  1. Level. The bed becomes the M lowest cells by (key, index) among the
+ *     cells open to it (inside, not void): one level, which in a non-convex
+ *     container may cut the outline in several separate pools. Bed cells
+ *     above it leave (they run down the surface), free cells below it are
+ *     to be filled.
+ *  2. Voids. A free cell below the level is filled only if its air can reach
+ *     the open air (free cells above the level, or cells just emptied)
+ *     through free cells none of which is lower than it (keys to 1/4 cell):
+ *     the bed rises from below and air that would have to go down to get out
+ *     is trapped under an overhang. Trapped cells become VOID, the level is
+ *     found again without them (the bed rises), until nothing new is sealed.
+ *  3. Deposit. The leaving cells' contents land on the cells to be filled by
+ *     geo_random_map (the wedge's random map; counts are equal by
+ *     construction, so mass is conserved exactly).
+ *  4. Arches. A void holds while the cell straight above its highest cell
+ *     (the 4-neighbour most along n) is the wall: the arch is carried by the
+ *     container. If that cell is free air the void has reached the surface
+ *     and opens (its cells become free, the next avalanche fills them). If it
+ *     is bed material the arch has nothing to rest on and collapses: every
+ *     void cell, highest first, is filled by shifting the bed one cell along
+ *     the straight line from it through the container's centroid up to the
+ *     free surface (a dent there, refilled by the next avalanche). That
+ *     shift is how the bulk, core included, moves toward the baffle; lines
+ *     through the centroid make two collapses half a turn apart in a
+ *     point-symmetric container undo each other.
+ * Cost: one pass over the inside cells per level search (usually 1-3), plus
+ * the cells moved. */
+#include <limits.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "geo.h"
+
+#define IDX(g, i, j) ((int32_t)(j) * (g)->nx + (int32_t)(i))
+
+enum { R_NONE = 0, R_JOIN = 1, R_LEAVE = 2, R_CLOSED = 3, R_OPEN = 4 };
+
+static int grow(void **p, long *cap, long need, size_t size) {
+  if (need <= *cap) return 0;
+  long c = *cap ? *cap : 1024;
+  while (c < need) c *= 2;
+  void *q = realloc(*p, (size_t)c * size);
+  if (!q) return -1;
+  *p = q;
+  *cap = c;
+  return 0;
+}
+
+static tm_status ensure_scratch(geo_grid *g) {
+  if (g->role) return TM_OK;
+  g->role = calloc((size_t)g->nx * g->ny, 1);
+  return g->role ? TM_OK : TM_ENOMEM;
+}
+
+/* ---- exact interface bookkeeping for single cells ------------------------ */
+
+static inline void take_out(geo_grid *g, int32_t c, int8_t now) {
+  int sc = g->cell[c];
+  const int32_t off[4] = {1, -1, g->nx, -g->nx};
+  g->cell[c] = now;
+  for (int q = 0; q < 4; q++) {
+    int sd = g->cell[c + off[q]];
+    g->pairs -= sd >= 0;
+    g->unlike -= sd >= 0 && sd != sc;
+  }
+}
+
+static inline void put_in(geo_grid *g, int32_t c, int8_t sc) {
+  const int32_t off[4] = {1, -1, g->nx, -g->nx};
+  g->cell[c] = sc;
+  for (int q = 0; q < 4; q++) {
+    int sd = g->cell[c + off[q]];
+    g->pairs += sd >= 0;
+    g->unlike += sd >= 0 && sd != sc;
+  }
+}
+
+/* ---- the level ----------------------------------------------------------- */
+
+typedef struct {
+  double key;
+  int32_t idx;
+  int8_t occ;
+} nc_cand;
+
+static inline int cand_less(const nc_cand *a, const nc_cand *b) {
+  return a->key < b->key || (a->key == b->key && a->idx < b->idx);
+}
+
+/* Moves the k smallest of c[0..n) to the front (k <= n), by quickselect on
+ * (key, idx): linear on average, deterministic (middle pivot). */
+static void select_k(nc_cand *c, long n, long k) {
+  long lo = 0, hi = n - 1;
+  while (lo < hi && k > lo && k <= hi) {
+    nc_cand piv = c[lo + (hi - lo) / 2];
+    long i = lo, j = hi;
+    while (i <= j) {
+      while (cand_less(&c[i], &piv)) i++;
+      while (cand_less(&piv, &c[j])) j--;
+      if (i <= j) {
+        nc_cand t = c[i];
+        c[i] = c[j];
+        c[j] = t;
+        i++;
+        j--;
+      }
+    }
+    if (k <= j) hi = j;
+    else if (k >= i) lo = i;
+    else break;
+  }
+}
+
+/* nc_cand lives in the grid's geo_cand scratch (same size). */
+_Static_assert(sizeof(nc_cand) == sizeof(geo_cand), "candidate scratch is shared");
+
+/* Finds the level holding `target` cells along (cn, sn) from the cells open
+ * to the bed, starting from the estimate cc (cell units): fills nc_leave
+ * (bed cells above it) and nc_join (free cells below it). Returns the counts
+ * through *nl, *nj, or -1 on no memory. */
+static int find_level(geo_grid *g, double cn, double sn, double cc, long target, long *nl,
+                      long *nj) {
+  double m = 2.0, diag = (double)g->nx + (double)g->ny + 4;
+  long occ_now = g->occupied;
+  for (;;) {
+    long n_leave = 0, n_join = 0, n_cand = 0, n_cocc = 0;
+    const double lo = cc - m, hi = cc + m;
+    for (int j = 1; j < g->ny - 1; j++) {
+      int r0 = g->row_lo[j], r1 = g->row_hi[j];
+      if (r0 > r1) continue;
+      long span = r1 - r0 + 1;
+      if (grow((void **)&g->nc_leave, &g->cap_leave, n_leave + span, sizeof *g->nc_leave) ||
+          grow((void **)&g->nc_join, &g->cap_join, n_join + span, sizeof *g->nc_join) ||
+          grow((void **)&g->cand, &g->cap_cand, n_cand + span, sizeof(geo_cand)))
+        return -1;
+      nc_cand *cand = (nc_cand *)g->cand;
+      const int8_t *cell = g->cell;
+      int32_t row = (int32_t)j * g->nx;
+      double snj = sn * (double)j;
+      for (int i = r0; i <= r1; i++) {
+        int8_t st = cell[row + i];
+        if (st == GEO_WALL || st == GEO_VOID) continue;
+        double k = cn * (double)i + snj;
+        if (st >= 0) {
+          if (k >= hi) g->nc_leave[n_leave++] = row + i;
+          else if (k > lo) cand[n_cand++] = (nc_cand){k, row + i, 1}, n_cocc++;
+        } else {
+          if (k <= lo) g->nc_join[n_join++] = row + i;
+          else if (k < hi) cand[n_cand++] = (nc_cand){k, row + i, 0};
+        }
+      }
+    }
+    /* cells of the new bed still to take from the band */
+    long need = target - (occ_now - n_leave - n_cocc) - n_join;
+    if ((need >= 0 && need <= n_cand) || m > diag) {
+      if (need < 0 || need > n_cand) return -1; /* defensive: cannot happen */
+      nc_cand *cand = (nc_cand *)g->cand;
+      select_k(cand, n_cand, need);
+      if (grow((void **)&g->nc_leave, &g->cap_leave, n_leave + n_cand, sizeof *g->nc_leave) ||
+          grow((void **)&g->nc_join, &g->cap_join, n_join + n_cand, sizeof *g->nc_join))
+        return -1;
+      cand = (nc_cand *)g->cand;
+      for (long k = 0; k < n_cand; k++) {
+        if (k < need && !cand[k].occ) g->nc_join[n_join++] = cand[k].idx;
+        else if (k >= need && cand[k].occ) g->nc_leave[n_leave++] = cand[k].idx;
+      }
+      *nl = n_leave;
+      *nj = n_join;
+      return 0;
+    }
+    m *= 2;
+  }
+}
+
+/* ---- trapped air --------------------------------------------------------- */
+
+/* Marks the joining cells whose air cannot reach the open air without going
+ * below their own key (quantised to 1/4 cell) as VOID and removes them from
+ * nc_join. Returns how many were sealed, or -1 on no memory. The joining
+ * cells are taken highest first (a counting sort on the quantised key); a
+ * cell opens when it touches open air or an open joining cell, and an
+ * opening floods every closed joining cell connected to it (all of them are
+ * at or above the current key, so their air now has a way out at this
+ * height). A cell still closed when its own height is done is sealed. */
+static long seal_trapped(geo_grid *g, double cn, double sn, long nl, long *nj) {
+  long n = *nj;
+  if (n == 0) return 0;
+  uint8_t *role = g->role;
+  const int8_t *cell = g->cell;
+  for (long k = 0; k < nl; k++) role[g->nc_leave[k]] = R_LEAVE;
+  for (long k = 0; k < n; k++) role[g->nc_join[k]] = R_JOIN;
+  /* quantised keys and a counting sort, highest first */
+  long qmin = LONG_MAX, qmax = LONG_MIN;
+  for (long k = 0; k < n; k++) {
+    int32_t id = g->nc_join[k];
+    long q = (long)floor(4.0 * (cn * (double)(id % g->nx) + sn * (double)(id / g->nx)));
+    qmin = q < qmin ? q : qmin;
+    qmax = q > qmax ? q : qmax;
+  }
+  long nb = qmax - qmin + 1;
+  if (grow((void **)&g->nc_bucket, &g->cap_bucket, nb + 1 + n, sizeof *g->nc_bucket) ||
+      grow((void **)&g->nc_stack, &g->cap_stack, n + 1, sizeof *g->nc_stack))
+    return -1;
+  int32_t *start = g->nc_bucket, *order = g->nc_bucket + nb + 1;
+  memset(start, 0, (size_t)(nb + 1) * sizeof *start);
+  for (long k = 0; k < n; k++) {
+    int32_t id = g->nc_join[k];
+    long q = (long)floor(4.0 * (cn * (double)(id % g->nx) + sn * (double)(id / g->nx)));
+    start[qmax - q + 1]++;
+  }
+  for (long b = 0; b < nb; b++) start[b + 1] += start[b];
+  for (long k = 0; k < n; k++) {
+    int32_t id = g->nc_join[k];
+    long q = (long)floor(4.0 * (cn * (double)(id % g->nx) + sn * (double)(id / g->nx)));
+    order[start[qmax - q]++] = id;
+  }
+  /* start[b] is now the end of bucket b */
+  const int32_t off[4] = {1, -1, g->nx, -g->nx};
+  long sealed = 0, b0 = 0;
+  if (grow((void **)&g->nc_stack, &g->cap_stack, 2 * n + 2, sizeof *g->nc_stack)) return -1;
+  int32_t *stack = g->nc_stack, *sealed_ids = g->nc_stack + n + 1;
+  for (long b = 0; b < nb; b++) {
+    long b1 = start[b];
+    for (long k = b0; k < b1; k++) role[order[k]] = R_CLOSED;
+    for (long k = b0; k < b1; k++) {
+      int32_t c = order[k];
+      if (role[c] != R_CLOSED) continue;
+      int open = 0;
+      for (int q = 0; q < 4 && !open; q++) {
+        int32_t d = c + off[q];
+        open = (cell[d] == GEO_FREE && role[d] == R_NONE) || role[d] == R_LEAVE ||
+               role[d] == R_OPEN;
+      }
+      if (!open) continue;
+      /* every closed cell connected to it (all at or above this height, sealed
+       * ones included: they are still air while the bed rises here) opens */
+      long top = 0;
+      role[c] = R_OPEN;
+      stack[top++] = c;
+      while (top > 0) {
+        int32_t x = stack[--top];
+        for (int q = 0; q < 4; q++) {
+          int32_t d = x + off[q];
+          if (role[d] == R_CLOSED) {
+            role[d] = R_OPEN;
+            stack[top++] = d;
+          }
+        }
+      }
+    }
+    /* still closed when its own height is done: its air is trapped */
+    for (long k = b0; k < b1; k++)
+      if (role[order[k]] == R_CLOSED) sealed_ids[sealed++] = order[k];
+    b0 = b1;
+  }
+  for (long k = 0; k < n; k++) role[g->nc_join[k]] = R_NONE;
+  for (long k = 0; k < nl; k++) role[g->nc_leave[k]] = R_NONE;
+  if (sealed == 0) return 0;
+  if (grow((void **)&g->nc_void, &g->cap_void, g->n_void_list + sealed, sizeof *g->nc_void))
+    return -1;
+  for (long k = 0; k < sealed; k++) {
+    g->cell[sealed_ids[k]] = GEO_VOID;
+    g->nc_void[g->n_void_list++] = sealed_ids[k];
+  }
+  g->void_cells += sealed;
+  long m = 0;
+  for (long k = 0; k < n; k++)
+    if (g->cell[g->nc_join[k]] == GEO_FREE) g->nc_join[m++] = g->nc_join[k];
+  *nj = m;
+  return sealed;
+}
+
+/* ---- arches -------------------------------------------------------------- */
+
+/* Fills void cell c by shifting the bed one cell along the line from c
+ * through the centroid: the cells on it up to the first free cell move one
+ * step toward c. Stops (leaving the void where the line is blocked) at the
+ * wall or another void. */
+static void shift_into(geo_grid *g, int32_t c) {
+  int ci = c % g->nx, cj = c / g->nx;
+  double dx = g->ox - ci, dy = g->oy - cj, len = hypot(dx, dy);
+  if (len < 0.5) { /* at the centroid: straight up */
+    dx = cos(g->phi), dy = sin(g->phi), len = 1;
+  }
+  dx /= len, dy /= len;
+  int32_t *col = g->nc_stack;
+  long k = 0, cap = g->cap_stack;
+  int32_t prev = c;
+  int8_t end = GEO_WALL;
+  for (int s = 1; s < 4 * (g->nx + g->ny); s++) {
+    long i = lround(ci + s * dx), j = lround(cj + s * dy);
+    if (i < 0 || j < 0 || i >= g->nx || j >= g->ny) break;
+    int32_t id = IDX(g, i, j);
+    if (id == prev) continue;
+    prev = id;
+    int8_t st = g->cell[id];
+    if (st >= 0) {
+      if (k >= cap) break;
+      col[k++] = id;
+      continue;
+    }
+    end = st;
+    break;
+  }
+  if (k == 0) return;
+  /* c takes col[0]'s contents, col[i] col[i+1]'s, the last one becomes free
+   * (the line reached the air) or the void (the line was blocked). */
+  int8_t carry = g->cell[col[0]];
+  uint8_t tcarry = g->touched ? g->touched[col[0]] : 0;
+  take_out(g, col[0], GEO_FREE);
+  g->cell[c] = GEO_FREE; /* was VOID: no pairs to remove */
+  g->void_cells--;
+  put_in(g, c, carry);
+  if (g->touched) g->touched[c] = tcarry;
+  for (long i = 0; i + 1 < k; i++) {
+    int8_t sp = g->cell[col[i + 1]];
+    uint8_t t = g->touched ? g->touched[col[i + 1]] : 0;
+    take_out(g, col[i + 1], GEO_FREE);
+    put_in(g, col[i], sp);
+    if (g->touched) g->touched[col[i]] = t;
+  }
+  int32_t last = col[k - 1];
+  if (g->touched) g->touched[last] = 0;
+  g->shifted_cells += k;
+  if (end != GEO_FREE) { /* blocked: the void moved up to the blocker */
+    g->cell[last] = GEO_VOID;
+    g->void_cells++;
+    if (g->n_void_list < g->cap_void) g->nc_void[g->n_void_list++] = last;
+  }
+}
+
+/* Labels the void components and applies the arch rule to each. */
+static tm_status arches(geo_grid *g) {
+  if (g->void_cells == 0) {
+    g->n_void_list = 0;
+    return TM_OK;
+  }
+  /* the list may hold ids that stopped being voids: compact it */
+  long m = 0;
+  for (long k = 0; k < g->n_void_list; k++)
+    if (g->cell[g->nc_void[k]] == GEO_VOID && !g->role[g->nc_void[k]]) {
+      g->role[g->nc_void[k]] = 1;
+      g->nc_void[m++] = g->nc_void[k];
+    }
+  for (long k = 0; k < m; k++) g->role[g->nc_void[k]] = 0;
+  g->n_void_list = m;
+  if (grow((void **)&g->nc_stack, &g->cap_stack, 4 * (g->nx + g->ny) + m + 16,
+           sizeof *g->nc_stack) ||
+      grow((void **)&g->nc_join, &g->cap_join, m + 1, sizeof *g->nc_join) ||
+      grow((void **)&g->nc_void, &g->cap_void, 2 * m + 16, sizeof *g->nc_void))
+    return TM_ENOMEM;
+  const double cn = g->co, sn = g->so;
+  const int32_t off[4] = {1, -1, g->nx, -g->nx};
+  /* the neighbour most along n */
+  int32_t up = fabs(cn) >= fabs(sn) ? (cn > 0 ? 1 : -1) : (sn > 0 ? g->nx : -g->nx);
+  long n0 = m;
+  for (long k = 0; k < n0; k++) {
+    int32_t seed = g->nc_void[k];
+    if (g->cell[seed] != GEO_VOID || g->role[seed]) continue;
+    /* the component, in nc_join */
+    long nc = 0;
+    g->role[seed] = 1;
+    g->nc_join[nc++] = seed;
+    for (long h = 0; h < nc; h++) {
+      int32_t x = g->nc_join[h];
+      for (int q = 0; q < 4; q++) {
+        int32_t d = x + off[q];
+        if (g->cell[d] == GEO_VOID && !g->role[d]) {
+          if (grow((void **)&g->nc_join, &g->cap_join, nc + 2, sizeof *g->nc_join))
+            return TM_ENOMEM;
+          g->role[d] = 1;
+          g->nc_join[nc++] = d;
+        }
+      }
+    }
+    int32_t top = seed;
+    double ktop = -INFINITY;
+    for (long h = 0; h < nc; h++) {
+      int32_t x = g->nc_join[h];
+      double kk = cn * (x % g->nx) + sn * (x / g->nx);
+      if (kk > ktop || (kk == ktop && x > top)) ktop = kk, top = x;
+    }
+    int8_t above = g->cell[top + up];
+    if (above == GEO_WALL) continue; /* the container carries the arch */
+    if (above == GEO_FREE) {         /* reached the surface: opens */
+      for (long h = 0; h < nc; h++) g->cell[g->nc_join[h]] = GEO_FREE;
+      g->void_cells -= nc;
+      g->voids_opened++;
+      continue;
+    }
+    /* collapse, highest cells first (a simple insertion by key: components
+     * are small) */
+    g->arches_collapsed++;
+    int32_t *comp = g->nc_join;
+    for (long a = 1; a < nc; a++) {
+      int32_t x = comp[a];
+      double kx = cn * (x % g->nx) + sn * (x / g->nx);
+      long b = a;
+      while (b > 0 && cn * (comp[b - 1] % g->nx) + sn * (comp[b - 1] / g->nx) < kx) {
+        comp[b] = comp[b - 1];
+        b--;
+      }
+      comp[b] = x;
+    }
+    for (long h = 0; h < nc; h++) {
+      int32_t x = comp[h];
+      if (g->cell[x] == GEO_VOID) shift_into(g, x);
+    }
+  }
+  /* component marks, including cells that stopped being voids */
+  memset(g->role, 0, (size_t)g->nx * g->ny);
+  return TM_OK;
+}
+
+/* ---- public -------------------------------------------------------------- */
+
+tm_status geo_nc_fill(geo_grid *g, long M) {
+  tm_status st = ensure_scratch(g);
+  if (st != TM_OK) return st;
+  g->ox = -g->x0 / g->h;
+  g->oy = -g->y0 / g->h;
+  long nl = 0, nj = 0;
+  long keep = g->occupied;
+  g->occupied = 0;
+  double cc = 0.5 * (g->ny - 1);
+  if (find_level(g, 0.0, 1.0, cc, M, &nl, &nj) < 0) return TM_ENOMEM;
+  for (long k = 0; k < nj; k++) g->cell[g->nc_join[k]] = 0;
+  g->occupied = keep;
+  g->phi = M_PI / 2;
+  g->co = 0;
+  g->so = 1;
+  return TM_OK;
+}
+
+tm_status geo_nc_avalanche(geo_grid *g, double phi_new, double c_metres, gsl_rng *rng) {
+  tm_status st = ensure_scratch(g);
+  if (st != TM_OK) return st;
+  double cn = cos(phi_new), sn = sin(phi_new);
+  /* estimate of the level: the continuous cut, raised by the voids' area */
+  double cc = (c_metres - cn * g->x0 - sn * g->y0) / g->h;
+  long nl = 0, nj = 0;
+  /* sealing raises the level, which may seal more: until nothing new (each
+   * round seals at least one cell, so this ends; 64 rounds is far beyond
+   * what a container needs, after which the last level is taken as is) */
+  for (int it = 0;; it++) {
+    if (find_level(g, cn, sn, cc, g->occupied, &nl, &nj) < 0) return TM_ENOMEM;
+    if (it >= 64) break;
+    long sealed = seal_trapped(g, cn, sn, nl, &nj);
+    if (sealed < 0) return TM_ENOMEM;
+    g->voids_formed += sealed;
+    if (sealed == 0) break;
+  }
+  if (nl != nj) return TM_EINTERNAL; /* defensive: the level keeps M cells */
+  if (grow((void **)&g->tmp_species, &g->cap_tmp, nl + 1, 1)) return TM_ENOMEM;
+  int8_t *tmp = g->tmp_species;
+  for (long k = 0; k < nl; k++) {
+    int32_t c = g->nc_leave[k];
+    tmp[k] = g->cell[c];
+    take_out(g, c, GEO_FREE);
+    if (g->touched) g->touched[c] = 0;
+  }
+  geo_random_map(tmp, nl, rng);
+  for (long k = 0; k < nj; k++) {
+    put_in(g, g->nc_join[k], tmp[k]);
+    if (g->touched) g->touched[g->nc_join[k]] = 1;
+  }
+  g->n_moved = nl;
+  g->n_down = nj;
+  g->wedge_cells += nl;
+  g->phi = phi_new;
+  g->co = cn;
+  g->so = sn;
+  return arches(g);
+}
+
+long geo_nc_void_count(geo_grid *g, long *cells) {
+  *cells = g->void_cells;
+  if (g->void_cells == 0 || !g->role) return 0;
+  if (grow((void **)&g->nc_stack, &g->cap_stack, g->void_cells + 1, sizeof *g->nc_stack))
+    return -1;
+  const int32_t off[4] = {1, -1, g->nx, -g->nx};
+  long comps = 0;
+  int32_t *stack = g->nc_stack;
+  for (long k = 0; k < g->n_void_list; k++) {
+    int32_t s = g->nc_void[k];
+    if (g->cell[s] != GEO_VOID || g->role[s]) continue;
+    comps++;
+    long top = 0;
+    g->role[s] = 1;
+    if (top < g->cap_stack) stack[top++] = s;
+    while (top > 0) {
+      int32_t x = stack[--top];
+      for (int q = 0; q < 4; q++) {
+        int32_t d = x + off[q];
+        if (g->cell[d] == GEO_VOID && !g->role[d] && top < g->cap_stack) {
+          g->role[d] = 1;
+          stack[top++] = d;
+        }
+      }
+    }
+  }
+  for (long k = 0; k < g->n_void_list; k++) g->role[g->nc_void[k]] = 0;
+  return comps;
+}
