@@ -39,6 +39,12 @@
 
 #define IDX(g, i, j) ((int32_t)(j) * (g)->nx + (int32_t)(i))
 
+/* Heights are compared in steps of 1/NC_QUANT cells: a path to the open air
+ * may dip by less than that. Two cells keep the wall's staircase (a circle on
+ * a grid has one-cell steps) from sealing single cells, so voids shallower
+ * than about two cells are not resolved. */
+#define NC_QUANT 0.5
+
 enum { R_NONE = 0, R_JOIN = 1, R_LEAVE = 2, R_CLOSED = 3, R_OPEN = 4 };
 
 static int grow(void **p, long *cap, long need, size_t size) {
@@ -199,7 +205,7 @@ static long seal_trapped(geo_grid *g, double cn, double sn, long nl, long *nj) {
   long qmin = LONG_MAX, qmax = LONG_MIN;
   for (long k = 0; k < n; k++) {
     int32_t id = g->nc_join[k];
-    long q = (long)floor(4.0 * (cn * (double)(id % g->nx) + sn * (double)(id / g->nx)));
+    long q = (long)floor(NC_QUANT * (cn * (double)(id % g->nx) + sn * (double)(id / g->nx)));
     qmin = q < qmin ? q : qmin;
     qmax = q > qmax ? q : qmax;
   }
@@ -211,13 +217,13 @@ static long seal_trapped(geo_grid *g, double cn, double sn, long nl, long *nj) {
   memset(start, 0, (size_t)(nb + 1) * sizeof *start);
   for (long k = 0; k < n; k++) {
     int32_t id = g->nc_join[k];
-    long q = (long)floor(4.0 * (cn * (double)(id % g->nx) + sn * (double)(id / g->nx)));
+    long q = (long)floor(NC_QUANT * (cn * (double)(id % g->nx) + sn * (double)(id / g->nx)));
     start[qmax - q + 1]++;
   }
   for (long b = 0; b < nb; b++) start[b + 1] += start[b];
   for (long k = 0; k < n; k++) {
     int32_t id = g->nc_join[k];
-    long q = (long)floor(4.0 * (cn * (double)(id % g->nx) + sn * (double)(id / g->nx)));
+    long q = (long)floor(NC_QUANT * (cn * (double)(id % g->nx) + sn * (double)(id / g->nx)));
     order[start[qmax - q]++] = id;
   }
   /* start[b] is now the end of bucket b */
@@ -279,9 +285,10 @@ static long seal_trapped(geo_grid *g, double cn, double sn, long nl, long *nj) {
 /* ---- arches -------------------------------------------------------------- */
 
 /* Fills void cell c by shifting the bed one cell along the line from c
- * through the centroid: the cells on it up to the first free cell move one
- * step toward c. Stops (leaving the void where the line is blocked) at the
- * wall or another void. */
+ * through the centroid: the bed cells on it up to the first free cell move
+ * one step toward c (other voids on the line are jumped, they collapse in
+ * their own turn). Where the wall blocks the line first, the void moves up
+ * to the wall. */
 static void shift_into(geo_grid *g, int32_t c) {
   int ci = c % g->nx, cj = c / g->nx;
   double dx = g->ox - ci, dy = g->oy - cj, len = hypot(dx, dy);
@@ -305,6 +312,7 @@ static void shift_into(geo_grid *g, int32_t c) {
       col[k++] = id;
       continue;
     }
+    if (st == GEO_VOID) continue; /* another void: the material jumps it */
     end = st;
     break;
   }

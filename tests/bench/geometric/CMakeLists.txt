@@ -11,3 +11,6 @@ target_link_libraries(bench_geo_resolution PRIVATE tumbler_lib)
 add_executable(bench_geo_randmap ${CMAKE_CURRENT_SOURCE_DIR}/bench_geo_randmap.c)
 target_link_libraries(bench_geo_randmap PRIVATE tumbler_lib)
 target_include_directories(bench_geo_randmap PRIVATE ${CMAKE_SOURCE_DIR}/engine)
+add_executable(bench_geo_nonconvex ${CMAKE_CURRENT_SOURCE_DIR}/bench_geo_nonconvex.c
+                                   ${CMAKE_CURRENT_SOURCE_DIR}/plot.c)
+target_link_libraries(bench_geo_nonconvex PRIVATE tumbler_lib)

@@ -1,0 +1,96 @@
+/* Non-convex containers (issue 10, the paper's Figures 8-10): the share of the
+ * bed never yet in an avalanche against revolutions, at mass fraction 0.6
+ * (just above core onset), for a plain circle and baffled/star containers,
+ * and the cost of a non-convex avalanche against a convex one (CPU seconds
+ * per avalanche per inside cell, same resolution, same invocation).
+ *   bench_geo_nonconvex [cells=160] [revolutions=20] [figure.png]
+ * Prints one line per case and writes the figure. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "plot.h"
+#include "tumbler/engine.h"
+#include "tumbler/json.h"
+
+typedef struct {
+  const char *name, *container, *dir;
+} bench_case;
+
+#define B "{\"shape\":\"circle\",\"radius\":0.1"
+static const bench_case k_cases[] = {
+    {"circle", B "}", "cw"},
+    {"out3", B ",\"baffles\":{\"count\":3,\"depth\":0.25,\"width\":0.2}}", "cw"},
+    {"out4", B ",\"baffles\":{\"count\":4,\"depth\":0.25,\"width\":0.2}}", "cw"},
+    {"out5", B ",\"baffles\":{\"count\":5,\"depth\":0.25,\"width\":0.2}}", "cw"},
+    {"out6", B ",\"baffles\":{\"count\":6,\"depth\":0.25,\"width\":0.2}}", "cw"},
+    {"in4", B ",\"baffles\":{\"count\":4,\"depth\":0.25,\"width\":0.1,\"direction\":\"in\"}}", "cw"},
+    {"nonuni3", B ",\"baffles\":{\"count\":3,\"depth\":0.25,\"width\":0.2,\"angles\":[90,180,300]}}", "cw"},
+    {"star cw", "{\"shape\":\"bent_star\",\"radius\":0.1,\"arms\":5,\"inner_radius\":0.06,\"bend\":30}", "cw"},
+    {"star ccw", "{\"shape\":\"bent_star\",\"radius\":0.1,\"arms\":5,\"inner_radius\":0.06,\"bend\":30}", "ccw"},
+};
+#define NCASE ((int)(sizeof k_cases / sizeof k_cases[0]))
+
+int main(int argc, char **argv) {
+  int cells = argc > 1 ? atoi(argv[1]) : 160;
+  double revs = argc > 2 ? atof(argv[2]) : 20;
+  const char *fig = argc > 3 ? argv[3] : NULL;
+  static double xs[NCASE][512], ys[NCASE][512];
+  int np[NCASE] = {0};
+  double cost0 = 0;
+  printf("%-9s %8s %8s %8s %8s %9s %10s %7s\n", "case", "core@2", "core@N", "N/2", "vs_circ",
+         "collapses", "us/av/kc", "x_conv");
+  for (int k = 0; k < NCASE; k++) {
+    char text[1024];
+    snprintf(text, sizeof text,
+             "{\"engine\":\"geometric\",\"container\":%s,\"fill\":{\"mass_fraction\":0.6},"
+             "\"rotation\":{\"revolutions\":%g,\"direction\":\"%s\"},\"resolution\":{\"cells\":%d},"
+             "\"outputs\":[\"core\",\"voids\"]}",
+             k_cases[k].container, revs, k_cases[k].dir, cells);
+    cJSON *sc = cJSON_Parse(text);
+    tm_result r;
+    tm_result_init(&r);
+    tm_errors e = {0};
+    tm_run_opts o = {0};
+    o.threads = 1;
+    o.limits = tm_limits_default();
+    if (tm_run(sc, &o, &r, &e) != TM_OK) {
+      printf("%s: run failed\n", k_cases[k].name);
+      return 1;
+    }
+    const cJSON *pts = tm_json_at(r.doc, "/series/core/points"), *p;
+    cJSON_ArrayForEach(p, pts) {
+      if (np[k] >= 512) break;
+      xs[k][np[k]] = cJSON_GetArrayItem(p, 0)->valuedouble;
+      ys[k][np[k]] = cJSON_GetArrayItem(p, 1)->valuedouble;
+      np[k]++;
+    }
+    double cpu = tm_json_at(r.doc, "/cost/cpu_seconds")->valuedouble;
+    double steps = tm_json_at(r.doc, "/cost/steps")->valuedouble;
+    double inside = tm_json_at(r.doc, "/cost/cells")->valuedouble;
+    double per = cpu / steps / (inside / 1000) * 1e6; /* us per avalanche per 1000 cells */
+    if (k == 0) cost0 = per;
+    double coll = tm_json_at(r.doc, "/summary/voids/arches_collapsed")->valuedouble;
+    printf("%-9s %8.4f %8.4f %8.3f %8.3f %9.0f %10.3f %7.2f\n", k_cases[k].name, ys[k][2],
+           ys[k][np[k] - 1], ys[k][np[k] - 1] / ys[k][2], ys[k][np[k] - 1] / ys[0][np[0] - 1],
+           coll, per, per / cost0);
+    tm_result_free(&r);
+    tm_errors_free(&e);
+    cJSON_Delete(sc);
+  }
+  if (fig) {
+    plot pl;
+    if (plot_init(&pl, 900, 560, 0, revs, 0, 0.045)) return 1;
+    plot_axes(&pl, revs / 10, 0.005, "revolutions", "bed never in an avalanche");
+    static const uint8_t col[NCASE][3] = {{0, 0, 0},     {220, 30, 30}, {30, 90, 220},
+                                          {240, 140, 0}, {0, 160, 160}, {130, 60, 200},
+                                          {200, 0, 140}, {90, 160, 30}, {120, 120, 120}};
+    for (int k = 0; k < NCASE; k++) {
+      plot_line(&pl, xs[k], ys[k], np[k], col[k]);
+      plot_legend(&pl, k, k_cases[k].name, col[k]);
+    }
+    if (plot_save(&pl, fig)) return 1;
+    printf("figure: %s\n", fig);
+  }
+  return 0;
+}
