@@ -116,6 +116,11 @@ typedef struct {
   long arches_collapsed, voids_opened; /* void components so far */
   long shifted_cells;  /* cell moves made by collapses (core shifts) */
   double ox, oy;       /* the container's centroid (rotation axis), cell units */
+  double nc_level;     /* last level's key relative to the centroid (cells) */
+  int nc_have_level;
+  int32_t *line_occ, *line_air; /* per row, then per column (ny + nx): bed and
+                                   free (not void) cells, so a level search
+                                   skips lines with nothing to list */
 } geo_grid;
 
 tm_status geo_grid_build(geo_grid *g, const tm_shape *s, int cells);

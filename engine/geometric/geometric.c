@@ -277,7 +277,12 @@ static int geo_step(void *state, double *progress, tm_errors *errs) {
     return TM_STEP_DONE;
   }
   double phi_new = s->g.phi + s->cfg.direction * d * DEG;
-  double c = tm_shape_cut_for_area(&s->cfg.shape, phi_new, s->area_bed);
+  /* non-convex: the kernel estimates its level from the last one (a cut of
+   * the outline polygon costs more than the avalanche); the continuous cut
+   * is kept for the wedges output */
+  double c = s->g.nc && s->g.nc_have_level
+                 ? s->c_new
+                 : tm_shape_cut_for_area(&s->cfg.shape, phi_new, s->area_bed);
   double bl = s->cfg.bl_depth / s->g.h;
   s->phi_old = s->g.phi;
   s->c_old = s->c_new;

@@ -58,16 +58,42 @@ static int grow(void **p, long *cap, long need, size_t size) {
   return 0;
 }
 
+static tm_status count_lines(geo_grid *g);
+
 static tm_status ensure_scratch(geo_grid *g) {
   if (g->role) return TM_OK;
   g->role = calloc((size_t)g->nx * g->ny, 1);
-  return g->role ? TM_OK : TM_ENOMEM;
+  if (!g->role) return TM_ENOMEM;
+  return count_lines(g);
+}
+
+/* ---- per-line counts ------------------------------------------------------ */
+
+/* A cell changes between bed (>= 0), free and void: its row and column
+ * counts follow. */
+static inline void recount(geo_grid *g, int32_t c, int8_t from, int8_t to) {
+  int32_t j = c / g->nx, i = c % g->nx + g->ny;
+  int df = (to >= 0) - (from >= 0), da = (to == GEO_FREE) - (from == GEO_FREE);
+  g->line_occ[j] += df, g->line_occ[i] += df;
+  g->line_air[j] += da, g->line_air[i] += da;
+}
+
+static tm_status count_lines(geo_grid *g) {
+  size_t n = (size_t)(g->ny + g->nx);
+  if (!g->line_occ) g->line_occ = malloc(n * sizeof *g->line_occ);
+  if (!g->line_air) g->line_air = malloc(n * sizeof *g->line_air);
+  if (!g->line_occ || !g->line_air) return TM_ENOMEM;
+  memset(g->line_occ, 0, n * sizeof *g->line_occ);
+  memset(g->line_air, 0, n * sizeof *g->line_air);
+  for (int32_t c = 0; c < g->nx * g->ny; c++) recount(g, c, GEO_WALL, g->cell[c]);
+  return TM_OK;
 }
 
 /* ---- exact interface bookkeeping for single cells ------------------------ */
 
 static inline void take_out(geo_grid *g, int32_t c, int8_t now) {
   int sc = g->cell[c];
+  recount(g, c, (int8_t)sc, now);
   const int32_t off[4] = {1, -1, g->nx, -g->nx};
   g->cell[c] = now;
   for (int q = 0; q < 4; q++) {
@@ -79,6 +105,7 @@ static inline void take_out(geo_grid *g, int32_t c, int8_t now) {
 
 static inline void put_in(geo_grid *g, int32_t c, int8_t sc) {
   const int32_t off[4] = {1, -1, g->nx, -g->nx};
+  recount(g, c, g->cell[c], sc);
   g->cell[c] = sc;
   for (int q = 0; q < 4; q++) {
     int sd = g->cell[c + off[q]];
@@ -137,9 +164,24 @@ static int find_level(geo_grid *g, double cn, double sn, double cc, long target,
   for (;;) {
     long n_leave = 0, n_join = 0, n_cand = 0, n_cocc = 0;
     const double lo = cc - m, hi = cc + m;
-    for (int j = 1; j < g->ny - 1; j++) {
-      int r0 = g->row_lo[j], r1 = g->row_hi[j];
+    /* Lines across the band: rows when the surface is flatter than 45 deg
+     * in the grid, else columns; a line wholly below the band with no free
+     * cell, or wholly above it with no bed cell, has nothing to list. */
+    const int by_rows = fabs(sn) >= fabs(cn);
+    const int nlines = by_rows ? g->ny : g->nx;
+    const int32_t *lo_of = by_rows ? g->row_lo : g->row_lo + g->ny;
+    const int32_t *hi_of = by_rows ? g->row_hi : g->row_hi + g->ny;
+    const int32_t *occ_of = by_rows ? g->line_occ : g->line_occ + g->ny;
+    const int32_t *air_of = by_rows ? g->line_air : g->line_air + g->ny;
+    const int32_t step = by_rows ? 1 : g->nx, lstep = by_rows ? g->nx : 1;
+    const double ka = by_rows ? cn : sn, kb = by_rows ? sn : cn; /* along, across */
+    for (int j = 1; j < nlines - 1; j++) {
+      int r0 = lo_of[j], r1 = hi_of[j];
       if (r0 > r1) continue;
+      double kb_j = kb * (double)j, e0 = ka * (double)r0 + kb_j, e1 = ka * (double)r1 + kb_j;
+      double kmin = e0 < e1 ? e0 : e1, kmax = e0 < e1 ? e1 : e0;
+      if (kmax <= lo && air_of[j] == 0) continue;
+      if (kmin >= hi && occ_of[j] == 0) continue;
       long span = r1 - r0 + 1;
       if (grow((void **)&g->nc_leave, &g->cap_leave, n_leave + span, sizeof *g->nc_leave) ||
           grow((void **)&g->nc_join, &g->cap_join, n_join + span, sizeof *g->nc_join) ||
@@ -147,18 +189,17 @@ static int find_level(geo_grid *g, double cn, double sn, double cc, long target,
         return -1;
       nc_cand *cand = (nc_cand *)g->cand;
       const int8_t *cell = g->cell;
-      int32_t row = (int32_t)j * g->nx;
-      double snj = sn * (double)j;
-      for (int i = r0; i <= r1; i++) {
-        int8_t st = cell[row + i];
+      int32_t id = (int32_t)j * lstep + (int32_t)r0 * step;
+      for (int i = r0; i <= r1; i++, id += step) {
+        int8_t st = cell[id];
         if (st == GEO_WALL || st == GEO_VOID) continue;
-        double k = cn * (double)i + snj;
+        double k = ka * (double)i + kb_j;
         if (st >= 0) {
-          if (k >= hi) g->nc_leave[n_leave++] = row + i;
-          else if (k > lo) cand[n_cand++] = (nc_cand){k, row + i, 1}, n_cocc++;
+          if (k >= hi) g->nc_leave[n_leave++] = id;
+          else if (k > lo) cand[n_cand++] = (nc_cand){k, id, 1}, n_cocc++;
         } else {
-          if (k <= lo) g->nc_join[n_join++] = row + i;
-          else if (k < hi) cand[n_cand++] = (nc_cand){k, row + i, 0};
+          if (k <= lo) g->nc_join[n_join++] = id;
+          else if (k < hi) cand[n_cand++] = (nc_cand){k, id, 0};
         }
       }
     }
@@ -176,6 +217,11 @@ static int find_level(geo_grid *g, double cn, double sn, double cc, long target,
         if (k < need && !cand[k].occ) g->nc_join[n_join++] = cand[k].idx;
         else if (k >= need && cand[k].occ) g->nc_leave[n_leave++] = cand[k].idx;
       }
+      /* the level reached: the highest key taken (for the next estimate) */
+      double top = lo;
+      for (long k = 0; k < need; k++) top = cand[k].key > top ? cand[k].key : top;
+      g->nc_level = top - (cn * g->ox + sn * g->oy);
+      g->nc_have_level = 1;
       *nl = n_leave;
       *nj = n_join;
       return 0;
@@ -271,6 +317,7 @@ static long seal_trapped(geo_grid *g, double cn, double sn, long nl, long *nj) {
   if (grow((void **)&g->nc_void, &g->cap_void, g->n_void_list + sealed, sizeof *g->nc_void))
     return -1;
   for (long k = 0; k < sealed; k++) {
+    recount(g, sealed_ids[k], GEO_FREE, GEO_VOID);
     g->cell[sealed_ids[k]] = GEO_VOID;
     g->nc_void[g->n_void_list++] = sealed_ids[k];
   }
@@ -322,6 +369,7 @@ static void shift_into(geo_grid *g, int32_t c) {
   int8_t carry = g->cell[col[0]];
   uint8_t tcarry = g->touched ? g->touched[col[0]] : 0;
   take_out(g, col[0], GEO_FREE);
+  recount(g, c, GEO_VOID, GEO_FREE);
   g->cell[c] = GEO_FREE; /* was VOID: no pairs to remove */
   g->void_cells--;
   put_in(g, c, carry);
@@ -337,6 +385,7 @@ static void shift_into(geo_grid *g, int32_t c) {
   if (g->touched) g->touched[last] = 0;
   g->shifted_cells += k;
   if (end != GEO_FREE) { /* blocked: the void moved up to the blocker */
+    recount(g, last, GEO_FREE, GEO_VOID);
     g->cell[last] = GEO_VOID;
     g->void_cells++;
     if (g->n_void_list < g->cap_void) g->nc_void[g->n_void_list++] = last;
@@ -397,7 +446,10 @@ static tm_status arches(geo_grid *g) {
     int8_t above = g->cell[top + up];
     if (above == GEO_WALL) continue; /* the container carries the arch */
     if (above == GEO_FREE) {         /* reached the surface: opens */
-      for (long h = 0; h < nc; h++) g->cell[g->nc_join[h]] = GEO_FREE;
+      for (long h = 0; h < nc; h++) {
+        recount(g, g->nc_join[h], GEO_VOID, GEO_FREE);
+        g->cell[g->nc_join[h]] = GEO_FREE;
+      }
       g->void_cells -= nc;
       g->voids_opened++;
       continue;
@@ -440,6 +492,8 @@ tm_status geo_nc_fill(geo_grid *g, long M) {
   if (find_level(g, 0.0, 1.0, cc, M, &nl, &nj) < 0) return TM_ENOMEM;
   for (long k = 0; k < nj; k++) g->cell[g->nc_join[k]] = 0;
   g->occupied = keep;
+  st = count_lines(g);
+  if (st != TM_OK) return st;
   g->phi = M_PI / 2;
   g->co = 0;
   g->so = 1;
@@ -450,8 +504,10 @@ tm_status geo_nc_avalanche(geo_grid *g, double phi_new, double c_metres, gsl_rng
   tm_status st = ensure_scratch(g);
   if (st != TM_OK) return st;
   double cn = cos(phi_new), sn = sin(phi_new);
-  /* estimate of the level: the continuous cut, raised by the voids' area */
-  double cc = (c_metres - cn * g->x0 - sn * g->y0) / g->h;
+  /* estimate of the level: the last level at the same distance from the
+   * centroid (the band widens if it is off), else the continuous cut */
+  double cc = g->nc_have_level ? g->nc_level + cn * g->ox + sn * g->oy
+                               : (c_metres - cn * g->x0 - sn * g->y0) / g->h;
   long nl = 0, nj = 0;
   /* sealing raises the level, which may seal more: until nothing new (each
    * round seals at least one cell, so this ends; 64 rounds is far beyond

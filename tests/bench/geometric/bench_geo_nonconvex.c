@@ -1,10 +1,13 @@
 /* Non-convex containers (issue 10, the paper's Figures 8-10): the share of the
  * bed never yet in an avalanche against revolutions, at mass fraction 0.6
  * (just above core onset), for a plain circle and baffled/star containers,
- * and the cost of a non-convex avalanche against a convex one (CPU seconds
- * per avalanche per inside cell, same resolution, same invocation).
+ * and the cost of a non-convex avalanche against a convex one: CPU seconds
+ * per avalanche per inside cell, same resolution, same invocation, from the
+ * difference of a run of N and one of N/4 revolutions (the grid build and the
+ * final core geometry cancel), best of 3.
  *   bench_geo_nonconvex [cells=160] [revolutions=20] [figure.png]
  * Prints one line per case and writes the figure. */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -37,10 +40,39 @@ int main(int argc, char **argv) {
   const char *fig = argc > 3 ? argv[3] : NULL;
   static double xs[NCASE][512], ys[NCASE][512];
   int np[NCASE] = {0};
-  double cost0 = 0;
+  double cost0 = 0, step_cost[NCASE], inside_k[NCASE];
   printf("%-9s %8s %8s %8s %8s %9s %10s %7s\n", "case", "core@2", "core@N", "N/2", "vs_circ",
          "collapses", "us/av/kc", "x_conv");
   for (int k = 0; k < NCASE; k++) {
+    double best = INFINITY;
+    for (int rep = 0; rep < 3; rep++) {
+      double cpu2[2], st2[2];
+      for (int h = 0; h < 2; h++) {
+        char t2[1024];
+        snprintf(t2, sizeof t2,
+                 "{\"engine\":\"geometric\",\"container\":%s,\"fill\":{\"mass_fraction\":0.6},"
+                 "\"rotation\":{\"revolutions\":%g,\"direction\":\"%s\"},\"resolution\":{\"cells\":%d},"
+                 "\"outputs\":[\"core\"]}",
+                 k_cases[k].container, h ? revs : revs / 4, k_cases[k].dir, cells);
+        cJSON *s2 = cJSON_Parse(t2);
+        tm_result r2;
+        tm_result_init(&r2);
+        tm_errors e2 = {0};
+        tm_run_opts o2 = {0};
+        o2.threads = 1;
+        o2.limits = tm_limits_default();
+        if (tm_run(s2, &o2, &r2, &e2) != TM_OK) return 1;
+        cpu2[h] = tm_json_at(r2.doc, "/cost/cpu_seconds")->valuedouble;
+        st2[h] = tm_json_at(r2.doc, "/cost/steps")->valuedouble;
+        inside_k[k] = tm_json_at(r2.doc, "/cost/cells")->valuedouble;
+        tm_result_free(&r2);
+        tm_errors_free(&e2);
+        cJSON_Delete(s2);
+      }
+      double per = (cpu2[1] - cpu2[0]) / (st2[1] - st2[0]) / (inside_k[k] / 1000) * 1e6;
+      best = per < best ? per : best;
+    }
+    step_cost[k] = best;
     char text[1024];
     snprintf(text, sizeof text,
              "{\"engine\":\"geometric\",\"container\":%s,\"fill\":{\"mass_fraction\":0.6},"
@@ -65,10 +97,7 @@ int main(int argc, char **argv) {
       ys[k][np[k]] = cJSON_GetArrayItem(p, 1)->valuedouble;
       np[k]++;
     }
-    double cpu = tm_json_at(r.doc, "/cost/cpu_seconds")->valuedouble;
-    double steps = tm_json_at(r.doc, "/cost/steps")->valuedouble;
-    double inside = tm_json_at(r.doc, "/cost/cells")->valuedouble;
-    double per = cpu / steps / (inside / 1000) * 1e6; /* us per avalanche per 1000 cells */
+    double per = step_cost[k]; /* us per avalanche per 1000 inside cells */
     if (k == 0) cost0 = per;
     double coll = tm_json_at(r.doc, "/summary/voids/arches_collapsed")->valuedouble;
     printf("%-9s %8.4f %8.4f %8.3f %8.3f %9.0f %10.3f %7.2f\n", k_cases[k].name, ys[k][2],
