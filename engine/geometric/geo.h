@@ -116,6 +116,9 @@ typedef struct {
   long arches_collapsed, voids_opened; /* void components so far */
   long shifted_cells;  /* cell moves made by collapses (core shifts) */
   double ox, oy;       /* the container's centroid (rotation axis), cell units */
+  int32_t *nc_anom;    /* free cells below the level made by the arches since
+                          the last avalanche (dents, opened voids) */
+  long n_anom, cap_anom;
   double nc_level;     /* last level's key relative to the centroid (cells) */
   int nc_have_level;
   int32_t *line_occ, *line_air; /* per row, then per column (ny + nx): bed and

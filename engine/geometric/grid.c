@@ -44,6 +44,7 @@ void geo_grid_free(geo_grid *g) {
   free(g->nc_stack);
   free(g->nc_bucket);
   free(g->line_occ);
+  free(g->nc_anom);
   free(g->line_air);
   memset(g, 0, sizeof *g);
 }

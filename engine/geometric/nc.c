@@ -45,7 +45,7 @@
  * than about two cells are not resolved. */
 #define NC_QUANT 0.5
 
-enum { R_NONE = 0, R_JOIN = 1, R_LEAVE = 2, R_CLOSED = 3, R_OPEN = 4 };
+enum { R_NONE = 0, R_JOIN = 1, R_LEAVE = 2, R_CLOSED = 3, R_OPEN = 4, R_ANOM = 5 };
 
 static int grow(void **p, long *cap, long need, size_t size) {
   if (need <= *cap) return 0;
@@ -153,17 +153,60 @@ static void select_k(nc_cand *c, long n, long k) {
 /* nc_cand lives in the grid's geo_cand scratch (same size). */
 _Static_assert(sizeof(nc_cand) == sizeof(geo_cand), "candidate scratch is shared");
 
+/* The real interval of i with a i + b <= t (le) or >= t (!le); empty: lo > hi. */
+static void half_line(double a, double b, double t, int le, double *lo, double *hi) {
+  *lo = -INFINITY, *hi = INFINITY;
+  if (!le) a = -a, b = -b, t = -t;
+  if (a == 0) {
+    if (!(b <= t)) *lo = 1, *hi = 0;
+    return;
+  }
+  double x = (t - b) / a;
+  if (a > 0) *hi = x;
+  else *lo = x;
+}
+
+typedef struct {
+  long n_leave, n_join, n_cand, n_cocc;
+  double lo, hi;
+} level_scan;
+
+/* Classifies the cells i0..i1 of line j against the band [lo, hi]. */
+static inline void scan_range(geo_grid *g, level_scan *L, double ka, double kb_j, int32_t id0,
+                              int32_t step, int i0, int i1) {
+  nc_cand *cand = (nc_cand *)g->cand;
+  const int8_t *cell = g->cell;
+  const uint8_t *role = g->role;
+  int32_t id = id0 + (int32_t)i0 * step;
+  for (int i = i0; i <= i1; i++, id += step) {
+    int8_t st = cell[id];
+    if (st == GEO_WALL || st == GEO_VOID || role[id] == R_ANOM) continue;
+    double k = ka * (double)i + kb_j;
+    if (st >= 0) {
+      if (k >= L->hi) g->nc_leave[L->n_leave++] = id;
+      else if (k > L->lo) cand[L->n_cand++] = (nc_cand){k, id, 1}, L->n_cocc++;
+    } else {
+      if (k <= L->lo) g->nc_join[L->n_join++] = id;
+      else if (k < L->hi) cand[L->n_cand++] = (nc_cand){k, id, 0};
+    }
+  }
+}
+
 /* Finds the level holding `target` cells along (cn, sn) from the cells open
  * to the bed, starting from the estimate cc (cell units): fills nc_leave
  * (bed cells above it) and nc_join (free cells below it). Returns the counts
- * through *nl, *nj, or -1 on no memory. */
-static int find_level(geo_grid *g, double cn, double sn, double cc, long target, long *nl,
-                      long *nj) {
+ * through *nl, *nj, or -1 on no memory. When the bed is the lowest cells
+ * under the last level (apart from the listed anomalies), a line is scanned
+ * only where the old and the new classification can differ. */
+static int find_level(geo_grid *g, double cn, double sn, double cc, long target, int local,
+                      double old_rel, long *nl, long *nj) {
   double m = 2.0, diag = (double)g->nx + (double)g->ny + 4;
   long occ_now = g->occupied;
+  const double to = old_rel + g->co * g->ox + g->so * g->oy; /* old level, old keys */
+  for (long k = 0; k < g->n_anom; k++) g->role[g->nc_anom[k]] = R_ANOM;
   for (;;) {
-    long n_leave = 0, n_join = 0, n_cand = 0, n_cocc = 0;
-    const double lo = cc - m, hi = cc + m;
+    level_scan L = {0, 0, 0, 0, cc - m, cc + m};
+    const double lo = L.lo, hi = L.hi;
     /* Lines across the band: rows when the surface is flatter than 45 deg
      * in the grid, else columns; a line wholly below the band with no free
      * cell, or wholly above it with no bed cell, has nothing to list. */
@@ -175,6 +218,7 @@ static int find_level(geo_grid *g, double cn, double sn, double cc, long target,
     const int32_t *air_of = by_rows ? g->line_air : g->line_air + g->ny;
     const int32_t step = by_rows ? 1 : g->nx, lstep = by_rows ? g->nx : 1;
     const double ka = by_rows ? cn : sn, kb = by_rows ? sn : cn; /* along, across */
+    const double kao = by_rows ? g->co : g->so, kbo = by_rows ? g->so : g->co;
     for (int j = 1; j < nlines - 1; j++) {
       int r0 = lo_of[j], r1 = hi_of[j];
       if (r0 > r1) continue;
@@ -183,29 +227,60 @@ static int find_level(geo_grid *g, double cn, double sn, double cc, long target,
       if (kmax <= lo && air_of[j] == 0) continue;
       if (kmin >= hi && occ_of[j] == 0) continue;
       long span = r1 - r0 + 1;
-      if (grow((void **)&g->nc_leave, &g->cap_leave, n_leave + span, sizeof *g->nc_leave) ||
-          grow((void **)&g->nc_join, &g->cap_join, n_join + span, sizeof *g->nc_join) ||
-          grow((void **)&g->cand, &g->cap_cand, n_cand + span, sizeof(geo_cand)))
+      if (grow((void **)&g->nc_leave, &g->cap_leave, L.n_leave + span, sizeof *g->nc_leave) ||
+          grow((void **)&g->nc_join, &g->cap_join, L.n_join + span, sizeof *g->nc_join) ||
+          grow((void **)&g->cand, &g->cap_cand, L.n_cand + span + g->n_anom, sizeof(geo_cand)))
         return -1;
-      nc_cand *cand = (nc_cand *)g->cand;
-      const int8_t *cell = g->cell;
-      int32_t id = (int32_t)j * lstep + (int32_t)r0 * step;
-      for (int i = r0; i <= r1; i++, id += step) {
-        int8_t st = cell[id];
-        if (st == GEO_WALL || st == GEO_VOID) continue;
-        double k = ka * (double)i + kb_j;
-        if (st >= 0) {
-          if (k >= hi) g->nc_leave[n_leave++] = id;
-          else if (k > lo) cand[n_cand++] = (nc_cand){k, id, 1}, n_cocc++;
-        } else {
-          if (k <= lo) g->nc_join[n_join++] = id;
-          else if (k < hi) cand[n_cand++] = (nc_cand){k, id, 0};
-        }
+      int32_t id0 = (int32_t)j * lstep;
+      if (!local) {
+        scan_range(g, &L, ka, kb_j, id0, step, r0, r1);
+        continue;
       }
+      /* Nothing to list where a cell is surely below both levels (bed that
+       * stays) or surely above both (air that stays): two intervals, shrunk
+       * by a cell for rounding; scan the rest of the line. */
+      double kbo_j = kbo * (double)j, a0, a1, b0, b1;
+      double s0, s1, u0, u1;
+      half_line(kao, kbo_j, to - 1, 1, &a0, &a1);
+      half_line(ka, kb_j, lo, 1, &b0, &b1);
+      s0 = fmax(a0, b0), s1 = fmin(a1, b1);
+      half_line(kao, kbo_j, to + 1, 0, &a0, &a1);
+      half_line(ka, kb_j, hi, 0, &b0, &b1);
+      u0 = fmax(a0, b0), u1 = fmin(a1, b1);
+      double sk[2][2] = {{s0, s1}, {u0, u1}};
+      if (sk[1][0] < sk[0][0]) {
+        double t0 = sk[0][0], t1 = sk[0][1];
+        sk[0][0] = sk[1][0], sk[0][1] = sk[1][1], sk[1][0] = t0, sk[1][1] = t1;
+      }
+      long from = r0;
+      for (int q = 0; q < 2; q++) {
+        if (!(sk[q][0] <= sk[q][1])) continue;
+        double x0 = fmax(sk[q][0], (double)r0 - 2) + 1, x1 = fmin(sk[q][1], (double)r1 + 2) - 1;
+        long k0 = (long)ceil(x0), k1 = (long)floor(x1);
+        if (k0 > k1) continue;
+        if (k0 > from) scan_range(g, &L, ka, kb_j, id0, step, (int)from, (int)(k0 - 1 < r1 ? k0 - 1 : r1));
+        if (k1 + 1 > from) from = k1 + 1;
+      }
+      if (from <= r1) scan_range(g, &L, ka, kb_j, id0, step, (int)from, r1);
     }
+    /* the anomalies, one by one */
+    for (long k = 0; k < g->n_anom; k++) {
+      int32_t id = g->nc_anom[k];
+      if (g->cell[id] != GEO_FREE) continue;
+      double key = cn * (double)(id % g->nx) + sn * (double)(id / g->nx);
+      nc_cand *cand = (nc_cand *)g->cand;
+      if (key <= lo) g->nc_join[L.n_join++] = id;
+      else if (key < hi) cand[L.n_cand++] = (nc_cand){key, id, 0};
+    }
+    long n_leave = L.n_leave, n_join = L.n_join, n_cand = L.n_cand, n_cocc = L.n_cocc;
     /* cells of the new bed still to take from the band */
     long need = target - (occ_now - n_leave - n_cocc) - n_join;
     if ((need >= 0 && need <= n_cand) || m > diag) {
+      if ((need < 0 || need > n_cand) && local) { /* defensive: scan everything */
+        local = 0;
+        m = 2.0;
+        continue;
+      }
       if (need < 0 || need > n_cand) return -1; /* defensive: cannot happen */
       nc_cand *cand = (nc_cand *)g->cand;
       select_k(cand, n_cand, need);
@@ -222,6 +297,7 @@ static int find_level(geo_grid *g, double cn, double sn, double cc, long target,
       for (long k = 0; k < need; k++) top = cand[k].key > top ? cand[k].key : top;
       g->nc_level = top - (cn * g->ox + sn * g->oy);
       g->nc_have_level = 1;
+      for (long k = 0; k < g->n_anom; k++) g->role[g->nc_anom[k]] = R_NONE;
       *nl = n_leave;
       *nj = n_join;
       return 0;
@@ -331,6 +407,16 @@ static long seal_trapped(geo_grid *g, double cn, double sn, long nl, long *nj) {
 
 /* ---- arches -------------------------------------------------------------- */
 
+/* A free cell left below the level (the next level search lists it). When
+ * the list cannot grow, the next search scans every line instead. */
+static void add_anomaly(geo_grid *g, int32_t c) {
+  if (grow((void **)&g->nc_anom, &g->cap_anom, g->n_anom + 1, sizeof *g->nc_anom)) {
+    g->nc_have_level = 0;
+    return;
+  }
+  g->nc_anom[g->n_anom++] = c;
+}
+
 /* Fills void cell c by shifting the bed one cell along the line from c
  * through the centroid: the bed cells on it up to the first free cell move
  * one step toward c (other voids on the line are jumped, they collapse in
@@ -384,6 +470,7 @@ static void shift_into(geo_grid *g, int32_t c) {
   int32_t last = col[k - 1];
   if (g->touched) g->touched[last] = 0;
   g->shifted_cells += k;
+  if (end == GEO_FREE) add_anomaly(g, last);
   if (end != GEO_FREE) { /* blocked: the void moved up to the blocker */
     recount(g, last, GEO_FREE, GEO_VOID);
     g->cell[last] = GEO_VOID;
@@ -449,6 +536,7 @@ static tm_status arches(geo_grid *g) {
       for (long h = 0; h < nc; h++) {
         recount(g, g->nc_join[h], GEO_VOID, GEO_FREE);
         g->cell[g->nc_join[h]] = GEO_FREE;
+        add_anomaly(g, g->nc_join[h]);
       }
       g->void_cells -= nc;
       g->voids_opened++;
@@ -489,7 +577,7 @@ tm_status geo_nc_fill(geo_grid *g, long M) {
   long keep = g->occupied;
   g->occupied = 0;
   double cc = 0.5 * (g->ny - 1);
-  if (find_level(g, 0.0, 1.0, cc, M, &nl, &nj) < 0) return TM_ENOMEM;
+  if (find_level(g, 0.0, 1.0, cc, M, 0, 0.0, &nl, &nj) < 0) return TM_ENOMEM;
   for (long k = 0; k < nj; k++) g->cell[g->nc_join[k]] = 0;
   g->occupied = keep;
   st = count_lines(g);
@@ -512,8 +600,10 @@ tm_status geo_nc_avalanche(geo_grid *g, double phi_new, double c_metres, gsl_rng
   /* sealing raises the level, which may seal more: until nothing new (each
    * round seals at least one cell, so this ends; 64 rounds is far beyond
    * what a container needs, after which the last level is taken as is) */
+  const int local = g->nc_have_level;
+  const double old_rel = g->nc_level;
   for (int it = 0;; it++) {
-    if (find_level(g, cn, sn, cc, g->occupied, &nl, &nj) < 0) return TM_ENOMEM;
+    if (find_level(g, cn, sn, cc, g->occupied, local, old_rel, &nl, &nj) < 0) return TM_ENOMEM;
     if (it >= 64) break;
     long sealed = seal_trapped(g, cn, sn, nl, &nj);
     if (sealed < 0) return TM_ENOMEM;
@@ -534,6 +624,7 @@ tm_status geo_nc_avalanche(geo_grid *g, double phi_new, double c_metres, gsl_rng
     put_in(g, g->nc_join[k], tmp[k]);
     if (g->touched) g->touched[g->nc_join[k]] = 1;
   }
+  g->n_anom = 0; /* every anomaly was listed, so the bed is consistent again */
   g->n_moved = nl;
   g->n_down = nj;
   g->wedge_cells += nl;
