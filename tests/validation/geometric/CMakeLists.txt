@@ -2,7 +2,7 @@
 # the wedge-exchange kernel (mass, interface, rank invariant), determinism at 1
 # and 2 threads, bad and extreme input, the paper's Table 1 and the CLI.
 # Budget: ~1 minute together on this machine (Table 1 is the largest).
-set(geo_tests geometry kernel determinism inputs table1 singular)
+set(geo_tests geometry kernel determinism inputs table1 singular nonconvex)
 foreach(t ${geo_tests})
   add_executable(validation_geo_${t} ${CMAKE_CURRENT_SOURCE_DIR}/test_geo_${t}.c)
   target_link_libraries(validation_geo_${t} PRIVATE tumbler_lib)

@@ -1,0 +1,219 @@
+/* Non-convex containers (issue 10): the shared outlines (any simple polygon,
+ * baffles, bent star) and their refusals by JSON pointer; the non-convex
+ * avalanche kernel's invariants (mass conserved exactly, interface counters
+ * exact, voids only where the rule puts them); and the paper's baffle claims
+ * that the rule reproduces (README "Non-convex containers"), at mass fraction
+ * 0.6 (just above core onset), 40 revolutions, delta 8 +- 2 deg, seed 1. */
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_randist.h>
+#include <gsl/gsl_rng.h>
+
+#include "geo_test.h"
+#include "geometric/geo.h"
+#include "tumbler/geometry.h"
+
+/* The pointer of the first error of a refused scene ("" if accepted). */
+static const char *refusal(const char *text, char *buf, size_t cap) {
+  cJSON *sc = cJSON_Parse(text);
+  tm_limits lim = tm_limits_default();
+  tm_errors e = {0};
+  buf[0] = 0;
+  if (tm_scene_check(sc, &lim, NULL, &e) != TM_OK && e.count > 0)
+    snprintf(buf, cap, "%s", e.items[0].pointer);
+  tm_errors_free(&e);
+  cJSON_Delete(sc);
+  return buf;
+}
+
+static void test_outlines(void) {
+  char buf[128];
+  /* an L: simple, non-convex; its area by the shoelace formula is 3 */
+  tm_vec2 L[6] = {{0, 0}, {2, 0}, {2, 1}, {1, 1}, {1, 2}, {0, 2}};
+  tm_shape s;
+  CHECK(tm_polygon_check_simple(L, 6, NULL) == -1, "L-shape is simple");
+  CHECK(tm_polygon_check(L, 6, NULL) == 3, "L-shape is not convex at vertex 3");
+  CHECK(tm_shape_outline_polygon(&s, L, 6) && s.nonconvex, "L-shape builds, non-convex");
+  CLOSE(s.area, 3.0, 1e-12, "L-shape area");
+  CHECK(tm_shape_contains(&s, (tm_vec2){-0.3, -0.3}) &&
+            !tm_shape_contains(&s, (tm_vec2){0.5, 0.5}),
+        "L-shape contains its body, not its notch (centroid (5/6, 5/6) subtracted)");
+  /* half of the L below its centroid line y = 5/6 (resting frame): bottom
+   * strip 2 x 5/6 */
+  CLOSE(tm_shape_area_below(&s, M_PI / 2, 0.0), 2 * 5.0 / 6.0, 1e-12, "L cut at centroid");
+  /* a convex list gives exactly tm_shape_polygon's shape */
+  tm_vec2 sq[4] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  tm_shape a, b;
+  CHECK(tm_shape_outline_polygon(&a, sq, 4) && tm_shape_polygon(&b, sq, 4) &&
+            memcmp(&a, &b, sizeof a) == 0 && !a.nonconvex,
+        "convex list: same shape as tm_shape_polygon");
+  /* refusals name the field */
+  CHECK(strcmp(refusal("{\"engine\":\"geometric\",\"container\":{\"shape\":\"polygon\","
+                       "\"vertices\":[[0,0],[1,1],[1,0],[0,1]]}}",
+                       buf, sizeof buf),
+               "/container/vertices/2") == 0,
+        "bow-tie refused at its crossing vertex (got '%s')", buf);
+  CHECK(strcmp(refusal("{\"engine\":\"geometric\",\"container\":{\"shape\":\"polygon\","
+                       "\"vertices\":[[0,0],[2,0],[2,1],[1,1],[1,2],[0,2]]}}",
+                       buf, sizeof buf),
+               "") == 0,
+        "L-shaped container accepted (got '%s')", buf);
+  CHECK(strcmp(refusal("{\"engine\":\"geometric\",\"container\":{\"shape\":\"circle\","
+                       "\"baffles\":{\"count\":2,\"width\":0.3,\"angles\":[0,5]}}}",
+                       buf, sizeof buf),
+               "/container/baffles/angles/1") == 0,
+        "overlapping baffles refused naming the second (got '%s')", buf);
+  CHECK(strcmp(refusal("{\"engine\":\"geometric\",\"container\":{\"shape\":\"bent_star\","
+                       "\"arms\":8,\"inner_radius\":0.09,\"bend\":170}}",
+                       buf, sizeof buf),
+               "/container/bend") == 0,
+        "self-intersecting bent star refused at bend (got '%s')", buf);
+  CHECK(strcmp(refusal("{\"engine\":\"geometric\",\"container\":{\"shape\":\"circle\","
+                       "\"baffles\":{\"count\":3}},\"boundary_layer\":{\"depth\":6,"
+                       "\"particle_diameter\":0.001}}",
+                       buf, sizeof buf),
+               "/boundary_layer/depth") == 0,
+        "boundary layer refused in a non-convex container (got '%s')", buf);
+  /* outward baffles add count x width x depth to the (192-gon) circle, plus
+   * the thin circular segments the slots cut off (< 1e-3 of the area here) */
+  tm_baffles bf = {.count = 3, .depth = 0.025, .width = 0.02};
+  tm_vec2 v[TM_POLY_MAX];
+  int n = tm_baffle_outline(0, 0.1, &bf, v, TM_POLY_MAX, NULL, NULL);
+  tm_shape circ, baf;
+  tm_shape_circle(&circ, 0.1);
+  CHECK(n > 0 && tm_shape_outline_polygon(&baf, v, n) && baf.nonconvex, "baffled circle");
+  double slots = 3 * 0.02 * 0.025;
+  CLOSE(baf.area / (circ.area + slots), 1.0, 1.5e-3, "baffled circle area");
+  bf.inward = true;
+  n = tm_baffle_outline(0, 0.1, &bf, v, TM_POLY_MAX, NULL, NULL);
+  CHECK(n > 0 && tm_shape_outline_polygon(&baf, v, n), "inward baffles");
+  CLOSE(baf.area / (circ.area - slots), 1.0, 1.5e-3, "inward baffled circle area");
+  /* the bent star is chiral: bend +b is the mirror image of bend -b */
+  tm_vec2 p[TM_POLY_MAX], q[TM_POLY_MAX];
+  int np = tm_bent_star_outline(5, 0.1, 0.06, 30, p, TM_POLY_MAX, NULL);
+  int nq = tm_bent_star_outline(5, 0.1, 0.06, -30, q, TM_POLY_MAX, NULL);
+  CHECK(np == nq && np > 0, "bent stars build");
+  double ap = tm_polygon_area(p, np, NULL), aq = tm_polygon_area(q, nq, NULL);
+  CLOSE(ap / aq, 1.0, 1e-12, "mirror stars have equal areas");
+}
+
+/* The kernel: 300 avalanches in a baffled circle keep exactly M cells, the
+ * incremental interface counters equal a full recount, and every void cell
+ * lies in a baffle pocket or under the bed (never above the level). */
+static void test_kernel(void) {
+  tm_baffles bf = {.count = 3, .depth = 0.025, .width = 0.02};
+  tm_vec2 v[TM_POLY_MAX];
+  int n = tm_baffle_outline(0, 0.1, &bf, v, TM_POLY_MAX, NULL, NULL);
+  geo_config cfg;
+  memset(&cfg, 0, sizeof cfg);
+  CHECK(tm_shape_outline_polygon(&cfg.shape, v, n), "shape");
+  cfg.mass_fraction = 0.6;
+  cfg.layout = GEO_LAYOUT_SIDE;
+  geo_grid g;
+  tm_errors e = {0};
+  CHECK(geo_grid_build(&g, &cfg.shape, 120) == TM_OK && g.nc, "non-convex grid");
+  CHECK(geo_grid_fill(&g, &cfg, &e) == TM_OK, "fill");
+  gsl_rng *rng = gsl_rng_alloc(gsl_rng_taus2);
+  gsl_rng_set(rng, 7);
+  double area = (double)g.occupied / (double)g.inside * cfg.shape.area;
+  long bad_mass = 0, bad_pairs = 0, max_voids = 0;
+  double phi = M_PI / 2;
+  for (int k = 0; k < 300; k++) {
+    phi += (8 + gsl_ran_flat(rng, -2, 2)) * M_PI / 180;
+    double c = tm_shape_cut_for_area(&cfg.shape, phi, area);
+    if (geo_nc_avalanche(&g, phi, c, rng) != TM_OK) {
+      CHECK(0, "avalanche %d failed", k);
+      break;
+    }
+    long occ = 0, one = 0, voids = 0;
+    for (long i = 0; i < (long)g.nx * g.ny; i++) {
+      occ += g.cell[i] >= 0;
+      one += g.cell[i] == 1;
+      voids += g.cell[i] == GEO_VOID;
+    }
+    bad_mass += occ != g.occupied || one != g.count1 || voids != g.void_cells;
+    long p2, u2;
+    geo_grid_count(&g, &p2, &u2);
+    bad_pairs += p2 != g.pairs || u2 != g.unlike;
+    max_voids = voids > max_voids ? voids : max_voids;
+  }
+  CHECK(bad_mass == 0, "mass (and species, voids) conserved exactly: %ld bad steps", bad_mass);
+  CHECK(bad_pairs == 0, "interface counters exact: %ld bad steps", bad_pairs);
+  CHECK(g.voids_formed > 0 && g.arches_collapsed > 0,
+        "voids form and arches collapse in 3 outward baffles (%ld cells sealed, %ld collapses)",
+        g.voids_formed, g.arches_collapsed);
+  /* a pocket 0.25 R deep and 0.2 R wide holds ~1.3 % of the container; three
+   * of them bound the void area */
+  CHECK(max_voids <= 3 * 0.02 * 0.025 / cfg.shape.area * g.inside + 8,
+        "voids stay within the pockets' size (%ld cells)", max_voids);
+  gsl_rng_free(rng);
+  geo_grid_free(&g);
+  tm_errors_free(&e);
+}
+
+/* The share of the bed never in an avalanche at revolutions 2 and 40. */
+static void core_series(const char *container, const char *dir, double *c2, double *c40) {
+  char text[1024];
+  snprintf(text, sizeof text,
+           "{\"engine\":\"geometric\",\"container\":%s,\"fill\":{\"mass_fraction\":0.6},"
+           "\"rotation\":{\"revolutions\":40,\"direction\":\"%s\"},"
+           "\"material\":{\"delta\":8,\"delta_spread\":2},\"resolution\":{\"cells\":160},"
+           "\"outputs\":[\"core\",\"voids\"],\"seed\":1}",
+           container, dir);
+  tm_result r;
+  tm_errors e = {0};
+  *c2 = *c40 = NAN;
+  if (geo_run_text(text, 1, &r, &e) != TM_OK) {
+    geo_print_errors(&e);
+    CHECK(0, "run %s", container);
+  } else {
+    *c2 = geo_num(&r, "/series/core/points/2/1");
+    *c40 = geo_num(&r, "/series/core/points/40/1");
+    CLOSE(geo_num(&r, "/summary/core_bed_fraction"), *c40, 0, "summary is the last point");
+  }
+  tm_result_free(&r);
+  tm_errors_free(&e);
+}
+
+#define CIRCLE "{\"shape\":\"circle\",\"radius\":0.1"
+
+/* The claims the rule reproduces, with the measured values (this machine,
+ * README "Non-convex containers") and thresholds between the intact and the
+ * eroding cases: the plain circle's core never changes after the first
+ * revolution (convex: exact), so every change is the baffles' doing. */
+static void test_claims(void) {
+  double p2, p40, c2, c40;
+  core_series(CIRCLE "}", "cw", &p2, &p40);
+  CHECK(p2 > 0.03 && p40 == p2, "circle: core intact (%.4f -> %.4f)", p2, p40);
+  /* claim 3: odd numbers of outward baffles erode steadily (measured core
+   * at 40 / at 2 revolutions: 3 baffles 0.56, 5 baffles 0.22) */
+  core_series(CIRCLE ",\"baffles\":{\"count\":3,\"depth\":0.25,\"width\":0.2}}", "cw", &c2, &c40);
+  CHECK(c40 / c2 < 0.75 && c40 / p40 < 0.6, "3 outward: erodes (%.4f -> %.4f, circle %.4f)",
+        c2, c40, p40);
+  core_series(CIRCLE ",\"baffles\":{\"count\":5,\"depth\":0.25,\"width\":0.2}}", "cw", &c2, &c40);
+  CHECK(c40 / c2 < 0.5 && c40 / p40 < 0.4, "5 outward: erodes (%.4f -> %.4f, circle %.4f)",
+        c2, c40, p40);
+  /* claim 4: non-uniformly spaced outward baffles erode (measured 0.64) */
+  core_series(CIRCLE ",\"baffles\":{\"count\":3,\"depth\":0.25,\"width\":0.2,"
+                     "\"angles\":[90,180,300]}}",
+              "cw", &c2, &c40);
+  CHECK(c40 / c2 < 0.8, "3 non-uniform: erodes (%.4f -> %.4f)", c2, c40);
+  /* claim 5: the bent star erodes its core far more in one sense (measured
+   * core at 40 revolutions 0.0021 cw, 0.0246 ccw) */
+  const char *star = "{\"shape\":\"bent_star\",\"radius\":0.1,\"arms\":5,\"inner_radius\":0.06,"
+                     "\"bend\":30}";
+  double s2, s40;
+  core_series(star, "cw", &c2, &c40);
+  core_series(star, "ccw", &s2, &s40);
+  CHECK(c40 < 0.3 * s40 && c40 / c2 < 0.3,
+        "bent star: cw erodes (%.4f -> %.4f), ccw far less (%.4f -> %.4f)", c2, c40, s2, s40);
+}
+
+int main(void) {
+  gsl_set_error_handler_off();
+  test_outlines();
+  test_kernel();
+  test_claims();
+  if (g_failures) printf("%d check(s) failed\n", g_failures);
+  else printf("ok\n");
+  return g_failures ? 1 : 0;
+}
