@@ -5,7 +5,8 @@
  * per avalanche per inside cell, same resolution, same invocation, from the
  * difference of a run of N and one of N/4 revolutions (the grid build and the
  * final core geometry cancel), best of 3.
- *   bench_geo_nonconvex [cells=160] [revolutions=20] [figure.png]
+ * Avalanche step delta 8 +- 2 deg (normal, seed 1), as the ctest.
+ *   bench_geo_nonconvex [cells=160] [revolutions=40] [figure.png]
  * Prints one line per case and writes the figure. */
 #include <math.h>
 #include <stdio.h>
@@ -28,6 +29,7 @@ static const bench_case k_cases[] = {
     {"out5", B ",\"baffles\":{\"count\":5,\"depth\":0.25,\"width\":0.2}}", "cw"},
     {"out6", B ",\"baffles\":{\"count\":6,\"depth\":0.25,\"width\":0.2}}", "cw"},
     {"in4", B ",\"baffles\":{\"count\":4,\"depth\":0.25,\"width\":0.1,\"direction\":\"in\"}}", "cw"},
+    {"in3", B ",\"baffles\":{\"count\":3,\"depth\":0.25,\"width\":0.1,\"direction\":\"in\"}}", "cw"},
     {"nonuni3", B ",\"baffles\":{\"count\":3,\"depth\":0.25,\"width\":0.2,\"angles\":[90,180,300]}}", "cw"},
     {"star cw", "{\"shape\":\"bent_star\",\"radius\":0.1,\"arms\":5,\"inner_radius\":0.06,\"bend\":30}", "cw"},
     {"star ccw", "{\"shape\":\"bent_star\",\"radius\":0.1,\"arms\":5,\"inner_radius\":0.06,\"bend\":30}", "ccw"},
@@ -36,7 +38,7 @@ static const bench_case k_cases[] = {
 
 int main(int argc, char **argv) {
   int cells = argc > 1 ? atoi(argv[1]) : 160;
-  double revs = argc > 2 ? atof(argv[2]) : 20;
+  double revs = argc > 2 ? atof(argv[2]) : 40;
   const char *fig = argc > 3 ? argv[3] : NULL;
   static double xs[NCASE][512], ys[NCASE][512];
   int np[NCASE] = {0};
@@ -52,6 +54,7 @@ int main(int argc, char **argv) {
         snprintf(t2, sizeof t2,
                  "{\"engine\":\"geometric\",\"container\":%s,\"fill\":{\"mass_fraction\":0.6},"
                  "\"rotation\":{\"revolutions\":%g,\"direction\":\"%s\"},\"resolution\":{\"cells\":%d},"
+                 "\"material\":{\"delta\":8,\"delta_spread\":2},\"seed\":1,"
                  "\"outputs\":[\"core\"]}",
                  k_cases[k].container, h ? revs : revs / 4, k_cases[k].dir, cells);
         cJSON *s2 = cJSON_Parse(t2);
@@ -77,6 +80,7 @@ int main(int argc, char **argv) {
     snprintf(text, sizeof text,
              "{\"engine\":\"geometric\",\"container\":%s,\"fill\":{\"mass_fraction\":0.6},"
              "\"rotation\":{\"revolutions\":%g,\"direction\":\"%s\"},\"resolution\":{\"cells\":%d},"
+                 "\"material\":{\"delta\":8,\"delta_spread\":2},\"seed\":1,"
              "\"outputs\":[\"core\",\"voids\"]}",
              k_cases[k].container, revs, k_cases[k].dir, cells);
     cJSON *sc = cJSON_Parse(text);
@@ -109,13 +113,17 @@ int main(int argc, char **argv) {
   }
   if (fig) {
     plot pl;
-    if (plot_init(&pl, 900, 560, 0, revs, 0, 0.045)) return 1;
-    plot_axes(&pl, revs / 10, 0.005, "revolutions", "bed never in an avalanche");
-    static const uint8_t col[NCASE][3] = {{0, 0, 0},     {220, 30, 30}, {30, 90, 220},
-                                          {240, 140, 0}, {0, 160, 160}, {130, 60, 200},
-                                          {200, 0, 140}, {90, 160, 30}, {120, 120, 120}};
+    /* the core relative to the plain circle's at the same revolution */
+    if (plot_init(&pl, 900, 560, 0, revs, 0, 1.2)) return 1;
+    plot_axes(&pl, revs / 10, 0.1, "revolutions", "core / circle's core");
+    static const uint8_t col[NCASE][3] = {{0, 0, 0},      {220, 30, 30}, {30, 90, 220},
+                                          {240, 140, 0},  {0, 160, 160}, {130, 60, 200},
+                                          {170, 130, 90}, {200, 0, 140}, {90, 160, 30},
+                                          {120, 120, 120}};
     for (int k = 0; k < NCASE; k++) {
-      plot_line(&pl, xs[k], ys[k], np[k], col[k]);
+      double rel[512];
+      for (int i = 0; i < np[k]; i++) rel[i] = i < np[0] && ys[0][i] > 0 ? ys[k][i] / ys[0][i] : 0;
+      plot_line(&pl, xs[k], rel, np[k], col[k]);
       plot_legend(&pl, k, k_cases[k].name, col[k]);
     }
     if (plot_save(&pl, fig)) return 1;
