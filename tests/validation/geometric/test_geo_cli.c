@@ -69,12 +69,13 @@ int main(int argc, char **argv) {
   cJSON_Delete(doc);
   free(out);
   free(scene);
-  /* An invalid scene: non-zero exit, problem+json on stderr naming the field. */
+  /* An invalid scene (a self-intersecting polygon): non-zero exit, problem+json
+   * on stderr naming the field. */
   snprintf(path, sizeof path, "%s/geo-cli-bad.json", argv[3]);
   FILE *f = fopen(path, "w");
   if (f) {
     fputs("{\"engine\":\"geometric\",\"container\":{\"shape\":\"polygon\",\"vertices\":"
-          "[[0,0],[2,0],[2,2],[1,0.5],[0,2]]}}", f);
+          "[[0,0],[2,0],[2,2],[3,1],[0,2]]}}", f);
     fclose(f);
   }
   snprintf(cmd, sizeof cmd, "'%s' run '%s' 2>&1 >/dev/null", argv[1], path);

@@ -27,8 +27,10 @@ static const bad_case k_bad[] = {
      "/container/vertices/2", "repeats"},
     {"\"container\":{\"shape\":\"polygon\",\"vertices\":[[0,0],[1,0],[2,0]]}",
      "/container/vertices/0", "zero area"},
-    {"\"container\":{\"shape\":\"polygon\",\"vertices\":[[0,0],[2,0],[2,2],[1,0.5],[0,2]]}",
-     "/container/vertices/3", "non-convex"},
+    {"\"container\":{\"shape\":\"polygon\",\"vertices\":[[0,0],[2,0],[2,2],[3,1],[0,2]]}",
+     "/container/vertices/3", "self-intersecting"},
+    /* a non-convex polygon is a container now (issue 10); its reflex corner
+     * is no longer refused, a crossing edge still is (above) */
     /* found by tests/fuzz: (4,0) -> (0.2,0) -> (0.25,0) doubles back on the
      * x axis; it passed the convexity test (cross product 0) and then no
      * cell lay inside (201, then a failed run) */
