@@ -22,7 +22,8 @@
 
 #define TM_DEM_MAX_SPECIES 8
 #define TM_DEM_MAX_WALLS 16
-#define TM_DEM_WALL_SLOTS 3 /* walls a particle can touch at once (history) */
+#define TM_DEM_WALL_SLOTS 4 /* wall contacts a particle can have at once (history) */
+#define TM_DEM_PROFILE_MAX 256 /* vertices of a polygon profile wall */
 
 typedef enum {
   TM_DEM_DAMP_CALIBRATED = 0, /* c = gamma sqrt(m* kn) alpha^(1/4): e fixed */
@@ -62,6 +63,39 @@ typedef struct {
   int rotates;
 } tm_dem_wall;
 
+/* A polygon profile wall: a simple polygon outline (counter-clockwise,
+ * convex or not) in the container's x-y frame, extruded along z, the
+ * material inside. A sphere meets it at the closest points of its edges and
+ * vertices: every edge whose closest point to the centre is inside the edge
+ * (so a sphere in a concave corner of the material, where two edges meet at
+ * an interior angle below 180 degrees, gets both), and a vertex when it is
+ * the closest point of both its edges (a vertex that pokes into the material
+ * acts as a point). Each feature keeps its own tangential history. A sphere
+ * whose centre has left the outline is pushed back by its closest feature
+ * (overlap capped at its radius). Turns with the container angle when
+ * `rotates`. Fill it with tm_dem_profile_set. */
+typedef struct {
+  int n; /* vertices; 0: no profile wall */
+  int rotates;
+  double x[TM_DEM_PROFILE_MAX], y[TM_DEM_PROFILE_MAX];
+  /* derived: unit edge k (vertex k to k+1) and its length; the smallest
+   * distance from the axis to the outline (particles closer to the axis than
+   * this minus their radius skip the profile) */
+  double ex[TM_DEM_PROFILE_MAX], ey[TM_DEM_PROFILE_MAX], len[TM_DEM_PROFILE_MAX];
+  double clear;
+} tm_dem_profile;
+
+/* Sets a profile from n vertices xy[2k], xy[2k+1] (m, container frame).
+ * Returns -1 when it is a simple counter-clockwise polygon of 3 to
+ * TM_DEM_PROFILE_MAX vertices, else the index of a vertex at fault (p->n is
+ * then 0) and a static reason in *why. The rotation axis (the origin) should
+ * lie inside (p->clear > 0 then; else every particle is tested against
+ * every edge). */
+int tm_dem_profile_set(tm_dem_profile *p, const double *xy, int n, int rotates,
+                       const char **why);
+/* Distance from (x, y) to the outline, signed: > 0 inside. */
+double tm_dem_profile_distance(const tm_dem_profile *p, double x, double y);
+
 /* The model: contact coefficients, walls, gravity, container motion, step. */
 typedef struct {
   tm_dem_damping damping;
@@ -70,6 +104,7 @@ typedef struct {
   tm_dem_contact_coef wall[TM_DEM_MAX_SPECIES];
   int nwalls;
   tm_dem_wall walls[TM_DEM_MAX_WALLS];
+  tm_dem_profile profile; /* polygon profile wall (profile.n 0: none) */
   double gravity[3]; /* m/s^2 */
   double omega;      /* container angular velocity about z, rad/s */
   double angle;      /* container angle, rad (advanced by the step) */
@@ -79,57 +114,68 @@ typedef struct {
   double v_bound;    /* any speed above this is a blow-up (m/s); 0 = no check */
 } tm_dem_model;
 
-/* Particle data. Packed small records (x,y,z,radius), (v, 1/m), (w, 1/I) so
- * the pair loop gathers one cache line per partner and array. */
-typedef struct {
-  int n, cap;
-  double *xr;     /* 4n: x, y, z, radius */
-  double *vm;     /* 4n: vx, vy, vz, 1/mass (0 while frozen) */
-  double *wi;     /* 4n: wx, wy, wz, 1/moment of inertia */
-  double *ft;     /* 8n: fx, fy, fz, tx, ty, tz, -, - (last force evaluation) */
-  double *mass;   /* n: kg */
-  int32_t *species;
-  int32_t *tag;   /* persistent id, 0..n-1; survives reordering */
-  uint8_t *frozen;/* 1: moves with the container (tm_dem_set_frozen) */
-  int8_t *wslot;  /* TM_DEM_WALL_SLOTS n: wall id of each history slot, -1 free */
-  double *whist;  /* 3 TM_DEM_WALL_SLOTS n: tangential displacement per slot */
-  double *x0;     /* 3n: positions at the last neighbour build */
+/* The particle system: opaque; read and change it through the accessors
+ * below (engine/dem/dem_kernel.h holds the layout). */
+typedef struct tm_dem_system tm_dem_system;
 
-  /* neighbour list (half list; a pair is stored under its lower tag) */
-  int32_t *nb_start; /* n+1 */
-  int32_t *nb_j;
-  double *nb_s;      /* 3 per pair: tangential displacement history */
-  size_t nb_cap;
-  int32_t *old_start, *old_tag; /* previous list, for history transfer */
-  double *old_s;
-  size_t old_cap;
-  int32_t *old_of_tag;          /* tag -> index before the last reordering */
-  int old_n;                    /* particle count of the previous list */
-  /* optional: called at each reordering so a caller can permute arrays of its
-   * own (new index k holds what old index perm[k] held) */
-  void (*user_perm)(void *user, const int32_t *perm, int n);
-  void *user;
+/* ---- reading and changing a system ---------------------------------------- */
+/* Indices change at every neighbour rebuild (particles are sorted by cell);
+ * tags (0..n-1 in the order of tm_dem_add) never do. The arrays returned stay
+ * valid until the next tm_dem_run, tm_dem_forces or tm_dem_rebuild. */
 
-  /* cell list */
-  int ncell[3], ncells;
-  double cell_size;
-  int32_t *cell_start; /* ncells + 1 */
-  int32_t *cell_of;    /* n */
-  int32_t *perm;       /* n */
-  unsigned char *scratch; /* reordering buffer, the largest record per particle */
+int tm_dem_count(const tm_dem_system *s);
+int tm_dem_capacity(const tm_dem_system *s);
+/* 4n doubles: x, y, z, radius. */
+const double *tm_dem_positions(const tm_dem_system *s);
+/* 4n doubles: vx, vy, vz, 1/mass (1/mass is 0 while frozen). */
+const double *tm_dem_velocities(const tm_dem_system *s);
+/* 4n doubles: wx, wy, wz, 1/moment of inertia. */
+const double *tm_dem_spins(const tm_dem_system *s);
+/* 8n doubles: fx, fy, fz, tx, ty, tz, -, - of the last force evaluation. */
+const double *tm_dem_forces_now(const tm_dem_system *s);
+const double *tm_dem_masses(const tm_dem_system *s);
+const int32_t *tm_dem_species(const tm_dem_system *s);
+const int32_t *tm_dem_tags(const tm_dem_system *s);
+/* n flags: 1 frozen (tm_dem_set_frozen). */
+const uint8_t *tm_dem_frozen_flags(const tm_dem_system *s);
+/* Current index of a tag, -1 if none. */
+int tm_dem_index_of(const tm_dem_system *s, int tag);
 
-  /* threads: per-thread force buffers over the index span each one writes */
-  int nthreads;
-  long barrier_spin_ns; /* the step barrier's spin bound, kept across calls */
-  double **fbuf;       /* nthreads buffers of 8 cap (buffer 0 is unused) */
-  int *span_lo, *span_hi;
+/* Moves particle i (a jump, not a step: its contacts' histories stay; the
+ * next step's skin test rebuilds the neighbour list if it moved more than
+ * skin/2 from where the list was built). */
+void tm_dem_set_position(tm_dem_system *s, int i, double x, double y, double z);
+void tm_dem_set_velocity(tm_dem_system *s, int i, double vx, double vy, double vz);
+void tm_dem_set_spin(tm_dem_system *s, int i, double wx, double wy, double wz);
+/* Rigid rotation by `angle` (rad, counter-clockwise from +z) about the z axis
+ * of the particles idx[0..count) (idx NULL: all of them). Positions,
+ * velocities and spins turn. Turning all particles keeps the neighbour list
+ * (distances are unchanged; reference positions and tangential histories
+ * turn with them); a turned subset is caught by the next step's skin test. */
+void tm_dem_rotate(tm_dem_system *s, double angle, const int *idx, int count);
+/* Sets every particle's velocity and spin to zero. */
+void tm_dem_stop(tm_dem_system *s);
+/* Kinetic energy (J, translational + rotational) of the mobile particles
+ * only (frozen ones move with the container). */
+double tm_dem_kinetic_mobile(const tm_dem_system *s);
+/* Forces a neighbour rebuild at the next step. */
+void tm_dem_invalidate(tm_dem_system *s);
+/* Called at each reordering so a caller can permute arrays of its own (new
+ * index k holds what old index perm[k] held); NULL removes it. */
+void tm_dem_set_perm_callback(tm_dem_system *s,
+                              void (*fn)(void *user, const int32_t *perm, int n), void *user);
 
-  /* counters (team_steps: those taken by a team of nthreads threads) */
-  long steps, rebuilds, team_steps;
-  double time;
-  int need_rebuild;
-  size_t bytes; /* memory held (reported per particle) */
-} tm_dem_system;
+/* Counters. */
+long tm_dem_steps(const tm_dem_system *s);       /* steps taken */
+long tm_dem_team_steps(const tm_dem_system *s);  /* of which by a team of threads */
+long tm_dem_rebuilds(const tm_dem_system *s);    /* neighbour-list rebuilds */
+double tm_dem_time(const tm_dem_system *s);      /* simulated time, s */
+long tm_dem_pairs(const tm_dem_system *s);       /* pairs in the neighbour list */
+long tm_dem_contacts(const tm_dem_system *s);    /* of which touching now */
+int tm_dem_threads(const tm_dem_system *s);
+/* Particle-steps the force loop has processed (mobile particles plus the
+ * frozen ones it visited), the measure of a step's cost. */
+long tm_dem_work(const tm_dem_system *s);
 
 /* ---- set-up ------------------------------------------------------------- */
 
@@ -146,8 +192,10 @@ int tm_dem_add(tm_dem_system *s, double x, double y, double z, double radius,
 /* Freezes (1) or releases (0) particle i: a frozen particle turns with the
  * container and acts on mobile ones as a moving boundary of infinite mass.
  * The next step rebuilds the neighbour list (pairs of two frozen ones are
- * dropped). Use this rather than writing s->frozen. */
+ * dropped). */
 void tm_dem_set_frozen(tm_dem_system *s, int i, int frozen);
+/* tm_dem_set_frozen for idx[0..count) (idx NULL: every particle). */
+void tm_dem_set_frozen_many(tm_dem_system *s, const int *idx, int count, int frozen);
 
 /* Dimensionless damping gamma giving restitution e (0 < e <= 1) for the
  * calibrated model; exact for Hertz + alpha^(1/4) damping (independent of
@@ -225,5 +273,41 @@ void tm_dem_energy(const tm_dem_system *s, const tm_dem_model *m, double *ke,
                    double *pe_grav, double *pe_elastic);
 /* Bytes held by the system, divided by its particle count (or capacity). */
 double tm_dem_bytes_per_particle(const tm_dem_system *s);
+
+
+/* ---- mixing measures on a plain particle array ---------------------------- */
+/* These take n particles as records of 4 doubles (x, y, z, radius), e.g. a
+ * system's tm_dem_positions, or any engine's own array, and species ids; no system
+ * or scene is needed. */
+
+/* What tm_dem_lacey_index measured (for reports and tests). */
+typedef struct {
+  int cells;                  /* sampled cells */
+  double mean;                /* volume fraction of species a over them */
+  double variance;            /* volume-weighted variance of that fraction */
+  double variance_segregated; /* mean (1 - mean) */
+  double variance_random;     /* random mixture of these sizes */
+  double cell;                /* cell side, m */
+} tm_dem_lacey_info;
+
+/* The default sample cell side: 3 volume-weighted mean diameters. NAN when
+ * n == 0. */
+double tm_dem_lacey_cell(int n, const double *xr);
+/* Lacey index of species a against the others in cubic cells of side `cell`
+ * tiling the box [lo, hi] (one layer through z when the box is less than two
+ * cells deep). Volume fractions, volume weights, the mean over the sampled
+ * cells and the random-mixture variance for unequal sizes (output.c gives
+ * the formula and its source): about 0 when segregated, 1 for a random
+ * mixture. Cells with less than a quarter of the fullest cell's solid volume
+ * are not sampled. NAN when fewer than two cells are sampled or one
+ * component is missing. info may be NULL. */
+double tm_dem_lacey_index(int n, const double *xr, const int32_t *species, int a,
+                          double cell, const double lo[3], const double hi[3],
+                          tm_dem_lacey_info *info);
+/* Radial segregation index: (mean distance of the other species from the
+ * bed's centroid in x-y - that of species `small`) / mean distance of all.
+ * 0 mixed, > 0 when the small ones gather in the core. NAN if one is
+ * missing. */
+double tm_dem_segregation_index(int n, const double *xr, const int32_t *species, int small);
 
 #endif
