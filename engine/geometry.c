@@ -217,7 +217,8 @@ double tm_shape_area_below(const tm_shape *s, double phi, double c) {
     /* Whole disk minus the circular segment beyond the chord at distance c. */
     return s->area - (R * R * acos(c / R) - c * sqrt(R * R - c * c));
   }
-  tm_vec2 out[TM_POLY_MAX + 1];
+  /* a line crosses a non-convex outline at most n times: n + n vertices */
+  tm_vec2 out[2 * TM_POLY_MAX + 2];
   tm_vec2 nrm = {cos(phi), sin(phi)};
   int m = tm_polygon_clip(s->v, s->n, nrm, c, out);
   return m >= 3 ? tm_polygon_area(out, m, NULL) : 0;
@@ -322,11 +323,16 @@ double tm_shape_core_area(const tm_shape *s, double mass_fraction,
   }
   /* A clip adds at most one vertex: n + nphi bounds every intermediate. */
   int maxv = s->n + nphi + 2;
+  /* a non-convex outline may gain a vertex per crossing: room for that, and
+   * a clip that could outgrow it is not made (the core is then an upper
+   * bound; it is empty long before for the outlines engine/geometry.c makes) */
+  if (s->nonconvex) maxv = 4 * (s->n + nphi) + 16;
   tm_vec2 *a = malloc(2 * (size_t)maxv * sizeof *a);
   if (!a) return -1;
   tm_vec2 *b = a + maxv;
   int n = tm_shape_outline(s, 0, a);
   for (int j = 0; j < nphi && n >= 3; j++) {
+    if (s->nonconvex && 2 * n + 2 > maxv) break;
     double phi = 2 * M_PI * j / nphi;
     double c = cut_fast(s, phi, target) - offset;
     tm_vec2 nrm = {cos(phi), sin(phi)};
@@ -425,6 +431,7 @@ double tm_shape_area_in_convex(const tm_shape *s, const tm_vec2 *poly, int n) {
     if (!(len > 0)) continue;
     tm_vec2 nrm = {ey / len, -ex / len};
     if (m + 1 > 2 * TM_POLY_MAX + 2) break;
+    if (s->nonconvex && 2 * m + 2 > 2 * TM_POLY_MAX + 2) break; /* may gain m */
     m = tm_polygon_clip(buf[cur], m, nrm, nrm.x * a.x + nrm.y * a.y,
                         buf[1 - cur]);
     cur = 1 - cur;

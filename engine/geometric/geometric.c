@@ -317,9 +317,11 @@ static cJSON *polygon_json(const tm_vec2 *v, int n) {
 }
 
 static void add_wedges(geo_state *s, tm_result *res) {
-  tm_vec2 *a = malloc(2 * 300 * sizeof *a);
+  /* two clips of a non-convex outline may each double its vertex count */
+  const int cap = 4 * TM_POLY_MAX + 16;
+  tm_vec2 *a = malloc(2 * (size_t)cap * sizeof *a);
   if (!a) return;
-  tm_vec2 *b = a + 300;
+  tm_vec2 *b = a + cap;
   cJSON *w = cJSON_AddObjectToObject(res->doc, "wedges");
   if (!w) {
     free(a);
