@@ -590,7 +590,9 @@ int tm_baffle_outline(int sides, double radius, const tm_baffles *b, tm_vec2 *ou
     /* A circle sampled finely, leaving room for four vertices a slot (area
      * short of the true disk by ~(2 pi^2 / 3) / n^2 ~ 2e-4 at n = 192). */
     n = TM_POLY_MAX - 4 * b->count - 4;
-    if (n > 192) n = 192;
+    int want = b->circle_points > 0 ? b->circle_points : 192;
+    if (want < 24) want = 24;
+    if (n > want) n = want;
     for (int i = 0; i < n; i++) {
       double a = 2 * M_PI * (i + 0.5) / n;
       base[i].x = radius * cos(a);

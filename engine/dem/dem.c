@@ -14,7 +14,10 @@
 
 /* ---- configuration -------------------------------------------------------- */
 
-static const char *const SHAPES[] = {"cylinder", "regular_polygon", "slab", "polygon", NULL};
+static const char *const SHAPES[] = {"cylinder", "regular_polygon", "slab", "polygon",
+                                     "bent_star", NULL};
+/* "bent_star" is read as an outline (TM_DEM_OUTLINE) from the shared generator */
+#define DEM_SHAPE_STAR 4
 static const char *const DIRS[] = {"cw", "ccw", NULL};
 static const char *const METHODS[] = {"pour", "lattice", NULL};
 static const char *const DAMPINGS[] = {"calibrated", "paper", NULL};
@@ -144,6 +147,46 @@ static double wetted_perimeter(const tm_shape *sh, double h) {
 
 /* container.shape "polygon": the vertices, re-centred on their centroid (the
  * rotation axis), as the cross-section and as a profile wall. */
+/* The outline v[0..n) (counter-clockwise, m) as the cross-section and the
+ * profile wall, re-centred on its centroid (the rotation axis). */
+static void outline_from(const tm_vec2 *v, int n, int from_vertices, tm_dem_scene *c,
+                         tm_errors *errs) {
+  tm_vec2 g;
+  double area = tm_polygon_area(v, n, &g);
+  double xy[2 * TM_POLY_MAX];
+  for (int k = 0; k < n; k++) xy[2 * k] = v[k].x - g.x, xy[2 * k + 1] = v[k].y - g.y;
+  const char *why = "";
+  int bad = area > 0 ? tm_dem_profile_set(&c->profile, xy, n, 1, &why) : 0;
+  if (!(area > 0)) why = "the polygon is clockwise or has zero area (give it counter-clockwise)";
+  if (bad >= 0) {
+    char ptr[64];
+    if (from_vertices) snprintf(ptr, sizeof ptr, "/container/vertices/%d", bad);
+    else snprintf(ptr, sizeof ptr, "/container");
+    tm_errors_add(errs, ptr, "vertex %d: %s", bad, why);
+    return;
+  }
+  if (!(c->profile.clear > 0)) {
+    tm_errors_add(errs, from_vertices ? "/container/vertices" : "/container",
+                  "the centroid of the outline (the rotation axis) lies outside it or on it");
+    return;
+  }
+  tm_shape *s = &c->cross;
+  memset(s, 0, sizeof *s);
+  s->kind = TM_SHAPE_POLYGON;
+  s->n = n;
+  s->area = area;
+  s->xmin = s->ymin = INFINITY;
+  s->xmax = s->ymax = -INFINITY;
+  for (int k = 0; k < n; k++) {
+    s->v[k].x = xy[2 * k], s->v[k].y = xy[2 * k + 1];
+    s->radius = fmax(s->radius, hypot(xy[2 * k], xy[2 * k + 1]));
+    s->xmin = fmin(s->xmin, xy[2 * k]), s->xmax = fmax(s->xmax, xy[2 * k]);
+    s->ymin = fmin(s->ymin, xy[2 * k + 1]), s->ymax = fmax(s->ymax, xy[2 * k + 1]);
+  }
+  c->radius = s->radius;
+}
+
+
 static void read_outline(const cJSON *scene, tm_dem_scene *c, tm_errors *errs) {
   const cJSON *arr = tm_json_at(scene, "/container/vertices");
   int n = cJSON_IsArray(arr) ? cJSON_GetArraySize(arr) : 0;
@@ -170,38 +213,55 @@ static void read_outline(const cJSON *scene, tm_dem_scene *c, tm_errors *errs) {
     }
     v[k].x = x->valuedouble, v[k].y = y->valuedouble;
   }
-  tm_vec2 g;
-  double area = tm_polygon_area(v, n, &g);
-  double xy[2 * TM_POLY_MAX];
-  for (int k = 0; k < n; k++) xy[2 * k] = v[k].x - g.x, xy[2 * k + 1] = v[k].y - g.y;
+  outline_from(v, n, 1, c, errs);
+}
+
+/* Baffles on a cylinder, slab or regular polygon, or a bent star: the shared
+ * outline generators of engine/geometry.c (the geometric engine's fields and
+ * defaults), read as a polygon outline. */
+static void read_generated(const cJSON *scene, int shape, tm_dem_scene *c, tm_errors *errs) {
+  tm_vec2 v[TM_POLY_MAX];
   const char *why = "";
-  int bad = area > 0 ? tm_dem_profile_set(&c->profile, xy, n, 1, &why) : 0;
-  if (!(area > 0)) why = "the polygon is clockwise or has zero area (give it counter-clockwise)";
-  if (bad >= 0) {
-    char ptr[64];
-    snprintf(ptr, sizeof ptr, "/container/vertices/%d", bad);
-    tm_errors_add(errs, ptr, "vertex %d: %s", bad, why);
+  int n = -1, bad = -1;
+  double R = c->radius;
+  if (shape == DEM_SHAPE_STAR) {
+    double inner = tm_json_num_range(scene, "/container/inner_radius", 0.5 * R, 0, true, 100,
+                                     false, errs);
+    long arms = tm_json_int_range(scene, "/container/arms", 5, 3, 12, errs);
+    double bend = tm_json_num_range(scene, "/container/bend", 0, -180, false, 180, false, errs);
+    n = tm_bent_star_outline((int)arms, R, inner, bend, v, DEM_OUTLINE_MAX, &why);
+    if (n < 0) tm_errors_add(errs, "/container/bend", "%s", why);
+  } else {
+    tm_baffles b;
+    memset(&b, 0, sizeof b);
+    b.count = (int)tm_json_int_range(scene, "/container/baffles/count", 1, 1, TM_BAFFLES_MAX, errs);
+    b.depth = R * tm_json_num_range(scene, "/container/baffles/depth", 0.2, 0, true, 1, false, errs);
+    b.width = R * tm_json_num_range(scene, "/container/baffles/width", 0.15, 0, true, 1, false, errs);
+    static const char *const bdir[] = {"out", "in", NULL};
+    b.inward = tm_json_enum(scene, "/container/baffles/direction", "out", bdir, errs) == 1;
+    const cJSON *an = tm_json_at(scene, "/container/baffles/angles");
+    if (cJSON_IsArray(an) && cJSON_GetArraySize(an) == b.count) {
+      for (int k = 0; k < b.count; k++) b.angles_deg[k] = cJSON_GetArrayItem(an, k)->valuedouble;
+      b.n_angles = b.count;
+    } else if (an) {
+      tm_errors_add(errs, "/container/baffles/angles", "must hold count (%d) angles in degrees",
+                    b.count);
+      return;
+    }
+    /* the profile wall takes at most DEM_OUTLINE_MAX vertices */
+    b.circle_points = DEM_OUTLINE_MAX - 4 * b.count - 4;
+    if (b.circle_points > 120) b.circle_points = 120;
+    n = tm_baffle_outline(shape == TM_DEM_POLYGON ? c->sides : 0, R, &b, v, TM_POLY_MAX, &bad,
+                          &why);
+    if (n < 0) tm_errors_add(errs, "/container/baffles", "baffle %d %s", bad, why);
+  }
+  if (n < 0) return;
+  if (n > DEM_OUTLINE_MAX) {
+    tm_errors_add(errs, "/container", "the outline has %d vertices; at most %d", n,
+                  DEM_OUTLINE_MAX);
     return;
   }
-  if (!(c->profile.clear > 0)) {
-    tm_errors_add(errs, "/container/vertices",
-                  "the centroid of the outline (the rotation axis) lies outside it or on it");
-    return;
-  }
-  tm_shape *s = &c->cross;
-  memset(s, 0, sizeof *s);
-  s->kind = TM_SHAPE_POLYGON;
-  s->n = n;
-  s->area = area;
-  s->xmin = s->ymin = INFINITY;
-  s->xmax = s->ymax = -INFINITY;
-  for (int k = 0; k < n; k++) {
-    s->v[k].x = xy[2 * k], s->v[k].y = xy[2 * k + 1];
-    s->radius = fmax(s->radius, hypot(xy[2 * k], xy[2 * k + 1]));
-    s->xmin = fmin(s->xmin, xy[2 * k]), s->xmax = fmax(s->xmax, xy[2 * k]);
-    s->ymin = fmin(s->ymin, xy[2 * k + 1]), s->ymax = fmax(s->ymax, xy[2 * k + 1]);
-  }
-  c->radius = s->radius;
+  outline_from(v, n, 0, c, errs);
 }
 
 static void read_species(const cJSON *scene, tm_dem_scene *c, tm_errors *errs) {
@@ -314,7 +374,14 @@ tm_status tm_dem_scene_read(const cJSON *scene, tm_dem_scene *c, tm_errors *errs
   double ldef = c->shape == TM_DEM_SLAB ? 4 * dmax : 0.02;
   c->length = tm_json_num_range(scene, "/container/length", ldef, 0, true, 100, false, errs);
   c->end_walls_rotate = tm_json_enum(scene, "/container/end_walls", "rotating", ENDS, errs) != 1;
-  if (c->shape == TM_DEM_OUTLINE)
+  if (c->shape == DEM_SHAPE_STAR || tm_json_has(scene, "/container/baffles")) {
+    if (c->shape == TM_DEM_OUTLINE)
+      tm_errors_add(errs, "/container/baffles",
+                    "a polygon gives its whole outline; baffles go on a cylinder, slab or "
+                    "regular_polygon");
+    read_generated(scene, c->shape, c, errs);
+    c->shape = TM_DEM_OUTLINE;
+  } else if (c->shape == TM_DEM_OUTLINE)
     read_outline(scene, c, errs);
   else if (c->shape == TM_DEM_POLYGON)
     tm_shape_regular(&c->cross, c->sides, c->radius);

@@ -161,6 +161,8 @@ typedef struct {
   bool inward;
   int n_angles;        /* 0 (uniform) or count */
   double angles_deg[TM_BAFFLES_MAX];
+  int circle_points;   /* circle base sampling (0: 192); fewer for engines
+                          with a smaller vertex budget */
 } tm_baffles;
 
 /* Writes the outline of a base (sides == 0: circle of radius `radius`, sampled

@@ -73,6 +73,25 @@ static void test_outlines(void) {
                        buf, sizeof buf),
                "/boundary_layer/depth") == 0,
         "boundary layer refused in a non-convex container (got '%s')", buf);
+  /* the dem engine reads the same outlines (a baffled slab, a bent star) */
+  CHECK(strcmp(refusal("{\"engine\":\"dem\",\"species\":[{\"name\":\"a\",\"radius\":0.001,"
+                       "\"density\":2500,\"youngs_modulus\":1e7,\"restitution\":0.5,"
+                       "\"friction\":0.5,\"mass_fraction\":1}],\"container\":{\"shape\":\"slab\","
+                       "\"radius\":0.02,\"baffles\":{\"count\":3,\"depth\":0.25,\"width\":0.2}},"
+                       "\"fill\":{\"mass_fraction\":0.6},\"rotation\":{\"rpm\":20,"
+                       "\"revolutions\":1}}",
+                       buf, sizeof buf),
+               "") == 0,
+        "dem: baffled slab accepted (got '%s')", buf);
+  CHECK(strcmp(refusal("{\"engine\":\"dem\",\"species\":[{\"name\":\"a\",\"radius\":0.001,"
+                       "\"density\":2500,\"youngs_modulus\":1e7,\"restitution\":0.5,"
+                       "\"friction\":0.5,\"mass_fraction\":1}],\"container\":{\"shape\":"
+                       "\"bent_star\",\"radius\":0.02,\"arms\":8,\"inner_radius\":0.018,"
+                       "\"bend\":170,\"length\":0.008},\"fill\":{\"mass_fraction\":0.6},"
+                       "\"rotation\":{\"rpm\":20,\"revolutions\":1}}",
+                       buf, sizeof buf),
+               "/container/bend") == 0,
+        "dem: self-intersecting bent star refused at bend (got '%s')", buf);
   /* outward baffles add count x width x depth to the (192-gon) circle, plus
    * the thin circular segments the slots cut off (< 1e-3 of the area here) */
   tm_baffles bf = {.count = 3, .depth = 0.025, .width = 0.02};
