@@ -71,5 +71,7 @@ void tm_result_mark_output(tm_result *r, const char *name) {
   cJSON_ArrayForEach(o, outs) {
     if (cJSON_IsString(o) && strcmp(o->valuestring, name) == 0) return;
   }
-  cJSON_AddItemToArray(outs, cJSON_CreateString(name));
+  /* On a failed allocation the item is freed, not leaked. */
+  cJSON *item = outs ? cJSON_CreateString(name) : NULL;
+  if (item && !cJSON_AddItemToArray(outs, item)) cJSON_Delete(item);
 }

@@ -495,6 +495,12 @@ static cJSON *describe(void) {
                           "Hertz normal + damping (calibrated alpha^1/4 or paper kd*vn*alpha), "
                           "Mindlin tangential spring with Coulomb cap");
   cJSON_AddNumberToObject(d, "max_species", TM_DEM_MAX_SPECIES);
+  /* What tests/conformance holds the engine to (tests/validation/dem/test_threads.c). */
+  cJSON *pr = cJSON_AddObjectToObject(d, "promises");
+  cJSON_AddBoolToObject(pr, "deterministic", 1);
+  cJSON_AddBoolToObject(pr, "thread_count_invariant", 1);
+  const char *tdep[] = {"/summary/memory_bytes_per_particle"}; /* per-thread buffers */
+  cJSON_AddItemToObject(pr, "thread_dependent", cJSON_CreateStringArray(tdep, 1));
   return d;
 }
 

@@ -1101,6 +1101,11 @@ static cJSON *describe(void) {
                           "slices avalanche with their own 2-D wedge; wedge "
                           "particles re-placed at random and stepped along the "
                           "axis by a Gaussian (MODEL.md section 2)");
+  /* What tests/conformance holds the engine to: one generator per block of
+   * particles, so any thread count gives the same bytes. */
+  cJSON *pr = cJSON_AddObjectToObject(d, "promises");
+  cJSON_AddBoolToObject(pr, "deterministic", 1);
+  cJSON_AddBoolToObject(pr, "thread_count_invariant", 1);
   return d;
 }
 

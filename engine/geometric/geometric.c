@@ -476,6 +476,10 @@ static cJSON *geo_describe(void) {
   tm_json_set_num(def, "material.dynamic_angle", 60);
   tm_json_set_num(def, "material.static_angle", 52);
   cJSON_AddBoolToObject(d, "deterministic", 1);
+  /* What tests/conformance holds the engine to. */
+  cJSON *pr = cJSON_AddObjectToObject(d, "promises");
+  cJSON_AddBoolToObject(pr, "deterministic", 1);
+  cJSON_AddBoolToObject(pr, "thread_count_invariant", 1);
   return d;
 }
 
