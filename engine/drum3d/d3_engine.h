@@ -72,6 +72,12 @@ typedef struct {
    * events is planned serially and then applied block by block in one
    * parallel sweep (one barrier per batch, and each block stays in cache). */
   int batch, nev;    /* capacity, events planned */
+  /* A planned batch is applied over several steps when it is large: blocks
+   * [0, b_next) have had every event of it (issue #12: a step's work is
+   * bounded by particle moves, so cancellation is checked within ~0.1 s at
+   * any particle count). clock0 is the clock before the batch. */
+  size_t b_next;
+  double clock0;
   uint8_t *ev_kind;  /* batch: 0 rotational, 1 wobbling */
   tm_vec2 *ev_n;     /* batch: new surface normal (rotational) or normal */
   double *ev_t;      /* batch: clock after the event, revolutions */

@@ -706,12 +706,20 @@ static void plan_wobble(d3_state *st, int k) {
   st->wob_pending--;
 }
 
-/* Applies the planned batch to every block (one parallel sweep), then sums
- * each event's accumulators in block order and records it. */
-static bool run_batch(d3_state *st) {
+/* Particle moves one step may make (events x particles): about 0.1 s of one
+ * core (tests/bench/README.md, "Cancellation gap"). A smaller batch only
+ * splits the same work over more steps: each block has its own generator
+ * and accumulators, so the result does not depend on it. */
+#define D3_STEP_MOVES 8e6
+
+/* Applies the planned batch to blocks [b0, b1) (one parallel sweep). */
+static void apply_blocks(d3_state *st, size_t b0, size_t b1) {
   const int ns = st->ns, m = st->nev;
-#pragma omp parallel for schedule(static) num_threads(team(st))
-  for (long b = 0; b < (long)st->nb; b++) {
+  int nt = team(st), kt = (int)((b1 - b0) / 4);
+  if (nt > kt)
+    nt = kt < 1 ? 1 : kt;
+#pragma omp parallel for schedule(static) num_threads(nt)
+  for (long b = (long)b0; b < (long)b1; b++) {
     size_t i0 = (size_t)b * D3_BLOCK, i1 = i0 + D3_BLOCK;
     if (i1 > st->n)
       i1 = st->n;
@@ -743,6 +751,12 @@ static bool run_batch(d3_state *st) {
       }
     }
   }
+}
+
+/* Once every block has had the batch: sums each event's accumulators in
+ * block order and records it. */
+static bool finish_batch(d3_state *st) {
+  const int m = st->nev;
   for (int k = 0; k < m; k++) {
     acc_reduce(st, k);
     if (st->cfg.axial && !record(st, st->ev_t[k]))
@@ -776,10 +790,33 @@ static double next_due(const d3_state *st) {
   return t;
 }
 
-/* One step: a batch of up to st->batch events, stopping early where an
- * output is due (its state is the one before the first later event). */
+/* Progress within the run, counting the blocks of a batch in flight. */
+static double progress_of(const d3_state *st) {
+  double t = st->clock;
+  if (st->nev > 0 && st->nb > 0)
+    t = st->clock0 + (st->clock - st->clock0) * (double)st->b_next / (double)st->nb;
+  return fmin(1, t / st->cfg.revolutions);
+}
+
+/* One step: the next blocks of the batch in flight, at most D3_STEP_MOVES
+ * particle moves (at least one block). With no batch in flight, first plans
+ * one of up to st->batch events, stopping early where an output is due (its
+ * state is the one before the first later event). */
 static int step(void *p, double *progress, tm_errors *errs) {
   d3_state *st = p;
+  if (st->nev > 0) {
+    double per = D3_STEP_MOVES / ((double)st->nev * D3_BLOCK);
+    size_t k = per < 1 ? 1 : (size_t)per;
+    size_t b1 = st->nb - st->b_next > k ? st->b_next + k : st->nb;
+    apply_blocks(st, st->b_next, b1);
+    st->b_next = b1;
+    if (b1 == st->nb && !finish_batch(st)) {
+      tm_errors_add(errs, "", "the avalanche step failed (out of memory)");
+      return -(int)TM_ENOMEM;
+    }
+    *progress = progress_of(st);
+    return TM_STEP_MORE;
+  }
   const double end = st->cfg.revolutions * (1 + 1e-12);
   double tn = next_time(st);
   bool done = tn > end;
@@ -794,6 +831,8 @@ static int step(void *p, double *progress, tm_errors *errs) {
   }
   double due = next_due(st);
   st->nev = 0;
+  st->clock0 = st->clock;
+  st->b_next = 0;
   while (st->nev < st->batch) {
     tn = next_time(st);
     if (tn > end || (st->nev > 0 && tn > due))
@@ -805,12 +844,7 @@ static int step(void *p, double *progress, tm_errors *errs) {
       plan_rotational(st, st->nev);
     st->ev_t[st->nev++] = tn;
   }
-  if (!run_batch(st)) {
-    tm_errors_add(errs, "", "the avalanche step failed (out of memory)");
-    return -(int)TM_ENOMEM;
-  }
-  *progress = fmin(1, st->clock / st->cfg.revolutions);
-  return TM_STEP_MORE;
+  return step(st, progress, errs);
 }
 
 /* Series points, at most ~2000 (every k-th record plus the last). */

@@ -20,6 +20,7 @@ set(tumbler_it_tests
   "lifecycle|60|"
   "errors|60|tumbler_long_jobs"
   "cancel|60|tumbler_long_jobs"
+  "cancel_large|90|tumbler_long_jobs"
   "concurrency|90|"
   "idempotency|40|"
   "paging|60|"

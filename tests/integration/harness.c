@@ -1,6 +1,7 @@
 /* Integration-test harness (see harness.h): process control of the real
  * daemon, libcurl requests, cJSON helpers. The daemon is started with
  * PR_SET_PDEATHSIG so a test killed by ctest's timeout never leaves it behind. */
+#include "../check.h"
 #include "harness.h"
 
 #include <ctype.h>
@@ -44,19 +45,16 @@ static double elapsed(void) {
   return th_now() - t_start;
 }
 
+/* Checks print through tests/check.h (one format for the whole suite); the
+ * lock makes them safe from the tests' client threads. */
 int th_check(int cond, const char *file, int line, const char *fmt, ...) {
   pthread_mutex_lock(&check_lock);
-  th_checks++;
-  if (!cond) {
-    th_failures++;
-    va_list ap;
-    va_start(ap, fmt);
-    fprintf(stdout, "FAIL %s:%d: ", file, line);
-    vfprintf(stdout, fmt, ap);
-    fputc('\n', stdout);
-    fflush(stdout);
-    va_end(ap);
-  }
+  va_list ap;
+  va_start(ap, fmt);
+  check_vat(cond, 0, file, line, fmt, ap);
+  va_end(ap);
+  th_failures = check_failures;
+  th_checks = check_count;
   pthread_mutex_unlock(&check_lock);
   return cond;
 }

@@ -4,7 +4,7 @@
 #include <stdlib.h>
 
 #include "tumbler/error.h"
-#include "unit.h"
+#include "../check.h"
 
 int main(void) {
   CHECK_STR(tm_status_name(TM_OK), "TM_OK");
@@ -49,5 +49,5 @@ int main(void) {
   CHECK(e.items == NULL && e.count == 0 && e.cap == 0);
   tm_errors_free(&e); /* twice is harmless */
   tm_errors_free(NULL);
-  return unit_report("unit_error");
+  return check_report("unit_error");
 }

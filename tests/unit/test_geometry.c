@@ -6,7 +6,7 @@
 #include <math.h>
 
 #include "tumbler/geometry.h"
-#include "unit.h"
+#include "../check.h"
 
 /* Circle of radius R filled to height h = 2Rf: the circular segment
  * A = R^2 acos(1 - h/R) - (R - h) sqrt(2Rh - h^2). */
@@ -270,5 +270,5 @@ int main(void) {
   test_polygon_check();
   test_clipping();
   test_core_and_convex();
-  return unit_report("unit_geometry");
+  return check_report("unit_geometry");
 }

@@ -6,7 +6,7 @@
 #include <stdlib.h>
 
 #include "tumbler/image.h"
-#include "unit.h"
+#include "../check.h"
 
 static void round_trip(int w, int h) {
   uint8_t *rgb = malloc((size_t)w * h * 3);
@@ -66,5 +66,5 @@ int main(void) {
     tm_palette_species(k, c);
     CHECK(!(c[0] == 255 && c[1] == 255 && c[2] == 255));
   }
-  return unit_report("unit_image");
+  return check_report("unit_image");
 }

@@ -5,7 +5,7 @@
 #include <stdlib.h>
 
 #include "tumbler/json.h"
-#include "unit.h"
+#include "../check.h"
 
 static const char *doc_text =
     "{\"fill\": {\"level\": 0.25}, \"a/b\": 1, \"m~n\": 2, \"~1\": 3,"
@@ -171,10 +171,10 @@ static void test_writers(void) {
 int main(void) {
   cJSON *d = cJSON_Parse(doc_text);
   CHECK(d != NULL);
-  if (!d) return unit_report("unit_json");
+  if (!d) return check_report("unit_json");
   test_pointer(d);
   test_readers(d);
   test_writers();
   cJSON_Delete(d);
-  return unit_report("unit_json");
+  return check_report("unit_json");
 }

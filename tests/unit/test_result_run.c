@@ -9,7 +9,7 @@
 #include "tumbler/engine.h"
 #include "tumbler/json.h"
 #include "tumbler/sweep.h"
-#include "unit.h"
+#include "../check.h"
 
 static void test_result(void) {
   tm_result r;
@@ -363,5 +363,5 @@ int main(void) {
   test_driver();
   test_scene_check();
   test_sweep_core_onset();
-  return unit_report("unit_result_run");
+  return check_report("unit_result_run");
 }

@@ -9,7 +9,7 @@
 #include "tumbler/engine.h"
 #include "tumbler/json.h"
 #include "tumbler/schema.h"
-#include "unit.h"
+#include "../check.h"
 
 static void dump(const tm_errors *e) {
   for (size_t i = 0; i < e->count; i++)
@@ -98,5 +98,5 @@ int main(void) {
   if (e.count) CHECK_STR(e.items[0].pointer, "/fill/level");
   tm_errors_free(&e);
   cJSON_Delete(bad);
-  return unit_report("unit_run_contract");
+  return check_report("unit_run_contract");
 }

@@ -12,7 +12,7 @@
 
 #include "tumbler/engine.h"
 #include "tumbler/schema.h"
-#include "unit.h"
+#include "../check.h"
 
 typedef struct {
   const char *schema;   /* JSON text, or "ref:NAME" for an embedded schema */
@@ -247,7 +247,7 @@ static void test_table(void) {
     const vcase *c = &cases[i];
     tm_errors e = {0};
     tm_status st = run_case(c, &e);
-    int before = unit_failures;
+    int before = check_failures;
     if (!c->pointer) {
       CHECK(st == TM_OK);
       CHECK(e.count == 0);
@@ -260,7 +260,7 @@ static void test_table(void) {
       }
       if (c->count) CHECK((int)e.count == c->count);
     }
-    if (unit_failures != before) {
+    if (check_failures != before) {
       fprintf(stderr, "  case %zu: schema %s\n  document %s\n", i, c->schema, c->doc);
       dump("got", &e);
     }
@@ -663,5 +663,5 @@ int main(void) {
   test_examples();
   test_engine_schemas();
   test_guards();
-  return unit_report("unit_schema");
+  return check_report("unit_schema");
 }

@@ -1,5 +1,5 @@
-/* Shared helpers of the dem validation tests: a check macro that counts
- * failures, and a small model set-up without walls. */
+/* Shared helpers of the dem validation tests: a small model set-up without
+ * walls (the checks are tests/check.h's). */
 #ifndef DEM_TEST_H
 #define DEM_TEST_H
 
@@ -9,17 +9,9 @@
 
 #include "tumbler/dem.h"
 
-static int dem_failures;
-
-#define CHECK(cond, ...)                                              \
-  do {                                                                \
-    if (!(cond)) {                                                    \
-      dem_failures++;                                                 \
-      printf("FAIL %s:%d: ", __FILE__, __LINE__);                     \
-      printf(__VA_ARGS__);                                            \
-      printf("\n");                                                   \
-    }                                                                 \
-  } while (0)
+#include "../../check.h"
+/* The old counter's name, for branches written before check.h. */
+#define dem_failures check_failures
 
 /* A model of one species of material `mat`, no walls, no gravity. */
 static inline void dem_test_model(tm_dem_model *m, const tm_dem_material *mat,

@@ -83,6 +83,6 @@ int main(void) {
   CHECK(s->rebuilds > 10, "the neighbour list should have been rebuilt (got %ld)", s->rebuilds);
   tm_dem_destroy(s);
   gsl_rng_free(rng);
-  printf("%s (%d failures)\n", dem_failures ? "FAILED" : "passed", dem_failures);
-  return dem_failures ? 1 : 0;
+  printf("%s (%d failures)\n", check_failures ? "FAILED" : "passed", check_failures);
+  return check_failures ? 1 : 0;
 }

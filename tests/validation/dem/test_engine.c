@@ -182,6 +182,6 @@ int main(void) {
       tm_dem_destroy(s);
     }
   }
-  printf("%s (%d failures)\n", dem_failures ? "FAILED" : "passed", dem_failures);
-  return dem_failures ? 1 : 0;
+  printf("%s (%d failures)\n", check_failures ? "FAILED" : "passed", check_failures);
+  return check_failures ? 1 : 0;
 }

@@ -225,6 +225,6 @@ int main(void) {
     else
       CHECK(ratio < 0.95, "a sliding sphere spins slower than rolling (got %.4f)", ratio);
   }
-  printf("%s (%d failures)\n", dem_failures ? "FAILED" : "passed", dem_failures);
-  return dem_failures ? 1 : 0;
+  printf("%s (%d failures)\n", check_failures ? "FAILED" : "passed", check_failures);
+  return check_failures ? 1 : 0;
 }

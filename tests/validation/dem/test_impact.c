@@ -185,6 +185,6 @@ int main(void) {
            le[0], le[1], slope);
     CHECK(fabs(slope - 0.6) < 0.02, "1-e ~ v^%.4f, expected v^0.6", slope);
   }
-  printf("%s (%d failures)\n", dem_failures ? "FAILED" : "passed", dem_failures);
-  return dem_failures ? 1 : 0;
+  printf("%s (%d failures)\n", check_failures ? "FAILED" : "passed", check_failures);
+  return check_failures ? 1 : 0;
 }

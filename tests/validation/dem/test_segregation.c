@@ -86,6 +86,6 @@ int main(void) {
   for (int i = 0; i < nb; i++)
     CHECK(fabs(b[i]) < 0.1, "identical particles: index %.3f at %.3f rev, expected |.| < 0.1",
           b[i], xb[i]);
-  printf("%s (%d failures)\n", dem_failures ? "FAILED" : "passed", dem_failures);
-  return dem_failures ? 1 : 0;
+  printf("%s (%d failures)\n", check_failures ? "FAILED" : "passed", check_failures);
+  return check_failures ? 1 : 0;
 }

@@ -120,6 +120,6 @@ int main(void) {
         outside++;
   printf("3 threads, 4000 steps: %d coordinates outside the box\n", outside);
   CHECK(outside == 0, "%d coordinates left the box", outside);
-  printf("%s (%d failures)\n", dem_failures ? "FAILED" : "passed", dem_failures);
-  return dem_failures ? 1 : 0;
+  printf("%s (%d failures)\n", check_failures ? "FAILED" : "passed", check_failures);
+  return check_failures ? 1 : 0;
 }

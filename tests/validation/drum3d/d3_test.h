@@ -1,6 +1,6 @@
 /* Shared helpers of the drum3d validation tests: run a scene given as JSON
  * text through tm_scene_check + tm_run (the CLI's and the daemon's path) and
- * read numbers from the result; a tiny CHECK macro that counts failures. */
+ * read numbers from the result (the checks are tests/check.h's). */
 #ifndef D3_TEST_H
 #define D3_TEST_H
 
@@ -14,20 +14,11 @@
 #include "tumbler/engine.h"
 #include "tumbler/json.h"
 
-static int d3_failures = 0;
-
-#define CHECK(cond, ...)                                                       \
-  do {                                                                         \
-    if (cond) {                                                                \
-      printf("ok    ");                                                        \
-    } else {                                                                   \
-      printf("FAIL  ");                                                        \
-      d3_failures++;                                                           \
-    }                                                                          \
-    printf(__VA_ARGS__);                                                       \
-    printf("\n");                                                              \
-    fflush(stdout);                                                            \
-  } while (0)
+/* Passing checks are printed too: their numbers are worth reading. */
+#define CHECK_VERBOSE 1
+#include "../../check.h"
+/* The old counter's name, for branches written before check.h. */
+#define d3_failures check_failures
 
 /* Runs the scene; returns the result document (caller frees) or NULL after
  * printing the errors. `threads` 0 = default. */

@@ -161,6 +161,6 @@ int main(void) {
           "double cone, step L/40: fitted D / step's D = %.3f", r);
     cJSON_Delete(d);
   }
-  printf("%s\n", d3_failures ? "FAILED" : "all passed");
-  return d3_failures ? 1 : 0;
+  printf("%s\n", check_failures ? "FAILED" : "all passed");
+  return check_failures ? 1 : 0;
 }

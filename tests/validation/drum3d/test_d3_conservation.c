@@ -279,6 +279,6 @@ int main(void) {
     tm_errors_free(&e);
     cJSON_Delete(sc);
   }
-  printf("%s\n", d3_failures ? "FAILED" : "all passed");
-  return d3_failures ? 1 : 0;
+  printf("%s\n", check_failures ? "FAILED" : "all passed");
+  return check_failures ? 1 : 0;
 }

@@ -119,6 +119,6 @@ int main(void) {
   tm_vec2 tri[3] = {{-0.5, -0.5}, {0.5, -0.5}, {-0.5, 0.5}};
   got = tm_shape_area_in_convex(&sq, tri, 3);
   CHECK(fabs(got - 0.5) < 1e-12, "square inside its half triangle: %.15f", got);
-  printf("%s\n", d3_failures ? "FAILED" : "all passed");
-  return d3_failures ? 1 : 0;
+  printf("%s\n", check_failures ? "FAILED" : "all passed");
+  return check_failures ? 1 : 0;
 }

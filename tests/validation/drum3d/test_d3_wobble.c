@@ -56,6 +56,6 @@ int main(void) {
   double qa, ea = enhancement(2, "alternate", &qa);
   CHECK(ea < 0.3 * e[2],
         "alternate sequence, r = 2: paired wobbles cancel (%.1fx)", ea);
-  printf("%s\n", d3_failures ? "FAILED" : "all passed");
-  return d3_failures ? 1 : 0;
+  printf("%s\n", check_failures ? "FAILED" : "all passed");
+  return check_failures ? 1 : 0;
 }

@@ -16,5 +16,8 @@ target_link_libraries(validation_geo_cli PRIVATE tumbler_lib)
 add_test(NAME validation_geo_cli
          COMMAND validation_geo_cli ${TUMBLER_BIN} ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(validation_geo_cli PROPERTIES LABELS validation TIMEOUT 120)
+# Table 1 writes geometric-table1.csv beside its binary.
+target_compile_definitions(validation_geo_table1 PRIVATE
+                           GEO_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 # Table 1 at fill steps of 0.01 with 16 seeds a point: the suite's largest test.
 set_tests_properties(validation_geo_table1 PROPERTIES TIMEOUT 900)

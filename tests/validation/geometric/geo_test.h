@@ -1,6 +1,6 @@
 /* Shared helpers of the geometric engine's validation tests: running a scene
- * through the library's one path (tm_scene_check + tm_run), reading numbers
- * out of results, and counting failed checks. */
+ * through the library's one path (tm_scene_check + tm_run) and reading numbers
+ * out of results (the checks are tests/check.h's; CLOSE is a CHECK). */
 #ifndef GEO_TEST_H
 #define GEO_TEST_H
 
@@ -12,17 +12,9 @@
 #include "tumbler/engine.h"
 #include "tumbler/json.h"
 
-static int g_failures = 0;
-
-#define CHECK(cond, ...)                                   \
-  do {                                                     \
-    if (!(cond)) {                                         \
-      g_failures++;                                        \
-      printf("FAIL %s:%d: ", __FILE__, __LINE__);          \
-      printf(__VA_ARGS__);                                 \
-      printf("\n");                                        \
-    }                                                      \
-  } while (0)
+#include "../../check.h"
+/* The old counter's name, for branches written before check.h. */
+#define g_failures check_failures
 
 #define CLOSE(a, b, tol, what)                                                 \
   CHECK(fabs((a) - (b)) <= (tol), "%s: %.6g vs %.6g (tol %.3g)", what,         \

@@ -85,6 +85,6 @@ int main(int argc, char **argv) {
   CHECK(out && strstr(out, "/container/vertices/3"), "problem names /container/vertices/3: %s",
         out ? out : "(nothing)");
   free(out);
-  printf("%s: %d failure(s)\n", __FILE__, g_failures);
-  return g_failures ? 1 : 0;
+  printf("%s: %d failure(s)\n", __FILE__, check_failures);
+  return check_failures ? 1 : 0;
 }

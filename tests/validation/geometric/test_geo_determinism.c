@@ -120,6 +120,6 @@ int main(void) {
   snprintf(scene, sizeof scene, k_single, 1);
   check_cancel(scene, "single run");
   check_cancel(k_sweep, "sweep");
-  printf("%s: %d failure(s)\n", __FILE__, g_failures);
-  return g_failures ? 1 : 0;
+  printf("%s: %d failure(s)\n", __FILE__, check_failures);
+  return check_failures ? 1 : 0;
 }

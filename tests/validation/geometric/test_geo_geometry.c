@@ -169,6 +169,6 @@ int main(void) {
   CHECK(never[1] < 0.8 * never[0], "boundary layer shrinks the unmixed core");
   CHECK(fabs(never[1] - geo_core[1]) < 0.02, "unmixed core %.4f near the offset core %.4f",
         never[1], geo_core[1]);
-  printf("%s: %d failure(s)\n", __FILE__, g_failures);
-  return g_failures ? 1 : 0;
+  printf("%s: %d failure(s)\n", __FILE__, check_failures);
+  return check_failures ? 1 : 0;
 }

@@ -227,6 +227,6 @@ int main(void) {
     }
     tm_errors_free(&e);
   }
-  printf("%s: %d failure(s)\n", __FILE__, g_failures);
-  return g_failures ? 1 : 0;
+  printf("%s: %d failure(s)\n", __FILE__, check_failures);
+  return check_failures ? 1 : 0;
 }

@@ -69,6 +69,6 @@ int main(void) {
   }
   double ordinary = efficiency(0.25, 52, NULL);
   CHECK(ordinary > 0.5 && ordinary < 1.0, "square f = 0.25 mixes well: %.4f", ordinary);
-  printf("%s: %d failure(s)\n", __FILE__, g_failures);
-  return g_failures ? 1 : 0;
+  printf("%s: %d failure(s)\n", __FILE__, check_failures);
+  return check_failures ? 1 : 0;
 }

@@ -147,7 +147,8 @@ int main(void) {
   check_replicates();
   check_pentagon_bump();
   double best[5] = {0};
-  FILE *csv = fopen("geometric-table1.csv", "w");
+  /* The table goes under the build tree, never into whatever the cwd is. */
+  FILE *csv = fopen(GEO_OUTPUT_DIR "/geometric-table1.csv", "w");
   if (csv) fprintf(csv, "shape,level,mass_fraction,efficiency,rate_per_rev,core_fraction\n");
   for (int s = 0; s < 5; s++) {
     const row *t = &k_table[s];
@@ -209,6 +210,6 @@ int main(void) {
   }
   CHECK(best[4] > best[0], "triangle best %.3f above circle best %.3f", best[4], best[0]);
   if (csv) fclose(csv);
-  printf("%s: %d failure(s)\n", __FILE__, g_failures);
-  return g_failures ? 1 : 0;
+  printf("%s: %d failure(s)\n", __FILE__, check_failures);
+  return check_failures ? 1 : 0;
 }
