@@ -54,7 +54,8 @@ function(tumbler_embed in symbol out_var)
 endfunction()
 # tumbler_embed_set(INDEX BASE FILES...) embeds each file and writes an index
 #   const tm_embedded_file INDEX[] = {{"rel/path", text, len}, ..., {0}};
-# (struct in include/tumbler/embedded.h), sorted by path; OUT_VAR gets the sources.
+# (struct in include/tumbler/embedded.h; declare INDEX where it is read), sorted
+# by path; OUT_VAR gets the sources.
 function(tumbler_embed_set out_var index base)
   set(srcs)
   set(decls "")

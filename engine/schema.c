@@ -14,8 +14,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "schema_lint.h"
 #include "tumbler/embedded.h"
 #include "tumbler/json.h"
+
+/* The schema files (schema/, schema/engines/), embedded by cmake. */
+extern const tm_embedded_file tm_schema_files[];
 
 #define MAX_DOCS 64
 #define MAX_DEPTH 96              /* nested schema applications */

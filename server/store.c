@@ -34,6 +34,9 @@
 #include "tumbler/embedded.h"
 #include "util.h"
 
+/* The SQLite migrations (schema/db/), embedded by cmake into the binary. */
+extern const tm_embedded_file tm_migration_files[];
+
 /* ---- statement cache -------------------------------------------------------- */
 
 #define CACHE_SIZE 64

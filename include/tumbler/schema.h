@@ -47,14 +47,4 @@ tm_status tm_schema_validate_with(const cJSON *schema, const cJSON *doc,
 /* Text of the embedded file at `path` (relative to schema/), or NULL. */
 const char *tm_schema_text(const char *path);
 
-/* Checks the embedded schemas themselves: every file parses, uses only the
- * keywords listed above with values of the right type, every $ref resolves,
- * every property has a "description", every "default" and "examples" value
- * is accepted by its own schema, and every "required" field of a closed
- * object is among its properties. One error per problem, its pointer
- * written "path#/json/pointer". Returns TM_OK or TM_EINVAL. Thread-safe. */
-tm_status tm_schema_lint(tm_errors *errs);
-/* The same checks on one caller-supplied schema (pointers "(inline)#/..."). */
-tm_status tm_schema_lint_with(const cJSON *schema, tm_errors *errs);
-
 #endif

@@ -28,8 +28,8 @@ static uintptr_t *g_tab;
 static size_t g_cap, g_used, g_dead;
 static long g_live;
 static pthread_mutex_t g_lock = PTHREAD_MUTEX_INITIALIZER;
-static atomic_long g_calls[2];  /* allocations since conf_alloc_arm, by kind */
-static atomic_long g_fail_at;   /* 0 = never fail */
+static atomic_long g_calls[2]; /* allocations since conf_alloc_arm, by kind */
+static atomic_long g_fail_at;  /* 0 = never fail */
 static atomic_int g_fail_kind;
 static atomic_int g_fired;
 
@@ -61,8 +61,10 @@ static void track(void *p) {
   if ((g_used + 1) * 2 > g_cap) grow();
   size_t j = slot_of((uintptr_t)p, g_cap);
   while (g_tab[j] > 1) j = (j + 1) & (g_cap - 1);
-  if (g_tab[j] == 1) g_dead--;
-  else g_used++;
+  if (g_tab[j] == 1)
+    g_dead--;
+  else
+    g_used++;
   g_tab[j] = (uintptr_t)p;
   g_live++;
   pthread_mutex_unlock(&g_lock);
@@ -170,6 +172,6 @@ static void *hook_malloc(size_t n) {
 static void hook_free(void *p) { __wrap_free(p); }
 
 void conf_alloc_hook_cjson(void) {
-  cJSON_Hooks h = {hook_malloc, hook_free};
+  cJSON_Hooks h = { hook_malloc, hook_free };
   cJSON_InitHooks(&h);
 }

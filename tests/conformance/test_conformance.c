@@ -34,21 +34,21 @@
 #include "tumbler/engine.h"
 #include "tumbler/json.h"
 
-#define CONF_ALLOC_FIRST 300 /* every one of the first N allocations fails once */
-#define CONF_ALLOC_SAMPLE 60 /* then this many spread over the rest of the run */
-#define CONF_ALLOC_SECONDS 4.0 /* per engine and kind of allocation */
-#define CONF_BUDGET_S 0.05   /* estimated seconds a shrunk example may take */
+#define CONF_ALLOC_FIRST   300  /* every one of the first N allocations fails once */
+#define CONF_ALLOC_SAMPLE  60   /* then this many spread over the rest of the run */
+#define CONF_ALLOC_SECONDS 4.0  /* per engine and kind of allocation */
+#define CONF_BUDGET_S      0.05 /* estimated seconds a shrunk example may take */
 
 /* ---- check categories (the broken-engine mode asks for one) -------------- */
 
 enum { C_DETERMINISM, C_THREADS, C_PROGRESS, C_OUTPUTS, C_CANCEL, C_ALLOC, C_SETUP, C_N };
-static const char *const CAT[C_N] = {"determinism", "threads", "progress", "outputs",
-                                     "cancel",      "alloc",   "setup"};
+static const char *const CAT[C_N] = { "determinism", "threads", "progress", "outputs",
+                                      "cancel",      "alloc",   "setup" };
 static int cat_fail[C_N];
 
-#define EXPECT(cat, cond, ...)                                           \
-  do {                                                                   \
-    if (!CHECK(cond, __VA_ARGS__)) cat_fail[cat]++;                      \
+#define EXPECT(cat, cond, ...)                                                                     \
+  do {                                                                                             \
+    if (!CHECK(cond, __VA_ARGS__)) cat_fail[cat]++;                                                \
   } while (0)
 
 /* ---- scenes -------------------------------------------------------------- */
@@ -164,8 +164,8 @@ static double shrink(const tm_engine_ops *eng, cJSON *sc) {
   double secs = INFINITY, prev = INFINITY;
   for (int it = 0; it < 30; it++, prev = secs) {
     if (cJSON_IsNumber(rev)) clip_rev_lists(sc, rev->valuedouble);
-    tm_estimate est = {0};
-    tm_errors e = {0};
+    tm_estimate est = { 0 };
+    tm_errors e = { 0 };
     tm_status st = check_scene(eng, sc, &est, &e);
     tm_errors_free(&e);
     if (st != TM_OK) return NAN;
@@ -257,10 +257,11 @@ static tm_status run_ops(const tm_engine_ops *eng, const cJSON *sc, run_ctl *c, 
       st = (tm_status)-r;
       break;
     }
-    bool bad = !isfinite(p) || p < 0 || p > 1 || p < prev || (r == TM_STEP_DONE && !(p >= 1 - 1e-12));
+    bool bad =
+        !isfinite(p) || p < 0 || p > 1 || p < prev || (r == TM_STEP_DONE && !(p >= 1 - 1e-12));
     if (bad && !c->progress_bad++)
-      snprintf(c->why, sizeof c->why, "step %ld: progress %.17g after %.17g%s", c->steps, p,
-               prev, r == TM_STEP_DONE ? " (done)" : "");
+      snprintf(c->why, sizeof c->why, "step %ld: progress %.17g after %.17g%s", c->steps, p, prev,
+               r == TM_STEP_DONE ? " (done)" : "");
     prev = p;
     if (eng->observe) st = eng->observe(state, res);
     if (r == TM_STEP_DONE) break;
@@ -277,10 +278,10 @@ static tm_status run_ops(const tm_engine_ops *eng, const cJSON *sc, run_ctl *c, 
 
 /* One run from a fresh result; returns the canonical text (caller frees) or
  * NULL with *st set. */
-static char *run_canon_except(const tm_engine_ops *eng, const cJSON *sc, run_ctl *c,
-                              tm_status *st, cJSON **outputs, const cJSON *drop) {
+static char *run_canon_except(const tm_engine_ops *eng, const cJSON *sc, run_ctl *c, tm_status *st,
+                              cJSON **outputs, const cJSON *drop) {
   tm_result r;
-  tm_errors e = {0};
+  tm_errors e = { 0 };
   char *t = NULL;
   *st = tm_result_init(&r);
   if (*st == TM_OK) *st = run_ops(eng, sc, c, &r, &e);
@@ -307,7 +308,7 @@ typedef struct {
 } promises;
 
 static promises read_promises(const tm_engine_ops *eng) {
-  promises p = {true, false, NULL};
+  promises p = { true, false, NULL };
   cJSON *d = eng->describe ? eng->describe() : NULL;
   const cJSON *j = tm_json_at(d, "/promises/deterministic");
   if (cJSON_IsBool(j)) p.deterministic = cJSON_IsTrue(j);
@@ -321,9 +322,9 @@ static promises read_promises(const tm_engine_ops *eng) {
 
 /* Determinism, progress and outputs as listed; returns the reference text
  * (caller frees) and the step count. */
-static char *check_runs(const tm_engine_ops *eng, const cJSON *sc, const char *name,
-                        promises pr, long *steps) {
-  run_ctl c = {.threads = 1, .cancel_at = -1};
+static char *check_runs(const tm_engine_ops *eng, const cJSON *sc, const char *name, promises pr,
+                        long *steps) {
+  run_ctl c = { .threads = 1, .cancel_at = -1 };
   tm_status st;
   cJSON *outs = NULL;
   double t0 = tm_clock_wall();
@@ -335,8 +336,7 @@ static char *check_runs(const tm_engine_ops *eng, const cJSON *sc, const char *n
          c.progress_bad, c.why);
   const cJSON *asked = tm_json_at(sc, "/outputs");
   if (cJSON_IsArray(asked))
-    EXPECT(C_OUTPUTS, same_set(outs, asked), "%s: outputs reported differ from those asked",
-           name);
+    EXPECT(C_OUTPUTS, same_set(outs, asked), "%s: outputs reported differ from those asked", name);
   cJSON_Delete(outs);
   if (!ref) return NULL;
   if (pr.deterministic) {
@@ -346,10 +346,9 @@ static char *check_runs(const tm_engine_ops *eng, const cJSON *sc, const char *n
     free(again);
   }
   if (pr.threads) {
-    run_ctl c1 = {.threads = 1, .cancel_at = -1}, c2 = {.threads = 2, .cancel_at = -1};
-    char *one = pr.thread_dependent
-                    ? run_canon_except(eng, sc, &c1, &st, NULL, pr.thread_dependent)
-                    : NULL;
+    run_ctl c1 = { .threads = 1, .cancel_at = -1 }, c2 = { .threads = 2, .cancel_at = -1 };
+    char *one =
+        pr.thread_dependent ? run_canon_except(eng, sc, &c1, &st, NULL, pr.thread_dependent) : NULL;
     char *two = run_canon_except(eng, sc, &c2, &st, NULL, pr.thread_dependent);
     EXPECT(C_THREADS, two && strcmp(two, one ? one : ref) == 0, "%s: 2 threads differ from 1",
            name);
@@ -375,7 +374,7 @@ static void check_outputs(const tm_engine_ops *eng, const cJSON *base, const cha
       if (k != i)
         cJSON_DeleteItemFromObjectCaseSensitive(sc, cJSON_GetArrayItem(all, k)->valuestring);
     const char *what = i >= 0 ? cJSON_GetArrayItem(all, i)->valuestring : "(none)";
-    tm_errors e = {0};
+    tm_errors e = { 0 };
     tm_estimate est;
     if (check_scene(eng, sc, &est, &e) != TM_OK) {
       /* An output that needs more settings than the example has. */
@@ -384,13 +383,12 @@ static void check_outputs(const tm_engine_ops *eng, const cJSON *base, const cha
     } else {
       tm_result r;
       tm_result_init(&r);
-      run_ctl c = {.threads = 1, .cancel_at = -1};
+      run_ctl c = { .threads = 1, .cancel_at = -1 };
       tm_status st = run_ops(eng, sc, &c, &r, &e);
       const cJSON *got = cJSON_GetObjectItemCaseSensitive(r.doc, "outputs");
       cJSON *none = cJSON_CreateArray();
       EXPECT(C_OUTPUTS, st == TM_OK && same_set(got ? got : none, want),
-             "%s: outputs [%s] runs (%s) and is reported exactly", name, what,
-             tm_status_name(st));
+             "%s: outputs [%s] runs (%s) and is reported exactly", name, what, tm_status_name(st));
       cJSON_Delete(none);
       if (i < 0) {
         const cJSON *series = cJSON_GetObjectItemCaseSensitive(r.doc, "series");
@@ -416,14 +414,14 @@ static int cancel_cb(void *user) {
  * destroying the state op by op. Both free every block. */
 static void check_cancel(const tm_engine_ops *eng, const cJSON *full, const cJSON *sc,
                          const char *name, long steps) {
-  long ks[3] = {0, 1, steps / 2};
+  long ks[3] = { 0, 1, steps / 2 };
   for (int i = 0; i < 3; i++) {
     long k = ks[i];
     if (i > 0 && (k >= steps || k == ks[i - 1])) continue;
     long live0 = conf_alloc_live();
-    run_ctl c = {.threads = 1, .cancel_at = k};
+    run_ctl c = { .threads = 1, .cancel_at = k };
     tm_result r;
-    tm_errors e = {0};
+    tm_errors e = { 0 };
     tm_result_init(&r);
     tm_status st = run_ops(eng, sc, &c, &r, &e);
     EXPECT(C_CANCEL, st == TM_ECANCELED, "%s: destroy after %ld steps: %s", name, k,
@@ -435,7 +433,7 @@ static void check_cancel(const tm_engine_ops *eng, const cJSON *full, const cJSO
     if (!registered(eng)) continue;
     live0 = conf_alloc_live();
     long left = k;
-    tm_run_opts o = {.threads = 1, .cancelled = cancel_cb, .user = &left};
+    tm_run_opts o = { .threads = 1, .cancelled = cancel_cb, .user = &left };
     tm_result_init(&r);
     st = tm_run(full, &o, &r, &e);
     EXPECT(C_CANCEL, st == TM_ECANCELED, "%s: tm_run cancelled after %ld steps: %s", name, k,
@@ -462,12 +460,12 @@ static void check_cancel(const tm_engine_ops *eng, const cJSON *full, const cJSO
  * allocation is then the same one every time). */
 static void check_alloc(const tm_engine_ops *eng, const cJSON *sc, const char *name,
                         const char *ref) {
-  static const char *const kind_name[2] = {"libtumbler", "cJSON"};
+  static const char *const kind_name[2] = { "libtumbler", "cJSON" };
   bool strict = getenv("CONF_STRICT") != NULL;
-  run_ctl c = {.threads = 1, .cancel_at = -1};
+  run_ctl c = { .threads = 1, .cancel_at = -1 };
   for (int kind = 0; kind < 2; kind++) {
     tm_result r;
-    tm_errors e = {0};
+    tm_errors e = { 0 };
     conf_alloc_arm(kind, 0);
     tm_result_init(&r);
     run_ops(eng, sc, &c, &r, &e);
@@ -503,7 +501,8 @@ static void check_alloc(const tm_engine_ops *eng, const cJSON *sc, const char *n
       if (!fired) break;
       if (leak != 0 && leaks++ < 3)
         printf("      failing %s allocation %ld leaks %ld blocks (replay: CONF_ALLOC_N=%d:%ld "
-               "CONF_BACKTRACE=1)\n", kind_name[kind], n, leak, kind, n);
+               "CONF_BACKTRACE=1)\n",
+               kind_name[kind], n, leak, kind, n);
       if (st == TM_ENOMEM) {
         enomem++;
       } else if (same) {
@@ -511,10 +510,11 @@ static void check_alloc(const tm_engine_ops *eng, const cJSON *sc, const char *n
       } else if (st == TM_OK) {
         if (lost++ < 2 && kind == CONF_DIRECT)
           printf("      failing %s allocation %ld gives TM_OK with a different result "
-                 "(CONF_ALLOC_N=%d:%ld)\n", kind_name[kind], n, kind, n);
+                 "(CONF_ALLOC_N=%d:%ld)\n",
+                 kind_name[kind], n, kind, n);
       } else if (other++ < 2) {
-        printf("      failing %s allocation %ld gives %s (CONF_ALLOC_N=%d:%ld)\n",
-               kind_name[kind], n, tm_status_name(st), kind, n);
+        printf("      failing %s allocation %ld gives %s (CONF_ALLOC_N=%d:%ld)\n", kind_name[kind],
+               n, tm_status_name(st), kind, n);
       }
     }
     printf("    %s: %ld of %ld %s allocations failed one at a time: %ld TM_ENOMEM, %ld "
@@ -539,12 +539,11 @@ typedef struct {
 } cheapest;
 
 /* All checks on one example scene but the allocation failures. */
-static void check_example(const tm_engine_ops *eng, cJSON *full, const char *name,
-                          cheapest *best) {
+static void check_example(const tm_engine_ops *eng, cJSON *full, const char *name, cheapest *best) {
   double est = shrink(eng, full);
   EXPECT(C_SETUP, !isnan(est), "%s: the shrunk example is refused (extend shrink())", name);
   if (isnan(est)) {
-    tm_errors e = {0};
+    tm_errors e = { 0 };
     tm_estimate es;
     check_scene(eng, full, &es, &e);
     for (size_t i = 0; i < e.count; i++)
@@ -572,9 +571,9 @@ static void check_example(const tm_engine_ops *eng, cJSON *full, const char *nam
   /* The estimate is rough: halve the turns while a run takes over 30 ms. */
   cJSON *rev = (cJSON *)tm_json_at(sc, "/rotation/revolutions");
   for (int it = 0; it < 8 && cJSON_IsNumber(rev) && rev->valuedouble > 1e-3; it++) {
-    run_ctl c = {.threads = 1, .cancel_at = -1};
+    run_ctl c = { .threads = 1, .cancel_at = -1 };
     tm_result r;
-    tm_errors e = {0};
+    tm_errors e = { 0 };
     tm_result_init(&r);
     double t0 = tm_clock_wall();
     tm_status st = run_ops(eng, sc, &c, &r, &e);
@@ -618,9 +617,9 @@ static void check_example(const tm_engine_ops *eng, cJSON *full, const char *nam
   if (registered(eng)) {
     /* The driver's path on the whole example (sweep included). */
     tm_result r;
-    tm_errors e = {0};
+    tm_errors e = { 0 };
     tm_result_init(&r);
-    tm_run_opts o = {.threads = 1};
+    tm_run_opts o = { .threads = 1 };
     tm_status st = tm_run(full, &o, &r, &e);
     EXPECT(C_SETUP, st == TM_OK, "%s: tm_run: %s", name, tm_status_name(st));
     const cJSON *asked = tm_json_at(full, "/outputs");
@@ -646,10 +645,10 @@ static void check_example(const tm_engine_ops *eng, cJSON *full, const char *nam
 static void check_engine(const tm_engine_ops *eng, const char *example_engine, int max_examples) {
   char **files = example_files();
   int n = 0;
-  cheapest best = {0};
+  cheapest best = { 0 };
   promises pr = read_promises(eng);
-  printf("engine %s: deterministic %d, thread-count invariant %d\n", eng->name,
-         pr.deterministic, pr.threads);
+  printf("engine %s: deterministic %d, thread-count invariant %d\n", eng->name, pr.deterministic,
+         pr.threads);
   cJSON_Delete(pr.thread_dependent);
   for (int i = 0; files && files[i]; i++) {
     char path[512];
@@ -729,15 +728,15 @@ static void broken_destroy(void *state) {
 }
 
 static const tm_engine_ops broken_engine = {
-    .name = "broken",
-    .title = "the geometric engine with one deliberate defect (conformance self-test)",
-    .describe = broken_describe,
-    .validate = broken_validate,
-    .estimate = broken_estimate,
-    .init = broken_init,
-    .step = broken_step,
-    .finish = broken_finish,
-    .destroy = broken_destroy,
+  .name = "broken",
+  .title = "the geometric engine with one deliberate defect (conformance self-test)",
+  .describe = broken_describe,
+  .validate = broken_validate,
+  .estimate = broken_estimate,
+  .init = broken_init,
+  .step = broken_step,
+  .finish = broken_finish,
+  .destroy = broken_destroy,
 };
 
 int main(int argc, char **argv) {
@@ -745,7 +744,7 @@ int main(int argc, char **argv) {
   conf_alloc_hook_cjson();
   gsl_set_error_handler_off();
   /* Build the schema caches and the OpenMP team before counting blocks. */
-  tm_errors e = {0};
+  tm_errors e = { 0 };
   cJSON *warm = cJSON_Parse("{\"engine\":\"geometric\"}");
   tm_scene_check(warm, NULL, NULL, &e);
   tm_errors_free(&e);
@@ -773,8 +772,10 @@ int main(int argc, char **argv) {
     for (int i = 0; all[i]; i++) {
       bool found = false;
       for (int k = 2; k < argc; k++) found |= strcmp(argv[k], all[i]->name) == 0;
-      CHECK(found, "engine %s has no conformance_%s test (re-run cmake; the registry line "
-                   "must read \"&tm_engine_NAME,\")", all[i]->name, all[i]->name);
+      CHECK(found,
+            "engine %s has no conformance_%s test (re-run cmake; the registry line "
+            "must read \"&tm_engine_NAME,\")",
+            all[i]->name, all[i]->name);
     }
     return check_report("conformance --covered");
   }

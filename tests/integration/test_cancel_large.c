@@ -13,20 +13,18 @@
 static const struct {
   const char *engine, *scene;
 } LARGE[] = {
-    /* 1.3e7 cells, hours of avalanches (the estimate limit allows it). */
-    {"geometric",
-     "{\"engine\":\"geometric\",\"label\":\"cancel-large geometric\","
-     "\"container\":{\"shape\":\"circle\",\"radius\":0.1},\"fill\":{\"level\":0.5},"
-     "\"rotation\":{\"revolutions\":2000},\"resolution\":{\"cells\":4096},"
-     "\"outputs\":[\"interface\"],\"seed\":1}"},
-    /* 5e6 particles: a batch of 64 avalanches was 3e8 particle moves, about
-     * 3 s of one core, in one step before the bound. */
-    {"drum3d",
-     "{\"engine\":\"drum3d\",\"label\":\"cancel-large drum3d\","
-     "\"container\":{\"shape\":\"cylinder\",\"radius\":0.05,\"length\":0.2},"
-     "\"fill\":{\"level\":0.4},\"rotation\":{\"revolutions\":40},"
-     "\"resolution\":{\"particles\":5000000,\"slices\":16},\"outputs\":[\"centroid\"],"
-     "\"seed\":1}"},
+  /* 1.3e7 cells, hours of avalanches (the estimate limit allows it). */
+  { "geometric", "{\"engine\":\"geometric\",\"label\":\"cancel-large geometric\","
+                 "\"container\":{\"shape\":\"circle\",\"radius\":0.1},\"fill\":{\"level\":0.5},"
+                 "\"rotation\":{\"revolutions\":2000},\"resolution\":{\"cells\":4096},"
+                 "\"outputs\":[\"interface\"],\"seed\":1}" },
+  /* 5e6 particles: a batch of 64 avalanches was 3e8 particle moves, about
+   * 3 s of one core, in one step before the bound. */
+  { "drum3d", "{\"engine\":\"drum3d\",\"label\":\"cancel-large drum3d\","
+              "\"container\":{\"shape\":\"cylinder\",\"radius\":0.05,\"length\":0.2},"
+              "\"fill\":{\"level\":0.4},\"rotation\":{\"revolutions\":40},"
+              "\"resolution\":{\"particles\":5000000,\"slices\":16},\"outputs\":[\"centroid\"],"
+              "\"seed\":1}" },
 };
 
 static int is(const cJSON *j, const char *state) {
@@ -60,8 +58,7 @@ int main(int argc, char **argv) {
       if (running && pr > 0) break;
       th_sleep_ms(50);
     }
-    if (!TH_CHECK(running && pr > 0, "%s: large job running with progress (progress %g)", eng,
-                  pr))
+    if (!TH_CHECK(running && pr > 0, "%s: large job running with progress (progress %g)", eng, pr))
       continue;
     th_sleep_ms(300); /* mid-step, not at its start */
     snprintf(path, sizeof path, "/jobs/%s", id);
@@ -89,10 +86,9 @@ int main(int argc, char **argv) {
       th_sleep_ms(20);
     }
     double df = th_now() - tc;
-    TH_CHECK(busy == 0 && df <= 1.0, "%s: worker free %.3f s after DELETE, want <= 1 s", eng,
-             df);
-    th_note("%s: dismissed %.3f s, worker free %.3f s after DELETE (progress was %.1f %%)", eng,
-            dt, df, pr);
+    TH_CHECK(busy == 0 && df <= 1.0, "%s: worker free %.3f s after DELETE, want <= 1 s", eng, df);
+    th_note("%s: dismissed %.3f s, worker free %.3f s after DELETE (progress was %.1f %%)", eng, dt,
+            df, pr);
   }
   int code = th_daemon_stop(&d);
   TH_CHECK(code == 0, "SIGTERM: exit 0 (got %d)", code);

@@ -10,6 +10,8 @@ foreach(t ${tumbler_unit_tests})
 endforeach()
 # The schema test reads schema/examples/ from the source tree.
 target_compile_definitions(unit_schema PRIVATE TUMBLER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# ...and lints the schemas through a private header of libtumbler.
+target_include_directories(unit_schema PRIVATE ${CMAKE_SOURCE_DIR}/engine)
 
 # Differential test of the validator against python-jsonschema (an
 # independent 2020-12 implementation) over mutated example scenes; registered

@@ -11,6 +11,7 @@
 #include <time.h>
 
 #include "tumbler/engine.h"
+#include "schema_lint.h"
 #include "tumbler/schema.h"
 #include "../check.h"
 

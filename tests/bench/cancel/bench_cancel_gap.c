@@ -22,10 +22,11 @@ int main(int argc, char **argv) {
   size_t off = 0;
   cJSON *sc = tm_scene_parse(buf, n, &off);
   double budget = argc > 2 ? atof(argv[2]) : 20;
-  tm_errors e = {0};
+  tm_errors e = { 0 };
   tm_limits lim = tm_limits_default();
   if (!sc || tm_scene_check(sc, &lim, NULL, &e) != TM_OK) {
-    for (size_t i = 0; i < e.count; i++) fprintf(stderr, "%s: %s\n", e.items[i].pointer, e.items[i].detail);
+    for (size_t i = 0; i < e.count; i++)
+      fprintf(stderr, "%s: %s\n", e.items[i].pointer, e.items[i].detail);
     return 1;
   }
   const tm_engine_ops *eng = tm_engine_find(tm_json_str(sc, "/engine", "", NULL));
