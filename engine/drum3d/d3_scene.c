@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "d3_engine.h"
+#include "param.h"
 #include "tumbler/json.h"
 
 static const char *const shapes[] = {"cylinder", "double_cone", "v_blender",
@@ -17,6 +18,59 @@ static const char *const layouts[] = {"axial_halves", "side_by_side",
 const char *const d3_output_names[D3_OUT_COUNT + 1] = {
     "centroid",          "axial_variance", "profiles", "interface",
     "axial_diffusivity", "snapshots",      NULL};
+
+/* Every scalar field the engine reads, written once (engine/param.h); the
+ * reader below reads through these rows and tests/conformance/test_params.c
+ * checks each against schema/engines/drum3d.schema.json. A NAN default is
+ * derived by the reader (length 4 radius, amplitude the avalanche step,
+ * axial step 0.1 radius, bins the slices) or means "absent". */
+enum {
+  P_SHAPE, P_RADIUS, P_LENGTH, P_END_RADIUS, P_ANGLE, P_SIDES, P_LEVEL, P_MASS,
+  P_DIRECTION, P_REVS, P_RPM, P_WOB_RATIO, P_WOB_SEQ, P_WOB_AMP, P_THETA_D,
+  P_THETA_S, P_SPREAD, P_STEP, P_DIFF, P_LAYOUT, P_PARTICLES, P_SLICES,
+  P_BINS, P_PIXELS, P_COUNT
+};
+#define NUM(ptr, def, lo, lo_open, hi, hi_open, unit)                          \
+  {ptr, TM_PARAM_NUM, def, lo, hi, lo_open, hi_open, NULL, NULL, unit}
+#define INT(ptr, def, lo, hi) {ptr, TM_PARAM_INT, def, lo, hi, 0, 0, NULL, NULL, ""}
+#define ENUM(ptr, names, def) {ptr, TM_PARAM_ENUM, NAN, 0, 0, 0, 0, names, def, ""}
+const tm_param d3_params[P_COUNT] = {
+    [P_SHAPE] = ENUM("/container/shape", shapes, "cylinder"),
+    [P_RADIUS] = NUM("/container/radius", 0.1, 0, true, 100, false, "m"),
+    [P_LENGTH] = NUM("/container/length", NAN, 0, true, 1000, false, "m"),
+    [P_END_RADIUS] = NUM("/container/end_radius", 0, 0, false, INFINITY, false, "m"),
+    [P_ANGLE] = NUM("/container/angle", 75, 10, false, 170, false, "deg"),
+    [P_SIDES] = INT("/container/sides", NAN, 3, 12),
+    [P_LEVEL] = NUM("/fill/level", 0.25, 0, true, 1, false, ""),
+    [P_MASS] = NUM("/fill/mass_fraction", NAN, 0, true, 1, false, ""),
+    [P_DIRECTION] = ENUM("/rotation/direction", dirs, "cw"),
+    [P_REVS] = NUM("/rotation/revolutions", 10, 0, true, 1e6, false, ""),
+    [P_RPM] = NUM("/rotation/rpm", NAN, 0, true, 1e4, false, "1/min"),
+    [P_WOB_RATIO] = NUM("/rotation/wobble/ratio", 0, 0, false, 64, false, ""),
+    [P_WOB_SEQ] = ENUM("/rotation/wobble/sequence", sequences, "swing"),
+    [P_WOB_AMP] = NUM("/rotation/wobble/amplitude", NAN, 0, true, 60, false, "deg"),
+    [P_THETA_D] = NUM("/material/dynamic_angle", 60, 0, true, 90, true, "deg"),
+    [P_THETA_S] = NUM("/material/static_angle", 52, 0, false, 90, true, "deg"),
+    [P_SPREAD] = NUM("/material/delta_spread", 0, 0, false, 30, false, "deg"),
+    [P_STEP] = NUM("/material/axial_step", NAN, 0, false, INFINITY, false, "m"),
+    [P_DIFF] = NUM("/material/axial_diffusivity", NAN, 0, false, INFINITY, false, "m^2/s"),
+    [P_LAYOUT] = ENUM("/initial/layout", layouts, "axial_halves"),
+    [P_PARTICLES] = INT("/resolution/particles", 200000, 100, 200000000),
+    [P_SLICES] = INT("/resolution/slices", 64, 1, 4096),
+    [P_BINS] = INT("/profiles/bins", NAN, 1, 4096),
+    [P_PIXELS] = INT("/snapshots/pixels", 256, 16, 4096),
+};
+const int d3_param_count = P_COUNT;
+#undef NUM
+#undef INT
+#undef ENUM
+
+static double num(const cJSON *sc, int id, double derived, tm_errors *errs) {
+  return tm_param_num(sc, &d3_params[id], derived, errs);
+}
+static int choice(const cJSON *sc, int id, tm_errors *errs) {
+  return tm_param_enum(sc, &d3_params[id], errs);
+}
 
 /* Reads a list of times in revolutions at `ptr` into a malloc'd array. */
 static int read_times(const cJSON *scene, const char *ptr, double revs,
@@ -74,24 +128,18 @@ tm_status d3_cfg_read(const cJSON *sc, d3_cfg *c, tm_errors *errs) {
   memset(c, 0, sizeof *c);
   if (!cJSON_IsObject(sc))
     return tm_errors_add(errs, "", "a scene must be a JSON object");
-  const double inf = INFINITY;
-  c->shape = tm_json_enum(sc, "/container/shape", "cylinder", shapes, errs);
-  c->radius = tm_json_num_range(sc, "/container/radius", 0.1, 0, true, 100,
-                                false, errs);
+  c->shape = choice(sc, P_SHAPE, errs);
+  c->radius = num(sc, P_RADIUS, NAN, errs);
   bool has_len = tm_json_has(sc, "/container/length");
-  c->length = tm_json_num_range(sc, "/container/length", 4 * c->radius, 0, true,
-                                1000, false, errs);
-  c->end_radius = tm_json_num_range(sc, "/container/end_radius", 0, 0, false,
-                                    inf, false, errs);
-  c->angle = tm_json_num_range(sc, "/container/angle", 75, 10, false, 170,
-                               false, errs) *
-             M_PI / 180;
+  c->length = num(sc, P_LENGTH, 4 * c->radius, errs);
+  c->end_radius = num(sc, P_END_RADIUS, NAN, errs);
+  c->angle = num(sc, P_ANGLE, NAN, errs) * M_PI / 180;
   if (c->shape == D3_PRISM && !tm_json_has(sc, "/container/sides"))
     tm_errors_add(errs, "/container/sides",
                   "is required for a regular_polygon: the sides of its "
                   "section, an integer from 3 to 12");
   else if (c->shape == D3_PRISM)
-    c->sides = (int)tm_json_int_range(sc, "/container/sides", 4, 3, 12, errs);
+    c->sides = (int)num(sc, P_SIDES, 4, errs);
   else if (tm_json_has(sc, "/container/sides"))
     tm_errors_add(errs, "/container/sides", "applies to a regular_polygon only; omit it for this shape");
   if (c->shape == D3_SPHERE && has_len)
@@ -118,62 +166,46 @@ tm_status d3_cfg_read(const cJSON *sc, d3_cfg *c, tm_errors *errs) {
     tm_errors_add(errs, "/fill/mass_fraction",
                   "give either fill.level or fill.mass_fraction, not both");
   c->by_level = !hm;
-  c->level =
-      tm_json_num_range(sc, "/fill/level", 0.25, 0, true, 1, false, errs);
-  c->mass_fraction = tm_json_num_range(sc, "/fill/mass_fraction", 0.25, 0, true,
-                                       1, false, errs);
+  c->level = num(sc, P_LEVEL, NAN, errs);
+  c->mass_fraction = num(sc, P_MASS, 0.25, errs);
 
-  c->direction = tm_json_enum(sc, "/rotation/direction", "cw", dirs, errs);
-  c->revolutions = tm_json_num_range(sc, "/rotation/revolutions", 10, 0, true,
-                                     1e6, false, errs);
+  c->direction = choice(sc, P_DIRECTION, errs);
+  c->revolutions = num(sc, P_REVS, NAN, errs);
   c->has_rpm = tm_json_has(sc, "/rotation/rpm");
-  c->rpm = tm_json_num_range(sc, "/rotation/rpm", 0, 0, true, 1e4, false, errs);
-  c->wobble_ratio = tm_json_num_range(sc, "/rotation/wobble/ratio", 0, 0, false,
-                                      64, false, errs);
-  c->wobble_swing = tm_json_enum(sc, "/rotation/wobble/sequence", "swing",
-                                 sequences, errs) == 1;
-  c->theta_d = tm_json_num_range(sc, "/material/dynamic_angle", 60, 0, true, 90,
-                                 true, errs);
-  c->theta_s = tm_json_num_range(sc, "/material/static_angle", 52, 0, false, 90,
-                                 true, errs);
+  c->rpm = num(sc, P_RPM, 0, errs);
+  c->wobble_ratio = num(sc, P_WOB_RATIO, NAN, errs);
+  c->wobble_swing = choice(sc, P_WOB_SEQ, errs) == 1;
+  c->theta_d = num(sc, P_THETA_D, NAN, errs);
+  c->theta_s = num(sc, P_THETA_S, NAN, errs);
   if (!(c->theta_s < c->theta_d))
     tm_errors_add(errs, "/material/static_angle",
                   "is %g deg; must be smaller than material.dynamic_angle "
                   "(%g deg)",
                   c->theta_s, c->theta_d);
   double delta_deg = c->theta_d - c->theta_s;
-  c->wobble_amplitude = tm_json_num_range(sc, "/rotation/wobble/amplitude",
-                                          delta_deg > 0 ? delta_deg : 8, 0,
-                                          true, 60, false, errs) *
-                        M_PI / 180;
+  c->wobble_amplitude = num(sc, P_WOB_AMP, delta_deg > 0 ? delta_deg : 8, errs) * M_PI / 180;
   if (tm_json_has(sc, "/rotation/wobble") && c->shape == D3_VEE)
     tm_errors_add(errs, "/rotation/wobble",
                   "wobbling is modelled for axisymmetric containers only "
                   "(cylinder, double_cone, sphere)");
-  c->delta_spread = tm_json_num_range(sc, "/material/delta_spread", 0, 0, false,
-                                      30, false, errs);
+  c->delta_spread = num(sc, P_SPREAD, NAN, errs);
   bool hs = tm_json_has(sc, "/material/axial_step"),
        hd = tm_json_has(sc, "/material/axial_diffusivity");
   if (hs && hd)
     tm_errors_add(errs, "/material/axial_diffusivity",
                   "give either material.axial_step or "
                   "material.axial_diffusivity, not both");
-  c->axial_step = tm_json_num_range(sc, "/material/axial_step", 0.1 * c->radius,
-                                    0, false, inf, false, errs);
+  c->axial_step = num(sc, P_STEP, 0.1 * c->radius, errs);
   c->has_diffusivity = hd;
-  c->axial_diffusivity = tm_json_num_range(sc, "/material/axial_diffusivity", 0,
-                                           0, false, inf, false, errs);
+  c->axial_diffusivity = num(sc, P_DIFF, 0, errs);
   if (hd && !c->has_rpm)
     tm_errors_add(errs, "/material/axial_diffusivity",
                   "needs rotation.rpm (a diffusivity in m^2/s needs a time "
                   "axis); or give material.axial_step in metres");
 
-  c->layout =
-      tm_json_enum(sc, "/initial/layout", "axial_halves", layouts, errs);
-  c->particles = tm_json_int_range(sc, "/resolution/particles", 200000, 100,
-                                   200000000L, errs);
-  c->slices =
-      (int)tm_json_int_range(sc, "/resolution/slices", 64, 1, 4096, errs);
+  c->layout = choice(sc, P_LAYOUT, errs);
+  c->particles = (long)num(sc, P_PARTICLES, NAN, errs);
+  c->slices = (int)num(sc, P_SLICES, NAN, errs);
   const cJSON *seed = tm_json_at(sc, "/seed");
   c->seed = cJSON_IsNumber(seed) && seed->valuedouble >= 0
                 ? (unsigned long)seed->valuedouble
@@ -206,8 +238,7 @@ tm_status d3_cfg_read(const cJSON *sc, d3_cfg *c, tm_errors *errs) {
     }
   }
   c->nprof = n;
-  c->prof_bins =
-      (int)tm_json_int_range(sc, "/profiles/bins", c->slices, 1, 4096, errs);
+  c->prof_bins = (int)num(sc, P_BINS, c->slices, errs);
   if (tm_json_has(sc, "/profiles") && !c->want[D3_OUT_PROFILES])
     tm_errors_add(errs, "/profiles",
                   "is given but \"profiles\" is not in outputs; add it or "
@@ -225,8 +256,7 @@ tm_status d3_cfg_read(const cJSON *sc, d3_cfg *c, tm_errors *errs) {
     }
   }
   c->nsnap = n;
-  c->pixels =
-      (int)tm_json_int_range(sc, "/snapshots/pixels", 256, 16, 4096, errs);
+  c->pixels = (int)num(sc, P_PIXELS, NAN, errs);
   if (tm_json_has(sc, "/snapshots") && !c->want[D3_OUT_SNAPSHOTS])
     tm_errors_add(errs, "/snapshots",
                   "is given but \"snapshots\" is not in outputs; add it or "

@@ -26,3 +26,11 @@ foreach(mode determinism threads progress outputs cancel alloc)
   add_test(NAME conformance_catches_${mode} COMMAND conformance --broken ${mode})
   set_tests_properties(conformance_catches_${mode} PROPERTIES LABELS conformance TIMEOUT 300)
 endforeach()
+
+# The parameter tables (engine/param.h) against schema/engines/*.json.
+add_executable(conformance_params test_params.c)
+target_link_libraries(conformance_params PRIVATE tumbler_lib)
+target_include_directories(conformance_params PRIVATE ${CMAKE_SOURCE_DIR}/tests
+                           ${CMAKE_SOURCE_DIR}/engine)
+add_test(NAME conformance_params COMMAND conformance_params)
+set_tests_properties(conformance_params PROPERTIES LABELS conformance TIMEOUT 30)
