@@ -6,11 +6,13 @@
 extern const tm_engine_ops tm_engine_geometric;
 extern const tm_engine_ops tm_engine_drum3d;
 extern const tm_engine_ops tm_engine_dem;
+extern const tm_engine_ops tm_engine_hybrid;
 
 static const tm_engine_ops *const registry[] = {
     &tm_engine_geometric,
     &tm_engine_drum3d,
     &tm_engine_dem,
+    &tm_engine_hybrid,
     NULL,
 };
 

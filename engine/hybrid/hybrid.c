@@ -1,0 +1,972 @@
+/* The hybrid engine (paper section "Merging Geometrical and Dynamical
+ * Approaches", MODEL.md section 4). The bed is a DEM packing filled and
+ * settled as the dem engine does; between avalanches it turns with the
+ * container as a solid body (only the container angle changes: positions are
+ * kept in the container frame). When the measured free surface reaches the
+ * dynamic angle, the particles above the static-angle surface that keeps the
+ * bed's area (the wedge) and those within boundary_layer diameters below it or
+ * below the present surface are released into a small DEM system, with a
+ * shell of frozen neighbours as an infinitely massive boundary that turns with
+ * the container; the avalanche ends when their kinetic energy relative to the
+ * turning container falls below a threshold, and they rejoin the bulk.
+ * Without material angles, a short full-DEM tilt test calibrates them. Every
+ * call of step() is a bounded unit of work (cancellation between them). */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "../dem/dem_internal.h"
+#include "tumbler/hybrid.h"
+#include "tumbler/json.h"
+
+/* ---- configuration -------------------------------------------------------- */
+
+static const char *const LAYOUTS[] = {"mixed", "side_by_side", "layered", NULL};
+enum { LAYOUT_MIXED = 0, LAYOUT_SIDE = 1, LAYOUT_LAYERED = 2 };
+
+/* Default boundary layer (diameters): the convergence study of
+ * tests/bench/hybrid (README "hybrid"); the paper: 5-10. */
+#define HY_BL_DEFAULT 6.0
+/* Particle-steps per step() call: a few tenths of a second on one core. */
+#define HY_BUDGET 1.5e6
+/* Peak bytes per particle: the settling system of the dem engine (900, see
+ * engine/dem/dem.c) plus the bed arrays. */
+#define HY_BYTES_PER_PARTICLE 1000.0
+
+typedef struct {
+  dem_cfg d;
+  int has_angles;
+  double theta_d, theta_s;    /* rad */
+  double bl;                  /* boundary layer, diameters */
+  double ke_eps;              /* end: kinetic energy per mass < ke_eps g d */
+  double t_min, t_max;        /* avalanche duration bounds, s */
+  double max_tilt;            /* calibration: most it turns (rad) */
+  int layout;
+  /* derived */
+  double dv;                  /* number-mean particle diameter */
+} hy_cfg;
+
+static int same_species(const dem_species *a, const dem_species *b) {
+  return a->dist == b->dist && a->radius == b->radius && a->rmin == b->rmin &&
+         a->rmax == b->rmax && a->rstd == b->rstd && a->mat.density == b->mat.density &&
+         a->mat.youngs == b->mat.youngs && a->mat.poisson == b->mat.poisson &&
+         a->mat.friction == b->mat.friction && a->mat.wall_friction == b->mat.wall_friction &&
+         a->mat.restitution == b->mat.restitution && a->mat.kd == b->mat.kd &&
+         a->has_kd == b->has_kd;
+}
+
+static tm_status hy_cfg_read(const cJSON *scene, hy_cfg *c, tm_errors *errs) {
+  size_t before = errs->count;
+  memset(c, 0, sizeof *c);
+  tm_status st = dem_cfg_read(scene, &c->d, errs);
+  if (c->d.nspecies == 0) return TM_EINVAL;
+  int hd = tm_json_has(scene, "/material/dynamic_angle"), hs = tm_json_has(scene, "/material/static_angle");
+  if (hd != hs)
+    tm_errors_add(errs, hd ? "/material/static_angle" : "/material/dynamic_angle",
+                  "give both material angles (degrees), or neither to calibrate "
+                  "them from a short full-DEM tilt test of the same bed");
+  c->has_angles = hd && hs;
+  double ad = tm_json_num_range(scene, "/material/dynamic_angle", 30, 0, true, 90, true, errs);
+  double as = tm_json_num_range(scene, "/material/static_angle", 25, 0, false, 90, true, errs);
+  if (c->has_angles && !(as < ad))
+    tm_errors_add(errs, "/material/static_angle",
+                  "is %g; must be below dynamic_angle (%g degrees)", as, ad);
+  c->theta_d = ad * M_PI / 180;
+  c->theta_s = as * M_PI / 180;
+  c->bl = tm_json_num_range(scene, "/hybrid/boundary_layer", HY_BL_DEFAULT, 0, false, 1000, false, errs);
+  c->ke_eps = tm_json_num_range(scene, "/hybrid/ke_threshold", 1e-2, 0, true, 1, false, errs);
+  /* the diameter unit: the number mean (the paper counts particles) */
+  double sn = 0, snd = 0;
+  for (int k = 0; k < c->d.nspecies; k++) {
+    const dem_species *s = &c->d.sp[k];
+    sn += (double)s->count;
+    snd += (double)s->count * 2 * s->radius;
+  }
+  c->dv = sn > 0 ? snd / sn : 2 * c->d.rmax_all;
+  double g = c->d.gravity > 0 ? c->d.gravity : 9.81;
+  double tmin_def = 4 * sqrt(c->dv / g), tmax_def = 20 * sqrt(2 * c->d.radius / g);
+  if (tmax_def < 2 * tmin_def) tmax_def = 2 * tmin_def;
+  c->t_min = tm_json_num_range(scene, "/hybrid/min_avalanche_time", tmin_def, 0, false, 1000, false, errs);
+  c->t_max = tm_json_num_range(scene, "/hybrid/max_avalanche_time", tmax_def, 0, true, 1000, false, errs);
+  if (c->t_max < c->t_min)
+    tm_errors_add(errs, "/hybrid/max_avalanche_time",
+                  "is %g s; must be at least min_avalanche_time (%g s)", c->t_max, c->t_min);
+  c->max_tilt = tm_json_num_range(scene, "/hybrid/calibration/max_turn", 60, 1, false, 360, false, errs) * M_PI / 180;
+  c->layout = tm_json_enum(scene, "/initial/layout", "mixed", LAYOUTS, errs);
+  if (c->layout > 0) {
+    if (c->d.nspecies < 2)
+      tm_errors_add(errs, "/initial/layout", "\"%s\" needs at least two species", LAYOUTS[c->layout]);
+    for (int k = 1; k < c->d.nspecies; k++)
+      if (!same_species(&c->d.sp[0], &c->d.sp[k])) {
+        tm_errors_add(errs, "/initial/layout",
+                      "\"%s\" recolours the settled bed by position, which keeps "
+                      "its mechanics only when every species is mechanically "
+                      "identical (species %d differs from species 0); use \"mixed\"",
+                      LAYOUTS[c->layout], k);
+        break;
+      }
+  }
+  if (st != TM_OK || errs->count > before) return TM_EINVAL;
+  return TM_OK;
+}
+
+/* ---- state ---------------------------------------------------------------- */
+
+enum { PH_SETTLE, PH_CAL, PH_TURN, PH_AVAL, PH_DONE };
+/* calibration: rigid pre-tilt, and the least rate it turns at (3 rpm: still
+ * the avalanching regime of the drums here, Froude number ~1e-4) */
+#define CAL_PRETILT (15 * M_PI / 180)
+#define CAL_OMEGA (2 * M_PI * 3.0 / 60)
+
+typedef struct {
+  hy_cfg c;
+  tm_dem_model m0;     /* template model (walls, coefficients, dt) */
+  tm_dem_model m;      /* model of the running DEM system */
+  tm_dem_system *s;    /* running DEM system (settle, probe, avalanche), or NULL */
+  gsl_rng *rng;
+  int phase;
+  int sense;           /* +1 ccw, -1 cw */
+  double omega;        /* signed rad/s */
+  /* the bed, container frame, by particle id (the settle system's tag) */
+  int n;
+  double *xr;          /* 4n */
+  int32_t *sp;
+  uint8_t *cls;
+  int32_t *bed_of;     /* DEM system tag -> bed id */
+  double *lab, *vzero; /* observation buffers (only with outputs needing them) */
+  int32_t *tags;
+  double area;         /* bed area of the cross-section (m^2) */
+  double theta;        /* container angle, signed rad */
+  double alpha_end;    /* |theta| at the end */
+  double trigger;      /* |theta| of the next avalanche */
+  double beta_before;  /* measured inclination at the trigger */
+  double beta_last;    /* after the last avalanche (or settling) */
+  /* settling */
+  long settle_steps, settle_chunk_done;
+  int settled;
+  double fill_level, fill_mass;
+  /* DEM run in progress */
+  long run_steps;
+  double run_time, ke_peak;
+  int n_mob, n_shell;
+  /* calibration */
+  double cal_angle;    /* container angle at its start */
+  int cal_state, cal_found;
+  double cal_max, cal_min;
+  double cal_theta_d, cal_theta_s;
+  long cal_psteps;
+  double cal_seconds;
+  /* per avalanche (emitted by observe) */
+  int aval_due;
+  double aval_rev, aval_frac, aval_shell, aval_steps, aval_wedge, aval_time;
+  long avalanches, cut, clamped;
+  double frac_sum, frac_max, shell_sum, wedge_sum;
+  int wedge_n;
+  /* observations */
+  double obs_every;    /* radians between observation points */
+  int obs_next, obs_due, snap_due[DEM_MAX_SNAP], snap_done[DEM_MAX_SNAP];
+  double lacey, seg, repose, ke;
+  /* cost */
+  long steps_total;
+  double psteps_total, psteps_settle, psteps_rot;
+  double step_wall, rot_wall;
+  double bytes_sys_max;
+} hy_state;
+
+/* ---- helpers -------------------------------------------------------------- */
+
+static double rot_x(double c, double s, const double *p) { return c * p[0] - s * p[1]; }
+static double rot_y(double c, double s, const double *p) { return s * p[0] + c * p[1]; }
+
+static double col_width(const hy_cfg *c) {
+  double w = 2 * c->dv;
+  return w > 2 * c->d.rmax_all ? w : 2 * c->d.rmax_all;
+}
+
+static double measure_incl(const hy_state *st) {
+  return tm_hybrid_surface_centroid(&st->c.d.cross, st->area, st->n, st->xr, st->theta,
+                                    st->sense);
+}
+
+/* Builds the DEM system of the particles with cls >= TM_HYBRID_SHELL (shell
+ * frozen) at container angle theta, moving with the container. */
+static tm_status build_system(hy_state *st, const double *src, int count) {
+  const hy_cfg *c = &st->c;
+  tm_dem_destroy(st->s);
+  st->s = tm_dem_create(count > 0 ? count : 1, 0);
+  if (!st->s) return TM_ENOMEM;
+  double ca = cos(st->theta), sa = sin(st->theta);
+  double w = st->omega;
+  for (int i = 0; i < st->n; i++) {
+    if (st->cls[i] < TM_HYBRID_SHELL) continue;
+    const double *p = src + 4 * i;
+    double x = rot_x(ca, sa, p), y = rot_y(ca, sa, p);
+    int k = tm_dem_add(st->s, x, y, p[2], p[3], c->d.sp[st->sp[i]].mat.density, st->sp[i]);
+    if (k < 0) return TM_EINTERNAL;
+    st->bed_of[k] = i;
+    /* at the solid-body velocity of the turning bed */
+    st->s->vm[4 * k] = -w * y;
+    st->s->vm[4 * k + 1] = w * x;
+    st->s->wi[4 * k + 2] = w;
+    if (st->cls[i] == TM_HYBRID_SHELL) tm_dem_set_frozen(st->s, k, 1);
+  }
+  st->m = st->m0;
+  st->m.angle = st->theta;
+  st->m.omega = st->omega;
+  double b = tm_dem_bytes_per_particle(st->s) * st->s->n;
+  st->run_steps = 0;
+  st->run_time = 0;
+  st->ke_peak = 0;
+  tm_status r = tm_dem_forces(st->s, &st->m);
+  b = tm_dem_bytes_per_particle(st->s) * st->s->n;
+  if (b > st->bytes_sys_max) st->bytes_sys_max = b;
+  return r;
+}
+
+/* Kinetic energy per unit mass of the mobile particles relative to the
+ * turning container (J/kg). */
+static double ke_rel(const tm_dem_system *s, double w) {
+  double e = 0, mass = 0;
+  for (int i = 0; i < s->n; i++) {
+    if (s->frozen[i]) continue;
+    const double *p = s->xr + 4 * i, *v = s->vm + 4 * i, *o = s->wi + 4 * i;
+    double vx = v[0] + w * p[1], vy = v[1] - w * p[0], vz = v[2];
+    double m = s->mass[i], I = 1.0 / o[3];
+    double oz = o[2] - w;
+    e += 0.5 * m * (vx * vx + vy * vy + vz * vz) + 0.5 * I * (o[0] * o[0] + o[1] * o[1] + oz * oz);
+    mass += m;
+  }
+  return mass > 0 ? e / mass : 0;
+}
+
+/* Runs up to `budget` steps of the DEM system in chunks of `check` steps,
+ * stopping early when done(st) says so after a chunk. The container stops
+ * turning when it reaches alpha_end. Returns 0, or -(status). */
+static int run_dem(hy_state *st, long budget, long check, int (*done)(hy_state *),
+                   int *finished, tm_errors *errs) {
+  long left = budget;
+  *finished = 0;
+  while (left > 0) {
+    long n = check < left ? check : left;
+    if (st->m.omega != 0) {
+      double rem = st->alpha_end - st->sense * st->m.angle;
+      long to_end = (long)ceil(rem / (fabs(st->m.omega) * st->m.dt) - 1e-9);
+      if (to_end <= 0) {
+        st->m.omega = 0;
+      } else if (to_end < n) {
+        n = to_end;
+      }
+    }
+    char why[320] = "";
+    double t0 = tm_clock_wall();
+    tm_status r = tm_dem_run(st->s, &st->m, n, why, sizeof why);
+    double wt = tm_clock_wall() - t0;
+    st->step_wall += wt;
+    if (st->phase == PH_AVAL) st->rot_wall += wt;
+    double ps = (double)n * st->s->n;
+    st->psteps_total += ps;
+    if (st->phase == PH_AVAL) st->psteps_rot += ps;
+    if (st->phase == PH_SETTLE) st->psteps_settle += ps;
+    if (st->phase == PH_CAL) st->cal_psteps += (long)ps;
+    st->steps_total += n;
+    st->run_steps += n;
+    st->run_time += n * st->m.dt;
+    if (r != TM_OK) {
+      tm_errors_add(errs, "", "%s", why[0] ? why : tm_status_message(r));
+      return -(int)r;
+    }
+    left -= n;
+    if (done && done(st)) {
+      *finished = 1;
+      return 0;
+    }
+  }
+  return 0;
+}
+
+static long budget_steps(const hy_state *st) {
+  long b = (long)(HY_BUDGET / (st->s && st->s->n > 0 ? st->s->n : 1));
+  return b < 1 ? 1 : b;
+}
+
+static long check_steps(const hy_state *st) {
+  long k = (long)ceil(0.002 / st->c.d.dt);
+  return k < 1 ? 1 : k;
+}
+
+/* End of an avalanche (or of the calibration's): settled relative to the
+ * container after the minimum time, or cut at the maximum. */
+static int aval_done(hy_state *st) {
+  double e = ke_rel(st->s, st->m.omega);
+  if (e > st->ke_peak) st->ke_peak = e;
+  double g = st->c.d.gravity > 0 ? st->c.d.gravity : 9.81;
+  if (st->run_time >= st->c.t_min && e < st->c.ke_eps * g * st->c.dv) return 1;
+  return st->run_time >= st->c.t_max;
+}
+
+/* Copies the mobile particles of the DEM system back into the bed (container
+ * frame at the system's angle). */
+static void write_back(hy_state *st) {
+  double ca = cos(-st->m.angle), sa = sin(-st->m.angle);
+  const tm_dem_system *s = st->s;
+  for (int k = 0; k < s->n; k++) {
+    if (s->frozen[k]) continue;
+    int i = st->bed_of[s->tag[k]];
+    const double *p = s->xr + 4 * k;
+    st->xr[4 * i] = rot_x(ca, sa, p);
+    st->xr[4 * i + 1] = rot_y(ca, sa, p);
+    st->xr[4 * i + 2] = p[2];
+  }
+}
+
+/* ---- engine ops ------------------------------------------------------------ */
+
+static const char *const OUTPUTS[] = {"lacey", "segregation", "repose_angle",
+                                      "kinetic_energy", "snapshots", "vtk", NULL};
+
+static cJSON *describe(void) {
+  cJSON *d = cJSON_CreateObject();
+  cJSON_AddStringToObject(d, "schema", "engines/hybrid.schema.json");
+  cJSON *o = cJSON_AddArrayToObject(d, "outputs");
+  for (int i = 0; OUTPUTS[i]; i++) cJSON_AddItemToArray(o, cJSON_CreateString(OUTPUTS[i]));
+  cJSON *s = cJSON_AddArrayToObject(d, "containers");
+  cJSON_AddItemToArray(s, cJSON_CreateString("cylinder"));
+  cJSON_AddItemToArray(s, cJSON_CreateString("regular_polygon"));
+  cJSON_AddItemToArray(s, cJSON_CreateString("slab"));
+  cJSON_AddStringToObject(d, "method",
+                          "geometry turns the bed as a solid body and finds the avalanching "
+                          "wedge; DEM (the dem engine's kernels) runs only the wedge plus a "
+                          "boundary layer, with frozen neighbours as a moving boundary");
+  cJSON_AddNumberToObject(d, "boundary_layer_default", HY_BL_DEFAULT);
+  return d;
+}
+
+static tm_status validate(const cJSON *scene, tm_errors *errs) {
+  hy_cfg *c = malloc(sizeof *c);
+  if (!c) return TM_ENOMEM;
+  tm_status st = hy_cfg_read(scene, c, errs);
+  free(c);
+  return st;
+}
+
+/* The geometric mobile fraction at the default orientation (used by the
+ * estimate): wedge + boundary layer + shell over the bed. */
+static void geo_fractions(const hy_cfg *c, double *mob, double *shell) {
+  const tm_shape *sh = &c->d.cross;
+  double level = c->d.fill_kind == DEM_FILL_MASS ? tm_fill_level(sh, c->d.fill_value)
+                 : c->d.fill_kind == DEM_FILL_LEVEL ? c->d.fill_value : 0.4;
+  double h = sh->ymin + level * (sh->ymax - sh->ymin);
+  double A = tm_shape_area_below(sh, M_PI / 2, h);
+  double td = c->has_angles ? c->theta_d : 30 * M_PI / 180;
+  double ts = c->has_angles ? c->theta_s : 24 * M_PI / 180;
+  tm_hybrid_line ld = tm_hybrid_surface_line(sh, td, 1, td, A);
+  tm_hybrid_line ls = tm_hybrid_surface_line(sh, td, 1, ts, A);
+  double depth = c->bl * c->dv, reach = 4 * c->d.rmax_all;
+  double am = tm_hybrid_mobile_area(sh, &ld, &ls, depth);
+  double ar = tm_hybrid_mobile_area(sh, &ld, &ls, depth + reach);
+  *mob = A > 0 ? fmin(1, am / A) : 1;
+  *shell = A > 0 ? fmin(1, (ar - am) / A) : 0;
+}
+
+static tm_status estimate(const cJSON *scene, tm_estimate *est) {
+  hy_cfg *c = malloc(sizeof *c);
+  if (!c) return TM_ENOMEM;
+  tm_errors e = {0};
+  tm_status st = hy_cfg_read(scene, c, &e);
+  tm_errors_free(&e);
+  if (st == TM_OK) {
+    double N = (double)c->d.n, dt = c->d.dt;
+    double settle = c->d.settle_max_time / dt;
+    double wcal = fmax(2 * M_PI * c->d.rpm / 60, CAL_OMEGA);
+    double cal = c->has_angles ? 0 : (fmax(c->theta_d - CAL_PRETILT, 0) / wcal + c->t_max) / dt;
+    double delta = c->has_angles ? c->theta_d - c->theta_s : 6 * M_PI / 180;
+    double navals = c->d.revolutions * 2 * M_PI / delta;
+    double mob, shell;
+    geo_fractions(c, &mob, &shell);
+    double per = 0.5 * (c->t_min + c->t_max) / dt;
+    double psteps = N * (settle + cal) + navals * per * N * (mob + shell);
+    est->elements = N;
+    est->steps = settle + cal + navals * per;
+    est->bytes = HY_BYTES_PER_PARTICLE * N + 1e6;
+    est->seconds = psteps / 5e6;
+    snprintf(est->driver, sizeof est->driver, "%s", c->d.by_count ? "/species" : "/fill/level");
+    snprintf(est->driver_steps, sizeof est->driver_steps, "%s",
+             c->has_angles ? "/rotation/revolutions" : "/material");
+  }
+  free(c);
+  return st;
+}
+
+static void destroy(void *p) {
+  hy_state *st = p;
+  if (!st) return;
+  tm_dem_destroy(st->s);
+  if (st->rng) gsl_rng_free(st->rng);
+  free(st->xr);
+  free(st->sp);
+  free(st->cls);
+  free(st->bed_of);
+  free(st->lab);
+  free(st->vzero);
+  free(st->tags);
+  free(st);
+}
+
+static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
+  hy_state *st = calloc(1, sizeof *st);
+  *out = st;
+  if (!st) return TM_ENOMEM;
+  tm_status r = hy_cfg_read(scene, &st->c, errs);
+  if (r != TM_OK) return r;
+  const dem_cfg *d = &st->c.d;
+  dem_model_build(d, &st->m0);
+  st->m = st->m0;
+  st->rng = gsl_rng_alloc(gsl_rng_mt19937);
+  if (!st->rng) return TM_ENOMEM;
+  gsl_rng_set(st->rng, (unsigned long)d->seed);
+  st->n = (int)d->n;
+  size_t n = (size_t)(st->n > 0 ? st->n : 1);
+  st->xr = malloc(sizeof(double) * 4 * n);
+  st->sp = malloc(sizeof(int32_t) * n);
+  st->cls = malloc(n);
+  st->bed_of = malloc(sizeof(int32_t) * n);
+  if (!st->xr || !st->sp || !st->cls || !st->bed_of) return TM_ENOMEM;
+  if (d->out_lacey || d->out_repose || d->out_snap || d->out_vtk) {
+    st->lab = malloc(sizeof(double) * 4 * n);
+    if (!st->lab) return TM_ENOMEM;
+  }
+  if (d->out_vtk) {
+    st->vzero = calloc(4 * n, sizeof(double));
+    st->tags = malloc(sizeof(int32_t) * n);
+    if (!st->vzero || !st->tags) return TM_ENOMEM;
+    for (size_t i = 0; i < n; i++) st->tags[i] = (int32_t)i;
+  }
+  /* fill as the dem engine does (same placement, same generator) */
+  st->s = tm_dem_create((int)n, 0);
+  if (!st->s) return TM_ENOMEM;
+  r = dem_fill_place(d, st->s, st->rng, errs);
+  if (r != TM_OK) return r;
+  r = tm_dem_forces(st->s, &st->m);
+  if (r != TM_OK) return r;
+  for (int i = 0; i < st->s->n; i++) st->bed_of[i] = i;
+  st->bytes_sys_max = tm_dem_bytes_per_particle(st->s) * st->s->n;
+  st->sense = d->ccw ? 1 : -1;
+  st->omega = st->sense * 2 * M_PI * d->rpm / 60;
+  st->alpha_end = d->revolutions * 2 * M_PI;
+  st->obs_every = st->alpha_end / d->series_points;
+  st->lacey = st->seg = st->repose = NAN;
+  st->phase = PH_SETTLE;
+  return TM_OK;
+}
+
+static int cmp_key(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return x < y ? -1 : x > y;
+}
+
+/* After settling: the bed arrays, fill, layout, area and first trigger. */
+static tm_status settle_finish(hy_state *st) {
+  const hy_cfg *c = &st->c;
+  const tm_dem_system *s = st->s;
+  double h = dem_surface_height(&c->d, s);
+  double lv = isnan(h) ? 0 : (h - c->d.cross.ymin) / (c->d.cross.ymax - c->d.cross.ymin);
+  st->fill_level = fmin(1, fmax(0, lv));
+  st->fill_mass = tm_fill_mass_fraction(&c->d.cross, st->fill_level);
+  for (int k = 0; k < s->n; k++) {
+    int i = s->tag[k];
+    memcpy(st->xr + 4 * i, s->xr + 4 * k, 4 * sizeof(double));
+    st->sp[i] = s->species[k];
+  }
+  tm_dem_destroy(st->s);
+  st->s = NULL;
+  if (c->layout != LAYOUT_MIXED && st->n > 0) {
+    /* recolour by position: order by x (side by side) or y (layered) */
+    int ax = c->layout == LAYOUT_SIDE ? 0 : 1;
+    double *key = malloc(sizeof(double) * 2 * (size_t)st->n);
+    if (!key) return TM_ENOMEM;
+    for (int i = 0; i < st->n; i++) key[2 * i] = st->xr[4 * i + ax], key[2 * i + 1] = i;
+    qsort(key, (size_t)st->n, 2 * sizeof(double), cmp_key);
+    long k = 0;
+    for (int q = 0; q < c->d.nspecies; q++)
+      for (long j = 0; j < c->d.sp[q].count && k < st->n; j++, k++) st->sp[(int)key[2 * k + 1]] = q;
+    free(key);
+  }
+  tm_hybrid_line l;
+  double b = tm_hybrid_surface_fit(st->n, st->xr, 0, st->sense, col_width(c), &l);
+  double rv = 0.5 * c->dv;
+  st->area = isfinite(b) ? tm_shape_area_below(&c->d.cross, l.phi, l.c - rv)
+                         : tm_shape_area_below(&c->d.cross, M_PI / 2, h - rv);
+  st->beta_last = isfinite(b) ? b : 0;
+  st->theta = 0;
+  return TM_OK;
+}
+
+static void next_trigger(hy_state *st) {
+  const hy_cfg *c = &st->c;
+  double delta = c->theta_d - c->theta_s;
+  double dmin = fmax(0.25 * delta, 0.5 * M_PI / 180);
+  double b = st->beta_last;
+  double turn = isfinite(b) ? c->theta_d - b : delta;
+  if (turn < dmin) {
+    turn = dmin;
+    st->clamped++;
+  }
+  st->trigger = st->sense * st->theta + turn;
+}
+
+/* The running system's bed in the container frame (malloc'd, by bed id). */
+static double *system_bed(const hy_state *st) {
+  const tm_dem_system *s = st->s;
+  double *b = malloc(sizeof(double) * 4 * (size_t)(st->n > 0 ? st->n : 1));
+  if (!b) return NULL;
+  double ca = cos(st->m.angle), sa = sin(st->m.angle);
+  for (int k = 0; k < s->n; k++) {
+    const double *q = s->xr + 4 * k;
+    double *p = b + 4 * st->bed_of[s->tag[k]];
+    p[0] = ca * q[0] + sa * q[1];
+    p[1] = -sa * q[0] + ca * q[1];
+    p[2] = q[2];
+    p[3] = q[3];
+  }
+  return b;
+}
+
+/* The surface inclination of the running (calibration) system. */
+static double system_incl(const hy_state *st) {
+  double *b = system_bed(st);
+  if (!b) return NAN;
+  double r = tm_hybrid_surface_centroid(&st->c.d.cross, st->area, st->n, b, st->m.angle, st->sense);
+  free(b);
+  return r;
+}
+
+static double revs_now(const hy_state *st) { return st->sense * st->theta / (2 * M_PI); }
+
+/* Marks observation and snapshot points passed at |theta| = a. */
+static void mark_events(hy_state *st, double a) {
+  while (st->obs_next <= st->c.d.series_points && st->obs_next * st->obs_every <= a + 1e-12) {
+    st->obs_due = 1;
+    st->obs_next++;
+  }
+  for (int k = 0; k < st->c.d.nsnap; k++)
+    if (!st->snap_done[k] && st->c.d.snap_rev[k] * 2 * M_PI <= a + 1e-12) st->snap_due[k] = 1;
+}
+
+/* The next point the rigid turn must stop at after |theta| = a. */
+static double next_event(const hy_state *st, double a) {
+  double e = st->alpha_end;
+  double o = st->obs_next * st->obs_every;
+  if (o > a + 1e-12 && o < e) e = o;
+  for (int k = 0; k < st->c.d.nsnap; k++) {
+    double q = st->c.d.snap_rev[k] * 2 * M_PI;
+    if (!st->snap_done[k] && q > a + 1e-12 && q < e) e = q;
+  }
+  return e;
+}
+
+static tm_status aval_start(hy_state *st) {
+  const hy_cfg *c = &st->c;
+  const tm_shape *sh = &c->d.cross;
+  st->beta_before = measure_incl(st);
+  tm_hybrid_line ld = tm_hybrid_surface_line(sh, st->theta, st->sense, c->theta_d, st->area);
+  tm_hybrid_line ls = tm_hybrid_surface_line(sh, st->theta, st->sense, c->theta_s, st->area);
+  double depth = c->bl * c->dv, reach = 4 * c->d.rmax_all;
+  st->n_mob = tm_hybrid_classify(st->n, st->xr, &ld, &ls, depth, reach, st->cls, &st->n_shell);
+  st->aval_rev = revs_now(st);
+  if (st->n_mob == 0) return TM_OK;
+  st->phase = PH_AVAL;
+  return build_system(st, st->xr, st->n_mob + st->n_shell);
+}
+
+static void aval_end(hy_state *st) {
+  write_back(st);
+  st->theta = st->m.angle;
+  double frac = st->n > 0 ? (double)st->n_mob / st->n : 0;
+  double shell = st->n > 0 ? (double)st->n_shell / st->n : 0;
+  st->avalanches++;
+  st->frac_sum += frac;
+  st->shell_sum += shell;
+  if (frac > st->frac_max) st->frac_max = frac;
+  if (st->run_time >= st->c.t_max) st->cut++;
+  st->beta_last = measure_incl(st);
+  st->aval_due = 1;
+  st->aval_frac = frac;
+  st->aval_shell = shell;
+  st->aval_steps = (double)st->run_steps;
+  st->aval_time = st->run_time;
+  st->aval_wedge = (st->beta_before - st->beta_last) * 180 / M_PI;
+  if (isfinite(st->aval_wedge)) st->wedge_sum += st->aval_wedge, st->wedge_n++;
+  /* calibrated angles keep learning from the avalanches that flowed (a
+   * surface drop of a degree or more): the first avalanche of a freshly
+   * settled bed comes early */
+  if (!st->c.has_angles && isfinite(st->aval_wedge) && st->aval_wedge >= 1.0 &&
+      isfinite(st->beta_before) && isfinite(st->beta_last)) {
+    st->c.theta_d = 0.5 * (st->c.theta_d + st->beta_before);
+    st->c.theta_s = 0.5 * (st->c.theta_s + st->beta_last);
+    if (st->c.theta_s > st->c.theta_d - 0.5 * M_PI / 180)
+      st->c.theta_s = st->c.theta_d - 0.5 * M_PI / 180;
+  }
+  if (getenv("TUMBLER_HYBRID_TRACE"))
+    fprintf(stderr, "hybrid: avalanche %ld at rev %.4f: mobile %d shell %d of %d, %ld steps "
+            "(%.3f s), peak ke %.3g J/kg, surface %.2f -> %.2f deg\n",
+            st->avalanches, st->aval_rev, st->n_mob, st->n_shell, st->n, st->run_steps,
+            st->run_time, st->ke_peak, st->beta_before * 180 / M_PI, st->beta_last * 180 / M_PI);
+  tm_dem_destroy(st->s);
+  st->s = NULL;
+  st->phase = PH_TURN;
+  mark_events(st, st->sense * st->theta);
+  next_trigger(st);
+}
+
+static int step(void *p, double *progress, tm_errors *errs) {
+  hy_state *st = p;
+  const hy_cfg *c = &st->c;
+  const dem_cfg *d = &c->d;
+  int fin = 0, r = 0;
+  tm_status rs;
+  switch (st->phase) {
+  case PH_SETTLE: {
+    /* the dem engine's settling: chunks of 0.01 s, the criterion checked
+     * after each (a chunk may take several calls) */
+    long chunk = (long)ceil(0.01 / d->dt);
+    long max_steps = (long)ceil(d->settle_max_time / d->dt);
+    if (chunk > max_steps - st->settle_steps) chunk = max_steps - st->settle_steps;
+    long left = chunk - st->settle_chunk_done;
+    if (left > 0) {
+      long n = budget_steps(st);
+      if (n > left) n = left;
+      r = run_dem(st, n, n, NULL, &fin, errs);
+      if (r) return r;
+      st->settle_chunk_done += n;
+      if (st->settle_chunk_done < chunk) {
+        *progress = 0.1 * fmin(1.0, (st->settle_steps + st->settle_chunk_done) * d->dt /
+                                        fmax(d->settle_max_time, 1e-30));
+        return TM_STEP_MORE;
+      }
+    }
+    st->settle_steps += st->settle_chunk_done;
+    st->settle_chunk_done = 0;
+    double v2 = 0;
+    for (int i = 0; i < st->s->n; i++) {
+      const double *v = st->s->vm + 4 * i;
+      v2 += v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    }
+    double rms = st->s->n ? sqrt(v2 / st->s->n) : 0;
+    double tmin = sqrt(2 * 2 * d->radius / (d->gravity > 0 ? d->gravity : 1));
+    double t = st->settle_steps * d->dt;
+    st->settled = rms < d->settle_speed && t >= fmin(tmin, d->settle_max_time);
+    *progress = 0.1 * fmin(1.0, t / fmax(d->settle_max_time, 1e-30));
+    if (!st->settled && st->settle_steps < max_steps) return TM_STEP_MORE;
+    rs = settle_finish(st);
+    if (rs != TM_OK) return -(int)rs;
+    st->obs_due = 1;
+    st->obs_next = 1;
+    mark_events(st, 0);
+    if (!c->has_angles) {
+      memset(st->cls, TM_HYBRID_MOBILE, (size_t)st->n);
+      double th = st->theta, w = st->omega;
+      st->theta = st->sense * CAL_PRETILT;
+      st->omega = st->sense * fmax(fabs(w), CAL_OMEGA);
+      rs = build_system(st, st->xr, st->n);
+      st->theta = th;
+      st->omega = w;
+      st->cal_angle = st->m.angle;
+      st->cal_max = -INFINITY;
+      st->phase = PH_CAL;
+      if (rs != TM_OK) return -(int)rs;
+    } else {
+      st->phase = PH_TURN;
+      next_trigger(st);
+    }
+    return TM_STEP_MORE;
+  }
+  case PH_CAL: {
+    /* calibration: full DEM of the settled bed in the turning container,
+     * from a rigid pre-tilt, until the surface falls (an avalanche: the
+     * highest angle before it is the dynamic angle) and rises again (the
+     * lowest angle is the static one) */
+    double w0 = tm_clock_wall();
+    long left = budget_steps(st), chk = check_steps(st);
+    while (left > 0 && !fin) {
+      long n = chk < left ? chk : left;
+      r = run_dem(st, n, n, NULL, &fin, errs);
+      if (r) break;
+      left -= n;
+      double b = system_incl(st);
+      if (!isfinite(b)) continue;
+      if (st->cal_state == 0) {
+        if (b > st->cal_max) st->cal_max = b;
+        if (b < st->cal_max - 1.5 * M_PI / 180) st->cal_state = 1, st->cal_min = b;
+      } else {
+        if (b < st->cal_min) st->cal_min = b;
+        if (b > st->cal_min + 0.5 * M_PI / 180 && aval_done(st)) fin = 1;
+      }
+      if (st->sense * (st->m.angle - st->cal_angle) > c->max_tilt) fin = 1;
+    }
+    st->cal_seconds += tm_clock_wall() - w0;
+    if (r) return r;
+    *progress = 0.1 + 0.1 * fmin(1.0, st->sense * (st->m.angle - st->cal_angle) / fmax(c->max_tilt, 1e-9));
+    if (!fin) return TM_STEP_MORE;
+    st->cal_found = st->cal_state == 1;
+    st->cal_theta_d = st->cal_found ? st->cal_max : c->theta_d;
+    st->cal_theta_s = st->cal_found ? st->cal_min : c->theta_s;
+    if (st->cal_theta_s > st->cal_theta_d - 0.5 * M_PI / 180)
+      st->cal_theta_s = st->cal_theta_d - 0.5 * M_PI / 180;
+    st->c.theta_d = st->cal_theta_d;
+    st->c.theta_s = st->cal_theta_s;
+    tm_dem_destroy(st->s);
+    st->s = NULL;
+    st->phase = PH_TURN;
+    next_trigger(st);
+    return TM_STEP_MORE;
+  }
+  case PH_TURN: {
+    double a = st->sense * st->theta;
+    double e = next_event(st, a);
+    double to = st->trigger < e ? st->trigger : e;
+    st->theta = st->sense * to;
+    mark_events(st, to);
+    if (to >= st->alpha_end - 1e-12) {
+      st->theta = st->sense * st->alpha_end;
+      st->phase = PH_DONE;
+      *progress = 1;
+      return TM_STEP_DONE;
+    }
+    if (to >= st->trigger - 1e-12) {
+      rs = aval_start(st);
+      if (rs != TM_OK) return -(int)rs;
+      if (st->phase != PH_AVAL) next_trigger(st); /* nothing to release */
+    }
+    *progress = 0.2 + 0.8 * to / st->alpha_end;
+    return TM_STEP_MORE;
+  }
+  case PH_AVAL: {
+    double w0 = tm_clock_wall();
+    r = run_dem(st, budget_steps(st), check_steps(st), aval_done, &fin, errs);
+    (void)w0;
+    if (r) return r;
+    if (fin) aval_end(st);
+    *progress = 0.2 + 0.8 * fmin(1.0, st->sense * st->m.angle / st->alpha_end);
+    return TM_STEP_MORE;
+  }
+  default:
+    *progress = 1;
+    return TM_STEP_DONE;
+  }
+}
+
+/* A view of the bed in the lab frame as a dem system (for the dem metrics). */
+static tm_dem_system lab_view(hy_state *st) {
+  tm_dem_system v;
+  memset(&v, 0, sizeof v);
+  v.n = st->n;
+  v.species = st->sp;
+  v.xr = st->xr;
+  if (st->lab) {
+    double ca = cos(st->theta), sa = sin(st->theta);
+    for (int i = 0; i < st->n; i++) {
+      const double *p = st->xr + 4 * i;
+      st->lab[4 * i] = rot_x(ca, sa, p);
+      st->lab[4 * i + 1] = rot_y(ca, sa, p);
+      st->lab[4 * i + 2] = p[2];
+      st->lab[4 * i + 3] = p[3];
+    }
+    v.xr = st->lab;
+  }
+  v.vm = st->vzero;
+  v.tag = st->tags;
+  return v;
+}
+
+/* Kinetic energy of the bed turning as a solid body (J). */
+static double ke_rigid(const hy_state *st) {
+  double e = 0, w = st->omega;
+  for (int i = 0; i < st->n; i++) {
+    const double *p = st->xr + 4 * i;
+    double r = p[3], m = st->c.d.sp[st->sp[i]].mat.density * 4.0 / 3.0 * M_PI * r * r * r;
+    e += 0.5 * m * w * w * (p[0] * p[0] + p[1] * p[1]) + 0.5 * 0.4 * m * r * r * w * w;
+  }
+  return e;
+}
+
+static tm_status observe(void *p, tm_result *res) {
+  hy_state *st = p;
+  const dem_cfg *c = &st->c.d;
+  if (st->aval_due) {
+    st->aval_due = 0;
+    double x = st->aval_rev;
+    tm_series_add(tm_result_series(res, "dem_fraction", "revolutions",
+                                   "fraction of particles in DEM (mobile)"), x, st->aval_frac);
+    tm_series_add(tm_result_series(res, "dem_steps", "revolutions", "DEM steps of the avalanche"),
+                  x, st->aval_steps);
+    if (isfinite(st->aval_wedge))
+      tm_series_add(tm_result_series(res, "wedge_angle", "revolutions",
+                                     "surface angle before minus after the avalanche (deg)"),
+                    x, st->aval_wedge);
+  }
+  if (st->phase == PH_SETTLE) return TM_OK; /* no bed arrays yet */
+  int snap = 0;
+  for (int k = 0; k < c->nsnap; k++) snap |= st->snap_due[k];
+  if (!st->obs_due && !snap) return TM_OK;
+  tm_dem_system v = lab_view(st);
+  double x = revs_now(st);
+  if (st->obs_due) {
+    st->obs_due = 0;
+    if (c->out_ke) {
+      st->ke = ke_rigid(st);
+      tm_series_add(tm_result_series(res, "kinetic_energy", "revolutions", "J"), x, st->ke);
+    }
+    if (c->out_lacey) {
+      st->lacey = dem_lacey(c, &v);
+      if (isfinite(st->lacey))
+        tm_series_add(tm_result_series(res, "lacey", "revolutions", "Lacey index"), x, st->lacey);
+    }
+    if (c->out_seg) {
+      st->seg = dem_segregation(c, &v);
+      if (isfinite(st->seg))
+        tm_series_add(tm_result_series(res, "segregation", "revolutions",
+                                       "radial segregation index"), x, st->seg);
+    }
+    if (c->out_repose && x > 0) {
+      st->repose = dem_repose_deg(c, &v);
+      if (isfinite(st->repose))
+        tm_series_add(tm_result_series(res, "repose_angle", "revolutions", "degrees"), x, st->repose);
+    }
+  }
+  for (int k = 0; k < c->nsnap; k++) {
+    if (!st->snap_due[k]) continue;
+    st->snap_due[k] = 0;
+    st->snap_done[k] = 1;
+    char name[96];
+    if (c->out_snap) {
+      unsigned char *png = NULL;
+      size_t size = 0;
+      if (dem_snapshot_png(c, &v, st->theta, &png, &size) == TM_OK) {
+        snprintf(name, sizeof name, "snapshot-rev%g.png", c->snap_rev[k]);
+        tm_result_add_artifact(res, name, "image/png", png, size);
+      }
+    }
+    if (c->out_vtk) {
+      unsigned char *out = NULL;
+      size_t size = 0;
+      if (dem_vtk(&v, &out, &size) == TM_OK) {
+        snprintf(name, sizeof name, "particles-rev%g.vtk", c->snap_rev[k]);
+        tm_result_add_artifact(res, name, "application/vnd.vtk", out, size);
+      }
+    }
+  }
+  return TM_OK;
+}
+
+static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
+  (void)errs;
+  hy_state *st = p;
+  const hy_cfg *hc = &st->c;
+  const dem_cfg *c = &hc->d;
+  cJSON *doc = res->doc;
+  tm_json_set_num(doc, "fill.level", st->fill_level);
+  tm_json_set_num(doc, "fill.mass_fraction", st->fill_mass);
+  cJSON *fill = tm_json_obj(doc, "fill");
+  cJSON_AddBoolToObject(fill, "settled", st->settled);
+  tm_json_set_num(doc, "fill.settle_seconds", st->settle_steps * c->dt);
+  cJSON *sm = tm_json_obj(doc, "summary");
+  if (c->out_lacey && isfinite(st->lacey)) tm_json_set_num(sm, "lacey_final", st->lacey);
+  if (c->out_seg && isfinite(st->seg)) tm_json_set_num(sm, "segregation_final", st->seg);
+  if (c->out_repose && isfinite(st->repose)) tm_json_set_num(sm, "repose_angle_deg", st->repose);
+  tm_json_set_num(sm, "dt", c->dt);
+  tm_json_set_num(sm, "dt_auto", c->dt_auto_value);
+  tm_json_set_num(sm, "dt_limit", c->dt_limit);
+  tm_json_set_num(sm, "t_contact", c->t_contact);
+  tm_json_set_num(sm, "t_rayleigh", c->t_rayleigh);
+  tm_json_set_num(sm, "particles", (double)st->n);
+  cJSON_AddStringToObject(sm, "damping_model",
+                          c->damping == TM_DEM_DAMP_PAPER ? "paper" : "calibrated");
+  /* the method's own numbers */
+  cJSON *h = tm_json_obj(sm, "hybrid");
+  tm_json_set_num(h, "avalanches", (double)st->avalanches);
+  tm_json_set_num(h, "dem_fraction_mean", st->avalanches ? st->frac_sum / st->avalanches : 0);
+  tm_json_set_num(h, "dem_fraction_max", st->frac_max);
+  tm_json_set_num(h, "shell_fraction_mean", st->avalanches ? st->shell_sum / st->avalanches : 0);
+  if (st->wedge_n) tm_json_set_num(h, "wedge_angle_mean_deg", st->wedge_sum / st->wedge_n);
+  tm_json_set_num(h, "avalanches_cut_at_max_time", (double)st->cut);
+  tm_json_set_num(h, "turns_clamped", (double)st->clamped);
+  tm_json_set_num(h, "boundary_layer_diameters", hc->bl);
+  tm_json_set_num(h, "boundary_layer_m", hc->bl * hc->dv);
+  tm_json_set_num(h, "mean_diameter_m", hc->dv);
+  tm_json_set_num(h, "ke_threshold", hc->ke_eps);
+  tm_json_set_num(h, "min_avalanche_time", hc->t_min);
+  tm_json_set_num(h, "max_avalanche_time", hc->t_max);
+  tm_json_set_num(h, "bed_area_m2", st->area);
+  tm_json_set_num(h, "dynamic_angle", hc->theta_d * 180 / M_PI);
+  tm_json_set_num(h, "static_angle", hc->theta_s * 180 / M_PI);
+  cJSON_AddStringToObject(h, "angles", hc->has_angles ? "material" : "calibrated, then learnt from the avalanches that flowed (mean with each)");
+  if (!hc->has_angles) {
+    cJSON *cal = tm_json_obj(h, "calibration");
+    cJSON_AddStringToObject(cal, "method",
+                            "a short full-DEM run of the settled bed in the turning container "
+                            "(rigidly pre-tilted by pre_tilt, at the scene's rpm or 3 rpm if "
+                            "slower): the highest surface angle before the first avalanche "
+                            "(surface from the bed centroid) is the dynamic angle, the lowest "
+                            "after it the static angle; without an avalanche within "
+                            "max_turn of turning, the defaults 30 and 25 degrees");
+    tm_json_set_num(cal, "dynamic_angle", st->cal_theta_d * 180 / M_PI);
+    tm_json_set_num(cal, "static_angle", st->cal_theta_s * 180 / M_PI);
+    cJSON_AddBoolToObject(cal, "avalanche_found", st->cal_found);
+    tm_json_set_num(cal, "pre_tilt", CAL_PRETILT * 180 / M_PI);
+    tm_json_set_num(cal, "rpm", fmax(fabs(st->omega), CAL_OMEGA) * 60 / (2 * M_PI));
+    tm_json_set_num(cal, "particle_steps", (double)st->cal_psteps);
+    tm_json_set_num(cal, "seconds", st->cal_seconds);
+  }
+  cJSON *spa = cJSON_AddArrayToObject(sm, "species");
+  for (int k = 0; k < c->nspecies; k++) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "name", c->sp[k].name);
+    cJSON_AddNumberToObject(o, "count", (double)c->sp[k].count);
+    cJSON_AddItemToArray(spa, o);
+  }
+  double bed_bytes = 4 * sizeof(double) + sizeof(int32_t) * 2 + 1 +
+                     (st->lab ? 4 * sizeof(double) : 0);
+  tm_json_set_num(sm, "memory_bytes_per_particle", bed_bytes);
+  tm_json_set_num(h, "dem_system_bytes_max", st->bytes_sys_max);
+  cJSON *cost = tm_json_obj(doc, "cost");
+  tm_json_set_num(cost, "particles", (double)st->n);
+  tm_json_set_num(cost, "steps", (double)st->steps_total);
+  tm_json_set_num(cost, "dem_particle_steps", st->psteps_total);
+  tm_json_set_num(cost, "settle_particle_steps", st->psteps_settle);
+  tm_json_set_num(cost, "calibration_particle_steps", (double)st->cal_psteps);
+  tm_json_set_num(cost, "rotation_particle_steps", st->psteps_rot);
+  double full = (double)st->n * (st->sense * st->theta / fabs(st->omega)) / c->dt;
+  tm_json_set_num(cost, "full_dem_rotation_particle_steps", full);
+  if (st->psteps_rot > 0) tm_json_set_num(cost, "rotation_work_ratio", full / st->psteps_rot);
+  tm_json_set_num(cost, "step_seconds", st->step_wall);
+  tm_json_set_num(cost, "rotation_seconds", st->rot_wall);
+  cJSON *eo = tm_json_obj(doc, "error");
+  cJSON_AddStringToObject(eo, "method",
+                          "boundary-layer truncation: the change of the final segregation "
+                          "index against the widest boundary layer of the convergence study "
+                          "(tests/bench/README.md, hybrid), plus avalanches cut at max time");
+  tm_json_set_num(eo, "avalanches_cut_fraction",
+                  st->avalanches ? (double)st->cut / st->avalanches : 0);
+  if (c->out_lacey) tm_result_mark_output(res, "lacey");
+  if (c->out_seg) tm_result_mark_output(res, "segregation");
+  if (c->out_repose) tm_result_mark_output(res, "repose_angle");
+  if (c->out_ke) tm_result_mark_output(res, "kinetic_energy");
+  if (c->out_snap) tm_result_mark_output(res, "snapshots");
+  if (c->out_vtk) tm_result_mark_output(res, "vtk");
+  return TM_OK;
+}
+
+const tm_engine_ops tm_engine_hybrid = {
+    .name = "hybrid",
+    .title = "hybrid: geometry turns the bed, DEM resolves only the avalanching wedge "
+             "and its boundary layer",
+    .describe = describe,
+    .validate = validate,
+    .estimate = estimate,
+    .init = init,
+    .step = step,
+    .observe = observe,
+    .finish = finish,
+    .destroy = destroy,
+};
