@@ -29,7 +29,7 @@ enum { LAYOUT_MIXED = 0, LAYOUT_SIDE = 1, LAYOUT_LAYERED = 2 };
  * tests/bench/hybrid (README "hybrid"); the paper: 5-10. */
 #define HY_BL_DEFAULT 6.0
 /* Particle-steps per step() call: a few tenths of a second on one core. */
-#define HY_BUDGET 1.5e6
+#define HY_BUDGET 1e6
 /* Peak bytes per particle: the settling system of the dem engine (900, see
  * engine/dem/dem.c) plus the bed arrays. */
 #define HY_BYTES_PER_PARTICLE 1000.0
