@@ -16,7 +16,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "../dem/dem_internal.h"
+#include <gsl/gsl_rng.h>
+
+#include "tumbler/dem.h"
+#include "tumbler/dem_scene.h"
+#include "tumbler/engine.h"
 #include "tumbler/hybrid.h"
 #include "tumbler/json.h"
 
@@ -35,7 +39,7 @@ enum { LAYOUT_MIXED = 0, LAYOUT_SIDE = 1, LAYOUT_LAYERED = 2 };
 #define HY_BYTES_PER_PARTICLE 1000.0
 
 typedef struct {
-  dem_cfg d;
+  tm_dem_scene d;
   int has_angles;
   double theta_d, theta_s;    /* rad */
   double bl;                  /* boundary layer, diameters */
@@ -47,7 +51,7 @@ typedef struct {
   double dv;                  /* number-mean particle diameter */
 } hy_cfg;
 
-static int same_species(const dem_species *a, const dem_species *b) {
+static int same_species(const tm_dem_species_cfg *a, const tm_dem_species_cfg *b) {
   return a->dist == b->dist && a->radius == b->radius && a->rmin == b->rmin &&
          a->rmax == b->rmax && a->rstd == b->rstd && a->mat.density == b->mat.density &&
          a->mat.youngs == b->mat.youngs && a->mat.poisson == b->mat.poisson &&
@@ -59,7 +63,7 @@ static int same_species(const dem_species *a, const dem_species *b) {
 static tm_status hy_cfg_read(const cJSON *scene, hy_cfg *c, tm_errors *errs) {
   size_t before = errs->count;
   memset(c, 0, sizeof *c);
-  tm_status st = dem_cfg_read(scene, &c->d, errs);
+  tm_status st = tm_dem_scene_read(scene, &c->d, errs);
   if (c->d.nspecies == 0) return TM_EINVAL;
   int hd = tm_json_has(scene, "/material/dynamic_angle"), hs = tm_json_has(scene, "/material/static_angle");
   if (hd != hs)
@@ -79,7 +83,7 @@ static tm_status hy_cfg_read(const cJSON *scene, hy_cfg *c, tm_errors *errs) {
   /* the diameter unit: the number mean (the paper counts particles) */
   double sn = 0, snd = 0;
   for (int k = 0; k < c->d.nspecies; k++) {
-    const dem_species *s = &c->d.sp[k];
+    const tm_dem_species_cfg *s = &c->d.sp[k];
     sn += (double)s->count;
     snd += (double)s->count * 2 * s->radius;
   }
@@ -134,8 +138,7 @@ typedef struct {
   int32_t *sp;
   uint8_t *cls;
   int32_t *bed_of;     /* DEM system tag -> bed id */
-  double *lab, *vzero; /* observation buffers (only with outputs needing them) */
-  int32_t *tags;
+  double *lab;         /* lab-frame buffer (only with outputs needing it) */
   double area;         /* bed area of the cross-section (m^2) */
   double theta;        /* container angle, signed rad */
   double alpha_end;    /* |theta| at the end */
@@ -143,7 +146,9 @@ typedef struct {
   double beta_before;  /* measured inclination at the trigger */
   double beta_last;    /* after the last avalanche (or settling) */
   /* settling */
-  long settle_steps, settle_chunk_done;
+  tm_dem_settle settle;
+  long settle_steps;
+  long work_seen;      /* tm_dem_work of the running system already counted */
   int settled;
   double fill_level, fill_mass;
   /* DEM run in progress */
@@ -165,7 +170,7 @@ typedef struct {
   int wedge_n;
   /* observations */
   double obs_every;    /* radians between observation points */
-  int obs_next, obs_due, snap_due[DEM_MAX_SNAP], snap_done[DEM_MAX_SNAP];
+  int obs_next, obs_due, snap_due[TM_DEM_MAX_SNAP], snap_done[TM_DEM_MAX_SNAP];
   double lacey, seg, repose, ke;
   /* cost */
   long steps_total;
@@ -206,20 +211,20 @@ static tm_status build_system(hy_state *st, const double *src, int count) {
     if (k < 0) return TM_EINTERNAL;
     st->bed_of[k] = i;
     /* at the solid-body velocity of the turning bed */
-    st->s->vm[4 * k] = -w * y;
-    st->s->vm[4 * k + 1] = w * x;
-    st->s->wi[4 * k + 2] = w;
+    tm_dem_set_velocity(st->s, k, -w * y, w * x, 0);
+    tm_dem_set_spin(st->s, k, 0, 0, w);
     if (st->cls[i] == TM_HYBRID_SHELL) tm_dem_set_frozen(st->s, k, 1);
   }
   st->m = st->m0;
+  st->work_seen = 0;
   st->m.angle = st->theta;
   st->m.omega = st->omega;
-  double b = tm_dem_bytes_per_particle(st->s) * st->s->n;
+  double b;
   st->run_steps = 0;
   st->run_time = 0;
   st->ke_peak = 0;
   tm_status r = tm_dem_forces(st->s, &st->m);
-  b = tm_dem_bytes_per_particle(st->s) * st->s->n;
+  b = tm_dem_bytes_per_particle(st->s) * tm_dem_count(st->s);
   if (b > st->bytes_sys_max) st->bytes_sys_max = b;
   return r;
 }
@@ -228,11 +233,14 @@ static tm_status build_system(hy_state *st, const double *src, int count) {
  * turning container (J/kg). */
 static double ke_rel(const tm_dem_system *s, double w) {
   double e = 0, mass = 0;
-  for (int i = 0; i < s->n; i++) {
-    if (s->frozen[i]) continue;
-    const double *p = s->xr + 4 * i, *v = s->vm + 4 * i, *o = s->wi + 4 * i;
+  const double *X = tm_dem_positions(s), *V = tm_dem_velocities(s), *W = tm_dem_spins(s);
+  const double *M = tm_dem_masses(s);
+  const uint8_t *F = tm_dem_frozen_flags(s);
+  for (int i = 0, n = tm_dem_count(s); i < n; i++) {
+    if (F[i]) continue;
+    const double *p = X + 4 * i, *v = V + 4 * i, *o = W + 4 * i;
     double vx = v[0] + w * p[1], vy = v[1] - w * p[0], vz = v[2];
-    double m = s->mass[i], I = 1.0 / o[3];
+    double m = M[i], I = 1.0 / o[3];
     double oz = o[2] - w;
     e += 0.5 * m * (vx * vx + vy * vy + vz * vz) + 0.5 * I * (o[0] * o[0] + o[1] * o[1] + oz * oz);
     mass += m;
@@ -260,11 +268,14 @@ static int run_dem(hy_state *st, long budget, long check, int (*done)(hy_state *
     }
     char why[320] = "";
     double t0 = tm_clock_wall();
+    if (st->work_seen == 0) st->work_seen = tm_dem_work(st->s);
     tm_status r = tm_dem_run(st->s, &st->m, n, why, sizeof why);
     double wt = tm_clock_wall() - t0;
     st->step_wall += wt;
     if (st->phase == PH_AVAL) st->rot_wall += wt;
-    double ps = (double)n * st->s->n;
+    long w1 = tm_dem_work(st->s);
+    double ps = (double)(w1 - st->work_seen);
+    st->work_seen = w1;
     st->psteps_total += ps;
     if (st->phase == PH_AVAL) st->psteps_rot += ps;
     if (st->phase == PH_SETTLE) st->psteps_settle += ps;
@@ -286,7 +297,8 @@ static int run_dem(hy_state *st, long budget, long check, int (*done)(hy_state *
 }
 
 static long budget_steps(const hy_state *st) {
-  long b = (long)(HY_BUDGET / (st->s && st->s->n > 0 ? st->s->n : 1));
+  int n = st->s ? tm_dem_count(st->s) : 1;
+  long b = (long)(HY_BUDGET / (n > 0 ? n : 1));
   return b < 1 ? 1 : b;
 }
 
@@ -310,10 +322,13 @@ static int aval_done(hy_state *st) {
 static void write_back(hy_state *st) {
   double ca = cos(-st->m.angle), sa = sin(-st->m.angle);
   const tm_dem_system *s = st->s;
-  for (int k = 0; k < s->n; k++) {
-    if (s->frozen[k]) continue;
-    int i = st->bed_of[s->tag[k]];
-    const double *p = s->xr + 4 * k;
+  const double *X = tm_dem_positions(s);
+  const int32_t *T = tm_dem_tags(s);
+  const uint8_t *F = tm_dem_frozen_flags(s);
+  for (int k = 0, n = tm_dem_count(s); k < n; k++) {
+    if (F[k]) continue;
+    int i = st->bed_of[T[k]];
+    const double *p = X + 4 * k;
     st->xr[4 * i] = rot_x(ca, sa, p);
     st->xr[4 * i + 1] = rot_y(ca, sa, p);
     st->xr[4 * i + 2] = p[2];
@@ -354,8 +369,8 @@ static tm_status validate(const cJSON *scene, tm_errors *errs) {
  * estimate): wedge + boundary layer + shell over the bed. */
 static void geo_fractions(const hy_cfg *c, double *mob, double *shell) {
   const tm_shape *sh = &c->d.cross;
-  double level = c->d.fill_kind == DEM_FILL_MASS ? tm_fill_level(sh, c->d.fill_value)
-                 : c->d.fill_kind == DEM_FILL_LEVEL ? c->d.fill_value : 0.4;
+  double level = c->d.fill_kind == TM_DEM_FILL_MASS ? tm_fill_level(sh, c->d.fill_value)
+                 : c->d.fill_kind == TM_DEM_FILL_LEVEL ? c->d.fill_value : 0.4;
   double h = sh->ymin + level * (sh->ymax - sh->ymin);
   double A = tm_shape_area_below(sh, M_PI / 2, h);
   double td = c->has_angles ? c->theta_d : 30 * M_PI / 180;
@@ -408,8 +423,6 @@ static void destroy(void *p) {
   free(st->cls);
   free(st->bed_of);
   free(st->lab);
-  free(st->vzero);
-  free(st->tags);
   free(st);
 }
 
@@ -419,9 +432,7 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   if (!st) return TM_ENOMEM;
   tm_status r = hy_cfg_read(scene, &st->c, errs);
   if (r != TM_OK) return r;
-  const dem_cfg *d = &st->c.d;
-  dem_model_build(d, &st->m0);
-  st->m = st->m0;
+  const tm_dem_scene *d = &st->c.d;
   st->rng = gsl_rng_alloc(gsl_rng_mt19937);
   if (!st->rng) return TM_ENOMEM;
   gsl_rng_set(st->rng, (unsigned long)d->seed);
@@ -436,21 +447,12 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
     st->lab = malloc(sizeof(double) * 4 * n);
     if (!st->lab) return TM_ENOMEM;
   }
-  if (d->out_vtk) {
-    st->vzero = calloc(4 * n, sizeof(double));
-    st->tags = malloc(sizeof(int32_t) * n);
-    if (!st->vzero || !st->tags) return TM_ENOMEM;
-    for (size_t i = 0; i < n; i++) st->tags[i] = (int32_t)i;
-  }
   /* fill as the dem engine does (same placement, same generator) */
-  st->s = tm_dem_create((int)n, 0);
-  if (!st->s) return TM_ENOMEM;
-  r = dem_fill_place(d, st->s, st->rng, errs);
+  r = tm_dem_scene_build(d, 0, st->rng, &st->m0, &st->s, errs);
   if (r != TM_OK) return r;
-  r = tm_dem_forces(st->s, &st->m);
-  if (r != TM_OK) return r;
-  for (int i = 0; i < st->s->n; i++) st->bed_of[i] = i;
-  st->bytes_sys_max = tm_dem_bytes_per_particle(st->s) * st->s->n;
+  st->m = st->m0;
+  for (size_t i = 0; i < n; i++) st->bed_of[i] = (int32_t)i;
+  st->bytes_sys_max = tm_dem_bytes_per_particle(st->s) * tm_dem_count(st->s);
   st->sense = d->ccw ? 1 : -1;
   st->omega = st->sense * 2 * M_PI * d->rpm / 60;
   st->alpha_end = d->revolutions * 2 * M_PI;
@@ -469,14 +471,17 @@ static int cmp_key(const void *a, const void *b) {
 static tm_status settle_finish(hy_state *st) {
   const hy_cfg *c = &st->c;
   const tm_dem_system *s = st->s;
-  double h = dem_surface_height(&c->d, s);
-  double lv = isnan(h) ? 0 : (h - c->d.cross.ymin) / (c->d.cross.ymax - c->d.cross.ymin);
-  st->fill_level = fmin(1, fmax(0, lv));
-  st->fill_mass = tm_fill_mass_fraction(&c->d.cross, st->fill_level);
-  for (int k = 0; k < s->n; k++) {
-    int i = s->tag[k];
-    memcpy(st->xr + 4 * i, s->xr + 4 * k, 4 * sizeof(double));
-    st->sp[i] = s->species[k];
+  double h = tm_dem_scene_surface_height(&c->d, s);
+  st->fill_level = st->settle.fill_level;
+  st->fill_mass = st->settle.fill_mass;
+  st->settled = st->settle.settled;
+  st->settle_steps = st->settle.steps;
+  const double *X = tm_dem_positions(s);
+  const int32_t *T = tm_dem_tags(s), *S = tm_dem_species(s);
+  for (int k = 0, n = tm_dem_count(s); k < n; k++) {
+    int i = T[k];
+    memcpy(st->xr + 4 * i, X + 4 * k, 4 * sizeof(double));
+    st->sp[i] = S[k];
   }
   tm_dem_destroy(st->s);
   st->s = NULL;
@@ -521,9 +526,11 @@ static double *system_bed(const hy_state *st) {
   double *b = malloc(sizeof(double) * 4 * (size_t)(st->n > 0 ? st->n : 1));
   if (!b) return NULL;
   double ca = cos(st->m.angle), sa = sin(st->m.angle);
-  for (int k = 0; k < s->n; k++) {
-    const double *q = s->xr + 4 * k;
-    double *p = b + 4 * st->bed_of[s->tag[k]];
+  const double *X = tm_dem_positions(s);
+  const int32_t *T = tm_dem_tags(s);
+  for (int k = 0, n = tm_dem_count(s); k < n; k++) {
+    const double *q = X + 4 * k;
+    double *p = b + 4 * st->bed_of[T[k]];
     p[0] = ca * q[0] + sa * q[1];
     p[1] = -sa * q[0] + ca * q[1];
     p[2] = q[2];
@@ -622,42 +629,28 @@ static void aval_end(hy_state *st) {
 static int step(void *p, double *progress, tm_errors *errs) {
   hy_state *st = p;
   const hy_cfg *c = &st->c;
-  const dem_cfg *d = &c->d;
+  const tm_dem_scene *d = &c->d;
   int fin = 0, r = 0;
   tm_status rs;
   switch (st->phase) {
   case PH_SETTLE: {
-    /* the dem engine's settling: chunks of 0.01 s, the criterion checked
-     * after each (a chunk may take several calls) */
-    long chunk = (long)ceil(0.01 / d->dt);
-    long max_steps = (long)ceil(d->settle_max_time / d->dt);
-    if (chunk > max_steps - st->settle_steps) chunk = max_steps - st->settle_steps;
-    long left = chunk - st->settle_chunk_done;
-    if (left > 0) {
-      long n = budget_steps(st);
-      if (n > left) n = left;
-      r = run_dem(st, n, n, NULL, &fin, errs);
-      if (r) return r;
-      st->settle_chunk_done += n;
-      if (st->settle_chunk_done < chunk) {
-        *progress = 0.1 * fmin(1.0, (st->settle_steps + st->settle_chunk_done) * d->dt /
-                                        fmax(d->settle_max_time, 1e-30));
-        return TM_STEP_MORE;
-      }
+    /* the dem engine's settling, in bounded units */
+    char why[320] = "";
+    double t0 = tm_clock_wall();
+    long w0 = tm_dem_work(st->s), s0 = st->settle.steps;
+    tm_status sr = tm_dem_scene_settle_step(d, st->s, &st->m, &st->settle, (long)HY_BUDGET, why,
+                                            sizeof why);
+    st->step_wall += tm_clock_wall() - t0;
+    double ps = (double)(tm_dem_work(st->s) - w0);
+    st->psteps_total += ps;
+    st->psteps_settle += ps;
+    st->steps_total += st->settle.steps - s0;
+    if (sr != TM_OK) {
+      tm_errors_add(errs, "", "%s", why[0] ? why : tm_status_message(sr));
+      return -(int)sr;
     }
-    st->settle_steps += st->settle_chunk_done;
-    st->settle_chunk_done = 0;
-    double v2 = 0;
-    for (int i = 0; i < st->s->n; i++) {
-      const double *v = st->s->vm + 4 * i;
-      v2 += v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-    }
-    double rms = st->s->n ? sqrt(v2 / st->s->n) : 0;
-    double tmin = sqrt(2 * 2 * d->radius / (d->gravity > 0 ? d->gravity : 1));
-    double t = st->settle_steps * d->dt;
-    st->settled = rms < d->settle_speed && t >= fmin(tmin, d->settle_max_time);
-    *progress = 0.1 * fmin(1.0, t / fmax(d->settle_max_time, 1e-30));
-    if (!st->settled && st->settle_steps < max_steps) return TM_STEP_MORE;
+    *progress = 0.1 * fmin(1.0, st->settle.steps * d->dt / fmax(d->settle_max_time, 1e-30));
+    if (!st->settle.done) return TM_STEP_MORE;
     rs = settle_finish(st);
     if (rs != TM_OK) return -(int)rs;
     st->obs_due = 1;
@@ -756,27 +749,34 @@ static int step(void *p, double *progress, tm_errors *errs) {
   }
 }
 
-/* A view of the bed in the lab frame as a dem system (for the dem metrics). */
-static tm_dem_system lab_view(hy_state *st) {
-  tm_dem_system v;
-  memset(&v, 0, sizeof v);
-  v.n = st->n;
-  v.species = st->sp;
-  v.xr = st->xr;
-  if (st->lab) {
-    double ca = cos(st->theta), sa = sin(st->theta);
-    for (int i = 0; i < st->n; i++) {
-      const double *p = st->xr + 4 * i;
-      st->lab[4 * i] = rot_x(ca, sa, p);
-      st->lab[4 * i + 1] = rot_y(ca, sa, p);
-      st->lab[4 * i + 2] = p[2];
-      st->lab[4 * i + 3] = p[3];
-    }
-    v.xr = st->lab;
+/* The bed in the lab frame (st->lab, or the container-frame array when no
+ * output needs the lab frame: the segregation index does not). */
+static const double *lab_xr(hy_state *st) {
+  if (!st->lab) return st->xr;
+  double ca = cos(st->theta), sa = sin(st->theta);
+  for (int i = 0; i < st->n; i++) {
+    const double *p = st->xr + 4 * i;
+    st->lab[4 * i] = rot_x(ca, sa, p);
+    st->lab[4 * i + 1] = rot_y(ca, sa, p);
+    st->lab[4 * i + 2] = p[2];
+    st->lab[4 * i + 3] = p[3];
   }
-  v.vm = st->vzero;
-  v.tag = st->tags;
-  return v;
+  return st->lab;
+}
+
+/* A transient dem system of the bed in the lab frame, for the dem engine's
+ * PNG and VTK writers (only at snapshot points). */
+static tm_dem_system *lab_system(const hy_state *st, const double *lab) {
+  tm_dem_system *s = tm_dem_create(st->n > 0 ? st->n : 1, 1);
+  if (!s) return NULL;
+  for (int i = 0; i < st->n; i++) {
+    const double *p = lab + 4 * i;
+    if (tm_dem_add(s, p[0], p[1], p[2], p[3], st->c.d.sp[st->sp[i]].mat.density, st->sp[i]) < 0) {
+      tm_dem_destroy(s);
+      return NULL;
+    }
+  }
+  return s;
 }
 
 /* Kinetic energy of the bed turning as a solid body (J). */
@@ -792,7 +792,7 @@ static double ke_rigid(const hy_state *st) {
 
 static tm_status observe(void *p, tm_result *res) {
   hy_state *st = p;
-  const dem_cfg *c = &st->c.d;
+  const tm_dem_scene *c = &st->c.d;
   if (st->aval_due) {
     st->aval_due = 0;
     double x = st->aval_rev;
@@ -809,7 +809,7 @@ static tm_status observe(void *p, tm_result *res) {
   int snap = 0;
   for (int k = 0; k < c->nsnap; k++) snap |= st->snap_due[k];
   if (!st->obs_due && !snap) return TM_OK;
-  tm_dem_system v = lab_view(st);
+  const double *lab = lab_xr(st);
   double x = revs_now(st);
   if (st->obs_due) {
     st->obs_due = 0;
@@ -818,31 +818,42 @@ static tm_status observe(void *p, tm_result *res) {
       tm_series_add(tm_result_series(res, "kinetic_energy", "revolutions", "J"), x, st->ke);
     }
     if (c->out_lacey) {
-      st->lacey = dem_lacey(c, &v);
+      double R = c->radius, lo[3] = {-R, -R, 0}, hi[3] = {R, R, c->length};
+      st->lacey = st->n >= 2 ? tm_dem_lacey_index(st->n, lab, st->sp, 0, tm_dem_lacey_cell(st->n, lab),
+                                                  lo, hi, NULL)
+                             : NAN;
       if (isfinite(st->lacey))
         tm_series_add(tm_result_series(res, "lacey", "revolutions", "Lacey index"), x, st->lacey);
     }
     if (c->out_seg) {
-      st->seg = dem_segregation(c, &v);
+      int small = 0;
+      for (int k = 1; k < c->nspecies; k++)
+        if (c->sp[k].radius < c->sp[small].radius) small = k;
+      st->seg = tm_dem_segregation_index(st->n, lab, st->sp, small);
       if (isfinite(st->seg))
         tm_series_add(tm_result_series(res, "segregation", "revolutions",
                                        "radial segregation index"), x, st->seg);
     }
     if (c->out_repose && x > 0) {
-      st->repose = dem_repose_deg(c, &v);
+      /* the free surface fitted through the column tops, as dem's */
+      double b = tm_hybrid_surface_fit(st->n, st->xr, st->theta, st->sense, col_width(&st->c), NULL);
+      st->repose = fabs(b) * 180 / M_PI;
       if (isfinite(st->repose))
         tm_series_add(tm_result_series(res, "repose_angle", "revolutions", "degrees"), x, st->repose);
     }
   }
+  tm_dem_system *v = NULL;
   for (int k = 0; k < c->nsnap; k++) {
     if (!st->snap_due[k]) continue;
     st->snap_due[k] = 0;
     st->snap_done[k] = 1;
+    if (!v && (c->out_snap || c->out_vtk)) v = lab_system(st, lab);
+    if (!v) continue;
     char name[96];
     if (c->out_snap) {
       unsigned char *png = NULL;
       size_t size = 0;
-      if (dem_snapshot_png(c, &v, st->theta, &png, &size) == TM_OK) {
+      if (tm_dem_scene_snapshot_png(c, v, st->theta, &png, &size) == TM_OK) {
         snprintf(name, sizeof name, "snapshot-rev%g.png", c->snap_rev[k]);
         tm_result_add_artifact(res, name, "image/png", png, size);
       }
@@ -850,12 +861,13 @@ static tm_status observe(void *p, tm_result *res) {
     if (c->out_vtk) {
       unsigned char *out = NULL;
       size_t size = 0;
-      if (dem_vtk(&v, &out, &size) == TM_OK) {
+      if (tm_dem_vtk(v, &out, &size) == TM_OK) {
         snprintf(name, sizeof name, "particles-rev%g.vtk", c->snap_rev[k]);
         tm_result_add_artifact(res, name, "application/vnd.vtk", out, size);
       }
     }
   }
+  tm_dem_destroy(v);
   return TM_OK;
 }
 
@@ -863,7 +875,7 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   (void)errs;
   hy_state *st = p;
   const hy_cfg *hc = &st->c;
-  const dem_cfg *c = &hc->d;
+  const tm_dem_scene *c = &hc->d;
   cJSON *doc = res->doc;
   tm_json_set_num(doc, "fill.level", st->fill_level);
   tm_json_set_num(doc, "fill.mass_fraction", st->fill_mass);
