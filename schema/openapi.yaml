@@ -519,7 +519,7 @@ components:
       description: A scene as described by scene.schema.json (JSON Schema 2020-12) beside this file; the server validates against that schema and the engine's own rules.
       required: [engine]
       properties:
-        engine: {type: string, examples: [geometric, drum3d, dem]}
+        engine: {type: string, examples: [geometric, drum3d, dem, hybrid]}
         label: {type: string}
         container: {type: object}
         fill: {type: object}
