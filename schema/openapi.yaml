@@ -130,7 +130,7 @@ paths:
               schema: {$ref: "#/components/schemas/StatusInfo"}
         "400": {$ref: "#/components/responses/MalformedJson"}
         "401": {$ref: "#/components/responses/Unauthorized"}
-        "409": {$ref: "#/components/responses/IdempotencyConflict"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "422": {$ref: "#/components/responses/InvalidScene"}
@@ -240,6 +240,7 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/StatusInfo"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
   /jobs/{id}/results:
     parameters:
@@ -384,8 +385,8 @@ components:
       content:
         application/problem+json:
           schema: {$ref: "#/components/schemas/Problem"}
-    IdempotencyConflict:
-      description: The Idempotency-Key was used before with a different body
+    Forbidden:
+      description: The bearer token's scope (read, submit) does not allow this method
       content:
         application/problem+json:
           schema: {$ref: "#/components/schemas/Problem"}

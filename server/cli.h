@@ -5,5 +5,6 @@
 
 int srv_serve_main(int argc, char **argv);
 int srv_run_main(int argc, char **argv);
+int srv_backup_main(int argc, char **argv);
 
 #endif

@@ -46,6 +46,12 @@ static const opt_def options[] = {
     {"synchronous", OPT_STR, F(synchronous), 0, 0,
      "SQLite synchronous: full (fsync per group commit) or normal"},
     {"connection-timeout", OPT_DOUBLE, F(conn_timeout), 1, 3600, "idle connection timeout, s"},
+    {"request-timeout", OPT_DOUBLE, F(request_timeout), 0, 3600,
+     "deadline for a whole request (head and body), s (0 = none)"},
+    {"max-attempts", OPT_LONG, F(max_attempts), 1, 1000,
+     "starts of a job (crashes included) before it is failed"},
+    {"integrity-timeout", OPT_DOUBLE, F(integrity_timeout), 0, 86400,
+     "time bound of the start-up quick_check, s (0 = skip it)"},
     {"config", OPT_STR, F(config), 0, 0, "key = value file with these names"},
 };
 #undef F
@@ -73,6 +79,9 @@ static void defaults(srv_config *c) {
    * loss; the group commit makes it cheap enough (store.c). */
   snprintf(c->synchronous, sizeof c->synchronous, "full");
   c->conn_timeout = 30;
+  c->request_timeout = 60;
+  c->max_attempts = 3;
+  c->integrity_timeout = 10;
 }
 
 static const opt_def *find(const char *name, size_t len) {

@@ -25,6 +25,9 @@ typedef struct {
   double max_elements, max_steps, max_bytes, max_seconds; /* per-job cost */
   char synchronous[16];   /* SQLite synchronous: normal | full */
   double conn_timeout;    /* idle connection timeout, seconds */
+  double request_timeout; /* whole request (head + body) deadline, s; 0 = none */
+  long max_attempts;      /* starts of a job before it is failed as poison */
+  double integrity_timeout; /* bound on the start-up quick_check, s; 0 = skip */
   char config[1024];      /* the file read, if any */
 } srv_config;
 

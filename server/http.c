@@ -10,12 +10,14 @@
 #include <microhttpd.h>
 #include <netdb.h>
 #include <netinet/in.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
 #include <sys/socket.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "metrics.h"
@@ -35,10 +37,110 @@ struct srv_defer {
 typedef struct {
   srv_buf body;
   bool too_big;
+  const char *bad_framing; /* why the message framing is refused (400) */
   bool responded;
   srv_defer *defer; /* set while a deferred answer is pending */
   char path[2048];
 } req_ctx;
+
+/* The whole-request deadline (slow loris). libmicrohttpd's timeout counts
+ * idle time only, so a client sending a byte a second holds a connection for
+ * ever. Every connection is listed here from accept; a request must be in
+ * (head and body) within --request-timeout seconds of the end of the previous
+ * one (or of the accept). A reaper thread shuts down the socket of a late
+ * one; libmicrohttpd then closes it as it would a dropped client. */
+typedef struct conn_slot {
+  int fd;
+  double since;         /* start of the current request's clock */
+  bool waiting;         /* head or body still arriving */
+  struct conn_slot *prev, *next;
+} conn_slot;
+
+static struct {
+  pthread_mutex_t mu;
+  pthread_cond_t cv;
+  conn_slot *head;
+  pthread_t reaper;
+  bool started, stop;
+  double limit;
+  atomic_long dropped;
+} slow = {.mu = PTHREAD_MUTEX_INITIALIZER, .cv = PTHREAD_COND_INITIALIZER};
+
+static void on_connection(void *cls, struct MHD_Connection *c, void **socket_context,
+                          enum MHD_ConnectionNotificationCode code) {
+  (void)cls;
+  if (code == MHD_CONNECTION_NOTIFY_STARTED) {
+    conn_slot *e = calloc(1, sizeof *e);
+    const union MHD_ConnectionInfo *ci =
+        MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
+    if (!e || !ci) {
+      free(e);
+      *socket_context = NULL;
+      return;
+    }
+    e->fd = ci->connect_fd;
+    e->since = srv_mono();
+    e->waiting = true;
+    pthread_mutex_lock(&slow.mu);
+    e->next = slow.head;
+    if (slow.head) slow.head->prev = e;
+    slow.head = e;
+    pthread_mutex_unlock(&slow.mu);
+    *socket_context = e;
+  } else if (code == MHD_CONNECTION_NOTIFY_CLOSED) {
+    conn_slot *e = *socket_context;
+    if (!e) return;
+    pthread_mutex_lock(&slow.mu);
+    if (e->prev) e->prev->next = e->next; else slow.head = e->next;
+    if (e->next) e->next->prev = e->prev;
+    pthread_mutex_unlock(&slow.mu);
+    free(e);
+    *socket_context = NULL;
+  }
+}
+
+/* Marks the connection's request as complete (waiting = false: the handler
+ * runs, the response goes out under the idle timeout) or restarts its clock
+ * for the next request on a kept-alive connection. */
+static void conn_mark(struct MHD_Connection *c, bool waiting) {
+  const union MHD_ConnectionInfo *ci =
+      MHD_get_connection_info(c, MHD_CONNECTION_INFO_SOCKET_CONTEXT);
+  conn_slot *e = ci ? ci->socket_context : NULL;
+  if (!e) return;
+  pthread_mutex_lock(&slow.mu);
+  e->waiting = waiting;
+  e->since = srv_mono();
+  pthread_mutex_unlock(&slow.mu);
+}
+
+static void *reaper_main(void *arg) {
+  (void)arg;
+  pthread_setname_np(pthread_self(), "tm-reaper");
+  pthread_mutex_lock(&slow.mu);
+  while (!slow.stop) {
+    struct timespec until;
+    clock_gettime(CLOCK_REALTIME, &until);
+    until.tv_nsec += 200 * 1000000L;
+    if (until.tv_nsec >= 1000000000L) {
+      until.tv_sec++;
+      until.tv_nsec -= 1000000000L;
+    }
+    pthread_cond_timedwait(&slow.cv, &slow.mu, &until);
+    double now = srv_mono();
+    for (conn_slot *e = slow.head; e; e = e->next)
+      if (e->waiting && now - e->since > slow.limit && e->fd >= 0) {
+        /* The descriptor stays open (libmicrohttpd owns it); reads and
+         * writes on it now fail, and the connection is closed. */
+        shutdown(e->fd, SHUT_RDWR);
+        e->waiting = false;
+        atomic_fetch_add(&slow.dropped, 1);
+      }
+  }
+  pthread_mutex_unlock(&slow.mu);
+  return NULL;
+}
+
+long srv_http_slow_dropped(void) { return atomic_load(&slow.dropped); }
 
 /* Connections suspended and not yet resumed: srv_http_stop waits for them,
  * because libmicrohttpd must not be stopped with suspended connections. */
@@ -149,7 +251,10 @@ void srv_resp_problem(srv_resp *rs, int status, const char *slug, const char *ti
   va_start(ap, fmt);
   vsnprintf(detail, sizeof detail, fmt, ap);
   va_end(ap);
-  srv_resp_problem_doc(rs, srv_problem_new(status, slug, title, detail));
+  /* Details echo paths and parameters: keep the document valid UTF-8. */
+  char clean[1024];
+  srv_utf8_sanitize(detail, clean, sizeof clean);
+  srv_resp_problem_doc(rs, srv_problem_new(status, slug, title, clean));
 }
 
 void srv_resp_header(srv_resp *rs, const char *name, const char *value) {
@@ -226,19 +331,36 @@ static const char *cors_allow(const srv_app *app, const char *origin) {
   return NULL;
 }
 
-static bool authorized(const srv_app *app, const char *auth) {
-  if (app->n_tokens == 0) return true;
-  if (!auth || strncasecmp(auth, "Bearer ", 7) != 0) return false;
+/* The scope of the presented token (SRV_SCOPE_*), or -1 when it is missing
+ * or unknown; SRV_SCOPE_ALL when authentication is off. */
+static int token_scope(const srv_app *app, const char *auth) {
+  if (app->n_tokens == 0) return SRV_SCOPE_ALL;
+  if (!auth || strncasecmp(auth, "Bearer ", 7) != 0) return -1;
   const char *tok = auth + 7;
   while (*tok == ' ') tok++;
   size_t len = strlen(tok);
   while (len && isspace((unsigned char)tok[len - 1])) len--;
   /* Compare against every token, without stopping at a match, so the time
    * says nothing about which token (or how much of one) matched. */
-  bool ok = false;
-  for (size_t i = 0; i < app->n_tokens; i++)
-    ok |= srv_ct_equal(tok, len, app->tokens[i], strlen(app->tokens[i]));
-  return len > 0 && ok;
+  int scope = -1;
+  for (size_t i = 0; i < app->n_tokens; i++) {
+    bool eq = srv_ct_equal(tok, len, app->tokens[i], strlen(app->tokens[i]));
+    int sc = app->token_scopes ? app->token_scopes[i] : SRV_SCOPE_ALL;
+    scope = eq && sc > scope ? sc : scope;
+  }
+  return len > 0 ? scope : -1;
+}
+
+/* What a scope may do: read = GET/HEAD, submit = read + POST, all = any. */
+static bool scope_allows(int scope, const char *method) {
+  if (scope >= SRV_SCOPE_ALL) return true;
+  if (strcmp(method, "GET") == 0) return scope >= SRV_SCOPE_READ;
+  if (strcmp(method, "POST") == 0) return scope >= SRV_SCOPE_SUBMIT;
+  return false;
+}
+
+const char *srv_scope_name(int scope) {
+  return scope == SRV_SCOPE_READ ? "read" : scope == SRV_SCOPE_SUBMIT ? "submit" : "all";
 }
 
 static void dispatch(srv_req *rq, srv_resp *rs, req_ctx *ctx, bool too_big) {
@@ -255,6 +377,12 @@ static void dispatch(srv_req *rq, srv_resp *rs, req_ctx *ctx, bool too_big) {
   }
   if (app->cfg->n_cors) srv_resp_header(rs, "Vary", "Origin");
 
+  /* Before anything else: a proxy in front may have framed it otherwise. */
+  if (ctx->bad_framing) {
+    srv_resp_problem(rs, 400, "bad-request", "Bad request", "%s", ctx->bad_framing);
+    srv_resp_header(rs, "Connection", "close");
+    return;
+  }
   int n_allowed = nseg < 0 ? 0 : allowed_methods(rq->seg, nseg, allow, sizeof allow);
   if (strcmp(rq->method, "OPTIONS") == 0) {
     /* Preflights carry no credentials, so they are answered before auth. */
@@ -274,10 +402,19 @@ static void dispatch(srv_req *rq, srv_resp *rs, req_ctx *ctx, bool too_big) {
   }
   bool is_health = nseg == 1 && strcmp(rq->seg[0], "health") == 0 &&
                    strcmp(rq->method, "GET") == 0;
-  if (!is_health && !authorized(app, srv_req_header(rq, "Authorization"))) {
+  int scope = is_health ? SRV_SCOPE_ALL : token_scope(app, srv_req_header(rq, "Authorization"));
+  if (scope < 0) {
     srv_resp_problem(rs, 401, "unauthorized", "Unauthorized",
                      "this server requires 'Authorization: Bearer <token>'");
     srv_resp_header(rs, "WWW-Authenticate", "Bearer realm=\"tumbler\"");
+    return;
+  }
+  if (n_allowed && !scope_allows(scope, rq->method)) {
+    srv_resp_problem(rs, 403, "forbidden", "Forbidden",
+                     "this token has scope '%s', which does not allow %s", srv_scope_name(scope),
+                     rq->method);
+    srv_resp_header(rs, "WWW-Authenticate",
+                    "Bearer realm=\"tumbler\", error=\"insufficient_scope\"");
     return;
   }
   if (!n_allowed) {
@@ -324,6 +461,42 @@ static enum MHD_Result send_resp(struct MHD_Connection *c, srv_resp *rs) {
   return ret;
 }
 
+typedef struct {
+  int n_cl, n_te;
+  bool cl_differ;
+  const char *first_cl;
+} framing;
+
+static enum MHD_Result framing_cb(void *cls, enum MHD_ValueKind kind, const char *key,
+                                  const char *value) {
+  (void)kind;
+  framing *f = cls;
+  if (!key) return MHD_YES;
+  if (strcasecmp(key, "Content-Length") == 0) {
+    if (f->n_cl++ == 0)
+      f->first_cl = value ? value : "";
+    else if (strcmp(f->first_cl, value ? value : "") != 0)
+      f->cl_differ = true;
+  } else if (strcasecmp(key, "Transfer-Encoding") == 0) {
+    f->n_te++;
+  }
+  return MHD_YES;
+}
+
+/* RFC 9112 section 6.3: Content-Length values that disagree, or one beside
+ * Transfer-Encoding, frame the body ambiguously; a proxy in front of us may
+ * have picked the other reading (request smuggling). NULL when fine. */
+static const char *framing_problem(struct MHD_Connection *c) {
+  framing f = {0};
+  MHD_get_connection_values(c, MHD_HEADER_KIND, framing_cb, &f);
+  if (f.cl_differ) return "conflicting Content-Length headers (RFC 9112 section 6.3)";
+  if (f.n_cl && f.n_te)
+    return "Content-Length together with Transfer-Encoding (RFC 9112 section 6.3)";
+  if (f.first_cl && strspn(f.first_cl, "0123456789") != strlen(f.first_cl))
+    return "Content-Length is not a decimal number";
+  return NULL;
+}
+
 static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const char *url,
                                   const char *method, const char *version,
                                   const char *upload, size_t *upload_size, void **con_cls) {
@@ -339,7 +512,8 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
     const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Content-Length");
     long n;
     if (cl && srv_parse_long(cl, &n) && n > app->cfg->max_body) ctx->too_big = true;
-    if (!ctx->too_big) return MHD_YES;
+    ctx->bad_framing = framing_problem(c);
+    if (!ctx->too_big && !ctx->bad_framing) return MHD_YES;
   }
   if (ctx->responded) {
     *upload_size = 0;
@@ -372,6 +546,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
                 .body_len = ctx->body.len,
                 .priv = ctx};
   srv_resp rs = {.status = 500};
+  conn_mark(c, false);
   dispatch(&rq, &rs, ctx, ctx->too_big);
   if (ctx->defer) { /* suspended: answered when resumed */
     free(rs.body);
@@ -384,8 +559,8 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
 static void on_completed(void *cls, struct MHD_Connection *c, void **con_cls,
                          enum MHD_RequestTerminationCode toe) {
   (void)cls;
-  (void)c;
   (void)toe;
+  conn_mark(c, true); /* the next request on this connection starts its clock */
   req_ctx *ctx = *con_cls;
   if (!ctx) return;
   defer_free(ctx->defer); /* the client left after the resume */
@@ -453,7 +628,12 @@ void *srv_http_start(srv_app *app, int fd, char *err, size_t errlen) {
       MHD_OPTION_THREAD_POOL_SIZE, (unsigned)app->cfg->http_threads,
       MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)app->cfg->conn_timeout,
       MHD_OPTION_CONNECTION_LIMIT, 4096u, MHD_OPTION_NOTIFY_COMPLETED, on_completed, NULL,
-      MHD_OPTION_END);
+      MHD_OPTION_NOTIFY_CONNECTION, on_connection, NULL, MHD_OPTION_END);
+  if (d && app->cfg->request_timeout > 0 && !slow.started) {
+    slow.limit = app->cfg->request_timeout;
+    slow.stop = false;
+    slow.started = pthread_create(&slow.reaper, NULL, reaper_main, NULL) == 0;
+  }
   if (!d) {
     snprintf(err, errlen, "libmicrohttpd failed to start on %s", app->cfg->listen);
     close(fd);
@@ -467,5 +647,13 @@ void srv_http_stop(void *daemon) {
   /* Deferred POSTs are waiting for a commit the store's writer (still
    * running) will make within milliseconds; let them be answered. */
   for (int i = 0; i < 1000 && atomic_load(&n_suspended) > 0; i++) usleep(10000);
+  if (slow.started) {
+    pthread_mutex_lock(&slow.mu);
+    slow.stop = true;
+    pthread_cond_signal(&slow.cv);
+    pthread_mutex_unlock(&slow.mu);
+    pthread_join(slow.reaper, NULL);
+    slow.started = false;
+  }
   MHD_stop_daemon(daemon);
 }

@@ -22,9 +22,15 @@ typedef struct {
   srv_jobs *jobs;
   tm_limits limits;
   char **tokens; /* bearer tokens; NULL/0 = authentication off */
+  int *token_scopes; /* SRV_SCOPE_* per token (NULL: all are SRV_SCOPE_ALL) */
   size_t n_tokens;
   atomic_bool draining; /* SIGTERM received: POST /jobs answers 503 */
 } srv_app;
+
+/* Token scopes (token file: "TOKEN [read|submit|all]"), ordered by power:
+ * read = GET/HEAD, submit = read + POST, all = every method. */
+enum { SRV_SCOPE_READ = 0, SRV_SCOPE_SUBMIT = 1, SRV_SCOPE_ALL = 2 };
+const char *srv_scope_name(int scope);
 
 #define SRV_MAX_SEGS 8
 #define SRV_MAX_HDRS 8
@@ -91,5 +97,7 @@ int srv_http_listen(const char *spec, int *port, char *err, size_t errlen);
  * a message in err. */
 void *srv_http_start(srv_app *app, int fd, char *err, size_t errlen);
 void srv_http_stop(void *daemon);
+/* Connections dropped so far for missing the --request-timeout deadline. */
+long srv_http_slow_dropped(void);
 
 #endif

@@ -61,6 +61,36 @@ static void on_progress(void *user, double fraction) {
   srv_store_progress(w->owner->cfg.store, w->seq, 100.0 * fraction);
 }
 
+/* Retries a worker's final write while the store reports a write fault
+ * (disk full, I/O error): the job keeps its result in memory and stays
+ * `running` (true: its worker holds it) until the write goes through. A drain
+ * stops the retries; the job is then still `running` in the file, and the
+ * next start re-queues it. Returns the last write's outcome. */
+static bool persist(worker *w, bool ok, bool (*again)(srv_store *, int64_t, const void *),
+                    const void *arg) {
+  srv_store *st = w->owner->cfg.store;
+  double wait = 0.25;
+  char why[256];
+  while (!ok && srv_store_fault(st, why, sizeof why) && !srv_store_corrupt(st) &&
+         atomic_load(&w->cancel) != CANCEL_DRAIN) {
+    fprintf(stderr, "jobs: job %lld: the store refused its outcome (%s); retrying in %g s\n",
+            (long long)w->seq, why, wait);
+    struct timespec ts = {(time_t)wait, (long)((wait - (double)(time_t)wait) * 1e9)};
+    nanosleep(&ts, NULL);
+    if (wait < 4) wait *= 2;
+    ok = again(st, w->seq, arg);
+  }
+  return ok;
+}
+
+static bool again_finish(srv_store *st, int64_t seq, const void *arg) {
+  return srv_store_finish(st, seq, arg);
+}
+
+static bool again_fail(srv_store *st, int64_t seq, const void *arg) {
+  return srv_store_fail(st, seq, arg);
+}
+
 /* Runs one started job to its end state in the store. */
 static void run_job(worker *w, int64_t seq) {
   srv_jobs *j = w->owner;
@@ -119,10 +149,12 @@ static void run_job(worker *w, int64_t seq) {
                           .n_series = k,
                           .artifacts = res.artifacts,
                           .n_artifacts = res.n_artifacts};
-    if (!rows || !sum_txt || !doc_txt)
-      srv_store_fail(st, seq, "out of memory while storing the result");
-    else if (srv_store_finish(st, seq, &out))
+    if (!rows || !sum_txt || !doc_txt) {
+      const char *m = "out of memory while storing the result";
+      persist(w, srv_store_fail(st, seq, m), again_fail, m);
+    } else if (persist(w, srv_store_finish(st, seq, &out), again_finish, &out)) {
       srv_metrics_job_duration(srv_mono() - t0);
+    }
     for (size_t i = 0; i < k; i++) free(rows[i].data);
     free(rows);
     free(sum_txt);
@@ -133,7 +165,8 @@ static void run_job(worker *w, int64_t seq) {
     /* CANCEL_USER: the store already says dismissed. */
   } else {
     char *msg = srv_errors_text(rc, &errs);
-    if (srv_store_fail(st, seq, msg)) srv_metrics_job_duration(srv_mono() - t0);
+    if (persist(w, srv_store_fail(st, seq, msg), again_fail, msg))
+      srv_metrics_job_duration(srv_mono() - t0);
     fprintf(stderr, "jobs: job %lld failed: %s\n", (long long)seq, msg);
     free(msg);
   }
@@ -186,7 +219,18 @@ static void *worker_main(void *arg) {
     j->busy++;
     pthread_mutex_unlock(&j->mu);
 
-    if (srv_store_start(j->cfg.store, seq)) run_job(w, seq);
+    if (srv_store_start(j->cfg.store, seq)) {
+      run_job(w, seq);
+    } else {
+      char why[256];
+      if (srv_store_fault(j->cfg.store, why, sizeof why) && !srv_store_corrupt(j->cfg.store)) {
+        /* It could not be marked running (disk full): it is still accepted
+         * in the store, so back in the queue it goes, after a pause. */
+        struct timespec ts = {0, 500 * 1000000L};
+        nanosleep(&ts, NULL);
+        srv_jobs_enqueue(j, seq, false);
+      }
+    }
 
     pthread_mutex_lock(&j->mu);
     w->seq = 0;

@@ -10,6 +10,7 @@ static int usage(FILE *f) {
   fprintf(f,
           "usage: tumbler serve [--listen ADDR:PORT] [--db PATH] [--workers N] ... (--help)\n"
           "       tumbler run SCENE.json|- [--threads N] [--artifacts DIR]\n"
+          "       tumbler backup --db FILE OUT\n"
           "       tumbler --version\n");
   return f == stderr ? 2 : 0;
 }
@@ -19,6 +20,7 @@ int main(int argc, char **argv) {
   const char *cmd = argv[1];
   if (strcmp(cmd, "serve") == 0) return srv_serve_main(argc - 2, argv + 2);
   if (strcmp(cmd, "run") == 0) return srv_run_main(argc - 2, argv + 2);
+  if (strcmp(cmd, "backup") == 0) return srv_backup_main(argc - 2, argv + 2);
   if (strcmp(cmd, "--version") == 0 || strcmp(cmd, "version") == 0) {
     printf("tumbler %s\n", tm_version());
     return 0;

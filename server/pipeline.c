@@ -1,6 +1,7 @@
 /* Scene -> result, the same for the CLI and the workers (see pipeline.h). */
 #include "pipeline.h"
 
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -9,11 +10,68 @@
 #include "tumbler/json.h"
 #include "util.h"
 
+/* Appends a JSON pointer token (RFC 6901 escapes ~ and /). */
+static void ptr_join(char *out, size_t cap, const char *base, const char *tok) {
+  size_t o = (size_t)snprintf(out, cap, "%s/", base);
+  for (const char *c = tok; *c && o + 3 < cap; c++) {
+    if (*c == '~' || *c == '/') {
+      out[o++] = '~';
+      out[o++] = *c == '~' ? '0' : '1';
+    } else {
+      out[o++] = *c;
+    }
+  }
+  if (o < cap) out[o] = 0;
+}
+
+/* Finds the first string (or key) holding invalid UTF-8; writes its JSON
+ * pointer (keys sanitized) into out and returns true. */
+static bool utf8_pointer(const cJSON *node, const char *at, char *out, size_t cap) {
+  if (cJSON_IsString(node) && node->valuestring &&
+      srv_utf8_invalid_at(node->valuestring, strlen(node->valuestring)) <
+          strlen(node->valuestring)) {
+    snprintf(out, cap, "%s", at[0] ? at : "/");
+    return true;
+  }
+  int i = 0;
+  for (const cJSON *c = node ? node->child : NULL; c; c = c->next, i++) {
+    char tok[256], path[512];
+    if (cJSON_IsObject(node) && c->string)
+      srv_utf8_sanitize(c->string, tok, sizeof tok);
+    else
+      snprintf(tok, sizeof tok, "%d", i);
+    ptr_join(path, sizeof path, at, tok);
+    if (c->string && srv_utf8_invalid_at(c->string, strlen(c->string)) < strlen(c->string)) {
+      snprintf(out, cap, "%s", path);
+      return true;
+    }
+    if (utf8_pointer(c, path, out, cap)) return true;
+  }
+  return false;
+}
+
 cJSON *srv_scene_load(const char *text, size_t len, const tm_limits *limits,
                       tm_estimate *est, cJSON **problem) {
   *problem = NULL;
   size_t off = 0;
+  size_t bad = srv_utf8_invalid_at(text, len);
   cJSON *scene = tm_scene_parse(text, len, &off);
+  if (scene && bad < len) {
+    /* cJSON copies the bytes as they are: refuse them here, or they would be
+     * stored and break every JSON document that echoes them. */
+    char ptr[512] = "";
+    utf8_pointer(scene, "", ptr, sizeof ptr);
+    char detail[700];
+    snprintf(detail, sizeof detail, "invalid UTF-8 at byte offset %zu%s%s", bad,
+             ptr[0] ? " in " : "", ptr);
+    *problem = srv_problem_new(400, "invalid-utf8", "Invalid UTF-8", detail);
+    if (*problem) {
+      cJSON_AddNumberToObject(*problem, "offset", (double)bad);
+      if (ptr[0]) cJSON_AddStringToObject(*problem, "pointer", ptr);
+    }
+    cJSON_Delete(scene);
+    return NULL;
+  }
   if (!scene) {
     char detail[200];
     if (off + 6 <= len && memcmp(text + off, "\\u0000", 6) == 0)

@@ -95,11 +95,20 @@ void srv_route_engine(srv_req *rq, srv_resp *rs) {
 void srv_route_health(srv_req *rq, srv_resp *rs) {
   srv_app *app = rq->app;
   cJSON *o = cJSON_CreateObject();
-  cJSON_AddStringToObject(o, "status", atomic_load(&app->draining) ? "draining" : "ok");
+  char why[256];
+  const char *fault = srv_store_fault(app->store, why, sizeof why);
+  cJSON_AddStringToObject(o, "status", fault                            ? "unhealthy"
+                                       : atomic_load(&app->draining) ? "draining"
+                                                                     : "ok");
+  /* Storage faults make the daemon unhealthy (503) so that a balancer or a
+   * probe sees them: a corrupt file (sticky) or failing writes (disk full;
+   * clears with the next commit that succeeds). */
+  cJSON_AddStringToObject(o, "storage", fault ? why : "ok");
+  cJSON_AddNumberToObject(o, "slow_requests_dropped", (double)srv_http_slow_dropped());
   cJSON_AddNumberToObject(o, "queue_depth", srv_jobs_queue_depth(app->jobs));
   cJSON_AddNumberToObject(o, "busy_workers", srv_jobs_busy(app->jobs));
   cJSON_AddNumberToObject(o, "workers", srv_jobs_workers(app->jobs));
-  srv_resp_json(rs, 200, o);
+  srv_resp_json(rs, fault ? 503 : 200, o);
 }
 
 void srv_route_metrics(srv_req *rq, srv_resp *rs) {

@@ -13,8 +13,19 @@
 #include "tumbler/json.h"
 #include "util.h"
 
-static void not_found_job(srv_resp *rs, const char *id) {
-  srv_resp_problem(rs, 404, "not-found", "Unknown job", "there is no job '%s'", id);
+/* A job that cannot be found in a corrupt database may be lost data, not a
+ * wrong id: say so with a 500 instead of a 404. */
+static bool storage_corrupt(srv_store *st, srv_resp *rs) {
+  char why[256];
+  if (!srv_store_corrupt(st)) return false;
+  srv_resp_problem(rs, 500, "storage-corrupt", "Storage corrupt", "%s",
+                   srv_store_fault(st, why, sizeof why) ? why : "database corrupt");
+  return true;
+}
+
+static void not_found_job(srv_req *rq, srv_resp *rs) {
+  if (storage_corrupt(rq->app->store, rs)) return;
+  srv_resp_problem(rs, 404, "not-found", "Unknown job", "there is no job '%s'", rq->seg[1]);
 }
 
 static void status_response(srv_req *rq, srv_resp *rs, int status, const char *id) {
@@ -98,6 +109,7 @@ static void post_finish(srv_req *rq, srv_resp *rs, void *p) {
   case SRV_INS_ERROR:
     break;
   }
+  if (storage_corrupt(rq->app->store, rs)) return;
   srv_resp_problem(rs, 503, "storage", "Storage unavailable",
                    "the job could not be committed; retry later");
   srv_resp_header(rs, "Retry-After", "1");
@@ -204,7 +216,7 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
 void srv_route_job_get(srv_req *rq, srv_resp *rs) {
   cJSON *info = srv_store_status(rq->app->store, rq->seg[1], NULL, NULL);
   if (!info) {
-    not_found_job(rs, rq->seg[1]);
+    not_found_job(rq, rs);
     return;
   }
   srv_resp_json(rs, 200, info);
@@ -215,7 +227,7 @@ void srv_route_job_delete(srv_req *rq, srv_resp *rs) {
   char prev[16];
   int rc = srv_store_dismiss(rq->app->store, rq->seg[1], &seq, prev);
   if (rc == 0) {
-    not_found_job(rs, rq->seg[1]);
+    not_found_job(rq, rs);
     return;
   }
   if (rc < 0) {
@@ -233,7 +245,7 @@ static int64_t finished_job(srv_req *rq, srv_resp *rs) {
   char state[16];
   cJSON *info = srv_store_status(rq->app->store, rq->seg[1], &seq, state);
   if (!info) {
-    not_found_job(rs, rq->seg[1]);
+    not_found_job(rq, rs);
     return 0;
   }
   if (strcmp(state, "successful") == 0) {
@@ -260,6 +272,7 @@ void srv_route_job_results(srv_req *rq, srv_resp *rs) {
   cJSON *series = NULL;
   cJSON *doc = srv_store_result(rq->app->store, seq, &series);
   if (!doc) {
+    if (storage_corrupt(rq->app->store, rs)) return;
     /* Dismissed between the two reads. */
     srv_resp_problem(rs, 404, "no-results", "No results", "job %s has no results", rq->seg[1]);
     return;
@@ -311,6 +324,7 @@ void srv_route_job_series(srv_req *rq, srv_resp *rs) {
   if (!seq) return;
   cJSON *s = srv_store_series(rq->app->store, seq, rq->seg[3]);
   if (!s) {
+    if (storage_corrupt(rq->app->store, rs)) return;
     srv_resp_problem(rs, 404, "not-found", "Unknown series",
                      "job %s has no series '%s'; see its results", rq->seg[1], rq->seg[3]);
     return;

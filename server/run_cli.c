@@ -2,7 +2,8 @@
  * without the daemon through the same pipeline as a worker, prints the result
  * document (as GET /jobs/{id}/results gives it, series inline, "job": null).
  * Exit 0 on success, 2 with a problem+json document on stderr for a malformed
- * or invalid scene (or bad usage), 1 when the run itself fails. */
+ * or invalid scene (or bad usage; also a scene found invalid only when its
+ * run is set up), 1 when the run itself fails. */
 #include <errno.h>
 #include <gsl/gsl_errno.h>
 #include <stdio.h>
@@ -127,7 +128,12 @@ int srv_run_main(int argc, char **argv) {
   tm_status st = srv_scene_run(scene, &opts, &res, &errs);
   cJSON_Delete(scene);
   int rc = 0;
-  if (st != TM_OK) {
+  if (st == TM_EINVAL || st == TM_ELIMIT) {
+    /* Found only when the run was set up (dem particles that do not fit the
+     * container): still an invalid scene, so 422 and exit 2 as at check. */
+    print_problem(srv_problem_from_check(st, &errs));
+    rc = 2;
+  } else if (st != TM_OK) {
     char *msg = srv_errors_text(st, &errs);
     cJSON *p = srv_problem_new(500, "run-failed", "Run failed", msg);
     if (p) srv_problem_add_errors(p, &errs);

@@ -50,12 +50,32 @@ static int load_tokens(const char *path, srv_app *app) {
     size_t n = strlen(s);
     while (n && isspace((unsigned char)s[n - 1])) s[--n] = 0;
     if (!n || *s == '#') continue;
+    /* "TOKEN" or "TOKEN SCOPE" (read, submit, all; default all). */
+    int scope = SRV_SCOPE_ALL;
+    char *sp = s + strcspn(s, " \t");
+    if (*sp) {
+      *sp++ = 0;
+      while (isspace((unsigned char)*sp)) sp++;
+      if (strcmp(sp, "read") == 0)
+        scope = SRV_SCOPE_READ;
+      else if (strcmp(sp, "submit") == 0)
+        scope = SRV_SCOPE_SUBMIT;
+      else if (strcmp(sp, "all") != 0) {
+        fprintf(stderr, "tumbler serve: --token-file %s: unknown scope '%s' (read, submit, all)\n",
+                path, sp);
+        fclose(f);
+        return -1;
+      }
+    }
     if (app->n_tokens == cap) {
       cap = cap ? cap * 2 : 8;
       char **t = realloc(app->tokens, cap * sizeof *t);
-      if (!t) break;
-      app->tokens = t;
+      if (t) app->tokens = t;
+      int *sc = t ? realloc(app->token_scopes, cap * sizeof *sc) : NULL;
+      if (sc) app->token_scopes = sc;
+      if (!t || !sc) break;
     }
+    app->token_scopes[app->n_tokens] = scope;
     app->tokens[app->n_tokens++] = strdup(s);
   }
   fclose(f);
@@ -131,6 +151,7 @@ int srv_serve_main(int argc, char **argv) {
     fprintf(stderr, "tumbler serve: %s\n", err);
     goto out;
   }
+  srv_store_set_check_seconds(cfg.integrity_timeout);
   store = srv_store_open(cfg.db, strcmp(cfg.synchronous, "full") == 0, err,
                                     sizeof err);
   if (!store) {
@@ -138,7 +159,8 @@ int srv_serve_main(int argc, char **argv) {
     goto out;
   }
   app.store = store;
-  if (srv_store_recover(store, &seqs, &n_seqs) != 0) {
+  if (srv_store_fail_poison(store, cfg.max_attempts) < 0 ||
+      srv_store_recover(store, &seqs, &n_seqs) != 0) {
     fprintf(stderr, "tumbler serve: crash recovery failed\n");
     goto out;
   }
@@ -199,5 +221,6 @@ out:
   free(seqs);
   for (size_t i = 0; i < app.n_tokens; i++) free(app.tokens[i]);
   free(app.tokens);
+  free(app.token_scopes);
   return status;
 }

@@ -21,6 +21,8 @@
 #include <math.h>
 #include <pthread.h>
 #include <sqlite3.h>
+#include <stdarg.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -33,6 +35,54 @@
 #include "metrics.h"
 #include "tumbler/embedded.h"
 #include "util.h"
+
+/* ---- faults ------------------------------------------------------------------- */
+
+/* Storage faults, for /health and for answers that must not pretend a job is
+ * missing: corruption is sticky (it needs an operator), a failed write is
+ * cleared by the next commit that succeeds. SQLite reports every corruption
+ * it detects through its error log, whichever connection meets it, so one
+ * hook catches them all. */
+static atomic_bool fault_corrupt;
+static atomic_bool fault_write;
+static pthread_mutex_t fault_mu = PTHREAD_MUTEX_INITIALIZER;
+static char fault_text[256];
+
+static void fault_set(atomic_bool *which, const char *fmt, ...)
+    __attribute__((format(printf, 2, 3)));
+static void fault_set(atomic_bool *which, const char *fmt, ...) {
+  pthread_mutex_lock(&fault_mu);
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(fault_text, sizeof fault_text, fmt, ap);
+  va_end(ap);
+  atomic_store(which, true);
+  pthread_mutex_unlock(&fault_mu);
+}
+
+static void sqlite_log(void *arg, int code, const char *msg) {
+  (void)arg;
+  int prim = code & 0xff;
+  if (prim == SQLITE_CORRUPT || prim == SQLITE_NOTADB) {
+    if (!atomic_load(&fault_corrupt))
+      fprintf(stderr, "store: DATABASE CORRUPT: %s\n", msg ? msg : "");
+    fault_set(&fault_corrupt, "database corrupt: %s", msg ? msg : "");
+  }
+}
+
+const char *srv_store_fault(srv_store *s, char *buf, size_t cap) {
+  (void)s;
+  if (!atomic_load(&fault_corrupt) && !atomic_load(&fault_write)) return NULL;
+  pthread_mutex_lock(&fault_mu);
+  snprintf(buf, cap, "%s", fault_text);
+  pthread_mutex_unlock(&fault_mu);
+  return buf;
+}
+
+bool srv_store_corrupt(srv_store *s) {
+  (void)s;
+  return atomic_load(&fault_corrupt);
+}
 
 /* ---- statement cache -------------------------------------------------------- */
 
@@ -260,8 +310,9 @@ static void *writer_main(void *arg) {
     /* One transaction for the whole batch, one savepoint per operation. */
     double t0 = srv_mono();
     bool began = step_once(s->w, "BEGIN IMMEDIATE");
+    bool ok = began;
     for (write_op *op = batch; op; op = op->next) {
-      if (!began) {
+      if (!ok) {
         op->rc = -1;
         continue;
       }
@@ -269,10 +320,18 @@ static void *writer_main(void *arg) {
       op->rc = op->fn(s, op->arg);
       if (op->rc != 0) step_once(s->w, "ROLLBACK TO op");
       step_once(s->w, "RELEASE op");
+      /* A full disk or an I/O error makes SQLite roll back the whole
+       * transaction by itself: the earlier ops are gone too, and what
+       * follows would run in autocommit. Fail the whole batch. */
+      if (sqlite3_get_autocommit(s->w->db)) ok = false;
     }
-    if (began && !step_once(s->w, "COMMIT")) {
-      exec(s->w->db, "ROLLBACK");
+    if (ok && !step_once(s->w, "COMMIT")) ok = false;
+    if (!ok) {
+      if (!sqlite3_get_autocommit(s->w->db)) exec(s->w->db, "ROLLBACK");
       for (write_op *op = batch; op; op = op->next) op->rc = -1;
+      fault_set(&fault_write, "writes failing: %s", sqlite3_errmsg(s->w->db));
+    } else {
+      atomic_store(&fault_write, false);
     }
     srv_metrics_commit((unsigned long)last_group, srv_mono() - t0);
 
@@ -437,8 +496,57 @@ static int mkdirs_for(const char *path) {
   return 0;
 }
 
+static double check_seconds = 10;
+
+void srv_store_set_check_seconds(double seconds) { check_seconds = seconds; }
+
+static int check_deadline(void *arg) { return srv_mono() > *(double *)arg; }
+
+/* PRAGMA quick_check under a time bound (a progress handler interrupts it):
+ * 0 ok or not finished in time (said on stderr), -1 corrupt (message in err). */
+static int quick_check(sqlite3 *db, const char *path, char *err, size_t errlen) {
+  if (check_seconds <= 0) return 0;
+  double t0 = srv_mono(), until = t0 + check_seconds;
+  sqlite3_progress_handler(db, 10000, check_deadline, &until);
+  sqlite3_stmt *st = NULL;
+  int rc = sqlite3_prepare_v2(db, "PRAGMA quick_check(5)", -1, &st, NULL);
+  srv_buf found = {.limit = 4096};
+  bool ok = true;
+  if (rc == SQLITE_OK) {
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+      const char *t = (const char *)sqlite3_column_text(st, 0);
+      if (t && strcmp(t, "ok") == 0) continue;
+      ok = false;
+      srv_buf_printf(&found, "%s%s", found.len ? "; " : "", t ? t : "?");
+    }
+    if (rc == SQLITE_DONE) rc = SQLITE_OK;
+  }
+  sqlite3_finalize(st);
+  sqlite3_progress_handler(db, 0, NULL, NULL);
+  int out = 0;
+  if (rc == SQLITE_INTERRUPT) {
+    fprintf(stderr, "store: quick_check of %s did not finish within %g s; started without it\n",
+            path, check_seconds);
+  } else if (!ok || rc != SQLITE_OK) {
+    snprintf(err, errlen,
+             "%s is corrupt (quick_check: %.300s); refusing to start. Restore a backup"
+             " (README: Backups) or move the file aside",
+             path, found.p ? found.p : sqlite3_errstr(rc));
+    out = -1;
+  } else {
+    fprintf(stderr, "store: quick_check ok (%.3f s)\n", srv_mono() - t0);
+  }
+  srv_buf_free(&found);
+  return out;
+}
+
 srv_store *srv_store_open(const char *path, bool sync_full, char *err,
                           size_t errlen) {
+  /* Only possible before SQLite's first use in the process (then it fails
+   * harmlessly and corruption is still seen by the checks below). */
+  sqlite3_config(SQLITE_CONFIG_LOG, sqlite_log, NULL);
+  atomic_store(&fault_corrupt, false);
+  atomic_store(&fault_write, false);
   srv_store *s = calloc(1, sizeof *s);
   if (!s) return NULL;
   snprintf(s->path, sizeof s->path, "%s", path);
@@ -478,6 +586,12 @@ srv_store *srv_store_open(const char *path, bool sync_full, char *err,
   }
   sqlite3 *db = s->w->db;
   sqlite3_busy_timeout(db, 5000);
+  if (quick_check(db, path, err, errlen) != 0) {
+    conn_close(s->w);
+    close(s->lock_fd);
+    free(s);
+    return NULL;
+  }
   if (exec(db, "PRAGMA journal_mode = WAL") != SQLITE_OK ||
       exec(db, sync_full ? "PRAGMA synchronous = FULL" : "PRAGMA synchronous = NORMAL") !=
           SQLITE_OK ||
@@ -879,6 +993,30 @@ static int op_recover(srv_store *s, void *arg) {
   return 0;
 }
 
+static int op_fail_poison(srv_store *s, void *arg) {
+  long max = *(long *)arg;
+  sqlite3_stmt *st = prep(s->w,
+                          "UPDATE jobs SET state = 'failed', finished_ms = ?2, message ="
+                          " printf('poison job: started %d times (max-attempts = %d) and"
+                          " each time its process died before it ended; not retried',"
+                          " attempts, ?1) WHERE state = 'running' AND attempts >= ?1");
+  if (!st) return -1;
+  sqlite3_bind_int64(st, 1, max);
+  sqlite3_bind_int64(st, 2, srv_now_ms());
+  int rc = sqlite3_step(st);
+  sqlite3_reset(st);
+  if (rc != SQLITE_DONE) return -1;
+  int n = sqlite3_changes(s->w->db);
+  if (n) fprintf(stderr, "store: %d poison job(s) failed (max-attempts %ld)\n", n, max);
+  *(long *)arg = n;
+  return 0;
+}
+
+long srv_store_fail_poison(srv_store *s, long max_attempts) {
+  long a = max_attempts;
+  return write_sync(s, op_fail_poison, &a) == 0 ? a : -1;
+}
+
 int srv_store_recover(srv_store *s, int64_t **seqs, size_t *n) {
   recover_arg a = {0};
   if (write_sync(s, op_recover, &a) != 0) {
@@ -1270,4 +1408,82 @@ bool srv_store_metric_known(srv_store *s, const char *name) {
   bool found = sqlite3_step(st) == SQLITE_ROW;
   sqlite3_reset(st);
   return found;
+}
+
+/* ---- backup ------------------------------------------------------------------ */
+
+int srv_store_backup(const char *db_path, const char *out_path, char *err, size_t errlen) {
+  sqlite3 *src = NULL, *dst = NULL;
+  sqlite3_backup *b = NULL;
+  int result = -1;
+  char tmp[1100];
+  snprintf(tmp, sizeof tmp, "%s.part", out_path);
+  unlink(tmp);
+  if (access(db_path, R_OK) != 0) {
+    snprintf(err, errlen, "%s: %s", db_path, strerror(errno));
+    return -1;
+  }
+  if (sqlite3_open_v2(db_path, &src, SQLITE_OPEN_READONLY, NULL) != SQLITE_OK) {
+    snprintf(err, errlen, "cannot open %s: %s", db_path, sqlite3_errmsg(src));
+    goto out;
+  }
+  sqlite3_busy_timeout(src, 10000);
+  if (sqlite3_open_v2(tmp, &dst, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, NULL) !=
+      SQLITE_OK) {
+    snprintf(err, errlen, "cannot create %s: %s", tmp, sqlite3_errmsg(dst));
+    goto out;
+  }
+  b = sqlite3_backup_init(dst, "main", src, "main");
+  if (!b) {
+    snprintf(err, errlen, "backup: %s", sqlite3_errmsg(dst));
+    goto out;
+  }
+  /* All pages in one step: one read transaction on the source, so the copy
+   * is one consistent snapshot however busy the daemon's writer is (WAL lets
+   * it keep committing meanwhile). */
+  int rc;
+  for (int tries = 0; (rc = sqlite3_backup_step(b, -1)) == SQLITE_BUSY || rc == SQLITE_LOCKED;
+       tries++) {
+    if (tries > 200) break;
+    usleep(50000);
+  }
+  sqlite3_backup_finish(b);
+  b = NULL;
+  if (rc != SQLITE_DONE) {
+    snprintf(err, errlen, "backup failed: %s", sqlite3_errstr(rc));
+    goto out;
+  }
+  /* A self-contained file (no -wal beside it), checked before it is named. */
+  char *msg = NULL;
+  if (sqlite3_exec(dst, "PRAGMA journal_mode = DELETE", NULL, NULL, &msg) != SQLITE_OK) {
+    snprintf(err, errlen, "backup: %s", msg ? msg : "journal mode");
+    sqlite3_free(msg);
+    goto out;
+  }
+  sqlite3_stmt *st = NULL;
+  bool ok = sqlite3_prepare_v2(dst, "PRAGMA integrity_check(1)", -1, &st, NULL) == SQLITE_OK &&
+            sqlite3_step(st) == SQLITE_ROW &&
+            strcmp((const char *)sqlite3_column_text(st, 0), "ok") == 0;
+  sqlite3_finalize(st);
+  if (!ok) {
+    snprintf(err, errlen, "the copy fails integrity_check (is %s corrupt?)", db_path);
+    goto out;
+  }
+  if (sqlite3_close(dst) != SQLITE_OK) {
+    snprintf(err, errlen, "cannot close %s", tmp);
+    dst = NULL;
+    goto out;
+  }
+  dst = NULL;
+  if (rename(tmp, out_path) != 0) {
+    snprintf(err, errlen, "cannot rename %s to %s: %s", tmp, out_path, strerror(errno));
+    goto out;
+  }
+  result = 0;
+out:
+  if (b) sqlite3_backup_finish(b);
+  sqlite3_close(dst);
+  sqlite3_close(src);
+  if (result != 0) unlink(tmp);
+  return result;
 }

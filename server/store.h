@@ -25,6 +25,21 @@ typedef struct srv_store srv_store;
  * failure. */
 srv_store *srv_store_open(const char *path, bool sync_full, char *err,
                           size_t errlen);
+/* Bound, in seconds, of the PRAGMA quick_check that srv_store_open runs
+ * before anything else (a corrupt file is refused); 0 skips it. Default 10.
+ * Call before srv_store_open. */
+void srv_store_set_check_seconds(double seconds);
+/* NULL when storage is healthy; else a one-line reason (in buf): the
+ * database is corrupt (sticky: SQLITE_CORRUPT seen anywhere) or the last
+ * group commit failed (disk full, I/O error; cleared by the next commit). */
+const char *srv_store_fault(srv_store *s, char *buf, size_t cap);
+/* True once SQLite reported corruption of the database. */
+bool srv_store_corrupt(srv_store *s);
+/* Copies the live database into out_path with SQLite's online backup API
+ * (a consistent snapshot, while other connections keep writing). 0, or -1
+ * with a message in err. */
+int srv_store_backup(const char *db_path, const char *out_path, char *err, size_t errlen);
+
 /* Stops the writer (after committing what is queued) and closes. NULL ok. */
 void srv_store_close(srv_store *s);
 
@@ -90,6 +105,10 @@ bool srv_store_requeue(srv_store *s, int64_t seq);
  * and the previous state, 0 if there is no such job, -1 on error. */
 int srv_store_dismiss(srv_store *s, const char *id, int64_t *seq,
                       char prev_state[16]);
+/* Poison jobs, before srv_store_recover: a job still `running` after
+ * max_attempts starts died with its process each time; it is failed with
+ * that reason instead of being run again. Returns how many, or -1. */
+long srv_store_fail_poison(srv_store *s, long max_attempts);
 /* Crash recovery: running -> accepted, then the accepted jobs in submission
  * order (malloc'd array, caller frees). Returns 0 or -1. */
 int srv_store_recover(srv_store *s, int64_t **seqs, size_t *n);

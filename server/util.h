@@ -43,4 +43,12 @@ bool srv_buf_urlenc(srv_buf *b, const char *s);
 bool srv_parse_double(const char *s, double *out);
 bool srv_parse_long(const char *s, long *out);
 
+/* Strict UTF-8 (RFC 3629): no overlong forms, no surrogates (CESU-8), nothing
+ * past U+10FFFF. Returns the byte offset of the first invalid sequence, or n
+ * when all n bytes are valid. */
+size_t srv_utf8_invalid_at(const char *s, size_t n);
+/* Copies s into out (cap bytes, NUL-terminated), each invalid byte replaced
+ * by U+FFFD, so text echoed into JSON stays valid UTF-8. */
+void srv_utf8_sanitize(const char *s, char *out, size_t cap);
+
 #endif

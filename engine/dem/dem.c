@@ -777,7 +777,6 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   tm_json_set_num(sm, "t_rayleigh", c->t_rayleigh);
   if (isfinite(c->t_damp)) tm_json_set_num(sm, "t_damping", c->t_damp);
   tm_json_set_num(sm, "impact_speed", c->impact_speed);
-  tm_json_set_num(sm, "memory_bytes_per_particle", tm_dem_bytes_per_particle(st->s));
   tm_json_set_num(sm, "particles", (double)st->s->n);
   tm_json_set_num(sm, "kinetic_energy_final", ke);
   tm_json_set_num(sm, "neighbor_rebuilds", (double)st->s->rebuilds);
@@ -808,6 +807,8 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   cJSON *cost = tm_json_obj(doc, "cost");
   long steps = st->settle_steps + st->rot_done;
   tm_json_set_num(cost, "particles", (double)st->s->n);
+  /* Per-thread buffers make it depend on the thread count: cost, not summary. */
+  tm_json_set_num(cost, "memory_bytes_per_particle", tm_dem_bytes_per_particle(st->s));
   tm_json_set_num(cost, "steps", (double)steps);
   tm_json_set_num(cost, "step_seconds", st->step_wall);
   tm_json_set_num(cost, "particle_steps_per_second",

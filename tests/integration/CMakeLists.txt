@@ -25,7 +25,9 @@ set(tumbler_it_tests
   "paging|60|"
   "crash|150|tumbler_long_jobs"
   "auth|40|"
-  "config|30|")
+  "config|30|"
+  "strict|60|"
+  "storage|90|")
 foreach(entry ${tumbler_it_tests})
   string(REPLACE "|" ";" parts "${entry}")
   list(GET parts 0 name)
@@ -45,6 +47,9 @@ foreach(entry ${tumbler_it_tests})
     endif()
   endif()
 endforeach()
+
+# Storage tests read the database file directly (integrity_check, damage).
+target_link_libraries(it_storage PRIVATE PkgConfig::SQLITE)
 
 # deploy/: scripts parse, the systemd unit verifies and is sandboxed, the Slurm
 # script runs a scene.

@@ -16,7 +16,11 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
 #include <sys/prctl.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -679,4 +683,131 @@ int th_write_file(const th_daemon *d, const char *name, const char *text,
   size_t n = strlen(text);
   int ok = fwrite(text, 1, n, f) == n;
   return (fclose(f) == 0 && ok) ? 0 : -1;
+}
+
+/* ---- raw sockets, the CLI, UTF-8 ------------------------------------------- */
+
+int th_raw(const th_daemon *d, const char *req, size_t len, size_t chunk, int gap_ms,
+           double timeout_s, char *out, size_t cap, double *closed_after) {
+  int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  struct sockaddr_in sa = {.sin_family = AF_INET, .sin_port = htons((uint16_t)d->port)};
+  sa.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (fd < 0 || connect(fd, (struct sockaddr *)&sa, sizeof sa) != 0) {
+    if (fd >= 0) close(fd);
+    return -2;
+  }
+  double t0 = th_now();
+  if (closed_after) *closed_after = -1;
+  size_t sent = 0, got = 0;
+  char buf[65536];
+  int peer_closed = 0;
+  if (chunk == 0) chunk = len;
+  while (sent < len && th_now() - t0 < timeout_s) {
+    size_t k = len - sent < chunk ? len - sent : chunk;
+    ssize_t w = send(fd, req + sent, k, MSG_NOSIGNAL);
+    if (w <= 0) {
+      peer_closed = 1;
+      break;
+    }
+    sent += (size_t)w;
+    if (sent < len && gap_ms > 0) {
+      /* Between pieces, notice whether the peer has hung up on us. */
+      struct pollfd p = {fd, POLLIN, 0};
+      if (poll(&p, 1, gap_ms) > 0) {
+        ssize_t r = recv(fd, buf, sizeof buf, MSG_DONTWAIT);
+        if (r == 0 || (r < 0 && errno != EAGAIN)) {
+          peer_closed = 1;
+          break;
+        }
+        if (r > 0 && out && got + (size_t)r < cap) {
+          memcpy(out + got, buf, (size_t)r);
+          got += (size_t)r;
+        }
+      }
+    }
+  }
+  while (!peer_closed && th_now() - t0 < timeout_s) {
+    struct pollfd p = {fd, POLLIN, 0};
+    int ms = (int)((timeout_s - (th_now() - t0)) * 1000);
+    if (poll(&p, 1, ms > 0 ? ms : 1) <= 0) continue;
+    ssize_t r = recv(fd, buf, sizeof buf, 0);
+    if (r <= 0) {
+      peer_closed = 1;
+      break;
+    }
+    if (out && got + (size_t)r < cap) {
+      memcpy(out + got, buf, (size_t)r);
+      got += (size_t)r;
+    }
+  }
+  if (closed_after && peer_closed) *closed_after = th_now() - t0;
+  close(fd);
+  if (out && cap) out[got < cap ? got : cap - 1] = 0;
+  if (!peer_closed) return -1;
+  if (out && got > 12 && strncmp(out, "HTTP/1.", 7) == 0) return atoi(out + 9);
+  return 0;
+}
+
+int th_run_cli(const char *bin, const char *const *args, const char *stdin_path, char **out,
+               char **err) {
+  char tmpl_o[] = "/tmp/tumbler-cli-out-XXXXXX", tmpl_e[] = "/tmp/tumbler-cli-err-XXXXXX";
+  int fo = mkstemp(tmpl_o), fe = mkstemp(tmpl_e);
+  if (fo < 0 || fe < 0) return -1;
+  const char *argv[64];
+  int n = 0;
+  argv[n++] = bin;
+  for (const char *const *a = args; a && *a && n < 63; a++) argv[n++] = *a;
+  argv[n] = NULL;
+  pid_t pid = fork();
+  if (pid == 0) {
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
+    int fi = open(stdin_path ? stdin_path : "/dev/null", O_RDONLY);
+    if (fi < 0) _exit(127);
+    dup2(fi, 0);
+    dup2(fo, 1);
+    dup2(fe, 2);
+    execv(bin, (char *const *)argv);
+    _exit(127);
+  }
+  int st = 0, rc = -1;
+  if (pid > 0 && waitpid(pid, &st, 0) == pid)
+    rc = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+  close(fo);
+  close(fe);
+  if (out) *out = slurp(tmpl_o, NULL);
+  if (err) *err = slurp(tmpl_e, NULL);
+  unlink(tmpl_o);
+  unlink(tmpl_e);
+  return rc;
+}
+
+int th_utf8_valid(const char *s, size_t n) {
+  const unsigned char *p = (const unsigned char *)s;
+  size_t i = 0;
+  while (i < n) {
+    unsigned c = p[i];
+    size_t len;
+    unsigned lo = 0x80, hi = 0xBF;
+    if (c < 0x80) {
+      i++;
+      continue;
+    } else if (c >= 0xC2 && c <= 0xDF) {
+      len = 2;
+    } else if (c >= 0xE0 && c <= 0xEF) {
+      len = 3;
+      lo = c == 0xE0 ? 0xA0 : 0x80;
+      hi = c == 0xED ? 0x9F : 0xBF;
+    } else if (c >= 0xF0 && c <= 0xF4) {
+      len = 4;
+      lo = c == 0xF0 ? 0x90 : 0x80;
+      hi = c == 0xF4 ? 0x8F : 0xBF;
+    } else {
+      return 0;
+    }
+    if (n - i < len || p[i + 1] < lo || p[i + 1] > hi) return 0;
+    for (size_t k = 2; k < len; k++)
+      if (p[i + k] < 0x80 || p[i + k] > 0xBF) return 0;
+    i += len;
+  }
+  return 1;
 }

@@ -111,6 +111,27 @@ cJSON *th_json(const th_resp *r);
 cJSON *th_check_problem(const th_resp *r, long want, long want2,
                         const char *what);
 
+/* Raw HTTP over one TCP connection, for what curl will not send (conflicting
+ * headers, trickled bytes). Connects to the daemon, sends `len` bytes of req
+ * in pieces of `chunk` bytes (0 = all at once) with `gap_ms` between them,
+ * then reads until the peer closes or timeout_s passes. Copies up to cap-1
+ * bytes of the answer into out (may be NULL). Returns the HTTP status of the
+ * answer, 0 when the connection closed without one, -1 when the peer never
+ * closed within timeout_s, -2 on a connect error. *closed_after (may be
+ * NULL) gets the seconds from connect until the peer closed (or stopped
+ * taking bytes). */
+int th_raw(const th_daemon *d, const char *req, size_t len, size_t chunk, int gap_ms,
+           double timeout_s, char *out, size_t cap, double *closed_after);
+
+/* Runs `bin ARGS...` (NULL-terminated) with stdout and stderr captured into
+ * the malloc'd *out and *err (may be NULL); optional stdin file. Returns the
+ * exit status, 128+signal, or -1. */
+int th_run_cli(const char *bin, const char *const *args, const char *stdin_path, char **out,
+               char **err);
+
+/* 1 if the n bytes are valid UTF-8 (RFC 3629: no overlongs, no surrogates). */
+int th_utf8_valid(const char *s, size_t n);
+
 /* ---- jobs --------------------------------------------------------------- */
 
 /* JSON helpers that tolerate NULL. */

@@ -108,7 +108,7 @@ int main(void) {
   CHECK(st == TM_OK, "small run failed");
   const char *keys[] = {"/fill/level", "/fill/mass_fraction", "/summary/dt", "/summary/dt_auto",
                         "/summary/t_contact", "/summary/t_rayleigh",
-                        "/summary/memory_bytes_per_particle", "/summary/particles",
+                        "/cost/memory_bytes_per_particle", "/summary/particles",
                         "/summary/kinetic_energy_final", "/summary/damping_model",
                         "/cost/particles", "/cost/steps", "/cost/particle_steps_per_second",
                         "/cost/wall_seconds", "/error/estimate", "/error/method",
