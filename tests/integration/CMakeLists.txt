@@ -27,7 +27,8 @@ set(tumbler_it_tests
   "auth|40|"
   "config|30|"
   "strict|60|"
-  "storage|90|")
+  "storage|90|"
+  "diskfull|90|tumbler_long_jobs")
 foreach(entry ${tumbler_it_tests})
   string(REPLACE "|" ";" parts "${entry}")
   list(GET parts 0 name)
@@ -50,6 +51,9 @@ endforeach()
 
 # Storage tests read the database file directly (integrity_check, damage).
 target_link_libraries(it_storage PRIVATE PkgConfig::SQLITE)
+target_link_libraries(it_diskfull PRIVATE PkgConfig::SQLITE)
+# Mounting its tmpfs needs root; elsewhere it is skipped with the reason.
+set_tests_properties(integration_diskfull PROPERTIES SKIP_RETURN_CODE 77)
 
 # deploy/: scripts parse, the systemd unit verifies and is sandboxed, the Slurm
 # script runs a scene.

@@ -8,6 +8,7 @@
  *   that passes integrity_check; restored in place of the database, the daemon
  *   serves exactly the jobs of the copy, with the same results, and the jobs
  *   still queued or running in the copy run again to the same results. */
+#include <signal.h>
 #include <sqlite3.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -116,7 +117,7 @@ static void corrupt(const char *bin) {
     th_daemon_arg(&d, "0");
   }
   if (!TH_CHECK(th_daemon_start(&d) == 0, "starts with the check off")) goto out;
-  char path[128];
+  char path[2048];
   snprintf(path, sizeof path, "/jobs/%s", ids[2]);
   long st;
   cJSON *j = get_json(&d, path, &st);
@@ -134,7 +135,7 @@ out:
 }
 
 static cJSON *results(th_daemon *d, const char *id) {
-  char path[128];
+  char path[2048];
   long st;
   snprintf(path, sizeof path, "/jobs/%s/results", id);
   return get_json(d, path, &st);
@@ -204,7 +205,7 @@ static void backup(const char *bin) {
     cJSON_Delete(live[i]);
   }
   long st;
-  char path[128];
+  char path[2048];
   snprintf(path, sizeof path, "/jobs/%s", extra);
   cJSON_Delete(get_json(&d, path, &st));
   TH_CHECK(st == 404, "the job submitted after the backup is not in the copy (%ld)", st);
