@@ -28,7 +28,8 @@ set(tumbler_it_tests
   "config|30|"
   "strict|60|"
   "storage|90|"
-  "diskfull|90|tumbler_long_jobs")
+  "diskfull|90|tumbler_long_jobs"
+  "scopes|40|")
 foreach(entry ${tumbler_it_tests})
   string(REPLACE "|" ";" parts "${entry}")
   list(GET parts 0 name)
