@@ -29,7 +29,9 @@ set(tumbler_it_tests
   "strict|60|"
   "storage|90|"
   "diskfull|90|tumbler_long_jobs"
-  "scopes|40|")
+  "scopes|40|"
+  "chaos|180|tumbler_long_jobs"
+  "poison|90|tumbler_long_jobs")
 foreach(entry ${tumbler_it_tests})
   string(REPLACE "|" ";" parts "${entry}")
   list(GET parts 0 name)
