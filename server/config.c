@@ -50,6 +50,8 @@ static const opt_def options[] = {
      "deadline for a whole request (head and body), s (0 = none)"},
     {"max-attempts", OPT_LONG, F(max_attempts), 1, 1000,
      "starts of a job (crashes included) before it is failed"},
+    {"isolation", OPT_STR, F(isolation), 0, 0,
+     "process (each job in a worker process of its own) or thread"},
     {"integrity-timeout", OPT_DOUBLE, F(integrity_timeout), 0, 86400,
      "time bound of the start-up quick_check, s (0 = skip it)"},
     {"config", OPT_STR, F(config), 0, 0, "key = value file with these names"},
@@ -82,6 +84,7 @@ static void defaults(srv_config *c) {
   c->request_timeout = 60;
   c->max_attempts = 3;
   c->integrity_timeout = 10;
+  snprintf(c->isolation, sizeof c->isolation, "process");
 }
 
 static const opt_def *find(const char *name, size_t len) {
@@ -250,6 +253,10 @@ int srv_config_load(srv_config *c, int argc, char **argv, char *err,
   if (strcmp(c->worker_sched, "batch") != 0 && strcmp(c->worker_sched, "idle") != 0 &&
       strcmp(c->worker_sched, "other") != 0) {
     snprintf(err, errlen, "--worker-sched: expected batch, idle or other");
+    return -1;
+  }
+  if (strcmp(c->isolation, "process") != 0 && strcmp(c->isolation, "thread") != 0) {
+    snprintf(err, errlen, "--isolation: expected process or thread");
     return -1;
   }
   if (strcmp(c->synchronous, "normal") != 0 && strcmp(c->synchronous, "full") != 0) {

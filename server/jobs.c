@@ -16,6 +16,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "isolate.h"
 #include "metrics.h"
 #include "pipeline.h"
 #include "util.h"
@@ -123,9 +124,27 @@ static void run_job(worker *w, int64_t seq) {
                       .user = w,
                       .limits = j->cfg.limits};
   w->last_write = srv_mono();
-  tm_status rc = srv_scene_run(scene, &opts, &res, &errs);
+  int died = 0;
+  tm_status rc = j->cfg.isolate ? srv_isolated_run(scene, &opts, &res, &errs, &died)
+                                : srv_scene_run(scene, &opts, &res, &errs);
   cJSON_Delete(scene);
-  if (rc == TM_OK) {
+  if (died) {
+    /* The job took its worker process down (crash, abort, OOM kill): the
+     * daemon is fine. Run it again unless it has had its attempts. */
+    char *msg = srv_errors_text(rc, &errs);
+    int att = srv_store_attempts(st, seq);
+    fprintf(stderr, "jobs: job %lld: %s (attempt %d of %ld)\n", (long long)seq, msg, att,
+            j->cfg.max_attempts);
+    if (att >= 0 && att < j->cfg.max_attempts && srv_store_requeue(st, seq)) {
+      srv_jobs_enqueue(j, seq, false);
+    } else {
+      char why[4200];
+      snprintf(why, sizeof why, "poison job: its worker process died in each of %d attempts"
+               " (max-attempts = %ld); last: %s", att, j->cfg.max_attempts, msg);
+      persist(w, srv_store_fail(st, seq, why), again_fail, why);
+    }
+    free(msg);
+  } else if (rc == TM_OK) {
     cJSON *series = srv_result_take_series(res.doc);
     size_t n = (size_t)cJSON_GetArraySize(series);
     srv_series_row *rows = calloc(n ? n : 1, sizeof *rows);

@@ -23,6 +23,8 @@ typedef struct {
    * threads): "batch" (SCHED_BATCH), "idle" (SCHED_IDLE) or "other". */
   const char *sched;
   long max_queue; /* accepted jobs before refusing */
+  bool isolate;   /* run each job in a process of its own (isolate.h) */
+  long max_attempts; /* starts of a job whose worker process died, at most */
   tm_limits limits;
 } srv_jobs_config;
 

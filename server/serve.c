@@ -170,6 +170,8 @@ int srv_serve_main(int argc, char **argv) {
                         .nice = (int)cfg.worker_nice,
                         .sched = cfg.worker_sched,
                         .max_queue = cfg.max_queue,
+                        .isolate = strcmp(cfg.isolation, "process") == 0,
+                        .max_attempts = cfg.max_attempts,
                         .limits = app.limits};
   jobs = srv_jobs_create(&jc);
   if (!jobs) {

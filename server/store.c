@@ -1111,6 +1111,17 @@ cJSON *srv_store_status(srv_store *s, const char *id, int64_t *seq,
   return o;
 }
 
+int srv_store_attempts(srv_store *s, int64_t seq) {
+  conn *c = reader(s);
+  if (!c) return -1;
+  sqlite3_stmt *st = prep(c, "SELECT attempts FROM jobs WHERE seq = ?1");
+  if (!st) return -1;
+  sqlite3_bind_int64(st, 1, seq);
+  int n = sqlite3_step(st) == SQLITE_ROW ? sqlite3_column_int(st, 0) : -1;
+  sqlite3_reset(st);
+  return n;
+}
+
 char *srv_store_scene(srv_store *s, int64_t seq) {
   conn *c = reader(s);
   if (!c) return NULL;

@@ -125,6 +125,8 @@ cJSON *srv_status_info(const char *id, const char *engine, const char *label,
  * NULL. */
 cJSON *srv_store_status(srv_store *s, const char *id, int64_t *seq,
                         char state[16]);
+/* How many times the job was started, or -1. */
+int srv_store_attempts(srv_store *s, int64_t seq);
 /* Scene text of a job (malloc'd) or NULL. */
 char *srv_store_scene(srv_store *s, int64_t seq);
 /* The stored result document (without series; parsed) and the series object

@@ -31,7 +31,8 @@ set(tumbler_it_tests
   "diskfull|90|tumbler_long_jobs"
   "scopes|40|"
   "chaos|180|tumbler_long_jobs"
-  "poison|90|tumbler_long_jobs")
+  "poison|90|tumbler_long_jobs"
+  "isolation|90|tumbler_long_jobs")
 foreach(entry ${tumbler_it_tests})
   string(REPLACE "|" ";" parts "${entry}")
   list(GET parts 0 name)
