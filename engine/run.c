@@ -3,10 +3,13 @@
  * step loop with cancellation and progress between steps. */
 #include <math.h>
 #include <omp.h>
+#include <stdbool.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
+#include "tumbler/checkpoint.h"
 #include "tumbler/engine.h"
 #include "tumbler/json.h"
 #include "tumbler/schema.h"
@@ -136,6 +139,16 @@ tm_status tm_run_single(const tm_engine_ops *eng, const cJSON *scene,
   tm_status st = eng->init(scene, &state, errs);
   long steps = 0;
   double last_report = w0;
+  /* Checkpoints (checkpoint.h): resume from saved bytes, save every
+   * checkpoint_interval seconds. Bytes that do not fit are ignored. */
+  bool ckpt = opts && eng->save && eng->restore;
+  if (ckpt && st == TM_OK && opts->resume && opts->resume_len &&
+      tm_checkpoint_unpack(eng, state, scene, opts->resume, opts->resume_len, out, &steps) ==
+          TM_OK &&
+      opts->resumed_steps)
+    *opts->resumed_steps = steps;
+  long resumed_at = steps;
+  double last_ckpt = tm_clock_wall();
   while (st == TM_OK) {
     if (opts && opts->cancelled && opts->cancelled(opts->user)) {
       st = TM_ECANCELED;
@@ -155,6 +168,15 @@ tm_status tm_run_single(const tm_engine_ops *eng, const cJSON *scene,
       last_report = t;
     }
     if (r == TM_STEP_DONE) break;
+    if (ckpt && opts->checkpoint && opts->checkpoint_interval > 0 && st == TM_OK &&
+        t - last_ckpt >= opts->checkpoint_interval) {
+      unsigned char *b = NULL;
+      size_t n = 0;
+      if (tm_checkpoint_pack(eng, state, scene, steps, out, &b, &n) == TM_OK)
+        opts->checkpoint(opts->user, b, n);
+      free(b);
+      last_ckpt = tm_clock_wall();
+    }
   }
   if (st == TM_OK) st = eng->finish(state, out, errs);
   eng->destroy(state);
@@ -162,6 +184,7 @@ tm_status tm_run_single(const tm_engine_ops *eng, const cJSON *scene,
   tm_json_set_num(cost, "wall_seconds", tm_clock_wall() - w0);
   tm_json_set_num(cost, "cpu_seconds", tm_clock_cpu() - c0);
   tm_json_set_num(cost, "engine_steps", (double)steps);
+  if (resumed_at > 0) tm_json_set_num(cost, "resumed_from_step", (double)resumed_at);
   return st;
 }
 
@@ -173,6 +196,16 @@ tm_status tm_run(const cJSON *scene, const tm_run_opts *opts, tm_result *out,
   if (!eng) return tm_errors_add(errs, "/engine", "unknown engine");
   if (opts && opts->threads > 0) omp_set_num_threads(opts->threads);
   double w0 = tm_clock_wall(), c0 = tm_clock_cpu();
+  /* Checkpoints are for single runs; a sweep's points run from the start. */
+  tm_run_opts plain;
+  if (opts && tm_sweep_present(scene)) {
+    plain = *opts;
+    plain.checkpoint_interval = 0;
+    plain.checkpoint = NULL;
+    plain.resume = NULL;
+    plain.resume_len = 0;
+    opts = &plain;
+  }
   tm_status st = tm_sweep_present(scene)
                      ? tm_sweep_run(eng, scene, opts, out, errs)
                      : tm_run_single(eng, scene, opts, out, errs);

@@ -6,10 +6,12 @@
  * run is set up), 1 when the run itself fails. */
 #include <errno.h>
 #include <gsl/gsl_errno.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "cli.h"
 #include "pipeline.h"
@@ -20,8 +22,44 @@
 
 static int usage(const char *msg) {
   if (msg) fprintf(stderr, "tumbler run: %s\n", msg);
-  fprintf(stderr, "usage: tumbler run SCENE.json|- [--threads N] [--artifacts DIR]\n");
+  fprintf(stderr, "usage: tumbler run SCENE.json|- [--threads N] [--artifacts DIR]"
+                  " [--checkpoint FILE [--checkpoint-every S]]\n");
   return 2;
+}
+
+/* --checkpoint FILE: resume from FILE when it holds a checkpoint of this
+ * scene, and keep FILE up to date every --checkpoint-every seconds (written
+ * beside it and renamed, so a kill never leaves half a file); removed when
+ * the run ends. For runs under a scheduler that may kill and requeue them. */
+static const char *ckpt_path;
+
+static void ckpt_write(void *user, const void *data, size_t len) {
+  (void)user;
+  char tmp[1100];
+  snprintf(tmp, sizeof tmp, "%s.part", ckpt_path);
+  FILE *f = fopen(tmp, "wb");
+  if (!f) return;
+  bool ok = fwrite(data, 1, len, f) == len;
+  ok &= fflush(f) == 0 && fsync(fileno(f)) == 0;
+  ok &= fclose(f) == 0;
+  if (ok) rename(tmp, ckpt_path);
+}
+
+static unsigned char *ckpt_read(const char *path, size_t *len) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return NULL;
+  srv_buf b = {.limit = (size_t)1 << 32};
+  char chunk[65536];
+  size_t n;
+  while ((n = fread(chunk, 1, sizeof chunk, f)) > 0)
+    if (!srv_buf_add(&b, chunk, n)) break;
+  fclose(f);
+  if (b.failed) {
+    srv_buf_free(&b);
+    return NULL;
+  }
+  *len = b.len;
+  return (unsigned char *)b.p;
 }
 
 static char *read_all(FILE *f, size_t *len) {
@@ -71,6 +109,7 @@ static int write_artifacts(const char *dir, const tm_result *res) {
 int srv_run_main(int argc, char **argv) {
   const char *path = NULL, *art_dir = NULL;
   long threads = 0;
+  double ckpt_every = 60;
   for (int i = 0; i < argc; i++) {
     const char *a = argv[i];
     if (strcmp(a, "--threads") == 0 && i + 1 < argc) {
@@ -83,6 +122,11 @@ int srv_run_main(int argc, char **argv) {
       art_dir = argv[++i];
     } else if (strncmp(a, "--artifacts=", 12) == 0) {
       art_dir = a + 12;
+    } else if (strcmp(a, "--checkpoint") == 0 && i + 1 < argc) {
+      ckpt_path = argv[++i];
+    } else if (strcmp(a, "--checkpoint-every") == 0 && i + 1 < argc) {
+      if (!srv_parse_double(argv[++i], &ckpt_every) || ckpt_every <= 0 || ckpt_every > 1e6)
+        return usage("--checkpoint-every: expected seconds > 0");
     } else if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
       usage(NULL);
       return 0;
@@ -125,7 +169,23 @@ int srv_run_main(int argc, char **argv) {
     return 1;
   }
   tm_run_opts opts = {.threads = (int)threads, .limits = limits};
+  unsigned char *resume = NULL;
+  long resumed = 0;
+  if (ckpt_path) {
+    opts.checkpoint = ckpt_write;
+    opts.checkpoint_interval = ckpt_every;
+    resume = ckpt_read(ckpt_path, &opts.resume_len);
+    opts.resume = resume;
+    opts.resumed_steps = &resumed;
+  }
   tm_status st = srv_scene_run(scene, &opts, &res, &errs);
+  if (resume && resumed)
+    fprintf(stderr, "tumbler run: resumed from step %ld of %s\n", resumed, ckpt_path);
+  else if (resume)
+    fprintf(stderr, "tumbler run: %s is not a checkpoint of this scene; ran from the start\n",
+            ckpt_path);
+  free(resume);
+  if (ckpt_path && (st == TM_OK || st == TM_EINVAL || st == TM_ELIMIT)) remove(ckpt_path);
   cJSON_Delete(scene);
   int rc = 0;
   if (st == TM_EINVAL || st == TM_ELIMIT) {

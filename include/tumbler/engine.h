@@ -104,6 +104,15 @@ typedef struct tm_engine_ops {
   tm_status (*finish)(void *state, tm_result *res, tm_errors *errs);
   /* Frees state; accepts NULL and partially initialised state. */
   void (*destroy)(void *state);
+  /* Optional pair, for checkpoints of long runs (both or neither). save
+   * serialises everything a state holds between two steps that init does not
+   * rebuild from the scene (grid contents, generator state, series so far)
+   * into malloc'd bytes (*data, *len; caller frees): TM_OK or TM_ENOMEM.
+   * restore overwrites a state freshly init'ed from the SAME scene with such
+   * bytes: TM_OK, or TM_EINVAL when they do not fit (the caller then starts
+   * over). Restored, the run continues bit for bit as if never stopped. */
+  tm_status (*save)(const void *state, unsigned char **data, size_t *len);
+  tm_status (*restore)(void *state, const unsigned char *data, size_t len);
 } tm_engine_ops;
 
 /* Registry: NULL-terminated list of every engine, and lookup by name (NULL if
@@ -119,6 +128,19 @@ typedef struct {
   void (*progress)(void *user, double fraction); /* 0..1, between steps */
   void *user;
   tm_limits limits;
+  /* Checkpoints (optional; single runs of engines with save/restore). Every
+   * checkpoint_interval seconds of wall time (0 = never), between steps, the
+   * driver packs the engine's state with the partial result and calls
+   * checkpoint(user, data, len) (the bytes are the driver's, valid during the
+   * call). resume (resume_len bytes, from such a call for the same scene)
+   * makes the run continue from there; bytes that do not fit the scene or
+   * the engine are ignored, and the run starts over. */
+  double checkpoint_interval;
+  void (*checkpoint)(void *user, const void *data, size_t len);
+  const void *resume;
+  size_t resume_len;
+  /* Set by the driver: how many steps the resume skipped (0 = none). */
+  long *resumed_steps;
 } tm_run_opts;
 
 /* Full validation of a scene document: generic schema checks, the engine's own
