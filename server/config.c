@@ -52,6 +52,8 @@ static const opt_def options[] = {
      "starts of a job (crashes included) before it is failed"},
     {"isolation", OPT_STR, F(isolation), 0, 0,
      "process (each job in a worker process of its own) or thread"},
+    {"checkpoint-interval", OPT_DOUBLE, F(checkpoint_interval), 0, 86400,
+     "seconds between checkpoints of a running job, resumed after a restart (0 = off)"},
     {"integrity-timeout", OPT_DOUBLE, F(integrity_timeout), 0, 86400,
      "time bound of the start-up quick_check, s (0 = skip it)"},
     {"config", OPT_STR, F(config), 0, 0, "key = value file with these names"},
@@ -85,6 +87,7 @@ static void defaults(srv_config *c) {
   c->max_attempts = 3;
   c->integrity_timeout = 10;
   snprintf(c->isolation, sizeof c->isolation, "process");
+  c->checkpoint_interval = 60;
 }
 
 static const opt_def *find(const char *name, size_t len) {

@@ -28,6 +28,7 @@ typedef struct {
   double request_timeout; /* whole request (head + body) deadline, s; 0 = none */
   long max_attempts;      /* starts of a job before it is failed as poison */
   char isolation[8];      /* process (a worker process per job) | thread */
+  double checkpoint_interval; /* seconds between checkpoints of a job; 0 = off */
   double integrity_timeout; /* bound on the start-up quick_check, s; 0 = skip */
   char config[1024];      /* the file read, if any */
 } srv_config;

@@ -1,6 +1,7 @@
 /* Worker process per job (see isolate.h). The pipe carries frames: a tag
  * byte, a 64-bit length, the payload. P = progress (a double), E = an error
  * item (pointer NUL detail NUL), D = the result document (JSON text),
+ * C = a checkpoint (tm_checkpoint_pack bytes, handed to opts->checkpoint),
  * A = an artifact (name NUL type NUL bytes), S = the final status (int32,
  * always last). A child that ends without an S frame died. */
 #include "isolate.h"
@@ -52,10 +53,17 @@ static void child_progress(void *user, double f) {
   frame('P', &f, sizeof f, NULL, 0, NULL, 0);
 }
 
+static void child_checkpoint(void *user, const void *data, size_t len) {
+  (void)user;
+  frame('C', data, len, NULL, 0, NULL, 0);
+}
+
 static _Noreturn void child_main(const cJSON *scene, const tm_run_opts *parent_opts) {
   tm_run_opts opts = *parent_opts;
   opts.cancelled = NULL; /* the parent kills the child instead */
   opts.progress = child_progress;
+  opts.checkpoint = parent_opts->checkpoint ? child_checkpoint : NULL;
+  opts.resumed_steps = NULL;
   opts.user = NULL;
   tm_result res;
   tm_errors errs = {0};
@@ -142,6 +150,9 @@ static int in_frames(inbuf *b, const tm_run_opts *opts, tm_result *res, tm_error
       if (tm_result_add_artifact(res, d, z1 + 1, data, sz) != TM_OK) return -1;
       break;
     }
+    case 'C':
+      if (opts && opts->checkpoint) opts->checkpoint(opts->user, d, n);
+      break;
     case 'S':
       if (n != sizeof *status) return -1;
       memcpy(status, d, sizeof *status);

@@ -92,6 +92,11 @@ static bool again_fail(srv_store *st, int64_t seq, const void *arg) {
   return srv_store_fail(st, seq, arg);
 }
 
+static void on_checkpoint(void *user, const void *data, size_t len) {
+  worker *w = user;
+  srv_store_checkpoint_put(w->owner->cfg.store, w->seq, data, len);
+}
+
 /* Runs one started job to its end state in the store. */
 static void run_job(worker *w, int64_t seq) {
   srv_jobs *j = w->owner;
@@ -123,11 +128,25 @@ static void run_job(worker *w, int64_t seq) {
                       .progress = on_progress,
                       .user = w,
                       .limits = j->cfg.limits};
+  /* A job that ran before (crash, kill, drain) resumes from its last
+   * checkpoint; the driver ignores one that does not fit. */
+  size_t resume_len = 0;
+  void *resume = j->cfg.checkpoint_interval > 0
+                     ? srv_store_checkpoint_get(st, seq, &resume_len)
+                     : NULL;
+  opts.checkpoint_interval = j->cfg.checkpoint_interval;
+  opts.checkpoint = on_checkpoint;
+  opts.resume = resume;
+  opts.resume_len = resume_len;
   w->last_write = srv_mono();
   int died = 0;
   tm_status rc = j->cfg.isolate ? srv_isolated_run(scene, &opts, &res, &errs, &died)
                                 : srv_scene_run(scene, &opts, &res, &errs);
   cJSON_Delete(scene);
+  free(resume);
+  /* The checkpoint stays for a job that will run again (died, drained). */
+  bool again = died || (rc == TM_ECANCELED && atomic_load(&w->cancel) == CANCEL_DRAIN);
+  if (!again && j->cfg.checkpoint_interval > 0) srv_store_checkpoint_drop(st, seq);
   if (died) {
     /* The job took its worker process down (crash, abort, OOM kill): the
      * daemon is fine. Run it again unless it has had its attempts. */

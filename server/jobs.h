@@ -25,6 +25,7 @@ typedef struct {
   long max_queue; /* accepted jobs before refusing */
   bool isolate;   /* run each job in a process of its own (isolate.h) */
   long max_attempts; /* starts of a job whose worker process died, at most */
+  double checkpoint_interval; /* seconds between a job's checkpoints; 0 = off */
   tm_limits limits;
 } srv_jobs_config;
 

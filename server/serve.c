@@ -172,6 +172,7 @@ int srv_serve_main(int argc, char **argv) {
                         .max_queue = cfg.max_queue,
                         .isolate = strcmp(cfg.isolation, "process") == 0,
                         .max_attempts = cfg.max_attempts,
+                        .checkpoint_interval = cfg.checkpoint_interval,
                         .limits = app.limits};
   jobs = srv_jobs_create(&jc);
   if (!jobs) {

@@ -1421,6 +1421,83 @@ bool srv_store_metric_known(srv_store *s, const char *name) {
   return found;
 }
 
+/* ---- checkpoints ------------------------------------------------------------- */
+
+typedef struct {
+  int64_t seq;
+  void *data;
+  size_t len;
+} ckpt_arg;
+
+static int op_ckpt_put(srv_store *s, void *arg) {
+  ckpt_arg *a = arg;
+  /* Only for a job still running: a late checkpoint must not outlive it. */
+  sqlite3_stmt *st = prep(s->w, "INSERT OR REPLACE INTO checkpoints (seq, saved_ms, data)"
+                                " SELECT ?1, ?2, ?3 WHERE EXISTS (SELECT 1 FROM jobs"
+                                " WHERE seq = ?1 AND state = 'running')");
+  int rc = -1;
+  if (st) {
+    sqlite3_bind_int64(st, 1, a->seq);
+    sqlite3_bind_int64(st, 2, srv_now_ms());
+    sqlite3_bind_blob64(st, 3, a->data, a->len, SQLITE_STATIC);
+    rc = sqlite3_step(st) == SQLITE_DONE ? 0 : -1;
+    sqlite3_reset(st);
+  }
+  free(a->data);
+  a->data = NULL;
+  return rc;
+}
+
+void srv_store_checkpoint_put(srv_store *s, int64_t seq, const void *data, size_t len) {
+  ckpt_arg *a = calloc(1, sizeof *a);
+  void *copy = malloc(len ? len : 1);
+  if (!a || !copy) {
+    free(a);
+    free(copy);
+    return;
+  }
+  memcpy(copy, data, len);
+  *a = (ckpt_arg){seq, copy, len};
+  write_async(s, op_ckpt_put, a);
+}
+
+static int op_ckpt_drop(srv_store *s, void *arg) {
+  ckpt_arg *a = arg;
+  sqlite3_stmt *st = prep(s->w, "DELETE FROM checkpoints WHERE seq = ?1");
+  if (!st) return -1;
+  sqlite3_bind_int64(st, 1, a->seq);
+  int rc = sqlite3_step(st) == SQLITE_DONE ? 0 : -1;
+  sqlite3_reset(st);
+  return rc;
+}
+
+void srv_store_checkpoint_drop(srv_store *s, int64_t seq) {
+  ckpt_arg *a = calloc(1, sizeof *a);
+  if (!a) return;
+  a->seq = seq;
+  write_async(s, op_ckpt_drop, a);
+}
+
+void *srv_store_checkpoint_get(srv_store *s, int64_t seq, size_t *len) {
+  *len = 0;
+  conn *c = reader(s);
+  if (!c) return NULL;
+  sqlite3_stmt *st = prep(c, "SELECT data FROM checkpoints WHERE seq = ?1");
+  if (!st) return NULL;
+  sqlite3_bind_int64(st, 1, seq);
+  void *out = NULL;
+  if (sqlite3_step(st) == SQLITE_ROW) {
+    size_t n = (size_t)sqlite3_column_bytes(st, 0);
+    out = malloc(n ? n : 1);
+    if (out) {
+      memcpy(out, sqlite3_column_blob(st, 0), n);
+      *len = n;
+    }
+  }
+  sqlite3_reset(st);
+  return out;
+}
+
 /* ---- backup ------------------------------------------------------------------ */
 
 int srv_store_backup(const char *db_path, const char *out_path, char *err, size_t errlen) {

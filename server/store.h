@@ -125,6 +125,13 @@ cJSON *srv_status_info(const char *id, const char *engine, const char *label,
  * NULL. */
 cJSON *srv_store_status(srv_store *s, const char *id, int64_t *seq,
                         char state[16]);
+/* Checkpoints of running jobs (table checkpoints, 0003): put replaces the
+ * job's last one (asynchronous; the bytes are copied; ignored once the job
+ * is no longer running), get returns it (malloc'd, *len) or NULL, drop
+ * deletes it (asynchronous). */
+void srv_store_checkpoint_put(srv_store *s, int64_t seq, const void *data, size_t len);
+void *srv_store_checkpoint_get(srv_store *s, int64_t seq, size_t *len);
+void srv_store_checkpoint_drop(srv_store *s, int64_t seq);
 /* How many times the job was started, or -1. */
 int srv_store_attempts(srv_store *s, int64_t seq);
 /* Scene text of a job (malloc'd) or NULL. */

@@ -11,6 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "ckpt_buf.h"
 #include "d3_engine.h"
 #include "tumbler/json.h"
 
@@ -1104,6 +1105,162 @@ static cJSON *describe(void) {
   return d;
 }
 
+/* ---- checkpoints ------------------------------------------------------------
+ */
+
+/* What the steps change and init does not rebuild from the scene: the
+ * surfaces, the particles, every generator, the protocol's counters, the
+ * records and the outputs gathered so far. Scratch (event batch, regions)
+ * is rebuilt by the next step. */
+#define D3_SCALARS(X)                                                                \
+  X(phi) X(clock) X(next_delta) X(n_rot) X(n_wob) X(moves) X(fails) X(wob_credit)     \
+  X(wob_pending) X(wob_sign) X(wob_group) X(wob_index) X(var_added) X(p_sum) X(msum) \
+  X(msum2) X(asum) X(nrec) X(rec_stride) X(rec_skip) X(prof_done) X(snap_done)       \
+  X(next_iface)
+
+static void d3_put_rng(tm_ckw *b, const gsl_rng *r) {
+  size_t n = gsl_rng_size(r);
+  TM_CKW(b, n);
+  tm_ckw_put(b, gsl_rng_state(r), n);
+}
+
+static bool d3_get_rng(tm_ckr *r, gsl_rng *g) {
+  size_t n = 0;
+  return TM_CKR(r, n) && n == gsl_rng_size(g) && tm_ckr_get(r, gsl_rng_state(g), n);
+}
+
+static void d3_put_json(tm_ckw *b, const cJSON *j) {
+  char *t = j ? cJSON_PrintUnformatted(j) : NULL;
+  size_t n = t ? strlen(t) : 0;
+  if (j && !t) b->failed = true;
+  TM_CKW(b, n);
+  tm_ckw_put(b, t, n);
+  free(t);
+}
+
+static tm_status d3_save(const void *p, unsigned char **data, size_t *len) {
+  const d3_state *st = p;
+  tm_ckw b = {0};
+#define PUT_ONE(f) TM_CKW(&b, st->f);
+  D3_SCALARS(PUT_ONE)
+#undef PUT_ONE
+  size_t ns = (size_t)st->ns;
+  tm_ckw_put(&b, st->a_bed, ns * sizeof *st->a_bed);
+  tm_ckw_put(&b, st->c, ns * sizeof *st->c);
+  tm_ckw_put(&b, st->w_sum, ns * sizeof *st->w_sum);
+  if (st->iface_last) tm_ckw_put(&b, st->iface_last, ns * sizeof *st->iface_last);
+  tm_ckw_put(&b, st->x, st->n * sizeof *st->x);
+  tm_ckw_put(&b, st->y, st->n * sizeof *st->y);
+  if (st->z) tm_ckw_put(&b, st->z, st->n * sizeof *st->z);
+  tm_ckw_put(&b, st->sp, st->n * sizeof *st->sp);
+  for (size_t i = 0; i < st->nb; i++) d3_put_rng(&b, st->rng[i]);
+  d3_put_rng(&b, st->grng);
+  tm_ckw_put(&b, st->acc, st->nb * (size_t)st->batch * sizeof *st->acc);
+  double *rec[4] = {st->rec_t, st->rec_c, st->rec_v, st->rec_f};
+  for (int k = 0; k < 4; k++)
+    if (rec[k]) tm_ckw_put(&b, rec[k], st->nrec * sizeof(double));
+  d3_put_json(&b, st->profiles);
+  d3_put_json(&b, st->iface);
+  size_t na = st->snaps ? st->snaps->n_artifacts : 0;
+  TM_CKW(&b, na);
+  for (size_t i = 0; i < na; i++) {
+    const tm_artifact *a = &st->snaps->artifacts[i];
+    tm_ckw_put(&b, a->name, sizeof a->name);
+    tm_ckw_put(&b, a->type, sizeof a->type);
+    TM_CKW(&b, a->size);
+    tm_ckw_put(&b, a->data, a->size);
+  }
+  if (b.failed) {
+    free(b.p);
+    return TM_ENOMEM;
+  }
+  *data = b.p;
+  *len = b.len;
+  return TM_OK;
+}
+
+static cJSON *d3_get_json(tm_ckr *r, bool *ok) {
+  size_t n = 0;
+  if (!TM_CKR(r, n) || n > tm_ckr_left(r)) {
+    *ok = false;
+    return NULL;
+  }
+  if (!n) return NULL;
+  cJSON *j = cJSON_ParseWithLength((const char *)r->p + r->pos, n);
+  r->pos += n;
+  if (!j) *ok = false;
+  return j;
+}
+
+static tm_status d3_restore(void *p, const unsigned char *data, size_t len) {
+  d3_state *st = p;
+  tm_ckr r = {data, len, 0, false};
+#define GET_ONE(f) TM_CKR(&r, st->f);
+  D3_SCALARS(GET_ONE)
+#undef GET_ONE
+  if (r.bad) return TM_EINVAL;
+  size_t ns = (size_t)st->ns;
+  tm_ckr_get(&r, st->a_bed, ns * sizeof *st->a_bed);
+  tm_ckr_get(&r, st->c, ns * sizeof *st->c);
+  tm_ckr_get(&r, st->w_sum, ns * sizeof *st->w_sum);
+  if (st->iface_last) tm_ckr_get(&r, st->iface_last, ns * sizeof *st->iface_last);
+  tm_ckr_get(&r, st->x, st->n * sizeof *st->x);
+  tm_ckr_get(&r, st->y, st->n * sizeof *st->y);
+  if (st->z) tm_ckr_get(&r, st->z, st->n * sizeof *st->z);
+  tm_ckr_get(&r, st->sp, st->n * sizeof *st->sp);
+  bool ok = !r.bad;
+  for (size_t i = 0; ok && i < st->nb; i++) ok = d3_get_rng(&r, st->rng[i]);
+  ok = ok && d3_get_rng(&r, st->grng);
+  ok = ok && tm_ckr_get(&r, st->acc, st->nb * (size_t)st->batch * sizeof *st->acc);
+  /* The records: one capacity for the four arrays, as record() keeps it. */
+  if (!ok || st->nrec > tm_ckr_left(&r) / sizeof(double)) return TM_EINVAL;
+  if (st->nrec > st->caprec) {
+    size_t cap = st->nrec;
+    double **rec[4] = {&st->rec_t, &st->rec_c, &st->rec_v, &st->rec_f};
+    for (int k = 0; k < 4; k++) {
+      double *np = realloc(*rec[k], cap * sizeof **rec[k]);
+      if (!np) return TM_ENOMEM;
+      *rec[k] = np;
+    }
+    st->caprec = cap;
+  }
+  double *rec[4] = {st->rec_t, st->rec_c, st->rec_v, st->rec_f};
+  for (int k = 0; k < 4; k++)
+    if (rec[k]) tm_ckr_get(&r, rec[k], st->nrec * sizeof(double));
+  cJSON *prof = d3_get_json(&r, &ok), *iface = d3_get_json(&r, &ok);
+  if (!ok || (!prof) != (!st->profiles) || (!iface) != (!st->iface)) {
+    cJSON_Delete(prof);
+    cJSON_Delete(iface);
+    return TM_EINVAL;
+  }
+  if (prof) {
+    cJSON_Delete(st->profiles);
+    st->profiles = prof;
+  }
+  if (iface) {
+    cJSON_Delete(st->iface);
+    st->iface = iface;
+  }
+  size_t na = 0;
+  TM_CKR(&r, na);
+  if (r.bad || (na && !st->snaps)) return TM_EINVAL;
+  for (size_t i = 0; i < na; i++) {
+    char name[96], type[48];
+    size_t sz = 0;
+    tm_ckr_get(&r, name, sizeof name);
+    tm_ckr_get(&r, type, sizeof type);
+    TM_CKR(&r, sz);
+    if (r.bad || sz > tm_ckr_left(&r) || !memchr(name, 0, sizeof name) ||
+        !memchr(type, 0, sizeof type))
+      return TM_EINVAL;
+    unsigned char *d = malloc(sz ? sz : 1);
+    if (!d) return TM_ENOMEM;
+    tm_ckr_get(&r, d, sz);
+    if (tm_result_add_artifact(st->snaps, name, type, d, sz) != TM_OK) return TM_ENOMEM;
+  }
+  return r.bad || r.pos != r.len ? TM_EINVAL : TM_OK;
+}
+
 const tm_engine_ops tm_engine_drum3d = {
     .name = "drum3d",
     .title = "3-D tumblers: axial diffusion, varying cross-sections, wobbling",
@@ -1114,4 +1271,6 @@ const tm_engine_ops tm_engine_drum3d = {
     .step = step,
     .observe = NULL,
     .finish = finish,
-    .destroy = destroy};
+    .destroy = destroy,
+    .save = d3_save,
+    .restore = d3_restore};

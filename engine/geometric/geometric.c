@@ -12,6 +12,7 @@
 #include <string.h>
 
 #include "geo.h"
+#include "ckpt_buf.h"
 #include "tumbler/image.h"
 #include "tumbler/json.h"
 
@@ -483,70 +484,45 @@ static cJSON *geo_describe(void) {
 
 /* What a step changes and init does not rebuild: the generator, the run's
  * counters and records, the grid's cells and surface, the snapshots taken. */
-typedef struct {
-  unsigned char *p;
-  size_t len, cap;
-  bool failed;
-} geo_wbuf;
-
-static void geo_put(geo_wbuf *b, const void *d, size_t n) {
-  if (b->failed || !n) return;
-  if (b->len + n > b->cap) {
-    size_t c = b->cap ? b->cap : 65536;
-    while (c < b->len + n) c *= 2;
-    unsigned char *np = realloc(b->p, c);
-    if (!np) {
-      b->failed = true;
-      return;
-    }
-    b->p = np;
-    b->cap = c;
-  }
-  memcpy(b->p + b->len, d, n);
-  b->len += n;
-}
-
-#define GEO_PUT(b, v) geo_put(b, &(v), sizeof(v))
-
 static tm_status geo_save(const void *state, unsigned char **data, size_t *len) {
   const geo_state *s = state;
   const geo_grid *g = &s->g;
-  geo_wbuf b = {0};
+  tm_ckw b = {0};
   size_t rs = gsl_rng_size(s->rng), ncell = (size_t)g->nx * (size_t)g->ny;
-  GEO_PUT(&b, rs);
-  geo_put(&b, gsl_rng_state(s->rng), rs);
-  GEO_PUT(&b, s->turned_deg);
-  GEO_PUT(&b, s->avalanches);
-  GEO_PUT(&b, s->delta_sum_deg);
-  GEO_PUT(&b, s->c_old);
-  GEO_PUT(&b, s->c_new);
-  GEO_PUT(&b, s->phi_old);
-  GEO_PUT(&b, s->next_rev);
-  GEO_PUT(&b, s->next_snap);
-  GEO_PUT(&b, s->ns);
-  geo_put(&b, s->sx, (size_t)s->ns * sizeof *s->sx);
-  geo_put(&b, s->sy, (size_t)s->ns * sizeof *s->sy);
-  GEO_PUT(&b, s->np);
-  geo_put(&b, s->px, (size_t)s->np * sizeof *s->px);
-  geo_put(&b, s->py, (size_t)s->np * sizeof *s->py);
-  GEO_PUT(&b, ncell);
-  geo_put(&b, g->cell, ncell);
-  GEO_PUT(&b, g->phi);
-  GEO_PUT(&b, g->co);
-  GEO_PUT(&b, g->so);
-  GEO_PUT(&b, g->t_key);
-  GEO_PUT(&b, g->t_idx);
-  GEO_PUT(&b, g->pairs);
-  GEO_PUT(&b, g->unlike);
-  GEO_PUT(&b, g->wedge_cells);
+  TM_CKW(&b, rs);
+  tm_ckw_put(&b, gsl_rng_state(s->rng), rs);
+  TM_CKW(&b, s->turned_deg);
+  TM_CKW(&b, s->avalanches);
+  TM_CKW(&b, s->delta_sum_deg);
+  TM_CKW(&b, s->c_old);
+  TM_CKW(&b, s->c_new);
+  TM_CKW(&b, s->phi_old);
+  TM_CKW(&b, s->next_rev);
+  TM_CKW(&b, s->next_snap);
+  TM_CKW(&b, s->ns);
+  tm_ckw_put(&b, s->sx, (size_t)s->ns * sizeof *s->sx);
+  tm_ckw_put(&b, s->sy, (size_t)s->ns * sizeof *s->sy);
+  TM_CKW(&b, s->np);
+  tm_ckw_put(&b, s->px, (size_t)s->np * sizeof *s->px);
+  tm_ckw_put(&b, s->py, (size_t)s->np * sizeof *s->py);
+  TM_CKW(&b, ncell);
+  tm_ckw_put(&b, g->cell, ncell);
+  TM_CKW(&b, g->phi);
+  TM_CKW(&b, g->co);
+  TM_CKW(&b, g->so);
+  TM_CKW(&b, g->t_key);
+  TM_CKW(&b, g->t_idx);
+  TM_CKW(&b, g->pairs);
+  TM_CKW(&b, g->unlike);
+  TM_CKW(&b, g->wedge_cells);
   bool touched = g->touched != NULL;
-  GEO_PUT(&b, touched);
-  if (touched) geo_put(&b, g->touched, ncell);
-  GEO_PUT(&b, s->n_snaps_taken);
+  TM_CKW(&b, touched);
+  if (touched) tm_ckw_put(&b, g->touched, ncell);
+  TM_CKW(&b, s->n_snaps_taken);
   for (int i = 0; i < s->n_snaps_taken; i++) {
-    GEO_PUT(&b, s->snap_size[i]);
-    GEO_PUT(&b, s->snap_at[i]);
-    geo_put(&b, s->snap_png[i], s->snap_size[i]);
+    TM_CKW(&b, s->snap_size[i]);
+    TM_CKW(&b, s->snap_at[i]);
+    tm_ckw_put(&b, s->snap_png[i], s->snap_size[i]);
   }
   if (b.failed) {
     free(b.p);
@@ -557,23 +533,8 @@ static tm_status geo_save(const void *state, unsigned char **data, size_t *len) 
   return TM_OK;
 }
 
-typedef struct {
-  const unsigned char *p;
-  size_t len, pos;
-  bool bad;
-} geo_rbuf;
-
-static bool geo_get(geo_rbuf *r, void *d, size_t n) {
-  if (r->bad || r->len - r->pos < n) return !(r->bad = true);
-  if (n) memcpy(d, r->p + r->pos, n);
-  r->pos += n;
-  return true;
-}
-
-#define GEO_GET(r, v) geo_get(r, &(v), sizeof(v))
-
 /* Reads a pair of n-double arrays (x then y, sharing one capacity). */
-static bool geo_get_pair(geo_rbuf *r, double **x, double **y, long *cap, long n) {
+static bool geo_get_pair(tm_ckr *r, double **x, double **y, long *cap, long n) {
   if (n < 0 || (size_t)n > (r->len - r->pos) / (2 * sizeof(double))) return !(r->bad = true);
   long c = n > *cap ? n : *cap;
   double *nx = realloc(*x, (size_t)(c ? c : 1) * sizeof *nx);
@@ -582,49 +543,49 @@ static bool geo_get_pair(geo_rbuf *r, double **x, double **y, long *cap, long n)
   if (ny) *y = ny;
   if (!nx || !ny) return !(r->bad = true);
   *cap = c;
-  return geo_get(r, nx, (size_t)n * sizeof *nx) && geo_get(r, ny, (size_t)n * sizeof *ny);
+  return tm_ckr_get(r, nx, (size_t)n * sizeof *nx) && tm_ckr_get(r, ny, (size_t)n * sizeof *ny);
 }
 
 static tm_status geo_restore(void *state, const unsigned char *data, size_t len) {
   geo_state *s = state;
   geo_grid *g = &s->g;
-  geo_rbuf r = {data, len, 0, false};
+  tm_ckr r = {data, len, 0, false};
   size_t rs = 0, ncell = 0;
-  GEO_GET(&r, rs);
+  TM_CKR(&r, rs);
   if (rs != gsl_rng_size(s->rng)) return TM_EINVAL;
-  geo_get(&r, gsl_rng_state(s->rng), rs);
-  GEO_GET(&r, s->turned_deg);
-  GEO_GET(&r, s->avalanches);
-  GEO_GET(&r, s->delta_sum_deg);
-  GEO_GET(&r, s->c_old);
-  GEO_GET(&r, s->c_new);
-  GEO_GET(&r, s->phi_old);
-  GEO_GET(&r, s->next_rev);
-  GEO_GET(&r, s->next_snap);
+  tm_ckr_get(&r, gsl_rng_state(s->rng), rs);
+  TM_CKR(&r, s->turned_deg);
+  TM_CKR(&r, s->avalanches);
+  TM_CKR(&r, s->delta_sum_deg);
+  TM_CKR(&r, s->c_old);
+  TM_CKR(&r, s->c_new);
+  TM_CKR(&r, s->phi_old);
+  TM_CKR(&r, s->next_rev);
+  TM_CKR(&r, s->next_snap);
   long ns = 0, np = 0;
-  GEO_GET(&r, ns);
+  TM_CKR(&r, ns);
   if (!geo_get_pair(&r, &s->sx, &s->sy, &s->cap_s, ns)) return TM_EINVAL;
   s->ns = ns;
-  GEO_GET(&r, np);
+  TM_CKR(&r, np);
   if (!geo_get_pair(&r, &s->px, &s->py, &s->cap_p, np)) return TM_EINVAL;
   s->np = np;
-  GEO_GET(&r, ncell);
+  TM_CKR(&r, ncell);
   if (r.bad || ncell != (size_t)g->nx * (size_t)g->ny) return TM_EINVAL;
-  geo_get(&r, g->cell, ncell);
-  GEO_GET(&r, g->phi);
-  GEO_GET(&r, g->co);
-  GEO_GET(&r, g->so);
-  GEO_GET(&r, g->t_key);
-  GEO_GET(&r, g->t_idx);
-  GEO_GET(&r, g->pairs);
-  GEO_GET(&r, g->unlike);
-  GEO_GET(&r, g->wedge_cells);
+  tm_ckr_get(&r, g->cell, ncell);
+  TM_CKR(&r, g->phi);
+  TM_CKR(&r, g->co);
+  TM_CKR(&r, g->so);
+  TM_CKR(&r, g->t_key);
+  TM_CKR(&r, g->t_idx);
+  TM_CKR(&r, g->pairs);
+  TM_CKR(&r, g->unlike);
+  TM_CKR(&r, g->wedge_cells);
   bool touched = false;
-  GEO_GET(&r, touched);
+  TM_CKR(&r, touched);
   if (touched != (g->touched != NULL)) return TM_EINVAL;
-  if (touched) geo_get(&r, g->touched, ncell);
+  if (touched) tm_ckr_get(&r, g->touched, ncell);
   int n = 0;
-  GEO_GET(&r, n);
+  TM_CKR(&r, n);
   if (r.bad || n < 0 || n > GEO_MAX_SNAPSHOTS) return TM_EINVAL;
   for (int i = 0; i < s->n_snaps_taken; i++) {
     free(s->snap_png[i]);
@@ -634,12 +595,12 @@ static tm_status geo_restore(void *state, const unsigned char *data, size_t len)
   for (int i = 0; i < n; i++) {
     size_t sz = 0;
     double at = 0;
-    GEO_GET(&r, sz);
-    GEO_GET(&r, at);
+    TM_CKR(&r, sz);
+    TM_CKR(&r, at);
     if (r.bad || sz > r.len - r.pos) return TM_EINVAL;
     unsigned char *png = malloc(sz ? sz : 1);
     if (!png) return TM_ENOMEM;
-    geo_get(&r, png, sz);
+    tm_ckr_get(&r, png, sz);
     s->snap_png[i] = png;
     s->snap_size[i] = sz;
     s->snap_at[i] = at;

@@ -32,7 +32,8 @@ set(tumbler_it_tests
   "scopes|40|"
   "chaos|180|tumbler_long_jobs"
   "poison|90|tumbler_long_jobs"
-  "isolation|90|tumbler_long_jobs")
+  "isolation|90|tumbler_long_jobs"
+  "checkpoint|150|tumbler_long_jobs")
 foreach(entry ${tumbler_it_tests})
   string(REPLACE "|" ";" parts "${entry}")
   list(GET parts 0 name)
