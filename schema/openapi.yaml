@@ -321,6 +321,11 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Health"}
+        "503":
+          description: Storage is failing (a corrupt database, or writes that cannot be committed, e.g. a full disk); `storage` says why
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Health"}
   /metrics:
     get:
       tags: [operations]
@@ -604,7 +609,9 @@ components:
       type: object
       required: [status, queue_depth, busy_workers, workers]
       properties:
-        status: {type: string, const: ok}
+        status: {type: string, enum: [ok, draining, unhealthy]}
+        storage: {type: string, description: "ok, or why storage is failing"}
+        slow_requests_dropped: {type: integer, minimum: 0, description: "connections dropped for missing --request-timeout"}
         queue_depth: {type: integer, minimum: 0}
         busy_workers: {type: integer, minimum: 0}
         workers: {type: integer, minimum: 1}
