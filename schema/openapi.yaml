@@ -322,10 +322,10 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/Health"}
         "503":
-          description: Storage is failing (a corrupt database, or writes that cannot be committed, e.g. a full disk); `storage` says why
+          description: Storage is failing (a corrupt database, or writes that cannot be committed, e.g. a full disk); a problem document whose `detail` and `storage` say why, with queue_depth, busy_workers and workers besides
           content:
-            application/json:
-              schema: {$ref: "#/components/schemas/Health"}
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
   /metrics:
     get:
       tags: [operations]
@@ -609,7 +609,7 @@ components:
       type: object
       required: [status, queue_depth, busy_workers, workers]
       properties:
-        status: {type: string, enum: [ok, draining, unhealthy]}
+        status: {type: string, enum: [ok, draining]}
         storage: {type: string, description: "ok, or why storage is failing"}
         slow_requests_dropped: {type: integer, minimum: 0, description: "connections dropped for missing --request-timeout"}
         queue_depth: {type: integer, minimum: 0}

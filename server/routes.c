@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "metrics.h"
+#include "problem.h"
 #include "util.h"
 
 const srv_route srv_routes[] = {
@@ -94,21 +95,24 @@ void srv_route_engine(srv_req *rq, srv_resp *rs) {
 
 void srv_route_health(srv_req *rq, srv_resp *rs) {
   srv_app *app = rq->app;
-  cJSON *o = cJSON_CreateObject();
   char why[256];
   const char *fault = srv_store_fault(app->store, why, sizeof why);
-  cJSON_AddStringToObject(o, "status", fault                            ? "unhealthy"
-                                       : atomic_load(&app->draining) ? "draining"
-                                                                     : "ok");
-  /* Storage faults make the daemon unhealthy (503) so that a balancer or a
-   * probe sees them: a corrupt file (sticky) or failing writes (disk full;
-   * clears with the next commit that succeeds). */
+  /* Storage faults make the daemon unhealthy (503, a problem document with
+   * the usual fields besides) so that a balancer or a probe sees them: a
+   * corrupt file (sticky) or failing writes (disk full; clears with the next
+   * commit that succeeds). */
+  cJSON *o = fault ? srv_problem_new(503, "storage-unhealthy", "Storage failing", why)
+                   : cJSON_CreateObject();
+  if (!fault) cJSON_AddStringToObject(o, "status", atomic_load(&app->draining) ? "draining" : "ok");
   cJSON_AddStringToObject(o, "storage", fault ? why : "ok");
   cJSON_AddNumberToObject(o, "slow_requests_dropped", (double)srv_http_slow_dropped());
   cJSON_AddNumberToObject(o, "queue_depth", srv_jobs_queue_depth(app->jobs));
   cJSON_AddNumberToObject(o, "busy_workers", srv_jobs_busy(app->jobs));
   cJSON_AddNumberToObject(o, "workers", srv_jobs_workers(app->jobs));
-  srv_resp_json(rs, fault ? 503 : 200, o);
+  if (fault)
+    srv_resp_problem_doc(rs, o);
+  else
+    srv_resp_json(rs, 200, o);
 }
 
 void srv_route_metrics(srv_req *rq, srv_resp *rs) {

@@ -124,11 +124,14 @@ static void corrupt(const char *bin) {
   th_note("GET %s on the damaged index: %ld %s", path, st, th_str(j, "type"));
   TH_CHECK(st >= 500 && st <= 599, "GET of a job through a damaged index: 5xx, got %ld", st);
   cJSON_Delete(j);
-  j = get_json(&d, "/health", &st);
-  TH_CHECK(st == 503 && th_str(j, "status") && !strcmp(th_str(j, "status"), "unhealthy"),
-           "/health is 503 unhealthy (got %ld %s)", st, th_str(j, "status"));
+  th_resp hr;
+  th_get(&d, "/health", &hr);
+  j = th_check_problem(&hr, 503, 0, "/health on a corrupt database");
+  TH_CHECK(th_str(j, "type") && strstr(th_str(j, "type"), "storage-unhealthy"),
+           "/health is 503 storage-unhealthy (got %ld %s)", hr.status, th_str(j, "type"));
   th_note("/health: %s", th_str(j, "storage"));
   cJSON_Delete(j);
+  th_resp_free(&hr);
   th_daemon_signal(&d, SIGKILL, 5);
 out:
   th_daemon_cleanup(&d);
