@@ -130,7 +130,7 @@ paths:
               schema: {$ref: "#/components/schemas/StatusInfo"}
         "400": {$ref: "#/components/responses/MalformedJson"}
         "401": {$ref: "#/components/responses/Unauthorized"}
-        "409": {$ref: "#/components/responses/IdempotencyConflict"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "422": {$ref: "#/components/responses/InvalidScene"}
@@ -240,6 +240,7 @@ paths:
             application/json:
               schema: {$ref: "#/components/schemas/StatusInfo"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "403": {$ref: "#/components/responses/Forbidden"}
         "404": {$ref: "#/components/responses/NotFound"}
   /jobs/{id}/results:
     parameters:
@@ -320,6 +321,11 @@ paths:
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Health"}
+        "503":
+          description: Storage is failing (a corrupt database, or writes that cannot be committed, e.g. a full disk); a problem document whose `detail` and `storage` say why, with queue_depth, busy_workers and workers besides
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
   /metrics:
     get:
       tags: [operations]
@@ -384,8 +390,8 @@ components:
       content:
         application/problem+json:
           schema: {$ref: "#/components/schemas/Problem"}
-    IdempotencyConflict:
-      description: The Idempotency-Key was used before with a different body
+    Forbidden:
+      description: The bearer token's scope (read, submit) does not allow this method
       content:
         application/problem+json:
           schema: {$ref: "#/components/schemas/Problem"}
@@ -603,7 +609,9 @@ components:
       type: object
       required: [status, queue_depth, busy_workers, workers]
       properties:
-        status: {type: string, const: ok}
+        status: {type: string, enum: [ok, draining]}
+        storage: {type: string, description: "ok, or why storage is failing"}
+        slow_requests_dropped: {type: integer, minimum: 0, description: "connections dropped for missing --request-timeout"}
         queue_depth: {type: integer, minimum: 0}
         busy_workers: {type: integer, minimum: 0}
         workers: {type: integer, minimum: 1}

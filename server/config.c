@@ -46,6 +46,16 @@ static const opt_def options[] = {
     {"synchronous", OPT_STR, F(synchronous), 0, 0,
      "SQLite synchronous: full (fsync per group commit) or normal"},
     {"connection-timeout", OPT_DOUBLE, F(conn_timeout), 1, 3600, "idle connection timeout, s"},
+    {"request-timeout", OPT_DOUBLE, F(request_timeout), 0, 3600,
+     "deadline for a whole request (head and body), s (0 = none)"},
+    {"max-attempts", OPT_LONG, F(max_attempts), 1, 1000,
+     "starts of a job (crashes included) before it is failed"},
+    {"isolation", OPT_STR, F(isolation), 0, 0,
+     "process (each job in a worker process of its own) or thread"},
+    {"checkpoint-interval", OPT_DOUBLE, F(checkpoint_interval), 0, 86400,
+     "seconds between checkpoints of a running job, resumed after a restart (0 = off)"},
+    {"integrity-timeout", OPT_DOUBLE, F(integrity_timeout), 0, 86400,
+     "time bound of the start-up quick_check, s (0 = skip it)"},
     {"config", OPT_STR, F(config), 0, 0, "key = value file with these names"},
 };
 #undef F
@@ -73,6 +83,11 @@ static void defaults(srv_config *c) {
    * loss; the group commit makes it cheap enough (store.c). */
   snprintf(c->synchronous, sizeof c->synchronous, "full");
   c->conn_timeout = 30;
+  c->request_timeout = 60;
+  c->max_attempts = 3;
+  c->integrity_timeout = 10;
+  snprintf(c->isolation, sizeof c->isolation, "process");
+  c->checkpoint_interval = 60;
 }
 
 static const opt_def *find(const char *name, size_t len) {
@@ -241,6 +256,10 @@ int srv_config_load(srv_config *c, int argc, char **argv, char *err,
   if (strcmp(c->worker_sched, "batch") != 0 && strcmp(c->worker_sched, "idle") != 0 &&
       strcmp(c->worker_sched, "other") != 0) {
     snprintf(err, errlen, "--worker-sched: expected batch, idle or other");
+    return -1;
+  }
+  if (strcmp(c->isolation, "process") != 0 && strcmp(c->isolation, "thread") != 0) {
+    snprintf(err, errlen, "--isolation: expected process or thread");
     return -1;
   }
   if (strcmp(c->synchronous, "normal") != 0 && strcmp(c->synchronous, "full") != 0) {

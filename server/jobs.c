@@ -16,6 +16,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "isolate.h"
 #include "metrics.h"
 #include "pipeline.h"
 #include "util.h"
@@ -61,6 +62,41 @@ static void on_progress(void *user, double fraction) {
   srv_store_progress(w->owner->cfg.store, w->seq, 100.0 * fraction);
 }
 
+/* Retries a worker's final write while the store reports a write fault
+ * (disk full, I/O error): the job keeps its result in memory and stays
+ * `running` (true: its worker holds it) until the write goes through. A drain
+ * stops the retries; the job is then still `running` in the file, and the
+ * next start re-queues it. Returns the last write's outcome. */
+static bool persist(worker *w, bool ok, bool (*again)(srv_store *, int64_t, const void *),
+                    const void *arg) {
+  srv_store *st = w->owner->cfg.store;
+  double wait = 0.25;
+  char why[256];
+  while (!ok && srv_store_fault(st, why, sizeof why) && !srv_store_corrupt(st) &&
+         atomic_load(&w->cancel) != CANCEL_DRAIN) {
+    fprintf(stderr, "jobs: job %lld: the store refused its outcome (%s); retrying in %g s\n",
+            (long long)w->seq, why, wait);
+    struct timespec ts = {(time_t)wait, (long)((wait - (double)(time_t)wait) * 1e9)};
+    nanosleep(&ts, NULL);
+    if (wait < 4) wait *= 2;
+    ok = again(st, w->seq, arg);
+  }
+  return ok;
+}
+
+static bool again_finish(srv_store *st, int64_t seq, const void *arg) {
+  return srv_store_finish(st, seq, arg);
+}
+
+static bool again_fail(srv_store *st, int64_t seq, const void *arg) {
+  return srv_store_fail(st, seq, arg);
+}
+
+static void on_checkpoint(void *user, const void *data, size_t len) {
+  worker *w = user;
+  srv_store_checkpoint_put(w->owner->cfg.store, w->seq, data, len);
+}
+
 /* Runs one started job to its end state in the store. */
 static void run_job(worker *w, int64_t seq) {
   srv_jobs *j = w->owner;
@@ -92,10 +128,42 @@ static void run_job(worker *w, int64_t seq) {
                       .progress = on_progress,
                       .user = w,
                       .limits = j->cfg.limits};
+  /* A job that ran before (crash, kill, drain) resumes from its last
+   * checkpoint; the driver ignores one that does not fit. */
+  size_t resume_len = 0;
+  void *resume = j->cfg.checkpoint_interval > 0
+                     ? srv_store_checkpoint_get(st, seq, &resume_len)
+                     : NULL;
+  opts.checkpoint_interval = j->cfg.checkpoint_interval;
+  opts.checkpoint = on_checkpoint;
+  opts.resume = resume;
+  opts.resume_len = resume_len;
   w->last_write = srv_mono();
-  tm_status rc = srv_scene_run(scene, &opts, &res, &errs);
+  int died = 0;
+  tm_status rc = j->cfg.isolate ? srv_isolated_run(scene, &opts, &res, &errs, &died)
+                                : srv_scene_run(scene, &opts, &res, &errs);
   cJSON_Delete(scene);
-  if (rc == TM_OK) {
+  free(resume);
+  /* The checkpoint stays for a job that will run again (died, drained). */
+  bool again = died || (rc == TM_ECANCELED && atomic_load(&w->cancel) == CANCEL_DRAIN);
+  if (!again && j->cfg.checkpoint_interval > 0) srv_store_checkpoint_drop(st, seq);
+  if (died) {
+    /* The job took its worker process down (crash, abort, OOM kill): the
+     * daemon is fine. Run it again unless it has had its attempts. */
+    char *msg = srv_errors_text(rc, &errs);
+    int att = srv_store_attempts(st, seq);
+    fprintf(stderr, "jobs: job %lld: %s (attempt %d of %ld)\n", (long long)seq, msg, att,
+            j->cfg.max_attempts);
+    if (att >= 0 && att < j->cfg.max_attempts && srv_store_requeue(st, seq)) {
+      srv_jobs_enqueue(j, seq, false);
+    } else {
+      char why[4200];
+      snprintf(why, sizeof why, "poison job: its worker process died in each of %d attempts"
+               " (max-attempts = %ld); last: %s", att, j->cfg.max_attempts, msg);
+      persist(w, srv_store_fail(st, seq, why), again_fail, why);
+    }
+    free(msg);
+  } else if (rc == TM_OK) {
     cJSON *series = srv_result_take_series(res.doc);
     size_t n = (size_t)cJSON_GetArraySize(series);
     srv_series_row *rows = calloc(n ? n : 1, sizeof *rows);
@@ -119,10 +187,12 @@ static void run_job(worker *w, int64_t seq) {
                           .n_series = k,
                           .artifacts = res.artifacts,
                           .n_artifacts = res.n_artifacts};
-    if (!rows || !sum_txt || !doc_txt)
-      srv_store_fail(st, seq, "out of memory while storing the result");
-    else if (srv_store_finish(st, seq, &out))
+    if (!rows || !sum_txt || !doc_txt) {
+      const char *m = "out of memory while storing the result";
+      persist(w, srv_store_fail(st, seq, m), again_fail, m);
+    } else if (persist(w, srv_store_finish(st, seq, &out), again_finish, &out)) {
       srv_metrics_job_duration(srv_mono() - t0);
+    }
     for (size_t i = 0; i < k; i++) free(rows[i].data);
     free(rows);
     free(sum_txt);
@@ -133,7 +203,8 @@ static void run_job(worker *w, int64_t seq) {
     /* CANCEL_USER: the store already says dismissed. */
   } else {
     char *msg = srv_errors_text(rc, &errs);
-    if (srv_store_fail(st, seq, msg)) srv_metrics_job_duration(srv_mono() - t0);
+    if (persist(w, srv_store_fail(st, seq, msg), again_fail, msg))
+      srv_metrics_job_duration(srv_mono() - t0);
     fprintf(stderr, "jobs: job %lld failed: %s\n", (long long)seq, msg);
     free(msg);
   }
@@ -186,7 +257,18 @@ static void *worker_main(void *arg) {
     j->busy++;
     pthread_mutex_unlock(&j->mu);
 
-    if (srv_store_start(j->cfg.store, seq)) run_job(w, seq);
+    if (srv_store_start(j->cfg.store, seq)) {
+      run_job(w, seq);
+    } else {
+      char why[256];
+      if (srv_store_fault(j->cfg.store, why, sizeof why) && !srv_store_corrupt(j->cfg.store)) {
+        /* It could not be marked running (disk full): it is still accepted
+         * in the store, so back in the queue it goes, after a pause. */
+        struct timespec ts = {0, 500 * 1000000L};
+        nanosleep(&ts, NULL);
+        srv_jobs_enqueue(j, seq, false);
+      }
+    }
 
     pthread_mutex_lock(&j->mu);
     w->seq = 0;

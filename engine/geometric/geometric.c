@@ -12,6 +12,7 @@
 #include <string.h>
 
 #include "geo.h"
+#include "ckpt_buf.h"
 #include "tumbler/image.h"
 #include "tumbler/json.h"
 
@@ -558,6 +559,135 @@ static cJSON *geo_describe(void) {
   return d;
 }
 
+/* ---- checkpoints ---------------------------------------------------------- */
+
+/* What a step changes and init does not rebuild: the generator, the run's
+ * counters and records, the grid's cells and surface, the snapshots taken. */
+static tm_status geo_save(const void *state, unsigned char **data, size_t *len) {
+  const geo_state *s = state;
+  const geo_grid *g = &s->g;
+  tm_ckw b = {0};
+  size_t rs = gsl_rng_size(s->rng), ncell = (size_t)g->nx * (size_t)g->ny;
+  TM_CKW(&b, rs);
+  tm_ckw_put(&b, gsl_rng_state(s->rng), rs);
+  TM_CKW(&b, s->turned_deg);
+  TM_CKW(&b, s->avalanches);
+  TM_CKW(&b, s->delta_sum_deg);
+  TM_CKW(&b, s->c_old);
+  TM_CKW(&b, s->c_new);
+  TM_CKW(&b, s->phi_old);
+  TM_CKW(&b, s->next_rev);
+  TM_CKW(&b, s->next_snap);
+  TM_CKW(&b, s->ns);
+  tm_ckw_put(&b, s->sx, (size_t)s->ns * sizeof *s->sx);
+  tm_ckw_put(&b, s->sy, (size_t)s->ns * sizeof *s->sy);
+  TM_CKW(&b, s->np);
+  tm_ckw_put(&b, s->px, (size_t)s->np * sizeof *s->px);
+  tm_ckw_put(&b, s->py, (size_t)s->np * sizeof *s->py);
+  TM_CKW(&b, ncell);
+  tm_ckw_put(&b, g->cell, ncell);
+  TM_CKW(&b, g->phi);
+  TM_CKW(&b, g->co);
+  TM_CKW(&b, g->so);
+  TM_CKW(&b, g->t_key);
+  TM_CKW(&b, g->t_idx);
+  TM_CKW(&b, g->pairs);
+  TM_CKW(&b, g->unlike);
+  TM_CKW(&b, g->wedge_cells);
+  bool touched = g->touched != NULL;
+  TM_CKW(&b, touched);
+  if (touched) tm_ckw_put(&b, g->touched, ncell);
+  TM_CKW(&b, s->n_snaps_taken);
+  for (int i = 0; i < s->n_snaps_taken; i++) {
+    TM_CKW(&b, s->snap_size[i]);
+    TM_CKW(&b, s->snap_at[i]);
+    tm_ckw_put(&b, s->snap_png[i], s->snap_size[i]);
+  }
+  if (b.failed) {
+    free(b.p);
+    return TM_ENOMEM;
+  }
+  *data = b.p;
+  *len = b.len;
+  return TM_OK;
+}
+
+/* Reads a pair of n-double arrays (x then y, sharing one capacity). */
+static bool geo_get_pair(tm_ckr *r, double **x, double **y, long *cap, long n) {
+  if (n < 0 || (size_t)n > (r->len - r->pos) / (2 * sizeof(double))) return !(r->bad = true);
+  long c = n > *cap ? n : *cap;
+  double *nx = realloc(*x, (size_t)(c ? c : 1) * sizeof *nx);
+  if (nx) *x = nx;
+  double *ny = nx ? realloc(*y, (size_t)(c ? c : 1) * sizeof *ny) : NULL;
+  if (ny) *y = ny;
+  if (!nx || !ny) return !(r->bad = true);
+  *cap = c;
+  return tm_ckr_get(r, nx, (size_t)n * sizeof *nx) && tm_ckr_get(r, ny, (size_t)n * sizeof *ny);
+}
+
+static tm_status geo_restore(void *state, const unsigned char *data, size_t len) {
+  geo_state *s = state;
+  geo_grid *g = &s->g;
+  tm_ckr r = {data, len, 0, false};
+  size_t rs = 0, ncell = 0;
+  TM_CKR(&r, rs);
+  if (rs != gsl_rng_size(s->rng)) return TM_EINVAL;
+  tm_ckr_get(&r, gsl_rng_state(s->rng), rs);
+  TM_CKR(&r, s->turned_deg);
+  TM_CKR(&r, s->avalanches);
+  TM_CKR(&r, s->delta_sum_deg);
+  TM_CKR(&r, s->c_old);
+  TM_CKR(&r, s->c_new);
+  TM_CKR(&r, s->phi_old);
+  TM_CKR(&r, s->next_rev);
+  TM_CKR(&r, s->next_snap);
+  long ns = 0, np = 0;
+  TM_CKR(&r, ns);
+  if (!geo_get_pair(&r, &s->sx, &s->sy, &s->cap_s, ns)) return TM_EINVAL;
+  s->ns = ns;
+  TM_CKR(&r, np);
+  if (!geo_get_pair(&r, &s->px, &s->py, &s->cap_p, np)) return TM_EINVAL;
+  s->np = np;
+  TM_CKR(&r, ncell);
+  if (r.bad || ncell != (size_t)g->nx * (size_t)g->ny) return TM_EINVAL;
+  tm_ckr_get(&r, g->cell, ncell);
+  TM_CKR(&r, g->phi);
+  TM_CKR(&r, g->co);
+  TM_CKR(&r, g->so);
+  TM_CKR(&r, g->t_key);
+  TM_CKR(&r, g->t_idx);
+  TM_CKR(&r, g->pairs);
+  TM_CKR(&r, g->unlike);
+  TM_CKR(&r, g->wedge_cells);
+  bool touched = false;
+  TM_CKR(&r, touched);
+  if (touched != (g->touched != NULL)) return TM_EINVAL;
+  if (touched) tm_ckr_get(&r, g->touched, ncell);
+  int n = 0;
+  TM_CKR(&r, n);
+  if (r.bad || n < 0 || n > GEO_MAX_SNAPSHOTS) return TM_EINVAL;
+  for (int i = 0; i < s->n_snaps_taken; i++) {
+    free(s->snap_png[i]);
+    s->snap_png[i] = NULL;
+  }
+  s->n_snaps_taken = 0;
+  for (int i = 0; i < n; i++) {
+    size_t sz = 0;
+    double at = 0;
+    TM_CKR(&r, sz);
+    TM_CKR(&r, at);
+    if (r.bad || sz > r.len - r.pos) return TM_EINVAL;
+    unsigned char *png = malloc(sz ? sz : 1);
+    if (!png) return TM_ENOMEM;
+    tm_ckr_get(&r, png, sz);
+    s->snap_png[i] = png;
+    s->snap_size[i] = sz;
+    s->snap_at[i] = at;
+    s->n_snaps_taken = i + 1;
+  }
+  return r.bad || r.pos != r.len ? TM_EINVAL : TM_OK;
+}
+
 const tm_engine_ops tm_engine_geometric = {
     .name = "geometric",
     .title = "2-D wedge-mapping model of mixing in slowly rotated containers",
@@ -569,4 +699,6 @@ const tm_engine_ops tm_engine_geometric = {
     .observe = NULL,
     .finish = geo_finish,
     .destroy = geo_destroy,
+    .save = geo_save,
+    .restore = geo_restore,
 };
