@@ -1,6 +1,7 @@
 /* The one path from scene to result, shared by `tumbler run` and the daemon:
- * parse, check (schema, engine, sweep, cost limits), then drive the engine's
- * step loop with cancellation and progress between steps. */
+ * parse, check (schema, engine, sweep or study, cost limits), then hand the
+ * run to the step driver (driver.c) or, for a sweep or a study, to the study
+ * layer (engine/study/), which stands on the same driver. */
 #include <math.h>
 #include <omp.h>
 #include <stdio.h>
@@ -10,6 +11,7 @@
 #include "tumbler/engine.h"
 #include "tumbler/json.h"
 #include "tumbler/schema.h"
+#include "tumbler/study.h"
 #include "tumbler/sweep.h"
 
 tm_limits tm_limits_default(void) {
@@ -20,18 +22,6 @@ tm_limits tm_limits_default(void) {
       .max_seconds = 3600.0, /* estimated single-core wall time */
   };
   return l;
-}
-
-double tm_clock_wall(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
-double tm_clock_cpu(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
 
 cJSON *tm_scene_parse(const char *text, size_t len, size_t *error_offset) {
@@ -85,6 +75,8 @@ tm_status tm_scene_check(const cJSON *scene, const tm_limits *limits,
                          tm_estimate *est_out, tm_errors *errs) {
   if (!cJSON_IsObject(scene))
     return tm_errors_add(errs, "", "a scene must be a JSON object");
+  if (cJSON_GetObjectItemCaseSensitive(scene, "study"))
+    return tm_study_check(scene, limits, est_out, errs);
   size_t before = errs->count;
   tm_schema_validate(scene, errs);
   const cJSON *en = tm_json_at(scene, "/engine");
@@ -128,79 +120,18 @@ tm_status tm_scene_check(const cJSON *scene, const tm_limits *limits,
   return TM_OK;
 }
 
-tm_status tm_run_single(const tm_engine_ops *eng, const cJSON *scene,
-                        const tm_run_opts *opts, tm_result *out,
-                        tm_errors *errs) {
-  double w0 = tm_clock_wall(), c0 = tm_clock_cpu();
-  void *state = NULL;
-  tm_status st = eng->init(scene, &state, errs);
-  long steps = 0;
-  double last_report = w0;
-  while (st == TM_OK) {
-    if (opts && opts->cancelled && opts->cancelled(opts->user)) {
-      st = TM_ECANCELED;
-      break;
-    }
-    double progress = 0;
-    int r = eng->step(state, &progress, errs);
-    steps++;
-    if (r < 0) {
-      st = (tm_status)(-r);
-      break;
-    }
-    if (eng->observe) st = eng->observe(state, out);
-    double t = tm_clock_wall();
-    if (opts && opts->progress && (t - last_report > 0.2 || r == TM_STEP_DONE)) {
-      opts->progress(opts->user, progress);
-      last_report = t;
-    }
-    if (r == TM_STEP_DONE) break;
-  }
-  if (st == TM_OK) st = eng->finish(state, out, errs);
-  eng->destroy(state);
-  cJSON *cost = tm_json_obj(out->doc, "cost");
-  tm_json_set_num(cost, "wall_seconds", tm_clock_wall() - w0);
-  tm_json_set_num(cost, "cpu_seconds", tm_clock_cpu() - c0);
-  tm_json_set_num(cost, "engine_steps", (double)steps);
-  return st;
-}
-
 tm_status tm_run(const cJSON *scene, const tm_run_opts *opts, tm_result *out,
                  tm_errors *errs) {
-  const cJSON *en = tm_json_at(scene, "/engine");
+  if (opts && opts->threads > 0) omp_set_num_threads(opts->threads);
+  if (!tm_study_present(scene)) return tm_run_leaf(NULL, scene, opts, out, errs);
+  const cJSON *base = tm_study_scene(scene);
+  const cJSON *en = tm_json_at(base, "/engine");
   const tm_engine_ops *eng =
       cJSON_IsString(en) ? tm_engine_find(en->valuestring) : NULL;
   if (!eng) return tm_errors_add(errs, "/engine", "unknown engine");
-  if (opts && opts->threads > 0) omp_set_num_threads(opts->threads);
   double w0 = tm_clock_wall(), c0 = tm_clock_cpu();
-  tm_status st = tm_sweep_present(scene)
-                     ? tm_sweep_run(eng, scene, opts, out, errs)
-                     : tm_run_single(eng, scene, opts, out, errs);
-  cJSON_DeleteItemFromObjectCaseSensitive(out->doc, "engine");
-  cJSON_AddStringToObject(out->doc, "engine", eng->name);
-  const cJSON *label = tm_json_at(scene, "/label");
-  if (cJSON_IsString(label))
-    cJSON_AddStringToObject(out->doc, "label", label->valuestring);
-  cJSON_DeleteItemFromObjectCaseSensitive(out->doc, "status");
-  cJSON_AddStringToObject(out->doc, "status",
-                          st == TM_OK ? "successful"
-                          : st == TM_ECANCELED ? "dismissed"
-                                               : "failed");
-  cJSON *cost = tm_json_obj(out->doc, "cost");
-  tm_json_set_num(cost, "wall_seconds", tm_clock_wall() - w0);
-  tm_json_set_num(cost, "cpu_seconds", tm_clock_cpu() - c0);
-  tm_json_set_num(cost, "threads",
-                  opts && opts->threads > 0 ? opts->threads : omp_get_max_threads());
-  /* An empty `outputs` list computes none, and the result says so. */
-  if (!cJSON_GetObjectItemCaseSensitive(out->doc, "outputs"))
-    cJSON_AddArrayToObject(out->doc, "outputs");
-  cJSON *arts = cJSON_AddArrayToObject(out->doc, "artifacts");
-  for (size_t i = 0; i < out->n_artifacts; i++) {
-    cJSON *a = cJSON_CreateObject();
-    cJSON_AddStringToObject(a, "name", out->artifacts[i].name);
-    cJSON_AddStringToObject(a, "type", out->artifacts[i].type);
-    cJSON_AddNumberToObject(a, "size", (double)out->artifacts[i].size);
-    cJSON_AddItemToArray(arts, a);
-  }
+  tm_status st = tm_study_run(NULL, scene, opts, out, errs);
+  tm_run_decorate(out, eng->name, cJSON_GetObjectItemCaseSensitive(scene, "study") ? scene
+                                  : base, st, opts, w0, c0);
   return st;
 }

@@ -16,6 +16,7 @@
 #include "tumbler/json.h"
 #include "tumbler/schema.h"
 #include "tumbler/sweep.h"
+#include "study/study_impl.h"
 
 /* A local extremum counts only if its topographic prominence is at least this
  * share of the metric's range over the sweep (and above the points' own error
@@ -44,27 +45,6 @@
 #define SWEEP_REP_SIGNIFICANCE_ONLY 4
 
 bool tm_sweep_present(const cJSON *scene) { return tm_json_has(scene, "/sweep"); }
-
-/* "fill.level" -> "/fill/level"; false on an empty or malformed path. */
-static bool dotted_to_pointer(const char *dotted, char *out, size_t n) {
-  size_t k = 0;
-  if (!dotted || !*dotted || n < 2) return false;
-  out[k++] = '/';
-  for (const char *p = dotted; *p; p++) {
-    if (k + 3 >= n) return false;
-    if (*p == '.') {
-      if (p[1] == 0 || p[1] == '.' || p == dotted) return false;
-      out[k++] = '/';
-    } else if (*p == '/' || *p == '~') {
-      out[k++] = '~';
-      out[k++] = *p == '/' ? '1' : '0';
-    } else {
-      out[k++] = *p;
-    }
-  }
-  out[k] = 0;
-  return true;
-}
 
 typedef struct {
   char pointer[128];
@@ -102,7 +82,7 @@ static tm_status plan_read(const cJSON *scene, sweep_plan *pl, tm_errors *errs) 
   if (!pl->param)
     tm_errors_add(errs, "/sweep/parameter",
                   "is required: the dotted path of a numeric scene field, e.g. \"fill.level\"");
-  else if (!dotted_to_pointer(pl->param, pl->pointer, sizeof pl->pointer) ||
+  else if (!study_dotted_to_pointer(pl->param, pl->pointer, sizeof pl->pointer) ||
            strcmp(pl->param, "sweep") == 0 || strncmp(pl->param, "sweep.", 6) == 0 ||
            strcmp(pl->param, "engine") == 0)
     tm_errors_add(errs, "/sweep/parameter",
@@ -196,45 +176,19 @@ static tm_status plan_read(const cJSON *scene, sweep_plan *pl, tm_errors *errs) 
   return errs->count > before ? TM_EINVAL : TM_OK;
 }
 
-/* The seed of replicate 0: the scene's own, else 1 (the engines' documented
- * default). */
-static double base_seed(const cJSON *scene) {
-  const cJSON *s = tm_json_at(scene, "/seed");
-  return cJSON_IsNumber(s) ? s->valuedouble : 1;
-}
+static double base_seed(const cJSON *scene) { return study_base_seed(scene); }
 
 /* The point scene of replicate r: replicate 0 is the scene as given (so a
  * sweep without replicates is unchanged); replicate r >= 1 sets seed + r. */
-static cJSON *replicate_scene(const cJSON *scene, double value, int r) {
-  cJSON *pt = tm_sweep_point_scene(scene, value);
-  if (!pt || r == 0) return pt;
-  cJSON *sd = cJSON_CreateNumber(base_seed(scene) + r);
-  if (!sd) {
-    cJSON_Delete(pt);
-    return NULL;
-  }
-  if (cJSON_GetObjectItemCaseSensitive(pt, "seed"))
-    cJSON_ReplaceItemInObjectCaseSensitive(pt, "seed", sd);
-  else
-    cJSON_AddItemToObject(pt, "seed", sd);
-  return pt;
+static cJSON *replicate_scene(const cJSON *scene, const char *pointer, double value, int r) {
+  return study_scene_at(scene, pointer, value, r);
 }
 
 cJSON *tm_sweep_point_scene(const cJSON *scene, double value) {
   char ptr[128];
   const char *param = tm_json_str(scene, "/sweep/parameter", NULL, NULL);
-  if (!param || !dotted_to_pointer(param, ptr, sizeof ptr)) return NULL;
-  cJSON *pt = cJSON_Duplicate(scene, 1);
-  if (!pt) return NULL;
-  cJSON_DeleteItemFromObjectCaseSensitive(pt, "sweep");
-  cJSON *num = cJSON_CreateNumber(value);
-  bool ok = num && tm_json_put(pt, ptr, num);
-  cJSON_Delete(num);
-  if (!ok) {
-    cJSON_Delete(pt);
-    return NULL;
-  }
-  return pt;
+  if (!param || !study_dotted_to_pointer(param, ptr, sizeof ptr)) return NULL;
+  return study_scene_at(scene, ptr, value, 0);
 }
 
 tm_status tm_sweep_check(const tm_engine_ops *eng, const cJSON *scene,
@@ -292,7 +246,7 @@ tm_status tm_sweep_check(const tm_engine_ops *eng, const cJSON *scene,
   /* Replicates: the same point scenes with seeds seed+1 .. seed+R-1; only the
    * seed changes, so checking the largest seed on one point suffices. */
   if (pl.replicates > 1 && pl.n > 0 && errs->count == before) {
-    cJSON *pt = replicate_scene(scene, pl.values[0], pl.replicates - 1);
+    cJSON *pt = replicate_scene(scene, pl.pointer, pl.values[0], pl.replicates - 1);
     tm_errors perr = {0};
     if (pt && (eng->validate(pt, &perr) != TM_OK || perr.count > 0))
       for (size_t k = 0; k < perr.count; k++)
@@ -334,18 +288,25 @@ static double prominence(const double *y, int n, int i, int sign, int *col) {
   return p - fmax(lmin, rmin);
 }
 
+/* ---- the sweep as a study kind (engine/study/study_impl.h) -------------------
+ * Child k is point k / R, replicate k % R; all children go in one batch. */
+
 typedef struct {
-  tm_result res;
-  tm_errors errs;
-  tm_status st;
-} point_run;
+  sweep_plan pl;
+} sweep_data;
+
+/* The summary of child k, NULL when it is not back or failed. */
+static const cJSON *child_summary(const tm_study *s, int k) {
+  const cJSON *d = study_doc(s, k);
+  return d ? cJSON_GetObjectItemCaseSensitive(d, "summary") : NULL;
+}
 
 /* The replicate mean of every numeric summary value, and for R >= 2 its
  * standard error as "<key>_stderr" (sample standard deviation / sqrt(R));
  * other values are taken from replicate 0. Accumulated in replicate order, so
  * the result does not depend on the thread count. */
-static cJSON *summary_mean(point_run *rr, int R) {
-  const cJSON *s0 = rr[0].res.doc ? tm_json_at(rr[0].res.doc, "/summary") : NULL;
+static cJSON *summary_mean(const tm_study *s, int k0, int R) {
+  const cJSON *s0 = child_summary(s, k0);
   if (!s0) return NULL;
   cJSON *out = cJSON_CreateObject();
   if (!out) return NULL;
@@ -359,8 +320,8 @@ static cJSON *summary_mean(point_run *rr, int R) {
     double sum = 0, sq = 0;
     int m = 0;
     for (int r = 0; r < R; r++) {
-      const cJSON *s = rr[r].res.doc ? tm_json_at(rr[r].res.doc, "/summary") : NULL;
-      const cJSON *v = s ? cJSON_GetObjectItemCaseSensitive(s, it->string) : NULL;
+      const cJSON *sr = child_summary(s, k0 + r);
+      const cJSON *v = sr ? cJSON_GetObjectItemCaseSensitive(sr, it->string) : NULL;
       if (cJSON_IsNumber(v) && isfinite(v->valuedouble)) {
         sum += v->valuedouble;
         m++;
@@ -368,8 +329,8 @@ static cJSON *summary_mean(point_run *rr, int R) {
     }
     double mean = m ? sum / m : NAN;
     for (int r = 0; r < R && m; r++) {
-      const cJSON *s = rr[r].res.doc ? tm_json_at(rr[r].res.doc, "/summary") : NULL;
-      const cJSON *v = s ? cJSON_GetObjectItemCaseSensitive(s, it->string) : NULL;
+      const cJSON *sr = child_summary(s, k0 + r);
+      const cJSON *v = sr ? cJSON_GetObjectItemCaseSensitive(sr, it->string) : NULL;
       if (cJSON_IsNumber(v) && isfinite(v->valuedouble))
         sq += (v->valuedouble - mean) * (v->valuedouble - mean);
     }
@@ -382,54 +343,212 @@ static cJSON *summary_mean(point_run *rr, int R) {
   return out;
 }
 
-tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
-                       const tm_run_opts *opts, tm_result *out, tm_errors *errs) {
+static tm_status sweep_kind_check(const cJSON *body, int *max_children, cJSON **proto,
+                                  tm_errors *errs) {
   sweep_plan pl;
-  tm_status st = plan_read(scene, &pl, errs);
-  if (st != TM_OK) {
-    free(pl.values);
-    return st;
+  tm_status st = plan_read(body, &pl, errs);
+  *max_children = pl.n * pl.replicates;
+  *proto = NULL;
+  free(pl.values);
+  return st;
+}
+
+static tm_status sweep_kind_create(tm_study *s, void **data, tm_errors *errs) {
+  sweep_data *d = calloc(1, sizeof *d);
+  if (!d) return TM_ENOMEM;
+  *data = d;
+  return plan_read(study_body(s), &d->pl, errs);
+}
+
+static tm_status sweep_kind_next(tm_study *s, void *data) {
+  sweep_data *d = data;
+  if (tm_study_issued(s) > 0) return TM_OK; /* one batch */
+  int R = d->pl.replicates;
+  for (int k = 0; k < d->pl.n * R; k++) {
+    tm_status st = study_add(s, replicate_scene(study_body(s), d->pl.pointer,
+                                                d->pl.values[k / R], k % R));
+    if (st != TM_OK) return st;
   }
-  int n = pl.n, R = pl.replicates, nr = n * R;
-  point_run *runs = calloc((size_t)nr, sizeof *runs);
-  cJSON **scenes = calloc((size_t)nr, sizeof *scenes);
-  if (!runs || !scenes) {
-    free(runs);
-    free(scenes);
-    free(pl.values);
-    return TM_ENOMEM;
+  return TM_OK;
+}
+
+static int sweep_kind_expected(const tm_study *s, const void *data) {
+  (void)s;
+  const sweep_data *d = data;
+  return d->pl.n * d->pl.replicates;
+}
+
+static void sweep_kind_destroy(void *data) {
+  sweep_data *d = data;
+  if (d) free(d->pl.values);
+  free(d);
+}
+
+static const char *status_name(tm_status st) {
+  return st == TM_OK ? "successful" : st == TM_ECANCELED ? "dismissed" : "failed";
+}
+
+/* Core onset for fill sweeps. Preferred: the engine's own value for the swept
+ * field (summary.core_onset.<last path component>, e.g. core_onset.level);
+ * otherwise the lowest point with a core, interpolated assuming the core area
+ * grows quadratically past onset (sqrt(core) linear in the fill). */
+static void sweep_core_onset(const tm_study *s, const sweep_plan *pl, const double *core,
+                             cJSON *sw) {
+  int n = pl->n;
+  const char *key = strrchr(pl->param, '.');
+  key = key ? key + 1 : pl->param;
+  double onset = NAN;
+  const char *method = NULL;
+  const cJSON *s0 = child_summary(s, 0);
+  const cJSON *ov = s0 ? tm_json_at(s0, "/core_onset") : NULL;
+  ov = cJSON_IsObject(ov) ? cJSON_GetObjectItemCaseSensitive(ov, key) : NULL;
+  if (cJSON_IsNumber(ov)) {
+    onset = ov->valuedouble;
+    method = "the engine's own core onset for the swept field (summary.core_onset)";
+  } else {
+    /* Walk the points in increasing fill: a from/to/step sweep may run
+     * downwards and a values list may come in any order, and "the first
+     * point with a core" means the lowest fill with one. */
+    int *ord = malloc((size_t)n * sizeof *ord);
+    double *xs = malloc((size_t)n * sizeof *xs), *cs = malloc((size_t)n * sizeof *cs);
+    int f = -1;
+    if (ord && xs && cs) {
+      for (int i = 0; i < n; i++) { /* stable insertion sort, n <= 1000 */
+        int j = i;
+        while (j > 0 && pl->values[ord[j - 1]] > pl->values[i]) {
+          ord[j] = ord[j - 1];
+          j--;
+        }
+        ord[j] = i;
+      }
+      for (int i = 0; i < n; i++) {
+        xs[i] = pl->values[ord[i]];
+        cs[i] = core[ord[i]];
+      }
+      for (int i = 0; i < n; i++)
+        if (cs[i] > 0) {
+          f = i;
+          break;
+        }
+    }
+    if (f > 0) {
+      double x0 = xs[f - 1], x1 = xs[f];
+      onset = 0.5 * (x0 + x1);
+      if (f + 1 < n && cs[f + 1] > cs[f]) {
+        double a = sqrt(cs[f]), b = sqrt(cs[f + 1]);
+        double r = x1 - a * (xs[f + 1] - x1) / (b - a);
+        onset = fmin(fmax(r, fmin(x0, x1)), fmax(x0, x1));
+      }
+      method = "interpolated between sweep points (sqrt of the core fraction "
+               "linear in the fill)";
+    } else if (f == 0) {
+      onset = xs[0];
+      method = "the lowest sweep point already has a core (onset at or below it)";
+    }
+    free(ord);
+    free(xs);
+    free(cs);
   }
-  /* Run k is point k / R, replicate k % R. */
-  for (int k = 0; k < nr; k++) scenes[k] = replicate_scene(scene, pl.values[k / R], k % R);
-  tm_run_opts po = {0};
-  if (opts) po = *opts;
-  po.threads = 1;
-  po.progress = NULL; /* the sweep reports progress per finished run */
-  int done = 0;
-  int threads = opts && opts->threads > 0 ? opts->threads : omp_get_max_threads();
-#pragma omp parallel for schedule(dynamic) num_threads(threads)
-  for (int k = 0; k < nr; k++) {
-    point_run *r = &runs[k];
-    if (tm_result_init(&r->res) != TM_OK || !scenes[k]) {
-      r->st = TM_ENOMEM;
-      continue;
-    }
-    if (opts && opts->cancelled && opts->cancelled(opts->user)) {
-      r->st = TM_ECANCELED;
-      continue;
-    }
-    r->st = tm_run_single(eng, scenes[k], &po, &r->res, &r->errs);
-#pragma omp critical(tm_sweep_progress)
-    {
-      done++;
-      if (opts && opts->progress) opts->progress(opts->user, (double)done / nr);
+  if (method) {
+    cJSON_AddNumberToObject(sw, "core_onset", onset);
+    cJSON_AddStringToObject(sw, "core_onset_method", method);
+  }
+}
+
+static void sweep_extrema(const sweep_plan *pl, const double *y, const double *err, int R,
+                          cJSON *sw) {
+  int n = pl->n;
+  int best = 0;
+  double lo = y[0], hi = y[0];
+  for (int i = 1; i < n; i++) {
+    if (y[i] > y[best]) best = i;
+    lo = fmin(lo, y[i]);
+    hi = fmax(hi, y[i]);
+  }
+  cJSON *opt = cJSON_AddObjectToObject(sw, "optimum");
+  cJSON_AddNumberToObject(opt, "value", pl->values[best]);
+  tm_json_set_num(opt, pl->metric, y[best]);
+  /* Between sweep points: the vertex of the parabola through the best
+   * point and its two neighbours (kept within them). */
+  if (best > 0 && best < n - 1) {
+    double x0 = pl->values[best - 1], x1 = pl->values[best], x2 = pl->values[best + 1];
+    double y0 = y[best - 1], y1 = y[best], y2 = y[best + 1];
+    double den = (x0 - x1) * (x0 - x2) * (x1 - x2);
+    double A = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / den;
+    double B = (x2 * x2 * (y0 - y1) + x1 * x1 * (y2 - y0) + x0 * x0 * (y1 - y2)) / den;
+    if (A < 0 && den != 0) {
+      double xv = -B / (2 * A);
+      double lo_x = fmin(x0, x2), hi_x = fmax(x0, x2);
+      tm_json_set_num(opt, "interpolated", fmin(fmax(xv, lo_x), hi_x));
     }
   }
-  /* Collect in point order (independent of which thread ran what). */
-  st = TM_OK;
+  /* Interior local extrema only (a sweep's end is not a turning point),
+   * kept when prominent. One run per point: >= 5 % of the range and >= 2x
+   * the point's error estimate. Replicates: >= SWEEP_REP_SIGMAS standard
+   * errors of (extremum - key col), both replicate means, and (below
+   * SWEEP_REP_SIGNIFICANCE_ONLY replicates) >= the floor share of the
+   * range. Every turning point is listed with its numbers. */
+  cJSON *mx = cJSON_AddArrayToObject(sw, "maxima");
+  cJSON *mn = cJSON_AddArrayToObject(sw, "minima");
+  cJSON *tp = cJSON_AddArrayToObject(sw, "turning_points");
+  for (int sign = 1; sign >= -1; sign -= 2)
+    for (int i = 1; i < n - 1; i++) {
+      bool ext = sign > 0 ? (y[i] > y[i - 1] && y[i] >= y[i + 1])
+                          : (y[i] < y[i - 1] && y[i] <= y[i + 1]);
+      if (!ext) continue;
+      int col = i;
+      double prom = prominence(y, n, i, sign, &col);
+      double noise, thr;
+      if (R > 1) {
+        noise = sqrt(err[i] * err[i] + err[col] * err[col]);
+        thr = SWEEP_REP_SIGMAS * noise;
+        if (R < SWEEP_REP_SIGNIFICANCE_ONLY) thr = fmax(thr, SWEEP_REP_FLOOR * (hi - lo));
+      } else {
+        noise = err[i];
+        thr = fmax(SWEEP_PROMINENCE * (hi - lo), 2 * err[i]);
+      }
+      bool kept = prom >= thr && hi > lo;
+      if (kept) cJSON_AddItemToArray(sign > 0 ? mx : mn, cJSON_CreateNumber(pl->values[i]));
+      cJSON *t = cJSON_CreateObject();
+      cJSON_AddStringToObject(t, "kind", sign > 0 ? "maximum" : "minimum");
+      cJSON_AddNumberToObject(t, "value", pl->values[i]);
+      tm_json_set_num(t, pl->metric, y[i]);
+      cJSON_AddNumberToObject(t, "prominence", prom);
+      cJSON_AddNumberToObject(t, "col", pl->values[col]);
+      cJSON_AddNumberToObject(t, "noise", noise);
+      if (noise > 0) cJSON_AddNumberToObject(t, "sigmas", prom / noise);
+      cJSON_AddNumberToObject(t, "share_of_range", hi > lo ? prom / (hi - lo) : 0);
+      cJSON_AddBoolToObject(t, "kept", kept);
+      cJSON_AddItemToArray(tp, t);
+    }
+  char rule[320];
+  if (R >= SWEEP_REP_SIGNIFICANCE_ONLY)
+    snprintf(rule, sizeof rule,
+             "interior local extrema with prominence >= %g standard errors of the "
+             "difference between the extremum and its key col (replicate means over "
+             "%d seeds)", SWEEP_REP_SIGMAS, R);
+  else if (R > 1)
+    snprintf(rule, sizeof rule,
+             "interior local extrema with prominence >= %g standard errors of the "
+             "difference between the extremum and its key col (replicate means over "
+             "%d seeds) and >= %g of the metric's range", SWEEP_REP_SIGMAS, R,
+             SWEEP_REP_FLOOR);
+  else
+    snprintf(rule, sizeof rule,
+             "interior local extrema with prominence >= %g of the metric's range "
+             "and >= 2 error estimates", SWEEP_PROMINENCE);
+  cJSON_AddStringToObject(sw, "extrema_rule", rule);
+}
+
+static tm_status sweep_kind_finish(tm_study *s, void *data, tm_result *out, tm_errors *errs) {
+  sweep_data *d = data;
+  const sweep_plan *pl = &d->pl;
+  const cJSON *scene = study_body(s);
+  int n = pl->n, R = pl->replicates;
+  tm_status st = TM_OK;
   cJSON *sw = cJSON_AddObjectToObject(out->doc, "sweep");
-  cJSON_AddStringToObject(sw, "parameter", pl.param);
-  cJSON_AddStringToObject(sw, "metric", pl.metric);
+  cJSON_AddStringToObject(sw, "parameter", pl->param);
+  cJSON_AddStringToObject(sw, "metric", pl->metric);
   if (R > 1) {
     cJSON_AddNumberToObject(sw, "replicates", R);
     cJSON *sd = cJSON_AddArrayToObject(sw, "seeds");
@@ -441,39 +560,32 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
   double *core = calloc((size_t)n, sizeof *core);
   if (!y || !err || !core) st = TM_ENOMEM;
   int have_metric = 0, have_core = 0;
-  double steps = 0, moved = 0, cells = 0, cpu = 0;
   for (int i = 0; i < n && y && err && core; i++) {
-    point_run *rr = &runs[i * R];
+    int k0 = i * R;
     tm_status pst = TM_OK;
     for (int r = 0; r < R; r++) {
-      if (rr[r].st != TM_OK && pst == TM_OK) pst = rr[r].st;
-      if (rr[r].st != TM_OK && st == TM_OK) {
-        st = rr[r].st;
-        for (size_t k = 0; k < rr[r].errs.count; k++)
-          tm_errors_add(errs, rr[r].errs.items[k].pointer, "at sweep value %s = %g%s: %s",
-                        pl.param, pl.values[i], R > 1 ? " (a replicate)" : "",
-                        rr[r].errs.items[k].detail);
+      tm_status cst = study_status(s, k0 + r);
+      if (cst != TM_OK && pst == TM_OK) pst = cst;
+      if (cst != TM_OK && st == TM_OK) {
+        st = cst;
+        tm_errors_add(errs, "", "at sweep value %s = %g%s: %s", pl->param, pl->values[i],
+                      R > 1 ? " (a replicate)" : "",
+                      study_message(s, k0 + r) ? study_message(s, k0 + r) : "failed");
       }
-      const cJSON *c = rr[r].res.doc ? tm_json_at(rr[r].res.doc, "/cost") : NULL;
-      const cJSON *t;
-      if ((t = tm_json_at(c, "/steps")) && cJSON_IsNumber(t)) steps += t->valuedouble;
-      if ((t = tm_json_at(c, "/wedge_cells_moved")) && cJSON_IsNumber(t)) moved += t->valuedouble;
-      if ((t = tm_json_at(c, "/cells")) && cJSON_IsNumber(t)) cells = fmax(cells, t->valuedouble);
-      if ((t = tm_json_at(c, "/cpu_seconds")) && cJSON_IsNumber(t)) cpu += t->valuedouble;
     }
+    const cJSON *d0 = study_doc(s, k0);
     cJSON *p = cJSON_CreateObject();
-    cJSON_AddNumberToObject(p, "value", pl.values[i]);
-    cJSON_AddStringToObject(p, "status", pst == TM_OK ? "successful"
-                                         : pst == TM_ECANCELED ? "dismissed" : "failed");
+    cJSON_AddNumberToObject(p, "value", pl->values[i]);
+    cJSON_AddStringToObject(p, "status", status_name(pst));
     /* A failed replicate makes the point's mean meaningless: no summary. */
-    cJSON *sum = pst == TM_OK ? summary_mean(rr, R) : NULL;
-    const cJSON *fill = rr[0].res.doc ? tm_json_at(rr[0].res.doc, "/fill") : NULL;
+    cJSON *sum = pst == TM_OK ? summary_mean(s, k0, R) : NULL;
+    const cJSON *fill = d0 ? cJSON_GetObjectItemCaseSensitive(d0, "fill") : NULL;
     if (sum) cJSON_AddItemToObject(p, "summary", sum);
     if (fill) cJSON_AddItemToObject(p, "fill", cJSON_Duplicate(fill, 1));
-    const cJSON *mv = sum ? cJSON_GetObjectItemCaseSensitive(sum, pl.metric) : NULL;
+    const cJSON *mv = sum ? cJSON_GetObjectItemCaseSensitive(sum, pl->metric) : NULL;
     y[i] = cJSON_IsNumber(mv) ? mv->valuedouble : NAN;
     have_metric += cJSON_IsNumber(mv) && isfinite(mv->valuedouble);
-    const cJSON *e = rr[0].res.doc ? tm_json_at(rr[0].res.doc, "/error") : NULL;
+    const cJSON *e = d0 ? cJSON_GetObjectItemCaseSensitive(d0, "error") : NULL;
     const cJSON *ev = e ? cJSON_GetObjectItemCaseSensitive(e, "estimate") : NULL;
     if (R == 1) {
       if (e) cJSON_AddItemToObject(p, "error", cJSON_Duplicate(e, 1));
@@ -482,12 +594,13 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
       /* The measured scatter of the replicates replaces the per-run model of
        * the error; the runs' own mean estimate is kept next to it. */
       char key[96];
-      snprintf(key, sizeof key, "%.80s_stderr", pl.metric);
+      snprintf(key, sizeof key, "%.80s_stderr", pl->metric);
       const cJSON *se = sum ? cJSON_GetObjectItemCaseSensitive(sum, key) : NULL;
       err[i] = cJSON_IsNumber(se) ? se->valuedouble : 0;
       double run_est = 0;
       for (int r = 0; r < R; r++) {
-        const cJSON *er = rr[r].res.doc ? tm_json_at(rr[r].res.doc, "/error/estimate") : NULL;
+        const cJSON *dr = study_doc(s, k0 + r);
+        const cJSON *er = dr ? tm_json_at(dr, "/error/estimate") : NULL;
         run_est += cJSON_IsNumber(er) ? er->valuedouble / R : 0;
       }
       cJSON *eo = cJSON_AddObjectToObject(p, "error");
@@ -495,7 +608,7 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
       cJSON_AddNumberToObject(eo, "run_estimate", run_est);
       char m[200];
       snprintf(m, sizeof m, "standard error of the mean of %s over %d replicates (seeds "
-               "%.0f..%.0f); run_estimate: the runs' own mean error estimate", pl.metric, R,
+               "%.0f..%.0f); run_estimate: the runs' own mean error estimate", pl->metric, R,
                base_seed(scene), base_seed(scene) + R - 1);
       cJSON_AddStringToObject(eo, "method", m);
     }
@@ -504,175 +617,44 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
     core[i] = cJSON_IsNumber(cv) ? cv->valuedouble : NAN;
     have_core += cJSON_IsNumber(cv);
   }
-  /* The result says which outputs were computed: those of its points. */
-  for (int k = 0; k < nr; k++) {
-    const cJSON *o, *outs = runs[k].res.doc ? tm_json_at(runs[k].res.doc, "/outputs") : NULL;
-    cJSON_ArrayForEach(o, outs)
-      if (cJSON_IsString(o)) tm_result_mark_output(out, o->valuestring);
-  }
+  study_total_cost(s, out);
   cJSON *cost = tm_json_obj(out->doc, "cost");
   tm_json_set_num(cost, "points", n);
-  if (R > 1) tm_json_set_num(cost, "runs", nr);
-  tm_json_set_num(cost, "cells", cells);
-  tm_json_set_num(cost, "steps", steps);
-  if (moved > 0) tm_json_set_num(cost, "wedge_cells_moved", moved);
-  tm_json_set_num(cost, "points_cpu_seconds", cpu);
-  if (y && err && core && have_metric == n && n > 0) {
-    int best = 0;
-    double lo = y[0], hi = y[0];
-    for (int i = 1; i < n; i++) {
-      if (y[i] > y[best]) best = i;
-      lo = fmin(lo, y[i]);
-      hi = fmax(hi, y[i]);
-    }
-    cJSON *opt = cJSON_AddObjectToObject(sw, "optimum");
-    cJSON_AddNumberToObject(opt, "value", pl.values[best]);
-    tm_json_set_num(opt, pl.metric, y[best]);
-    /* Between sweep points: the vertex of the parabola through the best
-     * point and its two neighbours (kept within them). */
-    if (best > 0 && best < n - 1) {
-      double x0 = pl.values[best - 1], x1 = pl.values[best], x2 = pl.values[best + 1];
-      double y0 = y[best - 1], y1 = y[best], y2 = y[best + 1];
-      double den = (x0 - x1) * (x0 - x2) * (x1 - x2);
-      double A = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / den;
-      double B = (x2 * x2 * (y0 - y1) + x1 * x1 * (y2 - y0) + x0 * x0 * (y1 - y2)) / den;
-      if (A < 0 && den != 0) {
-        double xv = -B / (2 * A);
-        double lo_x = fmin(x0, x2), hi_x = fmax(x0, x2);
-        tm_json_set_num(opt, "interpolated", fmin(fmax(xv, lo_x), hi_x));
-      }
-    }
-    /* Interior local extrema only (a sweep's end is not a turning point),
-     * kept when prominent. One run per point: >= 5 % of the range and >= 2x
-     * the point's error estimate. Replicates: >= SWEEP_REP_SIGMAS standard
-     * errors of (extremum - key col), both replicate means, and (below
-     * SWEEP_REP_SIGNIFICANCE_ONLY replicates) >= the floor share of the
-     * range. Every turning point is listed with its numbers. */
-    cJSON *mx = cJSON_AddArrayToObject(sw, "maxima");
-    cJSON *mn = cJSON_AddArrayToObject(sw, "minima");
-    cJSON *tp = cJSON_AddArrayToObject(sw, "turning_points");
-    for (int sign = 1; sign >= -1; sign -= 2)
-      for (int i = 1; i < n - 1; i++) {
-        bool ext = sign > 0 ? (y[i] > y[i - 1] && y[i] >= y[i + 1])
-                            : (y[i] < y[i - 1] && y[i] <= y[i + 1]);
-        if (!ext) continue;
-        int col = i;
-        double prom = prominence(y, n, i, sign, &col);
-        double noise, thr;
-        if (R > 1) {
-          noise = sqrt(err[i] * err[i] + err[col] * err[col]);
-          thr = SWEEP_REP_SIGMAS * noise;
-          if (R < SWEEP_REP_SIGNIFICANCE_ONLY) thr = fmax(thr, SWEEP_REP_FLOOR * (hi - lo));
-        } else {
-          noise = err[i];
-          thr = fmax(SWEEP_PROMINENCE * (hi - lo), 2 * err[i]);
-        }
-        bool kept = prom >= thr && hi > lo;
-        if (kept) cJSON_AddItemToArray(sign > 0 ? mx : mn, cJSON_CreateNumber(pl.values[i]));
-        cJSON *t = cJSON_CreateObject();
-        cJSON_AddStringToObject(t, "kind", sign > 0 ? "maximum" : "minimum");
-        cJSON_AddNumberToObject(t, "value", pl.values[i]);
-        tm_json_set_num(t, pl.metric, y[i]);
-        cJSON_AddNumberToObject(t, "prominence", prom);
-        cJSON_AddNumberToObject(t, "col", pl.values[col]);
-        cJSON_AddNumberToObject(t, "noise", noise);
-        if (noise > 0) cJSON_AddNumberToObject(t, "sigmas", prom / noise);
-        cJSON_AddNumberToObject(t, "share_of_range", hi > lo ? prom / (hi - lo) : 0);
-        cJSON_AddBoolToObject(t, "kept", kept);
-        cJSON_AddItemToArray(tp, t);
-      }
-    char rule[320];
-    if (R >= SWEEP_REP_SIGNIFICANCE_ONLY)
-      snprintf(rule, sizeof rule,
-               "interior local extrema with prominence >= %g standard errors of the "
-               "difference between the extremum and its key col (replicate means over "
-               "%d seeds)", SWEEP_REP_SIGMAS, R);
-    else if (R > 1)
-      snprintf(rule, sizeof rule,
-               "interior local extrema with prominence >= %g standard errors of the "
-               "difference between the extremum and its key col (replicate means over "
-               "%d seeds) and >= %g of the metric's range", SWEEP_REP_SIGMAS, R,
-               SWEEP_REP_FLOOR);
-    else
-      snprintf(rule, sizeof rule,
-               "interior local extrema with prominence >= %g of the metric's range "
-               "and >= 2 error estimates", SWEEP_PROMINENCE);
-    cJSON_AddStringToObject(sw, "extrema_rule", rule);
+  if (R > 1) tm_json_set_num(cost, "runs", n * R);
+  if (y && err && core && have_metric == n && n > 0) sweep_extrema(pl, y, err, R, sw);
+  bool fill_sweep = strncmp(pl->param, "fill.", 5) == 0;
+  if (fill_sweep && core && have_core == n && n > 0) sweep_core_onset(s, pl, core, sw);
+  /* The sweep's own row in the store: its optimum and core onset, as flat
+   * numbers the listing can filter and sort on. */
+  cJSON *summary = tm_json_obj(out->doc, "summary");
+  const cJSON *ov = tm_json_at(sw, "/optimum/value");
+  const cJSON *om = cJSON_GetObjectItemCaseSensitive(
+      cJSON_GetObjectItemCaseSensitive(sw, "optimum"), pl->metric);
+  const cJSON *co = cJSON_GetObjectItemCaseSensitive(sw, "core_onset");
+  if (cJSON_IsNumber(ov)) tm_json_set_num(summary, "optimum_value", ov->valuedouble);
+  if (cJSON_IsNumber(om)) {
+    char key[96];
+    snprintf(key, sizeof key, "optimum_%.80s", pl->metric);
+    tm_json_set_num(summary, key, om->valuedouble);
   }
-  /* Core onset for fill sweeps. Preferred: the engine's own geometric value
-   * (summary.core_onset, computed by bisection on the shape); otherwise the
-   * first point with a core, interpolated assuming the core area grows
-   * quadratically past onset (sqrt(core) linear in the fill). */
-  bool fill_sweep = strcmp(pl.param, "fill.level") == 0 ||
-                    strcmp(pl.param, "fill.mass_fraction") == 0;
-  if (fill_sweep && core && have_core == n && n > 0) {
-    const char *key = strcmp(pl.param, "fill.level") == 0 ? "level" : "mass_fraction";
-    double onset = NAN;
-    const char *method = NULL;
-    const cJSON *s0 = runs[0].res.doc ? tm_json_at(runs[0].res.doc, "/summary/core_onset") : NULL;
-    const cJSON *ov = s0 ? cJSON_GetObjectItemCaseSensitive(s0, key) : NULL;
-    if (cJSON_IsNumber(ov)) {
-      onset = ov->valuedouble;
-      method = "the engine's geometric core onset (bisection on the container shape)";
-    } else {
-      /* Walk the points in increasing fill: a from/to/step sweep may run
-       * downwards and a values list may come in any order, and "the first
-       * point with a core" means the lowest fill with one. */
-      int *ord = malloc((size_t)n * sizeof *ord);
-      double *xs = malloc((size_t)n * sizeof *xs), *cs = malloc((size_t)n * sizeof *cs);
-      int f = -1;
-      if (ord && xs && cs) {
-        for (int i = 0; i < n; i++) { /* stable insertion sort, n <= 1000 */
-          int j = i;
-          while (j > 0 && pl.values[ord[j - 1]] > pl.values[i]) {
-            ord[j] = ord[j - 1];
-            j--;
-          }
-          ord[j] = i;
-        }
-        for (int i = 0; i < n; i++) {
-          xs[i] = pl.values[ord[i]];
-          cs[i] = core[ord[i]];
-        }
-        for (int i = 0; i < n; i++)
-          if (cs[i] > 0) {
-            f = i;
-            break;
-          }
-      }
-      if (f > 0) {
-        double x0 = xs[f - 1], x1 = xs[f];
-        onset = 0.5 * (x0 + x1);
-        if (f + 1 < n && cs[f + 1] > cs[f]) {
-          double a = sqrt(cs[f]), b = sqrt(cs[f + 1]);
-          double r = x1 - a * (xs[f + 1] - x1) / (b - a);
-          onset = fmin(fmax(r, fmin(x0, x1)), fmax(x0, x1));
-        }
-        method = "interpolated between sweep points (sqrt of the core fraction "
-                 "linear in the fill)";
-      } else if (f == 0) {
-        onset = xs[0];
-        method = "the lowest sweep point already has a core (onset at or below it)";
-      }
-      free(ord);
-      free(xs);
-      free(cs);
-    }
-    if (method) {
-      cJSON_AddNumberToObject(sw, "core_onset", onset);
-      cJSON_AddStringToObject(sw, "core_onset_method", method);
-    }
-  }
-  for (int i = 0; i < nr; i++) {
-    tm_result_free(&runs[i].res);
-    tm_errors_free(&runs[i].errs);
-    cJSON_Delete(scenes[i]);
-  }
+  if (cJSON_IsNumber(co)) tm_json_set_num(summary, "core_onset", co->valuedouble);
   free(y);
   free(err);
   free(core);
-  free(runs);
-  free(scenes);
-  free(pl.values);
   return st;
+}
+
+const study_kind tm_study_kind_sweep = {
+    .name = "sweep",
+    .check = sweep_kind_check,
+    .create = sweep_kind_create,
+    .next = sweep_kind_next,
+    .finish = sweep_kind_finish,
+    .expected = sweep_kind_expected,
+    .destroy = sweep_kind_destroy,
+};
+
+tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
+                       const tm_run_opts *opts, tm_result *out, tm_errors *errs) {
+  return tm_study_run(eng, scene, opts, out, errs);
 }

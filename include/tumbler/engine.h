@@ -134,24 +134,17 @@ tm_status tm_scene_check(const cJSON *scene, const tm_limits *limits,
  * offset at its backslash. Caller frees with cJSON_Delete. */
 cJSON *tm_scene_parse(const char *text, size_t len, size_t *error_offset);
 
-/* Runs a checked scene to completion (a sweep runs all its points). Fills
+/* Runs a checked scene to completion (a sweep runs all its points, a study
+ * body {"study": KIND, "scene": ...} all its children: tumbler/study.h). Fills
  * `out` (which the caller has tm_result_init'ed). Returns TM_OK, TM_ECANCELED,
  * or a failure with errs describing it. Thread-safe for distinct scenes. */
 tm_status tm_run(const cJSON *scene, const tm_run_opts *opts, tm_result *out,
                  tm_errors *errs);
 
-/* Runs one engine on one (non-sweep) scene; used by tm_run and the sweep
- * driver. `threads` as in tm_run_opts. */
-tm_status tm_run_single(const tm_engine_ops *eng, const cJSON *scene,
-                        const tm_run_opts *opts, tm_result *out,
-                        tm_errors *errs);
-
-/* Seconds of the monotonic wall clock and of the process's CPU time (for the
- * `cost` every engine reports). */
-double tm_clock_wall(void);
-double tm_clock_cpu(void);
-
 /* Library version string "MAJOR.MINOR.PATCH". */
 const char *tm_version(void);
+
+/* The step driver (tm_run_single, tm_run_batch, the clocks). */
+#include "tumbler/driver.h"
 
 #endif

@@ -1,0 +1,361 @@
+/* The optimum study: the value of one numeric scene parameter (fill.level by
+ * default) that maximises (or minimises) a summary metric (efficiency by
+ * default). Each evaluation runs R seed replicates (seeds seed .. seed+R-1,
+ * the same at every value: common random numbers, so the noise of the seeds
+ * largely cancels between values) and uses their mean. Two phases, each a
+ * batch of children:
+ *   1. a coarse grid of G values over the range: its best value brackets the
+ *      global optimum (the metric can have several maxima, Table 1);
+ *   2. golden-section search inside [x_best-1, x_best+1], one new value per
+ *      iteration, until the bracket is at most 2 * tolerance wide.
+ * Golden section rather than GSL's Brent minimiser: Brent's parabolic steps
+ * chase the seed noise of a replicate mean, and gsl_min_fminimizer calls the
+ * function itself, which a study whose evaluations are jobs cannot offer.
+ * The interval is the final bracket widened to every evaluated value whose
+ * mean is within 2 standard errors (of the difference) of the best. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "study_impl.h"
+
+#define GOLD 0.6180339887498949 /* (sqrt 5 - 1) / 2 */
+#define OPT_MAX_EVALS 200
+
+typedef struct {
+  double x, mean, se;
+  int first; /* its children: first .. first + R - 1 */
+} eval_pt;
+
+typedef struct {
+  char pointer[128];
+  const char *param, *metric;
+  bool maximize;
+  double lo, hi, tol;
+  int grid, R, max_evals;
+  int phase; /* 0 grid to issue, 1 grid issued, 2 golden running, 3 done */
+  double a, c, x1, x2;
+  int e1, e2; /* evaluation indices of x1, x2 */
+  eval_pt ev[OPT_MAX_EVALS];
+  int n_ev;
+} opt_data;
+
+/* Reads the options; with errs NULL only fills d. */
+static tm_status opt_read(const cJSON *body, opt_data *d, tm_errors *errs) {
+  tm_errors local = {0};
+  tm_errors *e = errs ? errs : &local;
+  size_t before = e->count;
+  memset(d, 0, sizeof *d);
+  static const char *const ok[] = {"study", "scene", "parameter", "metric", "goal", "range",
+                                   "grid", "replicates", "tolerance", "max_evaluations", NULL};
+  const cJSON *m;
+  cJSON_ArrayForEach(m, body) {
+    bool known = false;
+    for (int i = 0; ok[i]; i++) known |= m->string && strcmp(m->string, ok[i]) == 0;
+    if (!known) {
+      char p[128];
+      snprintf(p, sizeof p, "/%.100s", m->string ? m->string : "");
+      tm_errors_add(e, p, "unknown field; an optimum study accepts study, scene, parameter, "
+                    "metric, goal, range, grid, replicates, tolerance, max_evaluations");
+    }
+  }
+  d->param = tm_json_str(body, "/parameter", "fill.level", e);
+  if (d->param && (!study_dotted_to_pointer(d->param, d->pointer, sizeof d->pointer) ||
+                   strcmp(d->param, "engine") == 0 || strncmp(d->param, "seed", 4) == 0))
+    tm_errors_add(e, "/parameter", "must be the dotted path of a numeric scene field such "
+                  "as \"fill.level\" (not engine or seed)");
+  d->metric = tm_json_str(body, "/metric", "efficiency", e);
+  if (d->metric && (!*d->metric || strlen(d->metric) > 60))
+    tm_errors_add(e, "/metric", "must be the name of a summary value, e.g. \"efficiency\"");
+  static const char *const goals[] = {"max", "min", NULL};
+  d->maximize = tm_json_enum(body, "/goal", "max", goals, e) != 1;
+  bool is_fill = d->param && strcmp(d->param, "fill.level") == 0;
+  const cJSON *r = cJSON_GetObjectItemCaseSensitive(body, "range");
+  if (r) {
+    if (!cJSON_IsArray(r) || cJSON_GetArraySize(r) != 2 ||
+        !cJSON_IsNumber(cJSON_GetArrayItem(r, 0)) || !cJSON_IsNumber(cJSON_GetArrayItem(r, 1)) ||
+        !(cJSON_GetArrayItem(r, 0)->valuedouble < cJSON_GetArrayItem(r, 1)->valuedouble))
+      tm_errors_add(e, "/range", "must be [low, high] with low < high");
+    else {
+      d->lo = cJSON_GetArrayItem(r, 0)->valuedouble;
+      d->hi = cJSON_GetArrayItem(r, 1)->valuedouble;
+    }
+  } else if (is_fill) {
+    d->lo = 0.05; /* Table 1's range */
+    d->hi = 0.95;
+  } else {
+    tm_errors_add(e, "/range", "is required for a parameter other than fill.level: "
+                  "[low, high]");
+  }
+  d->grid = (int)tm_json_int_range(body, "/grid", 9, 3, 101, e);
+  d->R = (int)tm_json_int_range(body, "/replicates", 4, 1, 64, e);
+  d->tol = tm_json_num_range(body, "/tolerance", 0.01, 0, true, INFINITY, false, e);
+  d->max_evals = (int)tm_json_int_range(body, "/max_evaluations", 40, 3, OPT_MAX_EVALS, e);
+  if (e->count == before && d->grid + 2 > d->max_evals)
+    tm_errors_add(e, "/max_evaluations", "must be at least grid + 2 (%d)", d->grid + 2);
+  tm_status st = e->count > before ? TM_EINVAL : TM_OK;
+  tm_errors_free(&local);
+  return st;
+}
+
+/* Evaluations the search will need: the grid, the two golden points, and
+ * the iterations from the grid's bracket down to 2 * tolerance. */
+static int planned_evals(const opt_data *d) {
+  double w = 2 * (d->hi - d->lo) / (d->grid - 1);
+  int k = w > 2 * d->tol ? (int)ceil(log(2 * d->tol / w) / log(GOLD)) : 0;
+  int n = d->grid + (k > 0 ? 1 + k : 0);
+  return n < d->max_evals ? n : d->max_evals;
+}
+
+static tm_status opt_check(const cJSON *body, int *max_children, cJSON **proto,
+                           tm_errors *errs) {
+  opt_data *d = malloc(sizeof *d);
+  if (!d) return TM_ENOMEM;
+  tm_status st = opt_read(body, d, errs);
+  *max_children = 0;
+  *proto = NULL;
+  if (st == TM_OK) {
+    const cJSON *scene = cJSON_GetObjectItemCaseSensitive(body, "scene");
+    *max_children = planned_evals(d) * d->R;
+    /* Both ends of the range must make valid scenes (the prototype, checked
+     * by the core, is the low end with the largest seed). */
+    cJSON *hi = study_scene_at(scene, d->pointer, d->hi, 0);
+    tm_errors he = {0};
+    if (!hi)
+      tm_errors_add(errs, "/parameter", "\"%.80s\" cannot be set in this scene", d->param);
+    else if (tm_scene_check(hi, NULL, NULL, &he) != TM_OK)
+      for (size_t i = 0; i < he.count; i++)
+        tm_errors_add(errs, "/range/1", "at %s = %g: %s %s", d->param, d->hi,
+                      he.items[i].pointer, he.items[i].detail);
+    tm_errors_free(&he);
+    cJSON_Delete(hi);
+    *proto = study_scene_at(scene, d->pointer, d->lo, d->R - 1);
+    if (!*proto && errs->count == 0)
+      tm_errors_add(errs, "/parameter", "\"%.80s\" cannot be set in this scene", d->param);
+    st = errs->count ? TM_EINVAL : TM_OK;
+  }
+  free(d);
+  return st;
+}
+
+static tm_status opt_create(tm_study *s, void **data, tm_errors *errs) {
+  opt_data *d = calloc(1, sizeof *d);
+  if (!d) return TM_ENOMEM;
+  *data = d;
+  return opt_read(study_body(s), d, errs);
+}
+
+/* Issues one evaluation at x (R children); returns its index or -1. */
+static int eval_add(tm_study *s, opt_data *d, double x) {
+  if (d->n_ev >= OPT_MAX_EVALS) return -1;
+  eval_pt *e = &d->ev[d->n_ev];
+  e->x = x;
+  e->first = tm_study_issued(s);
+  e->mean = e->se = NAN;
+  for (int r = 0; r < d->R; r++)
+    if (study_add(s, study_scene_at(study_base(s), d->pointer, x, r)) != TM_OK) return -1;
+  return d->n_ev++;
+}
+
+/* Mean and standard error of the metric over an evaluation's replicates. */
+static void eval_measure(const tm_study *s, const opt_data *d, eval_pt *e) {
+  double sum = 0, sq = 0;
+  int m = 0;
+  double v[64];
+  for (int r = 0; r < d->R; r++) {
+    const cJSON *doc = study_doc(s, e->first + r);
+    const cJSON *sm = doc ? cJSON_GetObjectItemCaseSensitive(doc, "summary") : NULL;
+    const cJSON *y = sm ? cJSON_GetObjectItemCaseSensitive(sm, d->metric) : NULL;
+    if (cJSON_IsNumber(y) && isfinite(y->valuedouble)) {
+      v[m++] = y->valuedouble;
+      sum += y->valuedouble;
+    }
+  }
+  e->mean = m ? sum / m : NAN;
+  for (int i = 0; i < m; i++) sq += (v[i] - e->mean) * (v[i] - e->mean);
+  e->se = m >= 2 ? sqrt(sq / (m - 1) / m) : 0;
+}
+
+/* a better than b in the goal's sense; NaN is never better. */
+static bool better(const opt_data *d, double a, double b) {
+  if (isnan(a)) return false;
+  if (isnan(b)) return true;
+  return d->maximize ? a > b : a < b;
+}
+
+static tm_status opt_next(tm_study *s, void *data) {
+  opt_data *d = data;
+  for (int i = 0; i < d->n_ev; i++)
+    if (isnan(d->ev[i].mean)) eval_measure(s, d, &d->ev[i]);
+  if (d->phase == 0) {
+    for (int i = 0; i < d->grid; i++) {
+      double x = study_snap(d->lo + (d->hi - d->lo) * i / (d->grid - 1));
+      if (eval_add(s, d, x) < 0) return TM_ENOMEM;
+    }
+    d->phase = 1;
+    return TM_OK;
+  }
+  if (d->phase == 1) {
+    int b = 0;
+    for (int i = 1; i < d->grid; i++)
+      if (better(d, d->ev[i].mean, d->ev[b].mean)) b = i;
+    d->a = d->ev[b > 0 ? b - 1 : 0].x;
+    d->c = d->ev[b < d->grid - 1 ? b + 1 : d->grid - 1].x;
+    if (d->c - d->a <= 2 * d->tol || d->n_ev + 2 > d->max_evals) {
+      d->phase = 3;
+      return TM_OK;
+    }
+    d->x1 = d->c - GOLD * (d->c - d->a);
+    d->x2 = d->a + GOLD * (d->c - d->a);
+    d->e1 = eval_add(s, d, d->x1);
+    d->e2 = eval_add(s, d, d->x2);
+    if (d->e1 < 0 || d->e2 < 0) return TM_ENOMEM;
+    d->phase = 2;
+    return TM_OK;
+  }
+  if (d->phase == 2) {
+    /* Keep the side of the better interior point. */
+    if (better(d, d->ev[d->e1].mean, d->ev[d->e2].mean)) {
+      d->c = d->x2;
+      d->x2 = d->x1;
+      d->e2 = d->e1;
+      if (d->c - d->a <= 2 * d->tol || d->n_ev >= d->max_evals) {
+        d->phase = 3;
+        return TM_OK;
+      }
+      d->x1 = d->c - GOLD * (d->c - d->a);
+      d->e1 = eval_add(s, d, d->x1);
+      if (d->e1 < 0) return TM_ENOMEM;
+    } else {
+      d->a = d->x1;
+      d->x1 = d->x2;
+      d->e1 = d->e2;
+      if (d->c - d->a <= 2 * d->tol || d->n_ev >= d->max_evals) {
+        d->phase = 3;
+        return TM_OK;
+      }
+      d->x2 = d->a + GOLD * (d->c - d->a);
+      d->e2 = eval_add(s, d, d->x2);
+      if (d->e2 < 0) return TM_ENOMEM;
+    }
+  }
+  return TM_OK;
+}
+
+static int opt_expected(const tm_study *s, const void *data) {
+  (void)s;
+  const opt_data *d = data;
+  return planned_evals(d) * d->R;
+}
+
+static int cmp_x(const void *a, const void *b) {
+  double x = ((const eval_pt *)a)->x, y = ((const eval_pt *)b)->x;
+  return (x > y) - (x < y);
+}
+
+static tm_status opt_finish(tm_study *s, void *data, tm_result *out, tm_errors *errs) {
+  opt_data *d = data;
+  for (int k = 0; k < tm_study_issued(s); k++)
+    if (study_status(s, k) != TM_OK) {
+      tm_errors_add(errs, "", "optimum study: run %d (%s = %g, replicate %d) failed: %s", k,
+                    d->param, d->ev[0].x, 0, study_message(s, k) ? study_message(s, k) : "");
+      /* name the right evaluation */
+      for (int i = 0; i < d->n_ev; i++)
+        if (k >= d->ev[i].first && k < d->ev[i].first + d->R)
+          snprintf(errs->items[errs->count - 1].detail, sizeof errs->items[0].detail,
+                   "optimum study: run %d (%s = %g, replicate %d) failed: %s", k, d->param,
+                   d->ev[i].x, k - d->ev[i].first,
+                   study_message(s, k) ? study_message(s, k) : "");
+      study_total_cost(s, out);
+      return study_status(s, k);
+    }
+  for (int i = 0; i < d->n_ev; i++)
+    if (isnan(d->ev[i].mean)) eval_measure(s, d, &d->ev[i]);
+  int b = 0;
+  for (int i = 1; i < d->n_ev; i++)
+    if (better(d, d->ev[i].mean, d->ev[b].mean)) b = i;
+  eval_pt best = d->ev[b];
+  if (isnan(best.mean)) {
+    study_total_cost(s, out);
+    return tm_errors_add(errs, "/metric", "no run reported a number for summary.%s",
+                         d->metric);
+  }
+  /* Interval: the final bracket, widened to every value statistically tied
+   * with the best (within 2 standard errors of the difference). */
+  double lo = d->phase == 3 && d->c > d->a ? fmin(d->a, best.x) : best.x;
+  double hi = d->phase == 3 && d->c > d->a ? fmax(d->c, best.x) : best.x;
+  for (int i = 0; i < d->n_ev; i++) {
+    double diff = fabs(d->ev[i].mean - best.mean);
+    double noise = 2 * sqrt(best.se * best.se + d->ev[i].se * d->ev[i].se);
+    if (d->R > 1 && diff <= noise) {
+      lo = fmin(lo, d->ev[i].x);
+      hi = fmax(hi, d->ev[i].x);
+    }
+  }
+  cJSON *study = cJSON_AddObjectToObject(out->doc, "study");
+  cJSON_AddStringToObject(study, "kind", "optimum");
+  cJSON_AddStringToObject(study, "parameter", d->param);
+  cJSON_AddStringToObject(study, "metric", d->metric);
+  cJSON_AddStringToObject(study, "goal", d->maximize ? "max" : "min");
+  cJSON *opt = cJSON_AddObjectToObject(study, "optimum");
+  cJSON_AddNumberToObject(opt, "value", best.x);
+  cJSON_AddNumberToObject(opt, "metric", best.mean);
+  cJSON_AddNumberToObject(opt, "stderr", best.se);
+  cJSON *iv = cJSON_AddArrayToObject(opt, "interval");
+  cJSON_AddItemToArray(iv, cJSON_CreateNumber(lo));
+  cJSON_AddItemToArray(iv, cJSON_CreateNumber(hi));
+  cJSON_AddNumberToObject(opt, "runs", tm_study_issued(s));
+  cJSON_AddNumberToObject(opt, "evaluations", d->n_ev);
+  cJSON_AddNumberToObject(opt, "replicates", d->R);
+  cJSON *br = cJSON_AddArrayToObject(opt, "bracket");
+  cJSON_AddItemToArray(br, cJSON_CreateNumber(d->a));
+  cJSON_AddItemToArray(br, cJSON_CreateNumber(d->c));
+  char m[400];
+  snprintf(m, sizeof m, "coarse grid of %d values over [%g, %g], then golden-section search "
+           "in the best value's neighbourhood down to a bracket of 2 x %g; each value the "
+           "mean of %d seed replicates (seeds %.0f..%.0f, common to every value); interval: "
+           "the final bracket widened to every value within 2 standard errors of the best",
+           d->grid, d->lo, d->hi, d->tol, d->R, study_base_seed(study_base(s)),
+           study_base_seed(study_base(s)) + d->R - 1);
+  cJSON_AddStringToObject(opt, "method", m);
+  eval_pt *sorted = malloc((size_t)d->n_ev * sizeof *sorted);
+  cJSON *evs = cJSON_AddArrayToObject(study, "evaluations");
+  if (sorted) {
+    memcpy(sorted, d->ev, (size_t)d->n_ev * sizeof *sorted);
+    qsort(sorted, (size_t)d->n_ev, sizeof *sorted, cmp_x);
+    for (int i = 0; i < d->n_ev; i++) {
+      cJSON *e = cJSON_CreateObject();
+      cJSON_AddNumberToObject(e, "value", sorted[i].x);
+      cJSON_AddNumberToObject(e, "metric", sorted[i].mean);
+      cJSON_AddNumberToObject(e, "stderr", sorted[i].se);
+      cJSON_AddNumberToObject(e, "first_child", sorted[i].first);
+      cJSON_AddItemToArray(evs, e);
+    }
+    free(sorted);
+  }
+  cJSON *summary = tm_json_obj(out->doc, "summary");
+  tm_json_set_num(summary, "optimum_value", best.x);
+  char key[96];
+  snprintf(key, sizeof key, "optimum_%.80s", d->metric);
+  tm_json_set_num(summary, key, best.mean);
+  tm_json_set_num(out->doc, "error.estimate", (hi - lo) / 2);
+  cJSON *err = tm_json_obj(out->doc, "error");
+  cJSON_DeleteItemFromObjectCaseSensitive(err, "method");
+  cJSON_AddStringToObject(err, "method", "half the width of study.optimum.interval (the "
+                          "optimum's location)");
+  study_total_cost(s, out);
+  return TM_OK;
+}
+
+static void opt_destroy(void *data) { free(data); }
+
+const study_kind tm_study_kind_optimum = {
+    .name = "optimum",
+    .check = opt_check,
+    .create = opt_create,
+    .next = opt_next,
+    .finish = opt_finish,
+    .expected = opt_expected,
+    .destroy = opt_destroy,
+};
