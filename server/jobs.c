@@ -16,8 +16,10 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "children.h"
 #include "metrics.h"
 #include "pipeline.h"
+#include "tumbler/study.h"
 #include "util.h"
 
 enum { CANCEL_NONE = 0, CANCEL_USER = 1, CANCEL_DRAIN = 2 };
@@ -42,6 +44,7 @@ struct srv_jobs {
   bool hurry; /* skip the rest of the grace */
   worker *w;
   int n_started;
+  srv_children *children; /* studies and sweeps in progress (children.c) */
 };
 
 static int is_cancelled(void *user) {
@@ -78,6 +81,11 @@ static void run_job(worker *w, int64_t seq) {
     const cJSON *d = cJSON_GetObjectItemCaseSensitive(problem, "detail");
     srv_store_fail(st, seq, cJSON_IsString(d) ? d->valuestring : "invalid scene");
     cJSON_Delete(problem);
+    return;
+  }
+  if (tm_study_present(scene)) { /* its children run as jobs: no worker held */
+    srv_children_start(j->children, seq, scene);
+    cJSON_Delete(scene);
     return;
   }
   tm_result res;
@@ -187,6 +195,7 @@ static void *worker_main(void *arg) {
     pthread_mutex_unlock(&j->mu);
 
     if (srv_store_start(j->cfg.store, seq)) run_job(w, seq);
+    srv_children_job_ended(j->children, seq); /* a child advances its study */
 
     pthread_mutex_lock(&j->mu);
     w->seq = 0;
@@ -205,7 +214,10 @@ srv_jobs *srv_jobs_create(const srv_jobs_config *cfg) {
   pthread_cond_init(&j->work_cv, NULL);
   pthread_cond_init(&j->idle_cv, NULL);
   j->w = calloc((size_t)cfg->workers, sizeof *j->w);
-  if (!j->w) {
+  j->children = srv_children_create(cfg->store, j);
+  if (!j->w || !j->children) {
+    srv_children_destroy(j->children);
+    free(j->w);
     free(j);
     return NULL;
   }
@@ -215,6 +227,7 @@ srv_jobs *srv_jobs_create(const srv_jobs_config *cfg) {
     j->n_started++;
   }
   if (j->n_started == 0) {
+    srv_children_destroy(j->children);
     free(j->w);
     free(j);
     return NULL;
@@ -339,7 +352,10 @@ void srv_jobs_destroy(srv_jobs *j) {
   pthread_mutex_destroy(&j->mu);
   pthread_cond_destroy(&j->work_cv);
   pthread_cond_destroy(&j->idle_cv);
+  srv_children_destroy(j->children);
   free(j->queue);
   free(j->w);
   free(j);
 }
+
+srv_children *srv_jobs_children(srv_jobs *j) { return j->children; }

@@ -47,6 +47,8 @@ void srv_jobs_drain(srv_jobs *j, double grace);
 /* Ends a drain now (a second SIGTERM): the running jobs are cancelled and
  * put back to accepted without waiting for the rest of the grace. */
 void srv_jobs_hurry(srv_jobs *j);
+/* The studies in progress (children.h), owned by the pool. */
+struct srv_children *srv_jobs_children(srv_jobs *j);
 /* Frees (after srv_jobs_drain). NULL ok. */
 void srv_jobs_destroy(srv_jobs *j);
 

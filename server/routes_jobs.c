@@ -7,10 +7,12 @@
 #include <string.h>
 #include <strings.h>
 
+#include "children.h"
 #include "pipeline.h"
 #include "problem.h"
 #include "routes.h"
 #include "tumbler/json.h"
+#include "tumbler/study.h"
 #include "util.h"
 
 static void not_found_job(srv_resp *rs, const char *id) {
@@ -158,17 +160,21 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
     srv_resp_header(rs, "Retry-After", "5");
     return;
   }
-  const cJSON *en = tm_json_at(scene, "/engine");
+  /* A study's facts are those of the scene its runs derive from. */
+  const cJSON *base = tm_study_scene(scene);
+  const cJSON *en = tm_json_at(base, "/engine");
   const cJSON *label = tm_json_at(scene, "/label");
-  const cJSON *fill = tm_json_at(scene, "/fill/level");
+  if (!label) label = tm_json_at(base, "/label");
+  const cJSON *fill = tm_json_at(base, "/fill/level");
   srv_new_job nj = {.scene = rq->body,
                     .scene_len = rq->body_len,
                     .engine = en->valuestring,
                     .label = cJSON_IsString(label) ? label->valuestring : NULL,
                     .fill_level = cJSON_IsNumber(fill) ? fill->valuedouble : NAN,
                     .idem_key = key,
-                    .body_hash = hash};
-  srv_scene_shape(scene, &nj.shape, &nj.shape_name);
+                    .body_hash = hash,
+                    .kind = tm_study_kind(scene)};
+  srv_scene_shape(base, &nj.shape, &nj.shape_name);
   /* The commit is waited for without holding this HTTP thread: the insert
    * joins the writer's next group commit and the connection is suspended
    * until that commit is on disk (post_committed, writer thread), then
@@ -213,6 +219,14 @@ void srv_route_job_get(srv_req *rq, srv_resp *rs) {
 void srv_route_job_delete(srv_req *rq, srv_resp *rs) {
   int64_t seq = 0;
   char prev[16];
+  /* A study's children: the unfinished ones are always dismissed with it;
+   * ?children=dismiss dismisses the finished ones too (default: keep). */
+  const char *ch = srv_req_query(rq, "children");
+  if (ch && strcmp(ch, "keep") != 0 && strcmp(ch, "dismiss") != 0) {
+    srv_resp_problem(rs, 400, "bad-parameter", "Invalid query parameter",
+                     "children: expected keep (the default) or dismiss");
+    return;
+  }
   int rc = srv_store_dismiss(rq->app->store, rq->seg[1], &seq, prev);
   if (rc == 0) {
     not_found_job(rs, rq->seg[1]);
@@ -224,6 +238,12 @@ void srv_route_job_delete(srv_req *rq, srv_resp *rs) {
   }
   if (strcmp(prev, "accepted") == 0 || strcmp(prev, "running") == 0)
     srv_jobs_cancel(rq->app->jobs, seq);
+  if (srv_children_dismiss(srv_jobs_children(rq->app->jobs), seq,
+                           ch && strcmp(ch, "dismiss") == 0) < 0) {
+    srv_resp_problem(rs, 503, "storage", "Storage unavailable",
+                     "the job's children could not be dismissed");
+    return;
+  }
   status_response(rq, rs, 200, rq->seg[1]);
 }
 
@@ -439,6 +459,17 @@ static bool list_param(void *user, const char *key, const char *val) {
   if (strcmp(key, "engine") == 0) return *val ? (q->engine = val, true) : fail_param(lp, key, "must not be empty%s", "");
   if (strcmp(key, "shape") == 0) return *val ? (q->shape = val, true) : fail_param(lp, key, "must not be empty%s", "");
   if (strcmp(key, "label") == 0) return (q->label = val, true);
+  if (strcmp(key, "kind") == 0) return *val ? (q->kind = val, true) : fail_param(lp, key, "must not be empty%s", "");
+  if (strcmp(key, "parent") == 0) {
+    /* parent=ID: the children of a study; parent=none: jobs that are no
+     * study's child. */
+    if (strcmp(val, "none") == 0) return (q->top_level = true, true);
+    cJSON *info = srv_store_status(lp->store, val, &q->parent_seq, NULL);
+    if (!info) return fail_param(lp, key, "there is no job '%s' (or use parent=none)", val);
+    cJSON_Delete(info);
+    q->has_parent = true;
+    return true;
+  }
   if (strcmp(key, "fill_min") == 0 || strcmp(key, "fill_max") == 0) {
     if (!srv_parse_double(val, &d)) return fail_param(lp, key, "'%s' is not a number", val);
     if (key[5] == 'm' && key[6] == 'i') {
@@ -504,7 +535,7 @@ static bool list_param(void *user, const char *key, const char *val) {
     return true;
   }
   return fail_param(lp, key,
-                    "unknown query parameter; use state, engine, shape, label, fill_min, "
+                    "unknown query parameter; use state, engine, shape, label, parent, kind, fill_min, "
                     "fill_max, created_after, created_before, <metric>_min, <metric>_max, "
                     "sort, limit, cursor%s",
                     "");

@@ -589,8 +589,8 @@ static int op_insert(srv_store *s, void *a) {
   snprintf(idtxt, sizeof idtxt, "%016llx", (unsigned long long)id);
   st = prep(s->w,
             "INSERT INTO jobs (id, scene, engine, label, shape, shape_name, fill_level,"
-            " state, created_ms, idem_key, body_hash)"
-            " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, 'accepted', ?8, ?9, ?10)");
+            " state, created_ms, idem_key, body_hash, kind)"
+            " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, 'accepted', ?8, ?9, ?10, ?11)");
   if (!st) return -1;
   sqlite3_bind_text(st, 1, idtxt, -1, SQLITE_TRANSIENT);
   sqlite3_bind_text(st, 2, j->scene, (int)j->scene_len, SQLITE_STATIC);
@@ -602,6 +602,7 @@ static int op_insert(srv_store *s, void *a) {
   sqlite3_bind_int64(st, 8, now);
   bind_text_or_null(st, 9, j->idem_key);
   bind_text_or_null(st, 10, j->idem_key ? j->body_hash : NULL);
+  bind_text_or_null(st, 11, j->kind);
   int rc = sqlite3_step(st);
   sqlite3_reset(st);
   if (rc != SQLITE_DONE) {
@@ -956,16 +957,50 @@ static cJSON *status_from_row(sqlite3_stmt *st) {
       sqlite3_column_int(st, 8), (const char *)sqlite3_column_text(st, 9));
 }
 
+/* ---- parent/child columns of a status (studies) ---- */
+#define FAMILY_COLS                                                              \
+  "(SELECT p.id FROM jobs p WHERE p.seq = j.parent), j.child_index, j.kind"
+
+/* Adds parent, child_index and kind from FAMILY_COLS at column `col`, and a
+ * "children" link for a study (a job with a kind). */
+static void add_family(cJSON *o, sqlite3_stmt *st, int col) {
+  if (!o) return;
+  if (sqlite3_column_type(st, col) == SQLITE_NULL) {
+    cJSON_AddNullToObject(o, "parent");
+  } else {
+    cJSON_AddStringToObject(o, "parent", (const char *)sqlite3_column_text(st, col));
+    cJSON_AddNumberToObject(o, "child_index", sqlite3_column_int(st, col + 1));
+  }
+  if (sqlite3_column_type(st, col + 2) != SQLITE_NULL) {
+    cJSON_AddStringToObject(o, "kind", (const char *)sqlite3_column_text(st, col + 2));
+    cJSON *links = cJSON_GetObjectItemCaseSensitive(o, "links");
+    const cJSON *id = cJSON_GetObjectItemCaseSensitive(o, "id");
+    cJSON *l = cJSON_CreateObject();
+    if (l && cJSON_IsString(id)) {
+      char href[96];
+      snprintf(href, sizeof href, "/jobs?parent=%s", id->valuestring);
+      cJSON_AddStringToObject(l, "rel", "children");
+      cJSON_AddStringToObject(l, "href", href);
+      cJSON_AddStringToObject(l, "type", "application/json");
+      cJSON_AddItemToArray(links, l);
+    } else {
+      cJSON_Delete(l);
+    }
+  }
+}
+
 cJSON *srv_store_status(srv_store *s, const char *id, int64_t *seq,
                         char state[16]) {
   conn *c = reader(s);
   if (!c) return NULL;
-  sqlite3_stmt *st = prep(c, "SELECT " STATUS_COLS " FROM jobs j WHERE j.id = ?1");
+  sqlite3_stmt *st =
+      prep(c, "SELECT " STATUS_COLS ", " FAMILY_COLS " FROM jobs j WHERE j.id = ?1");
   if (!st) return NULL;
   sqlite3_bind_text(st, 1, id, -1, SQLITE_STATIC);
   cJSON *o = NULL;
   if (sqlite3_step(st) == SQLITE_ROW) {
     o = status_from_row(st);
+    add_family(o, st, 11);
     if (seq) *seq = sqlite3_column_int64(st, 10);
     if (state) snprintf(state, 16, "%s", (const char *)sqlite3_column_text(st, 3));
   }
@@ -1133,7 +1168,7 @@ cJSON *srv_store_list(srv_store *s, const srv_list_query *q, bool *more,
   }
   /* Sorting by a metric (or fill) lists the jobs that have one: an inner
    * join with the key NOT NULL, which lets SQLite walk the index in order. */
-  srv_buf_printf(&sql, "SELECT " STATUS_COLS ", r.summary, %s FROM jobs j"
+  srv_buf_printf(&sql, "SELECT " STATUS_COLS ", r.summary, %s, " FAMILY_COLS " FROM jobs j"
                        " %s JOIN results r ON r.seq = j.seq WHERE %s IS NOT NULL",
                  key, by_seq || strcmp(q->sort, "fill") == 0 ? "LEFT" : "", key);
   /* Parameters are numbered by position; we bind in the same order below.
@@ -1150,6 +1185,9 @@ cJSON *srv_store_list(srv_store *s, const srv_list_query *q, bool *more,
   if (q->shape)
     srv_buf_printf(&sql, " AND %sj.%s = ?", ix, shape_is_name(q->shape) ? "shape_name" : "shape");
   if (q->label) srv_buf_printf(&sql, " AND %sj.label = ?", ix);
+  if (q->has_parent) srv_buf_printf(&sql, " AND %sj.parent = ?", ix);
+  if (q->top_level) srv_buf_printf(&sql, " AND %sj.parent IS NULL", ix);
+  if (q->kind) srv_buf_printf(&sql, " AND %sj.kind = ?", ix);
   if (q->has_fill_min) srv_buf_printf(&sql, " AND %sj.fill_level >= ?", ix);
   if (q->has_fill_max) srv_buf_printf(&sql, " AND %sj.fill_level <= ?", ix);
   if (q->has_after) srv_buf_printf(&sql, " AND %sj.created_ms > ?", ix);
@@ -1186,6 +1224,8 @@ cJSON *srv_store_list(srv_store *s, const srv_list_query *q, bool *more,
   if (q->engine) sqlite3_bind_text(st, k++, q->engine, -1, SQLITE_STATIC);
   if (q->shape) sqlite3_bind_text(st, k++, q->shape, -1, SQLITE_STATIC);
   if (q->label) sqlite3_bind_text(st, k++, q->label, -1, SQLITE_STATIC);
+  if (q->has_parent) sqlite3_bind_int64(st, k++, q->parent_seq);
+  if (q->kind) sqlite3_bind_text(st, k++, q->kind, -1, SQLITE_STATIC);
   if (q->has_fill_min) sqlite3_bind_double(st, k++, q->fill_min);
   if (q->has_fill_max) sqlite3_bind_double(st, k++, q->fill_max);
   if (q->has_after) sqlite3_bind_int64(st, k++, q->after);
@@ -1219,6 +1259,7 @@ cJSON *srv_store_list(srv_store *s, const srv_list_query *q, bool *more,
       cJSON *sum = cJSON_Parse((const char *)sqlite3_column_text(st, 11));
       if (sum) cJSON_AddItemToObject(o, "summary", sum);
     }
+    add_family(o, st, 13);
     cJSON_AddItemToArray(arr, o);
     *last_seq = sqlite3_column_int64(st, 10);
     *last_null = sqlite3_column_type(st, 12) == SQLITE_NULL;
@@ -1270,4 +1311,159 @@ bool srv_store_metric_known(srv_store *s, const char *name) {
   bool found = sqlite3_step(st) == SQLITE_ROW;
   sqlite3_reset(st);
   return found;
+}
+
+/* ---- parent/child jobs (studies and sweeps; see server/children.c) ---------- */
+
+typedef struct {
+  int64_t parent;
+  srv_child_row *rows;
+  size_t n;
+} children_arg;
+
+static int op_insert_children(srv_store *s, void *arg) {
+  children_arg *a = arg;
+  for (size_t i = 0; i < a->n; i++) {
+    srv_child_row *r = &a->rows[i];
+    sqlite3_stmt *st =
+        prep(s->w, "SELECT seq, id, state FROM jobs WHERE parent = ?1 AND child_index = ?2");
+    if (!st) return -1;
+    sqlite3_bind_int64(st, 1, a->parent);
+    sqlite3_bind_int(st, 2, r->index);
+    if (sqlite3_step(st) == SQLITE_ROW) {
+      r->seq = sqlite3_column_int64(st, 0);
+      snprintf(r->id, sizeof r->id, "%s", (const char *)sqlite3_column_text(st, 1));
+      snprintf(r->state, sizeof r->state, "%s", (const char *)sqlite3_column_text(st, 2));
+      r->created = false;
+      sqlite3_reset(st);
+      continue;
+    }
+    sqlite3_reset(st);
+    insert_arg ia = {.job = &r->job, .rc = SRV_INS_ERROR};
+    if (op_insert(s, &ia) != 0 || ia.rc != SRV_INS_CREATED) return -1;
+    st = prep(s->w, "UPDATE jobs SET parent = ?1, child_index = ?2 WHERE seq = ?3");
+    if (!st) return -1;
+    sqlite3_bind_int64(st, 1, a->parent);
+    sqlite3_bind_int(st, 2, r->index);
+    sqlite3_bind_int64(st, 3, ia.seq);
+    int rc = sqlite3_step(st);
+    sqlite3_reset(st);
+    if (rc != SQLITE_DONE) return -1;
+    r->seq = ia.seq;
+    snprintf(r->id, sizeof r->id, "%s", ia.id);
+    snprintf(r->state, sizeof r->state, "accepted");
+    r->created = true;
+  }
+  return 0;
+}
+
+int srv_store_insert_children(srv_store *s, int64_t parent, srv_child_row *rows,
+                              size_t n) {
+  children_arg a = {.parent = parent, .rows = rows, .n = n};
+  return write_sync(s, op_insert_children, &a) == 0 ? 0 : -1;
+}
+
+bool srv_store_parent_of(srv_store *s, int64_t seq, int64_t *parent, int *index) {
+  conn *c = reader(s);
+  if (!c) return false;
+  sqlite3_stmt *st = prep(c, "SELECT parent, child_index FROM jobs WHERE seq = ?1");
+  if (!st) return false;
+  sqlite3_bind_int64(st, 1, seq);
+  bool found = false;
+  if (sqlite3_step(st) == SQLITE_ROW && sqlite3_column_type(st, 0) != SQLITE_NULL) {
+    *parent = sqlite3_column_int64(st, 0);
+    *index = sqlite3_column_int(st, 1);
+    found = true;
+  }
+  sqlite3_reset(st);
+  return found;
+}
+
+bool srv_store_state(srv_store *s, int64_t seq, char state[16], char **message) {
+  conn *c = reader(s);
+  if (!c) return false;
+  sqlite3_stmt *st = prep(c, "SELECT state, message FROM jobs WHERE seq = ?1");
+  if (!st) return false;
+  sqlite3_bind_int64(st, 1, seq);
+  bool found = false;
+  if (message) *message = NULL;
+  if (sqlite3_step(st) == SQLITE_ROW) {
+    snprintf(state, 16, "%s", (const char *)sqlite3_column_text(st, 0));
+    const char *m = (const char *)sqlite3_column_text(st, 1);
+    if (message && m) *message = strdup(m);
+    found = true;
+  }
+  sqlite3_reset(st);
+  return found;
+}
+
+typedef struct {
+  int64_t parent;
+  bool all;
+  int64_t *seqs;
+  size_t n, cap;
+  long count;
+} dismiss_children_arg;
+
+static int op_dismiss_children(srv_store *s, void *arg) {
+  dismiss_children_arg *a = arg;
+  sqlite3_stmt *st = prep(s->w, "SELECT seq, state FROM jobs WHERE parent = ?1 AND"
+                                " state <> 'dismissed' ORDER BY seq");
+  if (!st) return -1;
+  sqlite3_bind_int64(st, 1, a->parent);
+  while (sqlite3_step(st) == SQLITE_ROW) {
+    const char *state = (const char *)sqlite3_column_text(st, 1);
+    bool live = strcmp(state, "accepted") == 0 || strcmp(state, "running") == 0;
+    if (!live && !a->all) continue;
+    if (a->n == a->cap) {
+      size_t cap = a->cap ? 2 * a->cap : 64;
+      int64_t *p = realloc(a->seqs, cap * sizeof *p);
+      if (!p) {
+        sqlite3_reset(st);
+        return -1;
+      }
+      a->seqs = p;
+      a->cap = cap;
+    }
+    /* the sign marks a finished child: dismissed, but not in the queue */
+    a->seqs[a->n++] = live ? sqlite3_column_int64(st, 0) : -sqlite3_column_int64(st, 0);
+  }
+  sqlite3_reset(st);
+  static const char *const sql[] = {
+      "UPDATE jobs SET state = 'dismissed', finished_ms = coalesce(finished_ms, ?2)"
+      " WHERE seq = ?1",
+      "DELETE FROM results WHERE seq = ?1",
+      "DELETE FROM series WHERE seq = ?1",
+      "DELETE FROM artifacts WHERE seq = ?1",
+  };
+  for (size_t i = 0; i < a->n; i++)
+    for (size_t k = 0; k < sizeof sql / sizeof sql[0]; k++) {
+      st = prep(s->w, sql[k]);
+      if (!st) return -1;
+      sqlite3_bind_int64(st, 1, a->seqs[i] > 0 ? a->seqs[i] : -a->seqs[i]);
+      sqlite3_bind_int64(st, 2, srv_now_ms());
+      int rc = sqlite3_step(st);
+      sqlite3_reset(st);
+      if (rc != SQLITE_DONE) return -1;
+    }
+  a->count = (long)a->n;
+  return 0;
+}
+
+long srv_store_dismiss_children(srv_store *s, int64_t parent, bool all,
+                                int64_t **seqs, size_t *n) {
+  dismiss_children_arg a = {.parent = parent, .all = all};
+  *seqs = NULL;
+  *n = 0;
+  if (write_sync(s, op_dismiss_children, &a) != 0) {
+    free(a.seqs);
+    return -1;
+  }
+  /* Only the live ones go back to the caller (for the queue). */
+  size_t k = 0;
+  for (size_t i = 0; i < a.n; i++)
+    if (a.seqs[i] > 0) a.seqs[k++] = a.seqs[i];
+  *seqs = a.seqs;
+  *n = k;
+  return a.count;
 }

@@ -37,6 +37,7 @@ typedef struct {
   double fill_level;    /* NAN when the scene gives only mass_fraction */
   const char *idem_key; /* NULL: no Idempotency-Key */
   const char *body_hash;
+  const char *kind; /* study kind of a parent ("sweep", "optimum"), NULL otherwise */
 } srv_new_job;
 
 typedef enum {
@@ -102,7 +103,8 @@ cJSON *srv_status_info(const char *id, const char *engine, const char *label,
                        const char *state, double progress, int64_t created_ms,
                        int64_t started_ms, int64_t finished_ms, int attempts,
                        const char *message);
-/* Status info of a job (contract JSON), or NULL if unknown. seq/state may be
+/* Status info of a job (contract JSON, with "parent", "child_index" and
+ * "kind", and a "children" link for a parent), or NULL if unknown. seq/state may be
  * NULL. */
 cJSON *srv_store_status(srv_store *s, const char *id, int64_t *seq,
                         char state[16]);
@@ -137,6 +139,9 @@ typedef struct {
   int64_t after, before;
   srv_metric_filter metrics[SRV_LIST_MAX_METRICS];
   int n_metrics;
+  bool has_parent, top_level; /* children of parent_seq / jobs without a parent */
+  int64_t parent_seq;
+  const char *kind; /* study kind of a parent */
   char sort[64]; /* "created", "fill" or a summary metric */
   bool desc;
   long limit;
@@ -157,6 +162,35 @@ bool srv_store_metric_name_ok(const char *name);
 bool srv_store_metric_known(srv_store *s, const char *name);
 
 
+
+/* ---- parent/child jobs (studies, sweeps; server/children.c) --------------- */
+
+/* One child to insert: its index in the parent's study and its facts. */
+typedef struct {
+  int index;
+  srv_new_job job; /* scene and facts; idem_key/body_hash/kind unused */
+  /* out: */
+  int64_t seq;
+  char id[32];
+  char state[16]; /* "accepted" when created, else the existing child's state */
+  bool created;
+} srv_child_row;
+
+/* Inserts the children of `parent` in one transaction; a child whose
+ * (parent, index) already exists (a replay after a restart) is not inserted
+ * again but reported with its seq and state. Returns 0 or -1. */
+int srv_store_insert_children(srv_store *s, int64_t parent, srv_child_row *rows,
+                              size_t n);
+/* The parent seq and child index of a job; false if it has no parent. */
+bool srv_store_parent_of(srv_store *s, int64_t seq, int64_t *parent, int *index);
+/* State and message (malloc'd or NULL) of a job; false if unknown. */
+bool srv_store_state(srv_store *s, int64_t seq, char state[16], char **message);
+/* Dismisses the children of a parent: the unfinished ones (accepted,
+ * running), or every one when `all`; their results go as with
+ * srv_store_dismiss. *seqs (malloc'd) gets those that were accepted or
+ * running, for the queue to cancel. Returns the count dismissed or -1. */
+long srv_store_dismiss_children(srv_store *s, int64_t parent, bool all,
+                                int64_t **seqs, size_t *n);
 
 /* Looks up an Idempotency-Key: true (with the job id, seq and the body
  * fingerprint stored with it) if some job was submitted with it. */

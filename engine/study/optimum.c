@@ -47,7 +47,7 @@ static tm_status opt_read(const cJSON *body, opt_data *d, tm_errors *errs) {
   tm_errors *e = errs ? errs : &local;
   size_t before = e->count;
   memset(d, 0, sizeof *d);
-  static const char *const ok[] = {"study", "scene", "parameter", "metric", "goal", "range",
+  static const char *const ok[] = {"study", "label", "scene", "parameter", "metric", "goal", "range",
                                    "grid", "replicates", "tolerance", "max_evaluations", NULL};
   const cJSON *m;
   cJSON_ArrayForEach(m, body) {
@@ -56,7 +56,7 @@ static tm_status opt_read(const cJSON *body, opt_data *d, tm_errors *errs) {
     if (!known) {
       char p[128];
       snprintf(p, sizeof p, "/%.100s", m->string ? m->string : "");
-      tm_errors_add(e, p, "unknown field; an optimum study accepts study, scene, parameter, "
+      tm_errors_add(e, p, "unknown field; an optimum study accepts study, label, scene, parameter, "
                     "metric, goal, range, grid, replicates, tolerance, max_evaluations");
     }
   }
@@ -125,9 +125,16 @@ static tm_status opt_check(const cJSON *body, int *max_children, cJSON **proto,
     if (!hi)
       tm_errors_add(errs, "/parameter", "\"%.80s\" cannot be set in this scene", d->param);
     else if (tm_scene_check(hi, NULL, NULL, &he) != TM_OK)
-      for (size_t i = 0; i < he.count; i++)
-        tm_errors_add(errs, "/range/1", "at %s = %g: %s %s", d->param, d->hi,
-                      he.items[i].pointer, he.items[i].detail);
+      for (size_t i = 0; i < he.count; i++) {
+        /* the swept field's problem is the range's; any other the scene's */
+        char p[300];
+        bool swept = strcmp(he.items[i].pointer, d->pointer) == 0;
+        snprintf(p, sizeof p, swept ? "/range/1" : "/scene%s", he.items[i].pointer);
+        if (swept)
+          tm_errors_add(errs, p, "at %s = %g: %s", d->param, d->hi, he.items[i].detail);
+        else
+          tm_errors_add(errs, p, "%s", he.items[i].detail);
+      }
     tm_errors_free(&he);
     cJSON_Delete(hi);
     *proto = study_scene_at(scene, d->pointer, d->lo, d->R - 1);

@@ -222,6 +222,15 @@ tm_status tm_study_put(tm_study *s, int i, tm_status st, const cJSON *doc,
       }
       cJSON_AddItemToObject(keep, it->string, c);
     }
+    /* Through JSON text once, as a stored child's result is: cJSON prints
+     * 15 significant digits when they read back within a relative epsilon,
+     * so a result read from the store can differ from the computed one in
+     * the last bits. Printing and parsing is idempotent after one round, so
+     * a study sees the same numbers in process and in the daemon. */
+    char *text = keep ? cJSON_PrintUnformatted(keep) : NULL;
+    cJSON_Delete(keep);
+    keep = text ? cJSON_Parse(text) : NULL;
+    free(text);
     if (!keep)
       s->st[i] = TM_ENOMEM;
     else

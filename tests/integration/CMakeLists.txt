@@ -25,7 +25,8 @@ set(tumbler_it_tests
   "paging|60|"
   "crash|150|tumbler_long_jobs"
   "auth|40|"
-  "config|30|")
+  "config|30|"
+  "studies|180|tumbler_long_jobs")
 foreach(entry ${tumbler_it_tests})
   string(REPLACE "|" ";" parts "${entry}")
   list(GET parts 0 name)
