@@ -36,6 +36,7 @@ typedef struct {
   int grid, R, max_evals;
   int phase; /* 0 grid to issue, 1 grid issued, 2 golden running, 3 done */
   double a, c, x1, x2;
+  double a0, c0; /* the bracket the golden search started from */
   int e1, e2; /* evaluation indices of x1, x2 */
   eval_pt ev[OPT_MAX_EVALS];
   int n_ev;
@@ -209,6 +210,8 @@ static tm_status opt_next(tm_study *s, void *data) {
       if (better(d, d->ev[i].mean, d->ev[b].mean)) b = i;
     d->a = d->ev[b > 0 ? b - 1 : 0].x;
     d->c = d->ev[b < d->grid - 1 ? b + 1 : d->grid - 1].x;
+    d->a0 = d->a;
+    d->c0 = d->c;
     if (d->c - d->a <= 2 * d->tol || d->n_ev + 2 > d->max_evals) {
       d->phase = 3;
       return TM_OK;
@@ -254,6 +257,55 @@ static int opt_expected(const tm_study *s, const void *data) {
   (void)s;
   const opt_data *d = data;
   return planned_evals(d) * d->R;
+}
+
+/* Least-squares parabola through the evaluations within 4 tolerances of
+ * the best one (and inside the golden search's starting bracket): its
+ * vertex, when the parabola opens the goal's way and lies inside that
+ * window, estimates the optimum better than the best single (noisy)
+ * evaluation; the window is narrow because a metric's peak is not a
+ * parabola far from its top (Table 1's curves are skewed). Returns false
+ * when it does not apply (fewer than 4 points). */
+static bool parabola_vertex(const opt_data *d, double xb, double *xv, double *yv, int *used) {
+  double S[5] = {0}, T[3] = {0};
+  int m = 0;
+  double lo = fmax(d->a0, xb - 4 * d->tol), hi = fmin(d->c0, xb + 4 * d->tol);
+  double mid = 0.5 * (lo + hi), h = 0.5 * (hi - lo);
+  if (!(h > 0)) return false;
+  for (int i = 0; i < d->n_ev; i++) {
+    double x = d->ev[i].x;
+    if (x < lo - 1e-12 || x > hi + 1e-12 || isnan(d->ev[i].mean)) continue;
+    double u = (x - mid) / h, y = d->ev[i].mean, p = 1; /* scaled: well conditioned */
+    for (int k = 0; k < 5; k++) {
+      S[k] += p;
+      if (k < 3) T[k] += p * y;
+      p *= u;
+    }
+    m++;
+  }
+  *used = m;
+  if (m < 4) return false;
+  /* normal equations [S0 S1 S2; S1 S2 S3; S2 S3 S4] (c0 c1 c2) = T, Cramer */
+  double A[3][3] = {{S[0], S[1], S[2]}, {S[1], S[2], S[3]}, {S[2], S[3], S[4]}};
+  double det = A[0][0] * (A[1][1] * A[2][2] - A[1][2] * A[2][1]) -
+               A[0][1] * (A[1][0] * A[2][2] - A[1][2] * A[2][0]) +
+               A[0][2] * (A[1][0] * A[2][1] - A[1][1] * A[2][0]);
+  if (fabs(det) < 1e-300) return false;
+  double cf[3];
+  for (int col = 0; col < 3; col++) {
+    double B[3][3];
+    memcpy(B, A, sizeof B);
+    for (int r = 0; r < 3; r++) B[r][col] = T[r];
+    cf[col] = (B[0][0] * (B[1][1] * B[2][2] - B[1][2] * B[2][1]) -
+               B[0][1] * (B[1][0] * B[2][2] - B[1][2] * B[2][0]) +
+               B[0][2] * (B[1][0] * B[2][1] - B[1][1] * B[2][0])) / det;
+  }
+  if (d->maximize ? cf[2] >= 0 : cf[2] <= 0) return false;
+  double u = -cf[1] / (2 * cf[2]);
+  if (u < -1 || u > 1) return false;
+  *xv = mid + h * u;
+  *yv = cf[0] + cf[1] * u + cf[2] * u * u;
+  return true;
 }
 
 static int cmp_x(const void *a, const void *b) {
@@ -306,9 +358,20 @@ static tm_status opt_finish(tm_study *s, void *data, tm_result *out, tm_errors *
   cJSON_AddStringToObject(study, "metric", d->metric);
   cJSON_AddStringToObject(study, "goal", d->maximize ? "max" : "min");
   cJSON *opt = cJSON_AddObjectToObject(study, "optimum");
-  cJSON_AddNumberToObject(opt, "value", best.x);
-  cJSON_AddNumberToObject(opt, "metric", best.mean);
+  double xv = best.x, yv = best.mean;
+  int used = 0;
+  bool fitted = d->phase == 3 && parabola_vertex(d, best.x, &xv, &yv, &used);
+  cJSON_AddNumberToObject(opt, "value", fitted ? xv : best.x);
+  cJSON_AddNumberToObject(opt, "metric", fitted ? yv : best.mean);
   cJSON_AddNumberToObject(opt, "stderr", best.se);
+  cJSON_AddStringToObject(opt, "estimate", fitted ? "parabola" : "best_evaluation");
+  cJSON *be = cJSON_AddObjectToObject(opt, "best_evaluation");
+  cJSON_AddNumberToObject(be, "value", best.x);
+  cJSON_AddNumberToObject(be, "metric", best.mean);
+  if (fitted) {
+    lo = fmin(lo, xv);
+    hi = fmax(hi, xv);
+  }
   cJSON *iv = cJSON_AddArrayToObject(opt, "interval");
   cJSON_AddItemToArray(iv, cJSON_CreateNumber(lo));
   cJSON_AddItemToArray(iv, cJSON_CreateNumber(hi));
@@ -318,11 +381,14 @@ static tm_status opt_finish(tm_study *s, void *data, tm_result *out, tm_errors *
   cJSON *br = cJSON_AddArrayToObject(opt, "bracket");
   cJSON_AddItemToArray(br, cJSON_CreateNumber(d->a));
   cJSON_AddItemToArray(br, cJSON_CreateNumber(d->c));
-  char m[400];
+  char m[700];
   snprintf(m, sizeof m, "coarse grid of %d values over [%g, %g], then golden-section search "
            "in the best value's neighbourhood down to a bracket of 2 x %g; each value the "
-           "mean of %d seed replicates (seeds %.0f..%.0f, common to every value); interval: "
-           "the final bracket widened to every value within 2 standard errors of the best",
+           "mean of %d seed replicates (seeds %.0f..%.0f, common to every value); value and "
+           "metric: the vertex of the least-squares parabola through the evaluations within "
+           "4 x tolerance of the best when it opens the goal's way inside that window, else the "
+           "best evaluation; interval: the final bracket widened to every value within 2 standard "
+           "errors of the best",
            d->grid, d->lo, d->hi, d->tol, d->R, study_base_seed(study_base(s)),
            study_base_seed(study_base(s)) + d->R - 1);
   cJSON_AddStringToObject(opt, "method", m);
@@ -342,10 +408,10 @@ static tm_status opt_finish(tm_study *s, void *data, tm_result *out, tm_errors *
     free(sorted);
   }
   cJSON *summary = tm_json_obj(out->doc, "summary");
-  tm_json_set_num(summary, "optimum_value", best.x);
+  tm_json_set_num(summary, "optimum_value", fitted ? xv : best.x);
   char key[96];
   snprintf(key, sizeof key, "optimum_%.80s", d->metric);
-  tm_json_set_num(summary, key, best.mean);
+  tm_json_set_num(summary, key, fitted ? yv : best.mean);
   tm_json_set_num(out->doc, "error.estimate", (hi - lo) / 2);
   cJSON *err = tm_json_obj(out->doc, "error");
   cJSON_DeleteItemFromObjectCaseSensitive(err, "method");
