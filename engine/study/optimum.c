@@ -22,6 +22,7 @@
 
 #define GOLD 0.6180339887498949 /* (sqrt 5 - 1) / 2 */
 #define OPT_MAX_EVALS 200
+#define BL_MAX_DATA 64
 
 typedef struct {
   double x, mean, se;
@@ -40,6 +41,12 @@ typedef struct {
   int e1, e2; /* evaluation indices of x1, x2 */
   eval_pt ev[OPT_MAX_EVALS];
   int n_ev;
+  /* boundary_layer_fit (the same search over the layer depth, see below) */
+  bool bl;
+  int n_data;
+  double fills[BL_MAX_DATA], cores[BL_MAX_DATA];
+  double diam;  /* particle diameter, metres */
+  int per_eval; /* children per evaluation: R, or n_data */
 } opt_data;
 
 /* Reads the options; with errs NULL only fills d. */
@@ -95,6 +102,7 @@ static tm_status opt_read(const cJSON *body, opt_data *d, tm_errors *errs) {
   d->max_evals = (int)tm_json_int_range(body, "/max_evaluations", 40, 3, OPT_MAX_EVALS, e);
   if (e->count == before && d->grid + 2 > d->max_evals)
     tm_errors_add(e, "/max_evaluations", "must be at least grid + 2 (%d)", d->grid + 2);
+  d->per_eval = d->R;
   tm_status st = e->count > before ? TM_EINVAL : TM_OK;
   tm_errors_free(&local);
   return st;
@@ -118,7 +126,7 @@ static tm_status opt_check(const cJSON *body, int *max_children, cJSON **proto,
   *proto = NULL;
   if (st == TM_OK) {
     const cJSON *scene = cJSON_GetObjectItemCaseSensitive(body, "scene");
-    *max_children = planned_evals(d) * d->R;
+    *max_children = planned_evals(d) * d->per_eval;
     /* Both ends of the range must make valid scenes (the prototype, checked
      * by the core, is the low end with the largest seed). */
     cJSON *hi = study_scene_at(scene, d->pointer, d->hi, 0);
@@ -161,6 +169,23 @@ static int eval_add(tm_study *s, opt_data *d, double x) {
   e->x = x;
   e->first = tm_study_issued(s);
   e->mean = e->se = NAN;
+  if (d->bl) {
+    /* one run per data point: its fill, the trial depth */
+    for (int i = 0; i < d->n_data; i++) {
+      cJSON *a = study_scene_at(study_base(s), "/fill/level", d->fills[i], 0);
+      cJSON *b = a ? study_scene_at(a, "/boundary_layer/depth", x, 0) : NULL;
+      cJSON *c = b ? study_scene_at(b, "/boundary_layer/particle_diameter", d->diam, 0) : NULL;
+      cJSON_Delete(a);
+      cJSON_Delete(b);
+      if (c) {
+        cJSON_DeleteItemFromObjectCaseSensitive(c, "outputs");
+        cJSON *o = cJSON_AddArrayToObject(c, "outputs");
+        cJSON_AddItemToArray(o, cJSON_CreateString("core"));
+      }
+      if (study_add(s, c) != TM_OK) return -1;
+    }
+    return d->n_ev++;
+  }
   for (int r = 0; r < d->R; r++)
     if (study_add(s, study_scene_at(study_base(s), d->pointer, x, r)) != TM_OK) return -1;
   return d->n_ev++;
@@ -168,6 +193,17 @@ static int eval_add(tm_study *s, opt_data *d, double x) {
 
 /* Mean and standard error of the metric over an evaluation's replicates. */
 static void eval_measure(const tm_study *s, const opt_data *d, eval_pt *e) {
+  if (d->bl) { /* minus the sum of squared core-fraction misfits */
+    double sse = 0;
+    for (int i = 0; i < d->n_data; i++) {
+      const cJSON *doc = study_doc(s, e->first + i);
+      double c = doc ? tm_json_num(doc, "/summary/core_fraction", NAN, NULL) : NAN;
+      sse += (c - d->cores[i]) * (c - d->cores[i]);
+    }
+    e->mean = isfinite(sse) ? -sse : NAN;
+    e->se = 0;
+    return;
+  }
   double sum = 0, sq = 0;
   int m = 0;
   double v[64];
@@ -256,7 +292,7 @@ static tm_status opt_next(tm_study *s, void *data) {
 static int opt_expected(const tm_study *s, const void *data) {
   (void)s;
   const opt_data *d = data;
-  return planned_evals(d) * d->R;
+  return planned_evals(d) * d->per_eval;
 }
 
 /* Least-squares parabola through the evaluations within 4 tolerances of
@@ -266,7 +302,8 @@ static int opt_expected(const tm_study *s, const void *data) {
  * evaluation; the window is narrow because a metric's peak is not a
  * parabola far from its top (Table 1's curves are skewed). Returns false
  * when it does not apply (fewer than 4 points). */
-static bool parabola_vertex(const opt_data *d, double xb, double *xv, double *yv, int *used) {
+static bool parabola_vertex(const opt_data *d, double xb, double *xv, double *yv, int *used,
+                            double *curv) {
   double S[5] = {0}, T[3] = {0};
   int m = 0;
   double lo = fmax(d->a0, xb - 4 * d->tol), hi = fmin(d->c0, xb + 4 * d->tol);
@@ -305,6 +342,7 @@ static bool parabola_vertex(const opt_data *d, double xb, double *xv, double *yv
   if (u < -1 || u > 1) return false;
   *xv = mid + h * u;
   *yv = cf[0] + cf[1] * u + cf[2] * u * u;
+  if (curv) *curv = cf[2] / (h * h); /* d2y/dx2 / 2 */
   return true;
 }
 
@@ -321,7 +359,7 @@ static tm_status opt_finish(tm_study *s, void *data, tm_result *out, tm_errors *
                     d->param, d->ev[0].x, 0, study_message(s, k) ? study_message(s, k) : "");
       /* name the right evaluation */
       for (int i = 0; i < d->n_ev; i++)
-        if (k >= d->ev[i].first && k < d->ev[i].first + d->R)
+        if (k >= d->ev[i].first && k < d->ev[i].first + d->per_eval)
           snprintf(errs->items[errs->count - 1].detail, sizeof errs->items[0].detail,
                    "optimum study: run %d (%s = %g, replicate %d) failed: %s", k, d->param,
                    d->ev[i].x, k - d->ev[i].first,
@@ -360,7 +398,7 @@ static tm_status opt_finish(tm_study *s, void *data, tm_result *out, tm_errors *
   cJSON *opt = cJSON_AddObjectToObject(study, "optimum");
   double xv = best.x, yv = best.mean;
   int used = 0;
-  bool fitted = d->phase == 3 && parabola_vertex(d, best.x, &xv, &yv, &used);
+  bool fitted = d->phase == 3 && parabola_vertex(d, best.x, &xv, &yv, &used, NULL);
   cJSON_AddNumberToObject(opt, "value", fitted ? xv : best.x);
   cJSON_AddNumberToObject(opt, "metric", fitted ? yv : best.mean);
   cJSON_AddNumberToObject(opt, "stderr", best.se);
@@ -422,6 +460,206 @@ static tm_status opt_finish(tm_study *s, void *data, tm_result *out, tm_errors *
 }
 
 static void opt_destroy(void *data) { free(data); }
+
+/* ---- boundary_layer_fit --------------------------------------------------
+ * The depth of the boundary layer (in particle diameters) that makes the
+ * geometric engine's core area fraction match measured ones at the given
+ * fill levels (paper Figure 14: the core shrinks as the layer deepens).
+ * The same grid + golden-section search as the optimum, over the depth,
+ * maximising minus the sum of squared misfits; each evaluation runs the
+ * geometric model once per data point. The interval is the least-squares
+ * one of a one-parameter fit: depth +- sqrt(s^2 / a), s^2 = SSE_min/(n-1),
+ * a the curvature of SSE(depth) at its minimum, and at least the search's
+ * tolerance. */
+
+static tm_status bl_read(const cJSON *body, opt_data *d, tm_errors *errs) {
+  tm_errors local = {0};
+  tm_errors *e = errs ? errs : &local;
+  size_t before = e->count;
+  memset(d, 0, sizeof *d);
+  d->bl = true;
+  d->maximize = true;
+  d->param = "boundary_layer.depth";
+  d->metric = "core_fraction";
+  snprintf(d->pointer, sizeof d->pointer, "/boundary_layer/depth");
+  static const char *const ok[] = {"study", "label", "scene", "data", "particle_diameter",
+                                   "range", "grid", "tolerance", "max_evaluations", NULL};
+  const cJSON *m;
+  cJSON_ArrayForEach(m, body) {
+    bool known = false;
+    for (int i = 0; ok[i]; i++) known |= m->string && strcmp(m->string, ok[i]) == 0;
+    if (!known) {
+      char p[128];
+      snprintf(p, sizeof p, "/%.100s", m->string ? m->string : "");
+      tm_errors_add(e, p, "unknown field; a boundary_layer_fit accepts study, label, scene, "
+                    "data, particle_diameter, range, grid, tolerance, max_evaluations");
+    }
+  }
+  const cJSON *scene = cJSON_GetObjectItemCaseSensitive(body, "scene");
+  const cJSON *en = tm_json_at(scene, "/engine");
+  if (!cJSON_IsString(en) || strcmp(en->valuestring, "geometric") != 0)
+    tm_errors_add(e, "/scene/engine", "must be \"geometric\": the core area model with a "
+                  "boundary layer is the geometric engine's");
+  d->diam = tm_json_num_range(body, "/particle_diameter",
+                              tm_json_num(scene, "/boundary_layer/particle_diameter", NAN, NULL),
+                              0, true, INFINITY, false, e);
+  if (!(d->diam > 0))
+    tm_errors_add(e, "/particle_diameter", "is required (metres), here or as "
+                  "scene.boundary_layer.particle_diameter");
+  const cJSON *data = cJSON_GetObjectItemCaseSensitive(body, "data");
+  int n = cJSON_IsArray(data) ? cJSON_GetArraySize(data) : -1;
+  if (n < 2 || n > BL_MAX_DATA) {
+    tm_errors_add(e, "/data", "must be an array of 2 to %d {\"fill\": level, "
+                  "\"core_fraction\": measured core area fraction}", BL_MAX_DATA);
+  } else {
+    for (int i = 0; i < n; i++) {
+      char p[64];
+      snprintf(p, sizeof p, "/data/%d/fill", i);
+      d->fills[i] = tm_json_num_range(body, p, NAN, 0, true, 1, false, e);
+      if (isnan(d->fills[i])) tm_errors_add(e, p, "is required: a fill level in (0, 1]");
+      snprintf(p, sizeof p, "/data/%d/core_fraction", i);
+      d->cores[i] = tm_json_num_range(body, p, NAN, 0, false, 1, false, e);
+      if (isnan(d->cores[i])) tm_errors_add(e, p, "is required: a number in [0, 1]");
+    }
+    d->n_data = n;
+  }
+  d->lo = 0;
+  d->hi = 20;
+  const cJSON *r = cJSON_GetObjectItemCaseSensitive(body, "range");
+  if (r) {
+    if (!cJSON_IsArray(r) || cJSON_GetArraySize(r) != 2 ||
+        !cJSON_IsNumber(cJSON_GetArrayItem(r, 0)) || !cJSON_IsNumber(cJSON_GetArrayItem(r, 1)) ||
+        cJSON_GetArrayItem(r, 0)->valuedouble < 0 ||
+        !(cJSON_GetArrayItem(r, 0)->valuedouble < cJSON_GetArrayItem(r, 1)->valuedouble))
+      tm_errors_add(e, "/range", "must be [low, high] in particle diameters, 0 <= low < high");
+    else {
+      d->lo = cJSON_GetArrayItem(r, 0)->valuedouble;
+      d->hi = cJSON_GetArrayItem(r, 1)->valuedouble;
+    }
+  }
+  d->grid = (int)tm_json_int_range(body, "/grid", 11, 3, 101, e);
+  d->R = 1;
+  d->tol = tm_json_num_range(body, "/tolerance", 0.05, 0, true, INFINITY, false, e);
+  d->max_evals = (int)tm_json_int_range(body, "/max_evaluations", 40, 3, OPT_MAX_EVALS, e);
+  if (e->count == before && d->grid + 2 > d->max_evals)
+    tm_errors_add(e, "/max_evaluations", "must be at least grid + 2 (%d)", d->grid + 2);
+  d->per_eval = d->n_data > 0 ? d->n_data : 1;
+  tm_status st = e->count > before ? TM_EINVAL : TM_OK;
+  tm_errors_free(&local);
+  return st;
+}
+
+static tm_status bl_check(const cJSON *body, int *max_children, cJSON **proto,
+                          tm_errors *errs) {
+  opt_data *d = malloc(sizeof *d);
+  if (!d) return TM_ENOMEM;
+  tm_status st = bl_read(body, d, errs);
+  *max_children = st == TM_OK ? planned_evals(d) * d->per_eval : 0;
+  *proto = NULL;
+  if (st == TM_OK) { /* the deepest layer at the highest fill */
+    double fmax_ = 0;
+    for (int i = 0; i < d->n_data; i++) fmax_ = fmax(fmax_, d->fills[i]);
+    const cJSON *scene = cJSON_GetObjectItemCaseSensitive(body, "scene");
+    cJSON *a = study_scene_at(scene, "/fill/level", fmax_, 0);
+    cJSON *b = a ? study_scene_at(a, "/boundary_layer/depth", d->hi, 0) : NULL;
+    *proto = b ? study_scene_at(b, "/boundary_layer/particle_diameter", d->diam, 0) : NULL;
+    cJSON_Delete(a);
+    cJSON_Delete(b);
+    if (!*proto) st = TM_ENOMEM;
+  }
+  free(d);
+  return st;
+}
+
+static tm_status bl_create(tm_study *s, void **data, tm_errors *errs) {
+  opt_data *d = calloc(1, sizeof *d);
+  if (!d) return TM_ENOMEM;
+  *data = d;
+  return bl_read(study_body(s), d, errs);
+}
+
+static tm_status bl_finish(tm_study *s, void *data, tm_result *out, tm_errors *errs) {
+  opt_data *d = data;
+  for (int k = 0; k < tm_study_issued(s); k++)
+    if (study_status(s, k) != TM_OK) {
+      tm_errors_add(errs, "", "boundary_layer_fit: run %d failed: %s", k,
+                    study_message(s, k) ? study_message(s, k) : "");
+      study_total_cost(s, out);
+      return study_status(s, k);
+    }
+  for (int i = 0; i < d->n_ev; i++)
+    if (isnan(d->ev[i].mean)) eval_measure(s, d, &d->ev[i]);
+  int b = 0;
+  for (int i = 1; i < d->n_ev; i++)
+    if (better(d, d->ev[i].mean, d->ev[b].mean)) b = i;
+  eval_pt best = d->ev[b];
+  if (isnan(best.mean)) {
+    study_total_cost(s, out);
+    return tm_errors_add(errs, "/scene", "the model runs reported no summary.core_fraction");
+  }
+  double xv = best.x, yv = best.mean, curv = 0;
+  int used = 0;
+  bool fitted = d->phase == 3 && parabola_vertex(d, best.x, &xv, &yv, &used, &curv);
+  double depth = fitted ? xv : best.x;
+  double sse = fmax(0, fitted ? -yv : -best.mean);
+  double s2 = d->n_data > 1 ? sse / (d->n_data - 1) : 0;
+  double a = -curv; /* SSE ~ SSE_min + a (x - x0)^2 */
+  double half = a > 0 ? sqrt(s2 / a) : NAN;
+  if (!(half >= d->tol)) half = isnan(half) ? d->c - d->a : d->tol;
+  cJSON *study = cJSON_AddObjectToObject(out->doc, "study");
+  cJSON_AddStringToObject(study, "kind", "boundary_layer_fit");
+  cJSON *bl = cJSON_AddObjectToObject(study, "boundary_layer");
+  cJSON_AddNumberToObject(bl, "diameters", depth);
+  cJSON_AddNumberToObject(bl, "metres", depth * d->diam);
+  cJSON *iv = cJSON_AddArrayToObject(bl, "interval");
+  cJSON_AddItemToArray(iv, cJSON_CreateNumber(fmax(0, depth - half)));
+  cJSON_AddItemToArray(iv, cJSON_CreateNumber(depth + half));
+  cJSON *im = cJSON_AddArrayToObject(bl, "interval_metres");
+  cJSON_AddItemToArray(im, cJSON_CreateNumber(fmax(0, depth - half) * d->diam));
+  cJSON_AddItemToArray(im, cJSON_CreateNumber((depth + half) * d->diam));
+  cJSON_AddNumberToObject(bl, "particle_diameter", d->diam);
+  cJSON_AddNumberToObject(bl, "rms_misfit", sqrt(sse / d->n_data));
+  cJSON_AddNumberToObject(bl, "runs", tm_study_issued(s));
+  cJSON_AddNumberToObject(bl, "evaluations", d->n_ev);
+  char m[600];
+  snprintf(m, sizeof m, "least squares of the geometric engine's core_fraction against the "
+           "data over the layer depth: grid of %d depths over [%g, %g] diameters, then "
+           "golden-section search to %g, the vertex of the parabola through the evaluations "
+           "near the best; interval: depth +- sqrt(s^2/a) (s^2 = SSE/(n-1), a the curvature "
+           "of SSE), at least the tolerance", d->grid, d->lo, d->hi, d->tol);
+  cJSON_AddStringToObject(bl, "method", m);
+  /* The model at the best evaluated depth, next to the data. */
+  cJSON *pts = cJSON_AddArrayToObject(bl, "points");
+  for (int i = 0; i < d->n_data; i++) {
+    cJSON *p = cJSON_CreateObject();
+    const cJSON *doc = study_doc(s, best.first + i);
+    cJSON_AddNumberToObject(p, "fill", d->fills[i]);
+    cJSON_AddNumberToObject(p, "core_fraction", d->cores[i]);
+    cJSON_AddNumberToObject(p, "model", tm_json_num(doc, "/summary/core_fraction", NAN, NULL));
+    cJSON_AddItemToArray(pts, p);
+  }
+  cJSON_AddNumberToObject(bl, "model_depth", best.x);
+  cJSON *summary = tm_json_obj(out->doc, "summary");
+  tm_json_set_num(summary, "boundary_layer_diameters", depth);
+  tm_json_set_num(summary, "boundary_layer_m", depth * d->diam);
+  tm_json_set_num(out->doc, "error.estimate", half);
+  cJSON *err = tm_json_obj(out->doc, "error");
+  cJSON_DeleteItemFromObjectCaseSensitive(err, "method");
+  cJSON_AddStringToObject(err, "method", "half width of study.boundary_layer.interval, in "
+                          "particle diameters");
+  study_total_cost(s, out);
+  return TM_OK;
+}
+
+const study_kind tm_study_kind_boundary_layer = {
+    .name = "boundary_layer_fit",
+    .check = bl_check,
+    .create = bl_create,
+    .next = opt_next,
+    .finish = bl_finish,
+    .expected = opt_expected,
+    .destroy = opt_destroy,
+};
 
 const study_kind tm_study_kind_optimum = {
     .name = "optimum",

@@ -26,7 +26,8 @@ struct tm_study {
   bool done;
 };
 
-static const study_kind *const kinds[] = {&tm_study_kind_sweep, &tm_study_kind_optimum, NULL};
+static const study_kind *const kinds[] = {&tm_study_kind_sweep, &tm_study_kind_optimum,
+                                          &tm_study_kind_boundary_layer, NULL};
 
 const char *const *tm_study_kinds(void) {
   static const char *names[sizeof kinds / sizeof kinds[0]];

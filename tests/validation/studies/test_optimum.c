@@ -9,7 +9,11 @@
  *    4 seed replicates) it agrees with the dense sweep (steps of 0.01, the
  *    same seeds; smoothed as in tests/bench/studies) to 0.01 in fill and in
  *    efficiency with at most a third of the sweep's runs. The full five
- *    shapes are tests/bench/studies/bench_optimum (tests/bench/README.md). */
+ *    shapes are tests/bench/studies/bench_optimum (tests/bench/README.md);
+ * 4. boundary_layer_fit round trip: core area fractions the geometric engine
+ *    gives a square drum with a 6-diameter layer at four fills (computed at
+ *    512 cells) are fitted back (model at 256 cells) to 6 +- 0.5 diameters,
+ *    the interval holding 6 (issue 13). */
 #include "optimum_ref.h"
 #include "tumbler/study.h"
 
@@ -155,8 +159,45 @@ static void table1(void) {
   }
 }
 
+static void boundary_layer_round_trip(void) {
+  const char *base =
+      "{\"engine\": \"geometric\", \"container\": {\"shape\": \"regular_polygon\", "
+      "\"sides\": 4, \"radius\": 0.1}, \"rotation\": {\"revolutions\": 1}, \"material\": "
+      "{\"dynamic_angle\": 60, \"static_angle\": 52}, \"outputs\": [\"core\"]";
+  const double fills[] = {0.6, 0.7, 0.8, 0.9};
+  char data[1000] = "", text[3000];
+  for (int i = 0; i < 4; i++) {
+    snprintf(text, sizeof text, "%s, \"resolution\": {\"cells\": 512}, \"fill\": {\"level\": "
+             "%g}, \"boundary_layer\": {\"depth\": 6, \"particle_diameter\": 0.001}}", base,
+             fills[i]);
+    double w;
+    cJSON *r = run(text, &w);
+    double c = tm_json_num(r, "/summary/core_fraction", NAN, NULL);
+    CHECK(isfinite(c) && c >= 0, "core fraction at fill %g", fills[i]);
+    snprintf(data + strlen(data), sizeof data - strlen(data), "%s{\"fill\": %g, "
+             "\"core_fraction\": %.17g}", i ? ", " : "", fills[i], c);
+    cJSON_Delete(r);
+  }
+  snprintf(text, sizeof text, "{\"study\": \"boundary_layer_fit\", \"scene\": %s, "
+           "\"resolution\": {\"cells\": 256}}, \"particle_diameter\": 0.001, \"data\": [%s]}",
+           base, data);
+  double w;
+  cJSON *r = run(text, &w);
+  double dd = tm_json_num(r, "/study/boundary_layer/diameters", NAN, NULL);
+  double lo = tm_json_num(r, "/study/boundary_layer/interval/0", NAN, NULL);
+  double hi = tm_json_num(r, "/study/boundary_layer/interval/1", NAN, NULL);
+  double m = tm_json_num(r, "/study/boundary_layer/metres", NAN, NULL);
+  printf("boundary layer round trip: %.4f diameters (%.5f m), interval [%.3f, %.3f], %.0f runs, "
+         "%.1f s\n", dd, m, lo, hi, tm_json_num(r, "/study/boundary_layer/runs", 0, NULL), w);
+  CHECK(fabs(dd - 6) <= 0.5, "fitted back to 6 +- 0.5 diameters (got %g)", dd);
+  CHECK(lo <= 6 && hi >= 6, "interval holds 6");
+  CHECK(fabs(m - dd * 0.001) < 1e-12, "metres = diameters x particle diameter");
+  cJSON_Delete(r);
+}
+
 int main(void) {
   closed_form();
+  boundary_layer_round_trip();
   table1();
   printf("validation_studies_optimum: %d failure(s)\n", failures);
   return failures ? 1 : 0;
