@@ -27,7 +27,8 @@ struct tm_study {
 };
 
 static const study_kind *const kinds[] = {&tm_study_kind_sweep, &tm_study_kind_optimum,
-                                          &tm_study_kind_boundary_layer, NULL};
+                                          &tm_study_kind_boundary_layer, &tm_study_kind_work_precision,
+                                          NULL};
 
 const char *const *tm_study_kinds(void) {
   static const char *names[sizeof kinds / sizeof kinds[0]];

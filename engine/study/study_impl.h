@@ -30,6 +30,7 @@ typedef struct {
 extern const study_kind tm_study_kind_sweep;
 extern const study_kind tm_study_kind_optimum;
 extern const study_kind tm_study_kind_boundary_layer;
+extern const study_kind tm_study_kind_work_precision;
 
 /* The body (the study's own copy) and its base scene. */
 const cJSON *study_body(const tm_study *s);
