@@ -79,6 +79,10 @@ static int expected_children(const tm_study *s) {
 tm_status tm_study_check(const cJSON *body, const tm_limits *limits,
                          tm_estimate *est_out, tm_errors *errs) {
   size_t before = errs->count;
+  /* The body's schema first (schema/study.schema.json: every field named by
+   * pointer, the scene's under /scene), then the kind's own checks. */
+  if (tm_schema_validate_ref("study.schema.json", body, errs) != TM_OK || errs->count > before)
+    return TM_EINVAL;
   const cJSON *k = cJSON_GetObjectItemCaseSensitive(body, "study");
   const study_kind *kind = kind_of(body);
   if (!kind || kind == &tm_study_kind_sweep) {

@@ -51,6 +51,20 @@ static int count_state(const cJSON *jobs, const char *state) {
   return n;
 }
 
+/* Removes timing (members whose name holds "wall" and the cost model's
+ * exponent, fitted to wall times) at any depth. */
+static void strip_timing(cJSON *o) {
+  cJSON *c = o ? o->child : NULL;
+  while (c) {
+    cJSON *next = c->next;
+    if (c->string && (strstr(c->string, "wall") || !strcmp(c->string, "cost_exponent")))
+      cJSON_Delete(cJSON_DetachItemViaPointer(o, c));
+    else
+      strip_timing(c);
+    c = next;
+  }
+}
+
 /* The analysis part of a result, without timing: the sweep block or the
  * study block and the summary, printed. */
 static char *answer(const cJSON *res) {
@@ -60,6 +74,7 @@ static char *answer(const cJSON *res) {
     const cJSON *v = cJSON_GetObjectItemCaseSensitive(res, keys[i]);
     if (v) cJSON_AddItemToObject(o, keys[i], cJSON_Duplicate(v, 1));
   }
+  strip_timing(o);
   char *t = cJSON_PrintUnformatted(o);
   cJSON_Delete(o);
   return t;
@@ -321,6 +336,23 @@ int main(int argc, char **argv) {
              "{\"engine\": \"geometric\", " TRI ", \"rotation\": {\"revolutions\": 200}, "
              "\"resolution\": {\"cells\": 96}, \"outputs\": [\"efficiency\"]}, "
              "\"grid\": 5, \"replicates\": 2, \"tolerance\": 0.02}",
+             0);
+  /* Work-precision: one batch, a ladder of grids (256..1024 cells). */
+  slow_study(&d, "work_precision",
+             "{\"study\": \"work_precision\", \"label\": \"studies-wp\", \"scene\": "
+             "{\"engine\": \"geometric\", " TRI ", \"fill\": {\"level\": 0.3}, "
+             "\"rotation\": {\"revolutions\": 300}, \"outputs\": [\"efficiency\"]}, "
+             "\"values\": [64, 96, 128, 160, 192, 256], \"target_error\": 0.01}",
+             6);
+  /* Boundary-layer fit: grid then golden batches over the depth. */
+  slow_study(&d, "boundary_layer_fit",
+             "{\"study\": \"boundary_layer_fit\", \"label\": \"studies-bl\", \"scene\": "
+             "{\"engine\": \"geometric\", \"container\": {\"shape\": \"regular_polygon\", "
+             "\"sides\": 4, \"radius\": 0.1}, \"material\": {\"dynamic_angle\": 60, "
+             "\"static_angle\": 52}, \"rotation\": {\"revolutions\": 40}, \"outputs\": "
+             "[\"core\"]}, \"particle_diameter\": 0.001, \"grid\": 6, \"tolerance\": 0.5, "
+             "\"data\": [{\"fill\": 0.7, \"core_fraction\": 0.0511}, {\"fill\": 0.8, "
+             "\"core_fraction\": 0.165}, {\"fill\": 0.9, \"core_fraction\": 0.3795}]}",
              0);
   th_daemon_stop(&d);
 out:
