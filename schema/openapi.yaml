@@ -88,14 +88,59 @@ paths:
         committed. With `Idempotency-Key`, a retry with the same key and the same
         body returns the existing job (200) instead of creating a second one; the
         same key with a different body is refused.
+
+        A study body `{"study": KIND, "scene": {...}, ...}` (study.schema.json:
+        optimum, work_precision, boundary_layer_fit) and a scene with a `sweep`
+        block create a parent job whose children are ordinary jobs (listed by
+        `GET /jobs?parent=ID`, filtered and sorted like any job); the parent's
+        progress is the share of its children done, its result holds the
+        analysis (`study` or `sweep`), its summary the optimum
+        (`optimum_value`, `optimum_<metric>`) and for a fill sweep `core_onset`.
+        A restart finishes a study with the same answer.
       parameters:
         - $ref: "#/components/parameters/IdempotencyKey"
       requestBody:
         required: true
         content:
           application/json:
-            schema: {$ref: "#/components/schemas/Scene"}
+            schema:
+              oneOf:
+                - {$ref: "#/components/schemas/Scene"}
+                - {$ref: "#/components/schemas/Study"}
             examples:
+              optimum:
+                summary: The fill level of the best efficiency in the Table 1 triangle
+                value:
+                  study: optimum
+                  scene:
+                    engine: geometric
+                    container: {shape: regular_polygon, sides: 3, radius: 0.1}
+                    rotation: {revolutions: 10}
+                    material: {dynamic_angle: 60, static_angle: 52}
+                    outputs: [efficiency]
+                  replicates: 4
+              work_precision:
+                summary: Error of the efficiency against run time over a ladder of grids
+                value:
+                  study: work_precision
+                  scene:
+                    engine: geometric
+                    container: {shape: regular_polygon, sides: 3, radius: 0.1}
+                    fill: {level: 0.3}
+                    material: {dynamic_angle: 60, static_angle: 52}
+                    outputs: [efficiency]
+                  target_error: 0.01
+              boundary_layer_fit:
+                summary: The boundary layer that explains measured core areas
+                value:
+                  study: boundary_layer_fit
+                  scene:
+                    engine: geometric
+                    container: {shape: regular_polygon, sides: 4, radius: 0.1}
+                    material: {dynamic_angle: 60, static_angle: 52}
+                    outputs: [core]
+                  particle_diameter: 0.001
+                  data: [{fill: 0.7, core_fraction: 0.0511}, {fill: 0.9, core_fraction: 0.3795}]
               circle:
                 summary: A circular drum 30 % full, 5 revolutions
                 value:
@@ -176,6 +221,14 @@ paths:
           in: query
           description: Exact label
           schema: {type: string}
+        - name: parent
+          in: query
+          description: The children of a study or sweep (its id), or `none` for the jobs that are no study's child
+          schema: {type: string}
+        - name: kind
+          in: query
+          description: Studies of one kind (sweep, optimum, work_precision, boundary_layer_fit)
+          schema: {type: string}
         - name: efficiency_min
           in: query
           schema: {type: number}
@@ -232,7 +285,15 @@ paths:
       tags: [jobs]
       operationId: dismissJob
       summary: Cancel or dismiss a job
-      description: An accepted job is dismissed at once; a running job is stopped between engine steps and dismissed within a second.
+      description: |
+        An accepted job is dismissed at once; a running job is stopped between engine steps and dismissed within a second.
+        A study or sweep (a parent): its unfinished children are dismissed with it; its finished children are kept
+        (they are results of their own, still listed by `GET /jobs?parent=ID`) unless `children=dismiss`.
+      parameters:
+        - name: children
+          in: query
+          description: What happens to a parent's finished children
+          schema: {type: string, enum: [keep, dismiss], default: keep}
       responses:
         "200":
           description: Status info after the dismissal
@@ -500,6 +561,9 @@ components:
         finished: {$ref: "#/components/schemas/Timestamp"}
         attempts: {type: integer, minimum: 0, description: Runs started; 2 after a crash and a re-run}
         message: {type: [string, "null"]}
+        parent: {type: [string, "null"], description: The id of the study or sweep this job is a child of}
+        child_index: {type: integer, minimum: 0, description: Position among its parent's children}
+        kind: {type: string, description: 'Study kind of a parent: sweep, optimum, work_precision, boundary_layer_fit'}
         links:
           type: array
           items: {$ref: "#/components/schemas/Link"}
@@ -532,6 +596,15 @@ components:
           items: {type: string}
         seed: {type: integer}
         sweep: {type: object}
+      additionalProperties: true
+    Study:
+      type: object
+      description: A study body as described by study.schema.json beside this file.
+      required: [study, scene]
+      properties:
+        study: {type: string, enum: [optimum, work_precision, boundary_layer_fit]}
+        label: {type: string}
+        scene: {$ref: "#/components/schemas/Scene"}
       additionalProperties: true
     Series:
       type: object
