@@ -10,6 +10,7 @@
 #include "children.h"
 #include "pipeline.h"
 #include "problem.h"
+#include "study_jobs.h"
 #include "routes.h"
 #include "tumbler/json.h"
 #include "tumbler/study.h"
@@ -43,6 +44,7 @@ typedef struct {
   srv_app *app;
   cJSON *scene;
   srv_new_job nj;
+  char *resolved; /* a study body rewritten with its jobs' data (study_jobs.h) */
   char key[256], hash[33];
   srv_defer *d;
   srv_ins_rc rc; /* set by post_committed */
@@ -54,6 +56,7 @@ static void post_free(void *p) {
   post_state *ps = p;
   if (!ps) return;
   cJSON_Delete(ps->scene);
+  free(ps->resolved);
   free(ps);
 }
 
@@ -122,8 +125,16 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
     return;
   }
   cJSON *problem = NULL;
-  cJSON *scene = srv_scene_load(rq->body, rq->body_len, &app->limits, NULL, &problem);
+  char *resolved = NULL; /* a study naming stored jobs gets their data */
+  if (srv_study_resolve(app->store, rq->body, rq->body_len, &resolved, &problem) != 0) {
+    srv_resp_problem_doc(rs, problem);
+    return;
+  }
+  const char *text = resolved ? resolved : rq->body;
+  size_t text_len = resolved ? strlen(resolved) : rq->body_len;
+  cJSON *scene = srv_scene_load(text, text_len, &app->limits, NULL, &problem);
   if (!scene) {
+    free(resolved);
     srv_resp_problem_doc(rs, problem);
     return;
   }
@@ -134,6 +145,7 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
   int64_t seq = 0;
   if (key && (!*key || strlen(key) > 255)) {
     cJSON_Delete(scene);
+    free(resolved);
     srv_resp_problem(rs, 400, "bad-idempotency-key", "Bad Idempotency-Key",
                      "Idempotency-Key must be 1 to 255 characters");
     return;
@@ -142,6 +154,7 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
   /* A replay is answered even when the queue is full. */
   if (key && srv_store_idem_lookup(app->store, key, id, &seq, old_hash)) {
     cJSON_Delete(scene);
+    free(resolved);
     if (strcmp(old_hash, hash) != 0) {
       srv_resp_problem(rs, 422, "idempotency-key-reused", "Idempotency-Key reused",
                        "the Idempotency-Key was used with a different body (job %s)", id);
@@ -154,6 +167,7 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
   }
   if (!srv_jobs_reserve(app->jobs)) {
     cJSON_Delete(scene);
+    free(resolved);
     srv_resp_problem(rs, 503, "queue-full", "Queue full",
                      "%d jobs are waiting (max-queue = %ld); retry later",
                      srv_jobs_queue_depth(app->jobs), app->cfg->max_queue);
@@ -166,8 +180,8 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
   const cJSON *label = tm_json_at(scene, "/label");
   if (!label) label = tm_json_at(base, "/label");
   const cJSON *fill = tm_json_at(base, "/fill/level");
-  srv_new_job nj = {.scene = rq->body,
-                    .scene_len = rq->body_len,
+  srv_new_job nj = {.scene = text,
+                    .scene_len = text_len,
                     .engine = en->valuestring,
                     .label = cJSON_IsString(label) ? label->valuestring : NULL,
                     .fill_level = cJSON_IsNumber(fill) ? fill->valuedouble : NAN,
@@ -182,12 +196,14 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
   post_state *ps = calloc(1, sizeof *ps);
   if (!ps) {
     cJSON_Delete(scene);
+    free(resolved);
     srv_jobs_release(app->jobs);
     srv_resp_problem(rs, 500, "internal", "Internal error", "out of memory");
     return;
   }
   ps->app = app;
   ps->scene = scene;
+  ps->resolved = resolved;
   ps->nj = nj;
   if (key) snprintf(ps->key, sizeof ps->key, "%s", key);
   ps->nj.idem_key = key ? ps->key : NULL;

@@ -482,8 +482,9 @@ static tm_status bl_read(const cJSON *body, opt_data *d, tm_errors *errs) {
   d->param = "boundary_layer.depth";
   d->metric = "core_fraction";
   snprintf(d->pointer, sizeof d->pointer, "/boundary_layer/depth");
-  static const char *const ok[] = {"study", "label", "scene", "data", "particle_diameter",
-                                   "range", "grid", "tolerance", "max_evaluations", NULL};
+  static const char *const ok[] = {"study", "label", "scene", "data", "source_jobs",
+                                   "particle_diameter", "range", "grid", "tolerance",
+                                   "max_evaluations", NULL};
   const cJSON *m;
   cJSON_ArrayForEach(m, body) {
     bool known = false;

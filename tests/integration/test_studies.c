@@ -287,6 +287,51 @@ static void slow_study(th_daemon *d, const char *what, const char *body, int n_e
   cJSON_Delete(rb);
 }
 
+/* boundary_layer_fit from the ids of finished jobs: three geometric runs of
+ * a square drum with a 6-diameter layer, fitted back to 6 +- 0.5. */
+static void bl_from_jobs(th_daemon *d) {
+  const double fills[] = {0.7, 0.8, 0.9};
+  char ids[3][64], body[2000];
+  for (int i = 0; i < 3; i++) {
+    snprintf(body, sizeof body,
+             "{\"engine\": \"geometric\", \"label\": \"studies-bl-data\", \"container\": "
+             "{\"shape\": \"regular_polygon\", \"sides\": 4, \"radius\": 0.1}, \"material\": "
+             "{\"dynamic_angle\": 60, \"static_angle\": 52}, \"rotation\": {\"revolutions\": 1}, "
+             "\"fill\": {\"level\": %g}, \"boundary_layer\": {\"depth\": 6, "
+             "\"particle_diameter\": 0.001}, \"outputs\": [\"core\"]}", fills[i]);
+    if (!TH_CHECK(th_submit(d, body, ids[i], sizeof ids[i]) == 201, "data job %d", i)) return;
+  }
+  for (int i = 0; i < 3; i++) cJSON_Delete(th_wait_job(d, ids[i], "successful,failed", 30));
+  const char *scene =
+      "{\"engine\": \"geometric\", \"container\": {\"shape\": \"regular_polygon\", "
+      "\"sides\": 4, \"radius\": 0.1}, \"material\": {\"dynamic_angle\": 60, "
+      "\"static_angle\": 52}, \"rotation\": {\"revolutions\": 1}, \"outputs\": [\"core\"]}";
+  snprintf(body, sizeof body, "{\"study\": \"boundary_layer_fit\", \"scene\": %s, "
+           "\"particle_diameter\": 0.001, \"jobs\": [\"%s\", \"%s\", \"%s\"]}", scene,
+           ids[0], ids[1], ids[2]);
+  char id[64];
+  if (!TH_CHECK(th_submit(d, body, id, sizeof id) == 201, "fit from job ids accepted")) return;
+  cJSON *j = th_wait_job(d, id, "successful,failed,dismissed", 60);
+  TH_CHECK(is(j, "successful"), "fit from job ids successful (%s)", th_str(j, "message"));
+  cJSON_Delete(j);
+  cJSON *res = results(d, id);
+  const cJSON *bl = cJSON_GetObjectItemCaseSensitive(
+      cJSON_GetObjectItemCaseSensitive(res, "study"), "boundary_layer");
+  double dd = th_num(bl, "diameters", -1);
+  TH_CHECK(fabs(dd - 6) <= 0.5, "jobs with a 6-diameter layer fitted back to 6 +- 0.5 (%g)", dd);
+  TH_CHECK(cJSON_GetArraySize(cJSON_GetObjectItemCaseSensitive(bl, "points")) == 3,
+           "three data points read from the jobs");
+  cJSON_Delete(res);
+  th_resp r;
+  snprintf(body, sizeof body, "{\"study\": \"boundary_layer_fit\", \"scene\": %s, "
+           "\"particle_diameter\": 0.001, \"jobs\": [\"%s\", \"nonesuch\"]}", scene, ids[0]);
+  th_post_json(d, "/jobs", body, &r);
+  cJSON *p = th_check_problem(&r, 422, 0, "fit from an unknown job");
+  TH_CHECK(r.body && strstr(r.body, "/jobs/1"), "refusal names /jobs/1");
+  cJSON_Delete(p);
+  th_resp_free(&r);
+}
+
 static void bad_input(th_daemon *d) {
   th_resp r;
   const char *bodies[][2] = {
@@ -322,6 +367,7 @@ int main(int argc, char **argv) {
   if (!TH_CHECK(th_daemon_start(&d) == 0, "daemon starts")) goto out;
   sweep_basics(&d);
   bad_input(&d);
+  bl_from_jobs(&d);
   /* Children of ~0.1-0.3 s (300 revolutions at 128 cells). */
   slow_study(&d, "sweep",
              "{\"engine\": \"geometric\", \"label\": \"studies-slow-sweep\", " TRI ", "
