@@ -7,10 +7,13 @@
 #include <string.h>
 #include <strings.h>
 
+#include "children.h"
 #include "pipeline.h"
 #include "problem.h"
+#include "study_jobs.h"
 #include "routes.h"
 #include "tumbler/json.h"
+#include "tumbler/study.h"
 #include "util.h"
 
 /* A job that cannot be found in a corrupt database may be lost data, not a
@@ -52,6 +55,7 @@ typedef struct {
   srv_app *app;
   cJSON *scene;
   srv_new_job nj;
+  char *resolved; /* a study body rewritten with its jobs' data (study_jobs.h) */
   char key[256], hash[33];
   srv_defer *d;
   srv_ins_rc rc; /* set by post_committed */
@@ -63,6 +67,7 @@ static void post_free(void *p) {
   post_state *ps = p;
   if (!ps) return;
   cJSON_Delete(ps->scene);
+  free(ps->resolved);
   free(ps);
 }
 
@@ -132,8 +137,16 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
     return;
   }
   cJSON *problem = NULL;
-  cJSON *scene = srv_scene_load(rq->body, rq->body_len, &app->limits, NULL, &problem);
+  char *resolved = NULL; /* a study naming stored jobs gets their data */
+  if (srv_study_resolve(app->store, rq->body, rq->body_len, &resolved, &problem) != 0) {
+    srv_resp_problem_doc(rs, problem);
+    return;
+  }
+  const char *text = resolved ? resolved : rq->body;
+  size_t text_len = resolved ? strlen(resolved) : rq->body_len;
+  cJSON *scene = srv_scene_load(text, text_len, &app->limits, NULL, &problem);
   if (!scene) {
+    free(resolved);
     srv_resp_problem_doc(rs, problem);
     return;
   }
@@ -144,6 +157,7 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
   int64_t seq = 0;
   if (key && (!*key || strlen(key) > 255)) {
     cJSON_Delete(scene);
+    free(resolved);
     srv_resp_problem(rs, 400, "bad-idempotency-key", "Bad Idempotency-Key",
                      "Idempotency-Key must be 1 to 255 characters");
     return;
@@ -152,6 +166,7 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
   /* A replay is answered even when the queue is full. */
   if (key && srv_store_idem_lookup(app->store, key, id, &seq, old_hash)) {
     cJSON_Delete(scene);
+    free(resolved);
     if (strcmp(old_hash, hash) != 0) {
       srv_resp_problem(rs, 422, "idempotency-key-reused", "Idempotency-Key reused",
                        "the Idempotency-Key was used with a different body (job %s)", id);
@@ -164,23 +179,28 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
   }
   if (!srv_jobs_reserve(app->jobs)) {
     cJSON_Delete(scene);
+    free(resolved);
     srv_resp_problem(rs, 503, "queue-full", "Queue full",
                      "%d jobs are waiting (max-queue = %ld); retry later",
                      srv_jobs_queue_depth(app->jobs), app->cfg->max_queue);
     srv_resp_header(rs, "Retry-After", "5");
     return;
   }
-  const cJSON *en = tm_json_at(scene, "/engine");
+  /* A study's facts are those of the scene its runs derive from. */
+  const cJSON *base = tm_study_scene(scene);
+  const cJSON *en = tm_json_at(base, "/engine");
   const cJSON *label = tm_json_at(scene, "/label");
-  const cJSON *fill = tm_json_at(scene, "/fill/level");
-  srv_new_job nj = {.scene = rq->body,
-                    .scene_len = rq->body_len,
+  if (!label) label = tm_json_at(base, "/label");
+  const cJSON *fill = tm_json_at(base, "/fill/level");
+  srv_new_job nj = {.scene = text,
+                    .scene_len = text_len,
                     .engine = en->valuestring,
                     .label = cJSON_IsString(label) ? label->valuestring : NULL,
                     .fill_level = cJSON_IsNumber(fill) ? fill->valuedouble : NAN,
                     .idem_key = key,
-                    .body_hash = hash};
-  srv_scene_shape(scene, &nj.shape, &nj.shape_name);
+                    .body_hash = hash,
+                    .kind = tm_study_kind(scene)};
+  srv_scene_shape(base, &nj.shape, &nj.shape_name);
   /* The commit is waited for without holding this HTTP thread: the insert
    * joins the writer's next group commit and the connection is suspended
    * until that commit is on disk (post_committed, writer thread), then
@@ -188,12 +208,14 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
   post_state *ps = calloc(1, sizeof *ps);
   if (!ps) {
     cJSON_Delete(scene);
+    free(resolved);
     srv_jobs_release(app->jobs);
     srv_resp_problem(rs, 500, "internal", "Internal error", "out of memory");
     return;
   }
   ps->app = app;
   ps->scene = scene;
+  ps->resolved = resolved;
   ps->nj = nj;
   if (key) snprintf(ps->key, sizeof ps->key, "%s", key);
   ps->nj.idem_key = key ? ps->key : NULL;
@@ -225,6 +247,14 @@ void srv_route_job_get(srv_req *rq, srv_resp *rs) {
 void srv_route_job_delete(srv_req *rq, srv_resp *rs) {
   int64_t seq = 0;
   char prev[16];
+  /* A study's children: the unfinished ones are always dismissed with it;
+   * ?children=dismiss dismisses the finished ones too (default: keep). */
+  const char *ch = srv_req_query(rq, "children");
+  if (ch && strcmp(ch, "keep") != 0 && strcmp(ch, "dismiss") != 0) {
+    srv_resp_problem(rs, 400, "bad-parameter", "Invalid query parameter",
+                     "children: expected keep (the default) or dismiss");
+    return;
+  }
   int rc = srv_store_dismiss(rq->app->store, rq->seg[1], &seq, prev);
   if (rc == 0) {
     not_found_job(rq, rs);
@@ -236,6 +266,12 @@ void srv_route_job_delete(srv_req *rq, srv_resp *rs) {
   }
   if (strcmp(prev, "accepted") == 0 || strcmp(prev, "running") == 0)
     srv_jobs_cancel(rq->app->jobs, seq);
+  if (srv_children_dismiss(srv_jobs_children(rq->app->jobs), seq,
+                           ch && strcmp(ch, "dismiss") == 0) < 0) {
+    srv_resp_problem(rs, 503, "storage", "Storage unavailable",
+                     "the job's children could not be dismissed");
+    return;
+  }
   status_response(rq, rs, 200, rq->seg[1]);
 }
 
@@ -453,6 +489,17 @@ static bool list_param(void *user, const char *key, const char *val) {
   if (strcmp(key, "engine") == 0) return *val ? (q->engine = val, true) : fail_param(lp, key, "must not be empty%s", "");
   if (strcmp(key, "shape") == 0) return *val ? (q->shape = val, true) : fail_param(lp, key, "must not be empty%s", "");
   if (strcmp(key, "label") == 0) return (q->label = val, true);
+  if (strcmp(key, "kind") == 0) return *val ? (q->kind = val, true) : fail_param(lp, key, "must not be empty%s", "");
+  if (strcmp(key, "parent") == 0) {
+    /* parent=ID: the children of a study; parent=none: jobs that are no
+     * study's child. */
+    if (strcmp(val, "none") == 0) return (q->top_level = true, true);
+    cJSON *info = srv_store_status(lp->store, val, &q->parent_seq, NULL);
+    if (!info) return fail_param(lp, key, "there is no job '%s' (or use parent=none)", val);
+    cJSON_Delete(info);
+    q->has_parent = true;
+    return true;
+  }
   if (strcmp(key, "fill_min") == 0 || strcmp(key, "fill_max") == 0) {
     if (!srv_parse_double(val, &d)) return fail_param(lp, key, "'%s' is not a number", val);
     if (key[5] == 'm' && key[6] == 'i') {
@@ -518,7 +565,7 @@ static bool list_param(void *user, const char *key, const char *val) {
     return true;
   }
   return fail_param(lp, key,
-                    "unknown query parameter; use state, engine, shape, label, fill_min, "
+                    "unknown query parameter; use state, engine, shape, label, parent, kind, fill_min, "
                     "fill_max, created_after, created_before, <metric>_min, <metric>_max, "
                     "sort, limit, cursor%s",
                     "");

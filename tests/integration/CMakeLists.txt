@@ -35,7 +35,8 @@ set(tumbler_it_tests
   "chaos|180|tumbler_long_jobs"
   "poison|90|tumbler_long_jobs"
   "isolation|90|tumbler_long_jobs"
-  "checkpoint|150|tumbler_long_jobs")
+  "checkpoint|150|tumbler_long_jobs"
+  "studies|180|tumbler_long_jobs")
 foreach(entry ${tumbler_it_tests})
   string(REPLACE "|" ";" parts "${entry}")
   list(GET parts 0 name)
