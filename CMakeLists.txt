@@ -37,6 +37,8 @@ pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
 pkg_check_modules(GSL REQUIRED IMPORTED_TARGET gsl)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
+# The daemon's PNG plots: its SVG rendered by librsvg onto a cairo surface.
+pkg_check_modules(RSVG REQUIRED IMPORTED_TARGET librsvg-2.0)
 find_package(OpenMP REQUIRED)
 find_package(Threads REQUIRED)
 
@@ -84,6 +86,12 @@ file(GLOB TUMBLER_SCHEMA_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/schema/*.sc
 tumbler_embed_set(TUMBLER_EMBEDDED tm_schema_files ${CMAKE_SOURCE_DIR}/schema ${TUMBLER_SCHEMA_FILES})
 file(GLOB TUMBLER_MIGRATION_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/schema/db/*.sql)
 tumbler_embed_set(TUMBLER_MIGRATIONS tm_migration_files ${CMAKE_SOURCE_DIR}/schema/db ${TUMBLER_MIGRATION_FILES})
+# The web page (server/web/: index.html, app.js, client.js, style.css) goes
+# into the binary as tm_web_files; nothing is read or fetched at run time.
+file(GLOB TUMBLER_WEB_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/server/web/*)
+tumbler_embed_set(TUMBLER_WEB tm_web_files ${CMAKE_SOURCE_DIR}/server/web ${TUMBLER_WEB_FILES})
+file(GLOB TUMBLER_EXAMPLE_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/schema/examples/*.json)
+tumbler_embed_set(TUMBLER_EXAMPLES tm_example_files ${CMAKE_SOURCE_DIR}/schema/examples ${TUMBLER_EXAMPLE_FILES})
 
 # libtumbler: every .c under engine/ (one folder per engine).
 file(GLOB_RECURSE TUMBLER_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/engine/*.c)
@@ -96,9 +104,10 @@ target_link_libraries(tumbler_lib PUBLIC PkgConfig::CJSON PkgConfig::GSL PkgConf
 
 # The `tumbler` binary: daemon, CLI, store (the only place HTTP and SQLite live).
 file(GLOB TUMBLER_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/server/*.c)
-add_executable(tumbler ${TUMBLER_SERVER_SOURCES} ${TUMBLER_MIGRATIONS})
+add_executable(tumbler ${TUMBLER_SERVER_SOURCES} ${TUMBLER_MIGRATIONS} ${TUMBLER_WEB}
+               ${TUMBLER_EXAMPLES})
 target_include_directories(tumbler PRIVATE ${CMAKE_SOURCE_DIR}/server)
-target_link_libraries(tumbler PRIVATE tumbler_lib PkgConfig::MHD PkgConfig::SQLITE)
+target_link_libraries(tumbler PRIVATE tumbler_lib PkgConfig::MHD PkgConfig::SQLITE PkgConfig::RSVG)
 target_compile_definitions(tumbler PRIVATE
   TUMBLER_SCHEMA_DIR="${CMAKE_SOURCE_DIR}/schema")
 

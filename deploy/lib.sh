@@ -45,7 +45,8 @@ need_commands() {
 
 # What the build needs (Debian 12 names).
 TUMBLER_BUILD_PACKAGES=(build-essential cmake pkg-config libmicrohttpd-dev libcjson-dev
-  libsqlite3-dev libgsl-dev libpng-dev libcurl4-openssl-dev)
+  libsqlite3-dev libgsl-dev libpng-dev libcurl4-openssl-dev
+  librsvg2-dev fonts-dejavu-core)
 
 # build_tumbler [TARGET...]: configure ./build (RelWithDebInfo, tests on) and build
 # the targets (all when none is given) with every core.

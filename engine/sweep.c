@@ -405,6 +405,7 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
   if (opts) po = *opts;
   po.threads = 1;
   po.progress = NULL; /* the sweep reports progress per finished run */
+  po.point = NULL;
   int done = 0;
   int threads = opts && opts->threads > 0 ? opts->threads : omp_get_max_threads();
 #pragma omp parallel for schedule(dynamic) num_threads(threads)
@@ -422,6 +423,11 @@ tm_status tm_sweep_run(const tm_engine_ops *eng, const cJSON *scene,
 #pragma omp critical(tm_sweep_progress)
     {
       done++;
+      if (opts && opts->point && r->st == TM_OK) {
+        const cJSON *mv = tm_json_at(r->res.doc, "/summary");
+        mv = mv ? cJSON_GetObjectItemCaseSensitive(mv, pl.metric) : NULL;
+        if (cJSON_IsNumber(mv)) opts->point(opts->user, pl.metric, pl.values[k / R], mv->valuedouble);
+      }
       if (opts && opts->progress) opts->progress(opts->user, (double)done / nr);
     }
   }

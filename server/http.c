@@ -21,6 +21,8 @@
 #include "metrics.h"
 #include "problem.h"
 #include "routes.h"
+#include "routes_ui.h"
+#include "sse.h"
 #include "util.h"
 
 struct srv_defer {
@@ -274,7 +276,9 @@ static void dispatch(srv_req *rq, srv_resp *rs, req_ctx *ctx, bool too_big) {
   }
   bool is_health = nseg == 1 && strcmp(rq->seg[0], "health") == 0 &&
                    strcmp(rq->method, "GET") == 0;
-  if (!is_health && !authorized(app, srv_req_header(rq, "Authorization"))) {
+  /* The page and its scripts hold no data: a browser must load them before
+   * it can ask for the token (routes_ui.c). */
+  if (!is_health && !srv_ui_public(rq) && !authorized(app, srv_req_header(rq, "Authorization"))) {
     srv_resp_problem(rs, 401, "unauthorized", "Unauthorized",
                      "this server requires 'Authorization: Bearer <token>'");
     srv_resp_header(rs, "WWW-Authenticate", "Bearer realm=\"tumbler\"");
@@ -306,7 +310,9 @@ static void dispatch(srv_req *rq, srv_resp *rs, req_ctx *ctx, bool too_big) {
 
 static enum MHD_Result send_resp(struct MHD_Connection *c, srv_resp *rs) {
   struct MHD_Response *r;
-  if (rs->body)
+  if (rs->raw)
+    r = rs->raw;
+  else if (rs->body)
     r = MHD_create_response_from_buffer(rs->len, rs->body, MHD_RESPMEM_MUST_FREE);
   else
     r = MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
@@ -315,7 +321,9 @@ static enum MHD_Result send_resp(struct MHD_Connection *c, srv_resp *rs) {
     rs->body = NULL;
     return MHD_NO;
   }
+  if (rs->raw) free(rs->body);
   rs->body = NULL;
+  rs->raw = NULL;
   if (rs->ctype) MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, rs->ctype);
   for (int i = 0; i < rs->nhdr; i++) MHD_add_response_header(r, rs->hname[i], rs->hval[i]);
   srv_metrics_request(rs->status);
@@ -464,6 +472,7 @@ void *srv_http_start(srv_app *app, int fd, char *err, size_t errlen) {
 
 void srv_http_stop(void *daemon) {
   if (!daemon) return;
+  srv_sse_shutdown(); /* event streams are suspended connections too */
   /* Deferred POSTs are waiting for a commit the store's writer (still
    * running) will make within milliseconds; let them be answered. */
   for (int i = 0; i < 1000 && atomic_load(&n_suspended) > 0; i++) usleep(10000);

@@ -49,6 +49,8 @@ typedef struct {
   char hname[SRV_MAX_HDRS][32];
   char hval[SRV_MAX_HDRS][512];
   int nhdr;
+  void *raw; /* a prepared struct MHD_Response * (event streams, sse.c); sent
+              * instead of body, with ctype and the headers above */
 } srv_resp;
 
 /* Request header / query parameter (case-insensitive name), NULL if absent. */

@@ -18,6 +18,7 @@
 
 #include "metrics.h"
 #include "pipeline.h"
+#include "sse.h"
 #include "util.h"
 
 enum { CANCEL_NONE = 0, CANCEL_USER = 1, CANCEL_DRAIN = 2 };
@@ -53,12 +54,18 @@ static void on_progress(void *user, double fraction) {
   worker *w = user;
   double t = srv_mono();
   /* At least once a second is the contract; twice leaves margin. */
-  if (t - w->last_write < 0.5) return;
-  w->last_write = t;
   if (!isfinite(fraction)) return;
   if (fraction < 0) fraction = 0;
   if (fraction > 1) fraction = 1;
+  srv_sse_progress(w->seq, 100.0 * fraction); /* watchers see every report */
+  if (t - w->last_write < 0.5) return;
+  w->last_write = t;
   srv_store_progress(w->owner->cfg.store, w->seq, 100.0 * fraction);
+}
+
+static void on_point(void *user, const char *series, double x, double y) {
+  worker *w = user;
+  srv_sse_point(w->seq, series, x, y);
 }
 
 /* Runs one started job to its end state in the store. */
@@ -90,6 +97,7 @@ static void run_job(worker *w, int64_t seq) {
   tm_run_opts opts = {.threads = j->cfg.threads_per_job,
                       .cancelled = is_cancelled,
                       .progress = on_progress,
+                      .point = on_point,
                       .user = w,
                       .limits = j->cfg.limits};
   w->last_write = srv_mono();
@@ -121,19 +129,25 @@ static void run_job(worker *w, int64_t seq) {
                           .n_artifacts = res.n_artifacts};
     if (!rows || !sum_txt || !doc_txt)
       srv_store_fail(st, seq, "out of memory while storing the result");
-    else if (srv_store_finish(st, seq, &out))
+    else if (srv_store_finish(st, seq, &out)) {
       srv_metrics_job_duration(srv_mono() - t0);
+      srv_sse_status(seq, "successful", 100);
+    }
     for (size_t i = 0; i < k; i++) free(rows[i].data);
     free(rows);
     free(sum_txt);
     free(doc_txt);
     cJSON_Delete(series);
   } else if (rc == TM_ECANCELED) {
-    if (atomic_load(&w->cancel) == CANCEL_DRAIN) srv_store_requeue(st, seq);
+    if (atomic_load(&w->cancel) == CANCEL_DRAIN && srv_store_requeue(st, seq))
+      srv_sse_status(seq, "accepted", 0);
     /* CANCEL_USER: the store already says dismissed. */
   } else {
     char *msg = srv_errors_text(rc, &errs);
-    if (srv_store_fail(st, seq, msg)) srv_metrics_job_duration(srv_mono() - t0);
+    if (srv_store_fail(st, seq, msg)) {
+      srv_metrics_job_duration(srv_mono() - t0);
+      srv_sse_status(seq, "failed", NAN);
+    }
     fprintf(stderr, "jobs: job %lld failed: %s\n", (long long)seq, msg);
     free(msg);
   }
@@ -186,7 +200,10 @@ static void *worker_main(void *arg) {
     j->busy++;
     pthread_mutex_unlock(&j->mu);
 
-    if (srv_store_start(j->cfg.store, seq)) run_job(w, seq);
+    if (srv_store_start(j->cfg.store, seq)) {
+      srv_sse_status(seq, "running", 0);
+      run_job(w, seq);
+    }
 
     pthread_mutex_lock(&j->mu);
     w->seq = 0;

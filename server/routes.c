@@ -7,6 +7,8 @@
 #include <string.h>
 
 #include "metrics.h"
+#include "routes_ui.h"
+#include "sse.h"
 #include "util.h"
 
 const srv_route srv_routes[] = {
@@ -20,6 +22,18 @@ const srv_route srv_routes[] = {
     {"GET", "/jobs/{}/results", srv_route_job_results},
     {"GET", "/jobs/{}/series/{}", srv_route_job_series},
     {"GET", "/jobs/{}/artifacts/{}", srv_route_job_artifact},
+    {"GET", "/jobs/{}/events", srv_route_job_events},
+    {"GET", "/jobs/{}/plots/{}", srv_route_job_plot},
+    {"GET", "/schema/{}", srv_route_schema},
+    {"GET", "/schema/engines/{}", srv_route_schema},
+    {"GET", "/examples", srv_route_examples},
+    {"GET", "/examples/{}", srv_route_example},
+    {"GET", "/ui", srv_route_ui},
+    {"GET", "/ui/{}", srv_route_ui},
+    {"GET", "/ui/jobs/{}", srv_route_ui},
+    {"GET", "/app.js", srv_route_asset},
+    {"GET", "/client.js", srv_route_asset},
+    {"GET", "/style.css", srv_route_asset},
     {"GET", "/health", srv_route_health},
     {"GET", "/metrics", srv_route_metrics},
     {NULL, NULL, NULL},
@@ -36,7 +50,11 @@ static void add_link(cJSON *arr, const char *rel, const char *href, const char *
 }
 
 void srv_route_root(srv_req *rq, srv_resp *rs) {
-  (void)rq;
+  if (srv_ui_wants_html(rq)) { /* a browser: the page (routes_ui.c) */
+    srv_route_ui(rq, rs);
+    return;
+  }
+  srv_resp_header(rs, "Vary", "Accept, Origin");
   cJSON *o = cJSON_CreateObject();
   cJSON_AddStringToObject(o, "title", "Tumbler");
   cJSON_AddStringToObject(o, "description",
@@ -48,6 +66,8 @@ void srv_route_root(srv_req *rq, srv_resp *rs) {
   add_link(links, "jobs", "/jobs", "application/json", "submit (POST) and list jobs");
   add_link(links, "health", "/health", "application/json", "liveness and queue");
   add_link(links, "metrics", "/metrics", "text/plain", "Prometheus metrics");
+  add_link(links, "app", "/", "text/html", "the web page (ask for text/html)");
+  add_link(links, "client", "/client.js", "text/javascript", "ES module client of this API");
   srv_resp_json(rs, 200, o);
 }
 

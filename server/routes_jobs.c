@@ -10,6 +10,7 @@
 #include "pipeline.h"
 #include "problem.h"
 #include "routes.h"
+#include "sse.h"
 #include "tumbler/json.h"
 #include "util.h"
 
@@ -224,6 +225,7 @@ void srv_route_job_delete(srv_req *rq, srv_resp *rs) {
   }
   if (strcmp(prev, "accepted") == 0 || strcmp(prev, "running") == 0)
     srv_jobs_cancel(rq->app->jobs, seq);
+  srv_sse_status(seq, "dismissed", NAN);
   status_response(rq, rs, 200, rq->seg[1]);
 }
 

@@ -119,6 +119,11 @@ typedef struct {
   void (*progress)(void *user, double fraction); /* 0..1, between steps */
   void *user;
   tm_limits limits;
+  /* Optional: a new point of a series while the run goes on (the sweep
+   * driver: its metric at one parameter value, once per finished run, from
+   * the run's own summary; replicates each report). Called from any of the
+   * run's threads, one call at a time. */
+  void (*point)(void *user, const char *series, double x, double y);
 } tm_run_opts;
 
 /* Full validation of a scene document: generic schema checks, the engine's own
