@@ -10,6 +10,8 @@ cd "$(dirname "$0")/.."
 
 need_packages "${TUMBLER_BUILD_PACKAGES[@]}"
 need_commands node:nodejs npm:npm wrk:wrk
+# tests/browser: Debian's chromium, driven headless by playwright-core
+need_commands chromium:chromium
 mkdir -p build
 build_tumbler
 
