@@ -7,7 +7,7 @@ import { Tumbler, ApiError } from "/client.js";
 const TOKEN_KEY = "tumbler-token";
 const api = new Tumbler({ token: sessionStorage.getItem(TOKEN_KEY) });
 const main = document.getElementById("main");
-const params = new URLSearchParams(location.search);
+let params = new URLSearchParams(location.search); // of the current view
 if (params.get("embed") === "1") document.body.classList.add("embed");
 
 // ---- small DOM helpers -----------------------------------------------------
@@ -61,6 +61,7 @@ function showError(where, e) {
 // ---- router ------------------------------------------------------------------------
 async function route() {
   const p = location.pathname.replace(/\/+$/, "");
+  params = new URLSearchParams(location.search);
   main.replaceChildren();
   try {
     let m;
@@ -117,6 +118,23 @@ function checkValue(s, v) {
   }
   if (t === "string" && typeof v === "string" && s.maxLength !== undefined && v.length > s.maxLength) return `at most ${s.maxLength} characters`;
   return null;
+}
+// Follows $ref (relative file + JSON pointer) within the schemas already
+// loaded; returns [schema, path of the file it lives in].
+function deref(s, ctx) {
+  for (let i = 0; s && s.$ref && i < 10; i++) {
+    const [file, frag = ""] = s.$ref.split("#");
+    if (file) {
+      const dir = ctx.includes("/") ? ctx.slice(0, ctx.lastIndexOf("/") + 1) : "";
+      const parts = [];
+      for (const seg of (dir + file).split("/")) { if (seg === "..") parts.pop(); else if (seg !== ".") parts.push(seg); }
+      ctx = parts.join("/");
+    }
+    let t = schemaCache[ctx];
+    for (const k of frag.split("/").slice(1)) t = t && t[k.replace(/~1/g, "/").replace(/~0/g, "~")];
+    s = t;
+  }
+  return [s, ctx];
 }
 const simple = (s) => s && (s.enum || ["number", "integer", "string", "boolean"].includes(s.type));
 
@@ -201,14 +219,18 @@ async function viewSubmit() {
     const general = h("fieldset", {}, h("legend", { text: "Run" }));
     general.append(fieldFor("/label", sceneSchema.properties.label, "label"), fieldFor("/seed", sceneSchema.properties.seed, "seed"));
     fields.append(general);
-    for (const [k, s] of Object.entries(props)) {
-      if (s === true || k === "engine") continue;
+    for (const [k, s0] of Object.entries(props)) {
+      if (s0 === true || k === "engine") continue;
+      const [s, ctx] = deref(s0, info.schema);
+      if (!s) continue;
       if (s.type === "object" && s.properties) {
         const fs = h("fieldset", {}, h("legend", { text: k }));
         if (s.description) fs.append(h("p", { class: "help", text: s.description }));
         let n = 0;
-        for (const [k2, s2] of Object.entries(s.properties))
+        for (const [k2, s1] of Object.entries(s.properties)) {
+          const [s2] = deref(s1, ctx);
           if (simple(s2)) { fs.append(fieldFor(`/${k}/${k2}`, s2, k2)); n++; }
+        }
         if (n) fields.append(fs);
       } else if (s.type === "array" && s.items && s.items.enum) {
         const fs = h("fieldset", { "data-pointer": `/${k}`, class: "field" }, h("legend", { text: k }));
@@ -230,7 +252,8 @@ async function viewSubmit() {
     }
     // the generic sweep driver
     const sw = h("fieldset", {}, h("legend", { text: "sweep (optional)" }));
-    const spar = { type: "string", description: "Parameter to sweep by JSON path, e.g. fill.level" };
+    const [spar0] = deref({ $ref: "#/$defs/sweep_parameter" }, "scene.schema.json");
+    const spar = simple(spar0) ? spar0 : { type: "string", description: "Parameter to sweep by JSON path, e.g. fill.level" };
     sw.append(fieldFor("/sweep/parameter", spar, "parameter"),
       fieldFor("/sweep/from", { type: "number", description: "first value" }, "from"),
       fieldFor("/sweep/to", { type: "number", description: "last value" }, "to"),
@@ -330,7 +353,7 @@ async function viewJob(id) {
   const look = h("section", { id: "look", "aria-label": "Results" });
   main.append(title, h("p", {}, `Job ${id} · ${info.engine} · `, status),
     h("div", { class: "row" }, bar, pct, cancel),
-    h("details", { open: true }, h("summary", { text: "Live events" }), log), look);
+    h("details", { open: true, id: "events-box" }, h("summary", { text: "Live events" }), log), look);
   let done = false;
   cancel.addEventListener("click", async () => {
     cancel.disabled = true;
@@ -341,6 +364,7 @@ async function viewJob(id) {
     done = true;
     cancel.disabled = true;
     status.textContent = state;
+    document.getElementById("events-box").open = false;
     if (state === "successful") await renderResults(id, look);
     else if (state === "failed") {
       const j = await call(() => api.getJob(id));
@@ -387,17 +411,12 @@ function plotNames(res) {
 
 async function renderResults(id, look) {
   const res = await call(() => api.getResults(id));
-  look.append(h("h3", { text: "Summary" }));
-  const sumT = h("table", { id: "summary" }, h("tr", {}, h("th", { scope: "col", text: "metric" }), h("th", { scope: "col", text: "value" })));
-  for (const [k, v] of summaryRows({ fill: res.fill, ...res.summary, cost: res.cost, error: res.error })) sumT.append(h("tr", {}, h("th", { scope: "row", text: k }), h("td", { class: "num", text: fmt(v) })));
-  look.append(h("div", { class: "scroll" }, sumT));
-  if (res.sweep) {
-    const sw = res.sweep, m = sw.metric || "efficiency";
-    const t = h("table", { id: "sweep-table" }, h("tr", {}, h("th", { text: sw.parameter }), h("th", { text: m }), h("th", { text: "status" })));
-    for (const p of sw.points) t.append(h("tr", {}, h("td", { class: "num", text: fmt(p.value) }), h("td", { class: "num", text: fmt(p.summary ? p.summary[m] : null) }), h("td", { text: p.status })));
-    look.append(h("h3", { text: `Sweep: optimum ${fmt(sw.optimum && sw.optimum.value)}, core onset ${fmt(sw.core_onset)}` }), h("div", { class: "scroll" }, t));
-  }
   const names = plotNames(res);
+  if (res.sweep) {
+    const sw = res.sweep;
+    look.append(h("p", { id: "sweep-line" }, `Sweep of ${sw.parameter}: optimum ${fmt(sw.optimum && sw.optimum.value)} ` +
+      `(${sw.metric || "efficiency"} ${fmt(sw.optimum && sw.optimum[sw.metric || "efficiency"])}), core onset ${fmt(sw.core_onset)}`));
+  }
   if (names.length) {
     look.append(h("h3", { text: "Plots" }));
     const grid = h("div", { class: "plots" });
@@ -433,6 +452,15 @@ async function renderResults(id, look) {
     look.append(h("div", { class: "row" }, h("label", { for: "rev-slider", text: "Revolution" }), slider),
       h("figure", { class: "snap" }, img, cap));
     await show();
+  }
+  const sumT = h("table", { id: "summary" }, h("tr", {}, h("th", { scope: "col", text: "metric" }), h("th", { scope: "col", text: "value" })));
+  for (const [k, v] of summaryRows({ fill: res.fill, ...res.summary, cost: res.cost, error: res.error })) sumT.append(h("tr", {}, h("th", { scope: "row", text: k }), h("td", { class: "num", text: fmt(v) })));
+  look.append(h("details", { open: !res.sweep }, h("summary", { text: "Summary" }), h("div", { class: "scroll" }, sumT)));
+  if (res.sweep) {
+    const sw = res.sweep, m = sw.metric || "efficiency";
+    const t = h("table", { id: "sweep-table" }, h("tr", {}, h("th", { text: sw.parameter }), h("th", { text: m }), h("th", { text: "status" })));
+    for (const p of sw.points) t.append(h("tr", {}, h("td", { class: "num", text: fmt(p.value) }), h("td", { class: "num", text: fmt(p.summary ? p.summary[m] : null) }), h("td", { text: p.status })));
+    look.append(h("details", {}, h("summary", { text: `Sweep points (${sw.points.length})` }), h("div", { class: "scroll" }, t)));
   }
   const others = (res.artifacts || []).filter((a) => a.type !== "image/png");
   if (others.length) look.append(h("h3", { text: "Other artifacts" }), h("ul", {}, others.map((a) => h("li", {}, a.name))));
@@ -486,8 +514,10 @@ async function viewJobs() {
   });
   const nav = h("div", { class: "row" }, h("span", { id: "job-count", text: `${list.jobs.length} job(s) on this page` }), cmp);
   if (list.next) {
-    const u = new URLSearchParams(location.search);
-    u.set("cursor", list.next);
+    // `next` is the API link of the next page (/jobs?...&cursor=...): the
+    // same query makes the page's own link, so it can be shared.
+    const i = list.next.indexOf("?");
+    const u = new URLSearchParams(i >= 0 ? list.next.slice(i + 1) : `cursor=${list.next}`);
     nav.append(h("a", { id: "next-page", href: `/ui/jobs?${u}`, text: "Next page →" }));
   }
   if (q.cursor) { const u = new URLSearchParams(location.search); u.delete("cursor"); nav.append(h("a", { href: `/ui/jobs?${u}`, text: "First page" })); }
