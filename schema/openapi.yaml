@@ -40,12 +40,18 @@ paths:
       tags: [discovery]
       operationId: getLanding
       summary: Landing page with links to the other resources
+      description: |
+        With `Accept: text/html` (a browser) the answer is the web page, which
+        needs no token (it holds no data and asks for the token itself); JSON
+        clients get the links document.
       responses:
         "200":
-          description: Links
+          description: Links, or the web page for Accept text/html
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Landing"}
+            text/html:
+              schema: {type: string}
         "401": {$ref: "#/components/responses/Unauthorized"}
   /engines:
     get:
@@ -308,6 +314,184 @@ paths:
               schema: {type: string, contentMediaType: application/octet-stream}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+  /jobs/{id}/events:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+    get:
+      tags: [jobs]
+      operationId: getJobEvents
+      summary: Live events of a job (Server-Sent Events)
+      description: |
+        A `text/event-stream` (`curl -N`). The first event is `status` with the
+        job's status info; then, as they happen, `status` ({status, progress}:
+        running, accepted again after a drain, and the terminal successful,
+        failed or dismissed), `progress` ({progress} 0-100, every report of
+        the engine) and `point` ({series, x, y}: a sweep's metric at one value
+        as each run finishes). Each event has an `id` (1, 2, ... per stream).
+        The stream ends after a terminal status; for a finished job it is the
+        status alone. Idle streams carry a comment line every few seconds.
+        Each watcher has a bounded buffer (64 KiB): a client that stops
+        reading is disconnected, never waited for; it reconnects and gets the
+        current status first. Browsers that must send a token read the stream
+        with fetch (client.js `jobEvents`), as EventSource cannot send headers.
+      responses:
+        "200":
+          description: The event stream
+          content:
+            text/event-stream:
+              schema:
+                type: string
+                examples: ["retry: 2000\n\nevent: status\nid: 1\ndata: {\"id\":\"…\",\"status\":\"running\",…}\n\nevent: point\nid: 2\ndata: {\"series\":\"efficiency\",\"x\":0.25,\"y\":0.75}\n\n"]
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /jobs/{id}/plots/{plot}:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+      - name: plot
+        in: path
+        required: true
+        description: |
+          `NAME.svg` or `NAME.png`, NAME a series of the result (interface,
+          centroid, lacey, kinetic_energy, ...) or, for a sweep, `sweep` (also
+          its metric name, e.g. `efficiency`). Interface plots carry the
+          fitted exponential of the summary; a series NAME_model is drawn
+          dashed over NAME; sweeps mark the optimum and the core onset.
+        schema: {type: string, examples: [interface.svg, sweep.png]}
+      - name: width
+        in: query
+        schema: {type: integer, minimum: 240, maximum: 2400, default: 720}
+      - name: height
+        in: query
+        schema: {type: integer, minimum: 160, maximum: 1600, default: 440}
+      - name: compare
+        in: query
+        description: Comma-separated ids of up to 8 other jobs whose same plot is overlaid
+        schema: {type: string}
+    get:
+      tags: [jobs]
+      operationId: getPlot
+      summary: A plot of a finished job drawn by the server (axes, units, labels)
+      responses:
+        "200":
+          description: The plot (the PNG is the SVG rendered by librsvg)
+          content:
+            image/svg+xml:
+              schema: {type: string}
+            image/png:
+              schema: {type: string, contentMediaType: image/png}
+        "400": {$ref: "#/components/responses/BadParameter"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/NotFinished"}
+  /schema/{file}:
+    parameters:
+      - name: file
+        in: path
+        required: true
+        schema: {type: string, examples: [scene.schema.json]}
+    get:
+      tags: [discovery]
+      operationId: getSchema
+      summary: A JSON Schema the daemon validates with (also /schema/engines/{file})
+      responses:
+        "200":
+          description: The schema
+          content:
+            application/schema+json:
+              schema: {type: object}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /schema/engines/{file}:
+    parameters:
+      - name: file
+        in: path
+        required: true
+        schema: {type: string, examples: [geometric.schema.json]}
+    get:
+      tags: [discovery]
+      operationId: getEngineSchema
+      summary: An engine's part of the scene schema (the `schema` of /engines/{name})
+      responses:
+        "200":
+          description: The schema
+          content:
+            application/schema+json:
+              schema: {type: object}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /examples:
+    get:
+      tags: [discovery]
+      operationId: listExamples
+      summary: Ready-to-submit scenes (schema/examples)
+      responses:
+        "200":
+          description: name, engine, label and href of each example
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [examples]
+                properties:
+                  examples:
+                    type: array
+                    items:
+                      type: object
+                      required: [name, engine, label, href]
+                      properties:
+                        name: {type: string}
+                        engine: {type: string}
+                        label: {type: string}
+                        href: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+  /examples/{name}:
+    parameters:
+      - name: name
+        in: path
+        required: true
+        schema: {type: string, examples: [geometric-fill-sweep]}
+    get:
+      tags: [discovery]
+      operationId: getExample
+      summary: One example scene, ready for POST /jobs
+      responses:
+        "200":
+          description: The scene
+          content:
+            application/json:
+              schema: {type: object}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /client.js:
+    get:
+      tags: [discovery]
+      operationId: getClient
+      summary: ES module client of this API (one method per operationId; no token needed)
+      security: []
+      responses:
+        "200":
+          description: JavaScript module
+          content:
+            text/javascript:
+              schema: {type: string}
+  /ui/jobs/{id}:
+    parameters:
+      - $ref: "#/components/parameters/JobId"
+      - name: embed
+        in: query
+        description: 1 hides the page chrome, for an iframe on another site
+        schema: {type: string, enum: ["1"]}
+    get:
+      tags: [discovery]
+      operationId: getJobPage
+      summary: The web page's view of one job (also /ui/jobs, /ui/submit, /ui/compare)
+      security: []
+      responses:
+        "200":
+          description: The page (HTML)
+          content:
+            text/html:
+              schema: {type: string}
   /health:
     get:
       tags: [operations]

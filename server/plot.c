@@ -33,16 +33,15 @@ typedef struct {
   layer_kind kind;
   int n;
   double *x, *y, *err; /* err may be NULL */
+  /* a sweep's own markers: its optimum point and its core onset */
+  bool has_opt, has_core;
+  double opt_x, opt_y, core_x;
 } layer;
 
 typedef struct {
   char title[200], xlabel[160], ylabel[160];
   layer L[MAX_LAYERS];
   int nl;
-  /* markers (sweep): the optimum point and the core onset line */
-  bool has_opt, has_core;
-  double opt_x, opt_y, core_x;
-  char opt_label[96];
 } plot;
 
 static const char *const palette[] = {"#1f6fb2", "#d1495b", "#2a9d57", "#8e5bb5",
@@ -193,15 +192,13 @@ static bool add_job(plot *p, const cJSON *doc, const cJSON *series, const char *
     l->err[l->n] = isfinite(e) ? e : 0;
     l->n++;
   }
-  if (!first) return true;
   const cJSON *opt = cJSON_GetObjectItemCaseSensitive(sw, "optimum");
-  p->opt_x = num_at(opt, "value");
-  p->opt_y = num_at(opt, metric);
-  p->has_opt = isfinite(p->opt_x) && isfinite(p->opt_y);
-  snprintf(p->opt_label, sizeof p->opt_label, "optimum %.3g", p->opt_x);
-  p->core_x = num_at(sw, "core_onset");
+  l->opt_x = num_at(opt, "value");
+  l->opt_y = num_at(opt, metric);
+  l->has_opt = isfinite(l->opt_x) && isfinite(l->opt_y);
+  l->core_x = num_at(sw, "core_onset");
   /* The onset is a fill level: only meaningful on a fill-level axis. */
-  p->has_core = isfinite(p->core_x) && param && strncmp(param, "fill.", 5) == 0;
+  l->has_core = isfinite(l->core_x) && param && strncmp(param, "fill.", 5) == 0;
   return true;
 }
 
@@ -249,10 +246,11 @@ static void ranges(const plot *p, frame *f) {
       y0 = fmin(y0, p->L[i].y[k] - e);
       y1 = fmax(y1, p->L[i].y[k] + e);
     }
-  if (p->has_core) {
-    x0 = fmin(x0, p->core_x);
-    x1 = fmax(x1, p->core_x);
-  }
+  for (int i = 0; i < p->nl; i++)
+    if (p->L[i].has_core) {
+      x0 = fmin(x0, p->L[i].core_x);
+      x1 = fmax(x1, p->L[i].core_x);
+    }
   if (!isfinite(x0)) x0 = 0, x1 = 1, y0 = 0, y1 = 1;
   if (x1 - x0 < 1e-12 * fmax(1, fabs(x0))) x0 -= 0.5, x1 += 0.5;
   if (y1 - y0 < 1e-12 * fmax(1, fabs(y0))) y0 -= 0.5, y1 += 0.5;
@@ -342,23 +340,33 @@ static void svg_layers(srv_buf *b, const plot *p, const frame *f) {
   }
 }
 
+/* Each sweep's optimum (a diamond) and core onset (a dashed vertical line),
+ * in the colour of its job; labels are staggered so two jobs stay legible. */
 static void svg_markers(srv_buf *b, const plot *p, const frame *f) {
-  if (p->has_core) {
-    double X = px(f, p->core_x);
-    srv_buf_printf(b, "<g class=\"marker core-onset\"><line x1=\"%.2f\" y1=\"%.1f\" x2=\"%.2f\" "
-                      "y2=\"%.1f\" stroke=\"#8a5a00\" stroke-width=\"1.5\" stroke-dasharray=\"4 3\"/>"
-                      "<text x=\"%.2f\" y=\"%.1f\" font-size=\"11\" fill=\"#8a5a00\">core onset %.3g"
-                      "</text></g>\n",
-                   X, f->T, X, f->B, X + 4, f->T + 14, p->core_x);
-  }
-  if (p->has_opt) {
-    double X = px(f, p->opt_x), Y = py(f, p->opt_y);
-    srv_buf_printf(b, "<g class=\"marker optimum\"><path d=\"M%.2f %.2fl7 7l-7 7l-7 -7z\" "
-                      "fill=\"none\" stroke=\"#c00\" stroke-width=\"2\"/><text x=\"%.2f\" y=\"%.2f\" "
-                      "font-size=\"11\" fill=\"#c00\">",
-                   X, Y - 7, X + 10, Y - 10);
-    esc(b, p->opt_label);
-    srv_buf_printf(b, "</text></g>\n");
+  int job_no = -1, k = 0;
+  const char *last_job = "";
+  for (int i = 0; i < p->nl; i++) {
+    const layer *l = &p->L[i];
+    if (strcmp(l->job, last_job) != 0) job_no++, last_job = l->job;
+    if (!l->has_opt && !l->has_core) continue;
+    const char *col = job_no == 0 ? "#c00" : palette[job_no % 8];
+    if (l->has_core) {
+      double X = px(f, l->core_x);
+      srv_buf_printf(b, "<g class=\"marker core-onset\"><line x1=\"%.2f\" y1=\"%.1f\" x2=\"%.2f\" "
+                        "y2=\"%.1f\" stroke=\"%s\" stroke-width=\"1.5\" stroke-dasharray=\"4 3\"/>"
+                        "<text x=\"%.2f\" y=\"%.1f\" font-size=\"11\" fill=\"%s\">core onset %.3g"
+                        "</text></g>\n",
+                     X, f->T, X, f->B, job_no == 0 ? "#8a5a00" : col, X + 4, f->T + 14 + 14 * k,
+                     job_no == 0 ? "#8a5a00" : col, l->core_x);
+    }
+    if (l->has_opt) {
+      double X = px(f, l->opt_x), Y = py(f, l->opt_y);
+      srv_buf_printf(b, "<g class=\"marker optimum\"><path d=\"M%.2f %.2fl7 7l-7 7l-7 -7z\" "
+                        "fill=\"none\" stroke=\"%s\" stroke-width=\"2\"/><text x=\"%.2f\" y=\"%.2f\" "
+                        "font-size=\"11\" fill=\"%s\">optimum %.3g</text></g>\n",
+                     X, Y - 7, col, X + 10, Y - 10 - 13 * k, col, l->opt_x);
+    }
+    k++;
   }
 }
 
