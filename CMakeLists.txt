@@ -39,6 +39,8 @@ pkg_check_modules(GSL REQUIRED IMPORTED_TARGET gsl)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
 # The daemon's PNG plots: its SVG rendered by librsvg onto a cairo surface.
 pkg_check_modules(RSVG REQUIRED IMPORTED_TARGET librsvg-2.0)
+# Readable snapshots (engine/image.c: outline, legend, caption) draw with cairo.
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 find_package(OpenMP REQUIRED)
 find_package(Threads REQUIRED)
 
@@ -99,7 +101,7 @@ add_library(tumbler_lib STATIC ${TUMBLER_ENGINE_SOURCES} ${TUMBLER_EMBEDDED})
 set_target_properties(tumbler_lib PROPERTIES OUTPUT_NAME tumbler)
 target_include_directories(tumbler_lib PUBLIC ${CMAKE_SOURCE_DIR}/include
                                        PRIVATE ${CMAKE_SOURCE_DIR}/engine)
-target_link_libraries(tumbler_lib PUBLIC PkgConfig::CJSON PkgConfig::GSL PkgConfig::PNG
+target_link_libraries(tumbler_lib PUBLIC PkgConfig::CJSON PkgConfig::GSL PkgConfig::PNG PkgConfig::CAIRO
                                          OpenMP::OpenMP_C Threads::Threads m)
 
 # The `tumbler` binary: daemon, CLI, store (the only place HTTP and SQLite live).

@@ -175,11 +175,75 @@ static void put(uint8_t *img, int w, int h, int px, int py, int k,
     }
 }
 
-static tm_status add_png(tm_result *res, const char *name, const uint8_t *img,
-                         int w, int h) {
+/* Container mask of a painted background: 1 where the engine painted the
+ * inside grey (before any particle is drawn). */
+static uint8_t *inside_mask(const uint8_t *img, int w, int h) {
+  uint8_t *in = malloc((size_t)w * h);
+  if (in)
+    for (size_t i = 0; i < (size_t)w * h; i++)
+      in[i] = img[3 * i] != 255;
+  return in;
+}
+
+/* A readable picture (engine/image.c): the field cropped to the container,
+ * its outline from the mask `in` (taken over), the axis for the axial
+ * section, the colours and a caption. */
+static tm_status add_png(const d3_state *st, tm_result *res, const char *name,
+                         const uint8_t *img, uint8_t *in, int w, int h,
+                         double rev, const char *where, const double *axis) {
+  static const char *const shapes[] = {"cylinder", "double cone", "V-blender",
+                                       "sphere", "polygonal drum"};
+  if (!in)
+    return TM_ENOMEM;
+  int x0 = w, x1 = -1, y0 = h, y1 = -1;
+  for (int y = 0; y < h; y++)
+    for (int x = 0; x < w; x++)
+      if (in[(size_t)y * w + x]) {
+        x0 = x < x0 ? x : x0, x1 = x > x1 ? x : x1;
+        y0 = y < y0 ? y : y0, y1 = y > y1 ? y : y1;
+      }
+  if (x1 < 0)
+    x0 = y0 = 0, x1 = w - 1, y1 = h - 1;
+  /* a few pixels of margin around the container */
+  int m = 3;
+  x0 = x0 - m < 0 ? 0 : x0 - m, y0 = y0 - m < 0 ? 0 : y0 - m;
+  x1 = x1 + m >= w ? w - 1 : x1 + m, y1 = y1 + m >= h ? h - 1 : y1 + m;
+  int cw = x1 - x0 + 1, ch = y1 - y0 + 1;
+  uint8_t *cimg = malloc(3 * (size_t)cw * ch), *cin = malloc((size_t)cw * ch);
+  if (!cimg || !cin) {
+    free(cimg);
+    free(cin);
+    free(in);
+    return TM_ENOMEM;
+  }
+  for (int y = 0; y < ch; y++) {
+    memcpy(cimg + 3 * (size_t)y * cw, img + 3 * ((size_t)(y + y0) * w + x0), 3 * (size_t)cw);
+    memcpy(cin + (size_t)y * cw, in + (size_t)(y + y0) * w + x0, (size_t)cw);
+  }
+  free(in);
+  double ax[4];
+  if (axis) {
+    ax[0] = axis[0] - x0, ax[1] = axis[1] - y0;
+    ax[2] = axis[2] - x0, ax[3] = axis[3] - y0;
+  }
+  char caption[256];
+  int sh = st->cfg.shape >= 0 && st->cfg.shape <= 4 ? st->cfg.shape : 0;
+  snprintf(caption, sizeof caption,
+           "drum3d \xc2\xb7 %s \xc2\xb7 fill level %.3g (volume %.3g) "
+           "\xc2\xb7 revolution %g \xc2\xb7 %s",
+           shapes[sh], st->level, st->mass_fraction, rev, where);
+  tm_legend_item leg[3] = {{"species 0", {0}}, {"species 1 (marker)", {0}},
+                           {"empty", {225, 225, 225}}};
+  tm_palette_species(0, leg[0].rgb);
+  tm_palette_species(1, leg[1].rgb);
+  tm_picture pic = {.min_width = 384, .inside = cin, .axis = axis ? ax : NULL,
+                    .axis_label = axis ? "axis" : NULL, .legend = leg,
+                    .n_legend = 3, .caption = caption};
   unsigned char *png = NULL;
   size_t size = 0;
-  tm_status s = tm_png_encode_rgb(img, w, h, &png, &size);
+  tm_status s = tm_picture_png(cimg, cw, ch, &pic, &png, &size);
+  free(cimg);
+  free(cin);
   if (s != TM_OK)
     return s;
   return tm_result_add_artifact(res, name, "image/png", png, size);
@@ -188,7 +252,8 @@ static tm_status add_png(tm_result *res, const char *name, const uint8_t *img,
 /* Paints the container (light grey inside, white outside), then particles. */
 static tm_status section_png(const d3_state *st, int s, double rho,
                              const size_t *idx, size_t i0, size_t i1,
-                             const char *name, tm_result *res) {
+                             const char *name, double rev, double zf,
+                             tm_result *res) {
   int P = st->cfg.pixels;
   uint8_t *img = malloc(3 * (size_t)P * P);
   if (!img)
@@ -201,6 +266,7 @@ static tm_status section_png(const d3_state *st, int s, double rho,
       uint8_t v = d3_section_contains(&st->sec[s], c) ? 225 : 255;
       memset(&img[3 * ((size_t)py * P + px)], v, 3);
     }
+  uint8_t *in = inside_mask(img, P, P);
   size_t m = i1 - i0;
   double bedpx = st->a_bed[s] / (hp * hp);
   int k = m > 0 ? (int)ceil(sqrt(bedpx / (double)m)) : 1;
@@ -216,7 +282,12 @@ static tm_status section_png(const d3_state *st, int s, double rho,
     tm_palette_species(st->sp[i] ? 1 : 0, col);
     put(img, P, P, px, py, k, col);
   }
-  tm_status r = add_png(res, name, img, P, P);
+  char where[64];
+  if (st->z)
+    snprintf(where, sizeof where, "cross-section at z = %.2g L", zf);
+  else
+    snprintf(where, sizeof where, "cross-section");
+  tm_status r = add_png(st, res, name, img, in, P, P, rev, where, NULL);
   free(img);
   return r;
 }
@@ -241,7 +312,7 @@ tm_status d3_snapshot(const d3_state *st, double rev, tm_result *res) {
     int s = st->z ? d3_slice_of(f * st->L, st->dz, st->ns) : 0;
     snprintf(name, sizeof name, "section-z%02d-rev%g.png", (int)lround(100 * f),
              rev);
-    r = section_png(st, s, rho, idx, start[s], start[s + 1], name, res);
+    r = section_png(st, s, rho, idx, start[s], start[s + 1], name, rev, f, res);
   }
   if (r == TM_OK && st->z) {
     /* Axial section: the vertical plane through the axis, z across. */
@@ -266,6 +337,7 @@ tm_status d3_snapshot(const d3_state *st, double rev, tm_result *res) {
                           : 255;
           memset(&img[3 * ((size_t)py * W + px)], v, 3);
         }
+      uint8_t *in = inside_mask(img, W, H);
       /* A slab |x_lab| < t holding about three particles per pixel. */
       double vol = 0;
       for (int s = 0; s < st->ns; s++)
@@ -283,7 +355,10 @@ tm_status d3_snapshot(const d3_state *st, double rev, tm_result *res) {
             col);
       }
       snprintf(name, sizeof name, "axial-rev%g.png", rev);
-      r = add_png(res, name, img, W, H);
+      /* the rotation axis: lab y = 0, along z */
+      const double axis[4] = {0, R / hy, W, R / hy};
+      r = add_png(st, res, name, img, in, W, H, rev,
+                  "axial section through the axis (z across)", axis);
       free(img);
     }
   }

@@ -128,6 +128,44 @@ static tm_status geo_estimate(const cJSON *scene, tm_estimate *e) {
 
 /* ---- snapshots ----------------------------------------------------------- */
 
+/* The snapshot as a readable picture (engine/image.c): the container's
+ * outline in pixel coordinates of the field, the colours, a caption. */
+static tm_status snapshot_picture(const geo_state *s, const uint8_t *rgb, int W, int H,
+                                  double rev, unsigned char **png, size_t *size) {
+  const geo_grid *g = &s->g;
+  const tm_shape *sh = &s->cfg.shape;
+  int gw = g->nx - 2, gh = g->ny - 2, n = sh->kind == TM_SHAPE_CIRCLE ? 180 : sh->n;
+  double *xy = malloc(2 * sizeof *xy * (size_t)n);
+  if (!xy) return TM_ENOMEM;
+  for (int i = 0; i < n; i++) {
+    tm_vec2 p = sh->kind == TM_SHAPE_CIRCLE
+                    ? (tm_vec2){sh->radius * cos(2 * M_PI * i / n), sh->radius * sin(2 * M_PI * i / n)}
+                    : sh->v[i];
+    xy[2 * i] = (p.x - g->x0 - 0.5 * g->h) * W / (gw * g->h);
+    xy[2 * i + 1] = H - (p.y - g->y0 - 0.5 * g->h) * H / (gh * g->h);
+  }
+  static const char *const names[] = {"triangle", "square", "pentagon", "hexagon"};
+  char shape[64], caption[256];
+  if (s->cfg.shape_kind == 0)
+    snprintf(shape, sizeof shape, "circle");
+  else if (s->cfg.shape_kind == 1 && s->cfg.sides >= 3 && s->cfg.sides <= 6)
+    snprintf(shape, sizeof shape, "%s", names[s->cfg.sides - 3]);
+  else if (s->cfg.shape_kind == 1)
+    snprintf(shape, sizeof shape, "regular polygon, %d sides", s->cfg.sides);
+  else
+    snprintf(shape, sizeof shape, "polygon, %d vertices", sh->n);
+  snprintf(caption, sizeof caption, "geometric \xc2\xb7 %s \xc2\xb7 fill level %.3g (area %.3g) \xc2\xb7 revolution %g",
+           shape, s->cfg.level, s->cfg.mass_fraction, rev);
+  tm_legend_item leg[3] = {{"species 0", {0}}, {"species 1", {0}}, {"empty", {225, 225, 225}}};
+  tm_palette_species(0, leg[0].rgb);
+  tm_palette_species(1, leg[1].rgb);
+  tm_picture pic = {.min_width = 384, .outline = xy, .n_outline = n, .legend = leg,
+                    .n_legend = 3, .caption = caption};
+  tm_status st = tm_picture_png(rgb, W, H, &pic, png, size);
+  free(xy);
+  return st;
+}
+
 static tm_status take_snapshot(geo_state *s, double rev) {
   if (s->n_snaps_taken >= GEO_MAX_SNAPSHOTS) return TM_OK;
   const geo_grid *g = &s->g;
@@ -152,7 +190,7 @@ static tm_status take_snapshot(geo_state *s, double rev) {
     }
   unsigned char *png = NULL;
   size_t size = 0;
-  tm_status st = tm_png_encode_rgb(rgb, W, H, &png, &size);
+  tm_status st = snapshot_picture(s, rgb, W, H, rev, &png, &size);
   free(rgb);
   if (st != TM_OK) return st;
   s->snap_png[s->n_snaps_taken] = png;

@@ -1,7 +1,7 @@
 # Unit tests of libtumbler's shared modules (json, error, geometry, image,
 # result, run) and of the schema validator. LABEL unit; each runs in well under
 # a second, the TIMEOUT only guards against a hang.
-set(tumbler_unit_tests json error geometry image result_run run_contract schema)
+set(tumbler_unit_tests json error geometry image picture result_run run_contract schema)
 foreach(t ${tumbler_unit_tests})
   add_executable(unit_${t} ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.c)
   target_link_libraries(unit_${t} PRIVATE tumbler_lib)
