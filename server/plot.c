@@ -161,7 +161,8 @@ static bool add_job(plot *p, const cJSON *doc, const cJSON *series, const char *
     const cJSON *m = cJSON_GetObjectItemCaseSensitive(series, mname);
     if (cJSON_IsObject(m)) {
       char ml[200];
-      snprintf(ml, sizeof ml, "model: %s", str_at(m, "model") ? str_at(m, "model") : "analytic");
+      const char *what = str_at(m, "model") ? str_at(m, "model") : str_at(m, "y");
+      snprintf(ml, sizeof ml, "model: %s", what ? what : "analytic");
       series_layer(p, m, ml, id, LAYER_DASHED);
     }
     if (strncmp(name, "interface", 9) == 0)
@@ -301,13 +302,21 @@ static void svg_axes(srv_buf *b, const plot *p, const frame *f, int W) {
 
 }
 
+/* Colour of layer i: its job's; a model or fit of a one-job plot is drawn
+ * near-black so it stands apart from the data. */
+static const char *layer_colour(const plot *p, int i, int job_no) {
+  bool one_job = true;
+  for (int j = 1; j < p->nl; j++) one_job &= strcmp(p->L[j].job, p->L[0].job) == 0;
+  return one_job && p->L[i].kind == LAYER_DASHED ? "#222" : palette[job_no % 8];
+}
+
 static void svg_layers(srv_buf *b, const plot *p, const frame *f) {
   int job_no = -1;
   const char *last_job = "";
   for (int i = 0; i < p->nl; i++) {
     const layer *l = &p->L[i];
     if (strcmp(l->job, last_job) != 0) job_no++, last_job = l->job;
-    const char *col = palette[job_no % 8];
+    const char *col = layer_colour(p, i, job_no);
     srv_buf_printf(b, "<g class=\"series %s\" data-job=\"", l->kind == LAYER_DASHED ? "model" : "data");
     esc(b, l->job);
     srv_buf_printf(b, "\" data-points=\"%d\">", l->n);
@@ -382,7 +391,7 @@ static void svg_legend(srv_buf *b, const plot *p, const frame *f, int H) {
     double y = H - 8 - LEGEND_ROW * (p->nl - 1 - i);
     srv_buf_printf(b, "<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"%s\" "
                       "stroke-width=\"2\"%s/><text x=\"%.1f\" y=\"%.1f\">",
-                   f->L, y - 4, f->L + 24, y - 4, palette[job_no % 8],
+                   f->L, y - 4, f->L + 24, y - 4, layer_colour(p, i, job_no),
                    l->kind == LAYER_DASHED ? " stroke-dasharray=\"6 4\"" : "", f->L + 30, y);
     char s[100];
     snprintf(s, sizeof s, "%s", l->label);

@@ -1000,6 +1000,19 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
             tm_json_set_num(sum, "wobble_enhancement_mixing_time",
                             d45 / d_exp_rev);
         }
+        /* The fitted curve at the recorded times, for plots of the centroid
+         * against its model (only beside the centroid series it fits). */
+        if (f.ok && c->want[D3_OUT_CENTROID] && c->wobble_ratio <= 0) {
+          double *ym = malloc((n ? n : 1) * sizeof *ym);
+          if (ym) {
+            for (size_t i = 0; i < n; i++)
+              ym[i] = model(f.d * t[i] / (st->L * st->L), mctx);
+            add_series(res, "centroid_model",
+                       "fitted 1-D diffusion model of the centroid / L",
+                       st->rec_t, ym, n);
+            free(ym);
+          }
+        }
         cJSON *fit = tm_json_obj(sum, "fit");
         cJSON_AddStringToObject(
             fit, "model",

@@ -153,6 +153,16 @@ function watch(id) {
   const png = await api("GET", `/jobs/${c.id}/plots/interface.png?width=800&height=500`);
   ok(png.status === 200 && png.type === "image/png" && png.buf.subarray(1, 4).toString() === "PNG" &&
     png.buf.readUInt32BE(16) === 800 && png.buf.readUInt32BE(20) === 500, "interface.png: PNG 800x500", `${png.status} ${png.type}`);
+  // drum3d: the centroid against its fitted diffusion model (a series of the result)
+  const sphere = JSON.parse(fs.readFileSync(path.join(examples, "drum3d-sphere.json"), "utf8"));
+  const sj = (await api("POST", "/jobs", sphere)).json;
+  ok((await waitDone(sj.id))?.status === "successful", "drum3d sphere job successful");
+  const cen = (await api("GET", `/jobs/${sj.id}/series/centroid`)).json;
+  const cs = await api("GET", `/jobs/${sj.id}/plots/centroid.svg`);
+  const model = cs.text.match(/<g class="series model"[^>]*data-points="(\d+)"/);
+  ok(cs.status === 200 && XMLValidator.validate(cs.text) === true && model && Number(model[1]) === cen.points.length &&
+    /model: fitted 1-D diffusion/.test(cs.text), `centroid.svg: the centroid and its model curve (${cen.points.length} points each)`,
+    model && model[1]);
   ok((await api("GET", `/jobs/${c.id}/plots/nope.svg`)).status === 404, "unknown series: 404");
   ok((await api("GET", `/jobs/${c.id}/plots/interface.gif`)).status === 404, "unknown format: 404");
   const bad = await api("GET", `/jobs/${c.id}/plots/interface.svg?width=5`);
@@ -164,19 +174,26 @@ function watch(id) {
 // (a few seconds), so GET /jobs/{id} is sampled a few hundred times.
 const longScene = { ...sweepScene, rotation: { revolutions: 20 }, sweep: { ...sweepScene.sweep, step: 0.025 } };
 async function runMeasured(withWatchers) {
+  // P parks the single worker while the watchers connect (their connection
+  // burst is not measured); L is the measured job; Q stays queued behind L,
+  // so its 200 watchers are idle while L runs.
+  const P = (await api("POST", "/jobs", { ...sweepScene, label: "parking" })).json;
   const L = (await api("POST", "/jobs", { ...longScene, label: withWatchers ? "busy, watched" : "busy" })).json;
   const Q = (await api("POST", "/jobs", { ...circleScene, label: "queued" })).json;
   const watchers = [];
   let stalled = null;
   if (withWatchers) {
     for (let i = 0; i < 200; i++) watchers.push(watch(Q.id));
-    // one client that asks for events and never reads a byte
+    // one client that asks for L's events and never reads a byte
     stalled = net.connect(new URL(base).port, "127.0.0.1");
     stalled.on("error", () => {});
     stalled.write(`GET /jobs/${L.id}/events HTTP/1.1\r\nHost: x\r\nAccept: text/event-stream\r\n\r\n`);
     stalled.pause();
     while (watchers.some((w) => w.events.length === 0)) await sleep(20);
   }
+  const pj = await waitDone(P.id);
+  ok(!withWatchers || Date.parse(pj.finished) > Date.now() - 60000, "parking job done");
+  if (withWatchers) ok(watchers.every((w) => w.events.length === 1), "the 200 watchers were connected before L ran");
   const lat = [];
   for (;;) {
     const t = performance.now();

@@ -227,6 +227,23 @@ async function setField(page, ptr, value) {
   ok(cmpPts === nSweep + 19, `compare: both sweeps overlaid (${nSweep} + 19 points)`, cmpPts);
   await shot(page, "06-compare.png");
 
+  // snapshots with a revolution slider, moved by keyboard
+  const snapScene = JSON.parse(fs.readFileSync(path.join(examples, "geometric-triangle-snapshots.json"), "utf8"));
+  const sj = await post(base, snapScene);
+  await waitDone(base, sj.id);
+  await page.goto(`${base}/ui/jobs/${sj.id}`);
+  await page.waitForSelector("#rev-slider");
+  await page.waitForFunction(() => document.getElementById("snapshot").complete && document.getElementById("snapshot").naturalWidth > 0);
+  const cap0 = await page.textContent("#snapshot-caption");
+  ok(await page.$eval("#rev-slider", (e) => e.max) === "3" && /^revolution 0 /.test(cap0), "snapshots: a slider over 4 revolutions", cap0);
+  await page.focus("#rev-slider");
+  await page.keyboard.press("ArrowRight");
+  await page.keyboard.press("ArrowRight");
+  await page.waitForFunction(() => /^revolution 2 /.test(document.getElementById("snapshot-caption").textContent));
+  const nat = await page.$eval("#snapshot", (e) => [e.naturalWidth, e.naturalHeight]);
+  ok(nat[0] >= 384 && nat[1] > nat[0] * 0.9, "snapshot: scaled up, with legend and caption under the field", nat.join("x"));
+  await shot(page, "05b-snapshots.png");
+
   // a phone-sized viewport: the job view fits its width
   const phone = await newPage({ width: 390, height: 844 });
   await phone.goto(`${base}/ui/jobs/${jobId}`);
@@ -241,7 +258,7 @@ async function setField(page, ptr, value) {
   await other.goto(`${origin}/?api=${encodeURIComponent(base)}&job=${jobId}`);
   await other.waitForFunction(() => document.getElementById("out").textContent !== "…");
   const txt = await other.textContent("#out");
-  ok(txt === "jobs:3 status:successful", "second origin: client.js lists jobs and reads one through CORS", txt);
+  ok(txt === "jobs:4 status:successful", "second origin: client.js lists jobs and reads one through CORS", txt);
   const frame = other.frameLocator("#embed");
   await frame.locator("figure[data-series='sweep'] svg circle.point").first().waitFor();
   ok(await frame.locator("header").isHidden(), "embed=1: the page chrome is hidden");
