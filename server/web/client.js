@@ -68,6 +68,7 @@ export class Tumbler {
   getEngine(name) { return this.request("GET", `/engines/${encodeURIComponent(name)}`); }
   // path: "scene.schema.json" or "engines/geometric.schema.json"
   getSchema(path) { return this.request("GET", `/schema/${path}`); }
+  getEngineSchema(file) { return this.getSchema(`engines/${file}`); }
   listExamples() { return this.request("GET", "/examples"); }
   getExample(name) { return this.request("GET", `/examples/${encodeURIComponent(name)}`); }
   getHealth() { return this.request("GET", "/health"); }
@@ -104,6 +105,7 @@ export class Tumbler {
   // that the bearer token can be sent (EventSource cannot send headers).
   // Yields {event, id, data} with data parsed as JSON; ends with the stream
   // (after the terminal status). Stop early with an AbortSignal.
+  getJobEvents(id, opts) { return this.jobEvents(id, opts); }
   async *jobEvents(id, { signal } = {}) {
     const r = await this.request("GET", `/jobs/${encodeURIComponent(id)}/events`,
       { accept: "text/event-stream", as: "response", signal });

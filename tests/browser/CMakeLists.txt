@@ -17,7 +17,10 @@ if(TUMBLER_NODE AND TUMBLER_NPM)
   set_tests_properties(browser_npm_ci PROPERTIES LABELS browser TIMEOUT 300
     FIXTURES_SETUP tumbler_browser_npm)
   add_test(NAME browser_http COMMAND ${TUMBLER_NODE} ${_dir}/http.mjs ${TUMBLER_BIN})
-  set_tests_properties(browser_http PROPERTIES LABELS "browser;integration" TIMEOUT 180)
+  # Timing claims (200 watchers vs the p99 target): not beside other
+  # CPU-heavy daemons, nor beside the browser.
+  set_tests_properties(browser_http PROPERTIES LABELS "browser;integration" TIMEOUT 240
+    FIXTURES_REQUIRED tumbler_browser_npm RESOURCE_LOCK tumbler_long_jobs)
   if(TUMBLER_CHROMIUM)
     add_test(NAME browser_ui
       COMMAND ${TUMBLER_NODE} ${_dir}/ui.mjs ${TUMBLER_BIN} ${TUMBLER_CHROMIUM} ${_shots})
@@ -26,7 +29,7 @@ if(TUMBLER_NODE AND TUMBLER_NPM)
       COMMAND sh -c "echo 'browser_ui needs chromium (deploy/test.sh installs it: apt-get install chromium)'; exit 1")
   endif()
   set_tests_properties(browser_ui PROPERTIES LABELS "browser;integration" TIMEOUT 300
-    FIXTURES_REQUIRED tumbler_browser_npm)
+    FIXTURES_REQUIRED tumbler_browser_npm RESOURCE_LOCK tumbler_long_jobs)
 else()
   add_test(NAME browser_ui
     COMMAND sh -c "echo 'browser tests need node and npm (deploy/test.sh installs them)'; exit 1")
