@@ -139,6 +139,9 @@ void srv_route_metrics(srv_req *rq, srv_resp *rs) {
   srv_buf_printf(&b, "# HELP tumbler_busy_workers Workers running a job.\n"
                      "# TYPE tumbler_busy_workers gauge\ntumbler_busy_workers %d\n",
                  srv_jobs_busy(app->jobs));
+  srv_buf_printf(&b, "# HELP tumbler_event_watchers Open /jobs/{id}/events streams.\n"
+                     "# TYPE tumbler_event_watchers gauge\ntumbler_event_watchers %d\n",
+                 srv_sse_watchers());
   srv_metrics_render(&b);
   if (b.failed || !b.p) {
     srv_buf_free(&b);
