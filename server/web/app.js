@@ -372,20 +372,23 @@ async function viewJob(id) {
     }
   };
   if (["successful", "failed", "dismissed"].includes(info.status)) { bar.value = info.status === "successful" ? 100 : bar.value; return finish(info.status); }
-  const pointsSeen = {};
-  try {
-    for await (const ev of api.jobEvents(id)) {
-      log.append(h("li", { class: `ev ev-${ev.event}`, text: `${ev.event} ${JSON.stringify(ev.data)}` }));
-      log.scrollTop = log.scrollHeight;
-      const d = ev.data || {};
-      if (typeof d.progress === "number") { bar.value = d.progress; pct.textContent = `${fmt(d.progress)} %`; }
-      if (ev.event === "status") {
-        status.textContent = d.status;
-        if (["successful", "failed", "dismissed"].includes(d.status)) { await finish(d.status); break; }
+  // The server closes a stream it could not keep up with (or on restart):
+  // subscribe again; the first event of a new stream is the current status.
+  for (let attempt = 0; !done && attempt < 20; attempt++) {
+    if (attempt) await new Promise((r) => setTimeout(r, 1000));
+    try {
+      for await (const ev of api.jobEvents(id)) {
+        log.append(h("li", { class: `ev ev-${ev.event}`, text: `${ev.event} ${JSON.stringify(ev.data)}` }));
+        log.scrollTop = log.scrollHeight;
+        const d = ev.data || {};
+        if (typeof d.progress === "number") { bar.value = d.progress; pct.textContent = `${fmt(d.progress)} %`; }
+        if (ev.event === "status") {
+          status.textContent = d.status;
+          if (["successful", "failed", "dismissed"].includes(d.status)) { await finish(d.status); break; }
+        }
       }
-      if (ev.event === "point") pointsSeen[d.series] = (pointsSeen[d.series] || 0) + 1;
-    }
-  } catch (e) { if (!done) showError(look, e); }
+    } catch (e) { if (!done && !(e instanceof TypeError)) { showError(look, e); break; } }
+  }
   if (!done) { const j = await call(() => api.getJob(id)); if (["successful", "failed", "dismissed"].includes(j.status)) await finish(j.status); }
 }
 

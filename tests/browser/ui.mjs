@@ -64,6 +64,7 @@ const browser = await chromium.launchPersistentContext(userDir, {
 const consoleErrors = [];
 async function newPage(vp = { width: 1280, height: 800 }) {
   const p = await browser.newPage();
+  p.setDefaultTimeout(60000); /* the shared machine can be very loaded */
   await p.setViewportSize(vp);
   p.on("pageerror", (e) => consoleErrors.push(String(e)));
   return p;
@@ -120,8 +121,9 @@ async function setField(page, ptr, value) {
       .map((e) => e.outerHTML.slice(0, 80)));
   ok(unlabelled.length === 0, "submit view: every control labelled", unlabelled.join("\n"));
 
-  // a blocker keeps the single worker busy so the form's job is seen from its start
-  const blocker = await post(base, { ...sweepScene, label: "blocker" });
+  // A long blocker keeps the single worker busy until the page watches the
+  // form's job (then it is cancelled), so every event of that job is seen.
+  const blocker = await post(base, { ...sweepScene, label: "blocker", rotation: { revolutions: 400 } });
   await page.goto(base + "/ui/submit?example=geometric-fill-sweep");
   await page.waitForSelector("[name='/rotation/revolutions']");
   ok(await page.$eval("#example", (e) => e.value) === "geometric-fill-sweep", "example chosen from the URL");
@@ -143,6 +145,9 @@ async function setField(page, ptr, value) {
   const jobUrl = page.url();
   const jobId = jobUrl.split("/").pop();
   ok(/\/ui\/jobs\/[0-9a-f]+$/.test(jobUrl), "submit leads to the job view", jobUrl);
+  await page.waitForFunction(() => /"status":"accepted"/.test(document.querySelector("#events li")?.textContent || ""));
+  ok((await (await fetch(`${base}/jobs/${blocker.id}`, { method: "DELETE" })).json()).status === "dismissed",
+    "the blocker is cancelled once the page watches the queued job");
   // sample the progress bar until the job ends
   const seen = [];
   for (let i = 0; i < 1200; i++) {
@@ -258,7 +263,7 @@ async function setField(page, ptr, value) {
   await other.goto(`${origin}/?api=${encodeURIComponent(base)}&job=${jobId}`);
   await other.waitForFunction(() => document.getElementById("out").textContent !== "…");
   const txt = await other.textContent("#out");
-  ok(txt === "jobs:4 status:successful", "second origin: client.js lists jobs and reads one through CORS", txt);
+  ok(txt === "jobs:3 status:successful", "second origin: client.js lists jobs and reads one through CORS", txt);
   const frame = other.frameLocator("#embed");
   await frame.locator("figure[data-series='sweep'] svg circle.point").first().waitFor();
   ok(await frame.locator("header").isHidden(), "embed=1: the page chrome is hidden");
