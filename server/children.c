@@ -14,6 +14,7 @@
 
 #include "jobs.h"
 #include "metrics.h"
+#include "sse.h"
 #include "pipeline.h"
 #include "tumbler/json.h"
 #include "tumbler/study.h"
@@ -25,6 +26,7 @@ typedef struct {
   int64_t *child;   /* seq of child i, 0 until inserted */
   int n_child, cap_child;
   double t0;        /* monotonic time the study was (re)built here */
+  cJSON *body;      /* the parent's request (for its event watchers) */
 } study_entry;
 
 struct srv_children {
@@ -47,6 +49,7 @@ srv_children *srv_children_create(srv_store *store, struct srv_jobs *jobs) {
 static void entry_free(study_entry *e) {
   tm_study_destroy(e->study);
   free(e->child);
+  cJSON_Delete(e->body);
 }
 
 void srv_children_destroy(srv_children *c) {
@@ -70,6 +73,27 @@ static void forget(srv_children *c, int64_t seq) {
   *e = c->e[--c->n];
 }
 
+/* A sweep's point for the parent's event watchers: the swept value of child
+ * i and its summary metric (what the sweep's result will list). */
+static void publish_point(study_entry *e, int i, const cJSON *doc) {
+  const cJSON *body = e->body;
+  const cJSON *param = tm_json_at(body, "/sweep/parameter");
+  const cJSON *metric = tm_json_at(body, "/sweep/metric");
+  const char *name = cJSON_IsString(metric) ? metric->valuestring : "efficiency";
+  const cJSON *scene = tm_study_child(e->study, i);
+  if (!doc || !scene || !cJSON_IsString(param)) return;
+  char ptr[160];
+  size_t k = 0;
+  ptr[k++] = '/';
+  for (const char *q = param->valuestring; *q && k + 1 < sizeof ptr; q++)
+    ptr[k++] = *q == '.' ? '/' : *q;
+  ptr[k] = 0;
+  const cJSON *x = tm_json_at(scene, ptr);
+  const cJSON *sum = cJSON_GetObjectItemCaseSensitive(doc, "summary");
+  const cJSON *y = sum ? cJSON_GetObjectItemCaseSensitive(sum, name) : NULL;
+  if (cJSON_IsNumber(x) && cJSON_IsNumber(y)) srv_sse_point(e->seq, name, x->valuedouble, y->valuedouble);
+}
+
 /* Hands child i's outcome to its study if it has ended; false while it is
  * still accepted or running. */
 static bool collect(srv_children *c, study_entry *e, int i) {
@@ -79,6 +103,7 @@ static bool collect(srv_children *c, study_entry *e, int i) {
   bool ended = true;
   if (strcmp(state, "successful") == 0) {
     cJSON *doc = srv_store_result(c->store, e->child[i], NULL);
+    publish_point(e, i, doc);
     tm_study_put(e->study, i, doc ? TM_OK : TM_EIO, doc,
                  doc ? NULL : "the child's result could not be read");
     cJSON_Delete(doc);
@@ -131,8 +156,10 @@ static void finish_parent(srv_children *c, study_entry *e, const cJSON *body) {
                           .n_artifacts = res.n_artifacts};
     if (!rows || !sum_txt || !doc_txt)
       srv_store_fail(c->store, e->seq, "out of memory while storing the result");
-    else if (srv_store_finish(c->store, e->seq, &out))
+    else if (srv_store_finish(c->store, e->seq, &out)) {
       srv_metrics_job_duration(srv_mono() - e->t0);
+      srv_sse_status(e->seq, "successful", 100);
+    }
     for (size_t i = 0; i < k; i++) free(rows[i].data);
     free(rows);
     free(sum_txt);
@@ -140,7 +167,7 @@ static void finish_parent(srv_children *c, study_entry *e, const cJSON *body) {
     cJSON_Delete(series);
   } else {
     char *msg = srv_errors_text(st, &errs);
-    srv_store_fail(c->store, e->seq, msg);
+    if (srv_store_fail(c->store, e->seq, msg)) srv_sse_status(e->seq, "failed", NAN);
     fprintf(stderr, "children: study %lld failed: %s\n", (long long)e->seq, msg);
     free(msg);
   }
@@ -204,6 +231,7 @@ static void pump(srv_children *c, study_entry *e, const cJSON *body) {
   for (;;) {
     if (tm_study_received(e->study) < tm_study_issued(e->study)) {
       srv_store_progress(c->store, e->seq, 100.0 * tm_study_progress(e->study));
+      srv_sse_progress(e->seq, 100.0 * tm_study_progress(e->study));
       return;
     }
     int first = 0, count = 0;
@@ -253,7 +281,7 @@ static study_entry *build(srv_children *c, int64_t seq, const cJSON *body) {
     c->cap = cap;
   }
   study_entry *e = &c->e[c->n++];
-  *e = (study_entry){.seq = seq, .study = s, .t0 = srv_mono()};
+  *e = (study_entry){.seq = seq, .study = s, .t0 = srv_mono(), .body = cJSON_Duplicate(body, 1)};
   return e;
 }
 

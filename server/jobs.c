@@ -21,6 +21,7 @@
 #include "metrics.h"
 #include "pipeline.h"
 #include "tumbler/study.h"
+#include "sse.h"
 #include "util.h"
 
 enum { CANCEL_NONE = 0, CANCEL_USER = 1, CANCEL_DRAIN = 2 };
@@ -57,11 +58,12 @@ static void on_progress(void *user, double fraction) {
   worker *w = user;
   double t = srv_mono();
   /* At least once a second is the contract; twice leaves margin. */
-  if (t - w->last_write < 0.5) return;
-  w->last_write = t;
   if (!isfinite(fraction)) return;
   if (fraction < 0) fraction = 0;
   if (fraction > 1) fraction = 1;
+  srv_sse_progress(w->seq, 100.0 * fraction); /* watchers see every report */
+  if (t - w->last_write < 0.5) return;
+  w->last_write = t;
   srv_store_progress(w->owner->cfg.store, w->seq, 100.0 * fraction);
 }
 
@@ -100,6 +102,11 @@ static void on_checkpoint(void *user, const void *data, size_t len) {
   srv_store_checkpoint_put(w->owner->cfg.store, w->seq, data, len);
 }
 
+static void on_point(void *user, const char *series, double x, double y) {
+  worker *w = user;
+  srv_sse_point(w->seq, series, x, y);
+}
+
 /* Runs one started job to its end state in the store. */
 static void run_job(worker *w, int64_t seq) {
   srv_jobs *j = w->owner;
@@ -134,6 +141,7 @@ static void run_job(worker *w, int64_t seq) {
   tm_run_opts opts = {.threads = j->cfg.threads_per_job,
                       .cancelled = is_cancelled,
                       .progress = on_progress,
+                      .point = on_point,
                       .user = w,
                       .limits = j->cfg.limits};
   /* A job that ran before (crash, kill, drain) resumes from its last
@@ -168,7 +176,8 @@ static void run_job(worker *w, int64_t seq) {
       char why[4200];
       snprintf(why, sizeof why, "poison job: its worker process died in each of %d attempts"
                " (max-attempts = %ld); last: %s", att, j->cfg.max_attempts, msg);
-      persist(w, srv_store_fail(st, seq, why), again_fail, why);
+      if (persist(w, srv_store_fail(st, seq, why), again_fail, why))
+        srv_sse_status(seq, "failed", NAN);
     }
     free(msg);
   } else if (rc == TM_OK) {
@@ -200,6 +209,7 @@ static void run_job(worker *w, int64_t seq) {
       persist(w, srv_store_fail(st, seq, m), again_fail, m);
     } else if (persist(w, srv_store_finish(st, seq, &out), again_finish, &out)) {
       srv_metrics_job_duration(srv_mono() - t0);
+      srv_sse_status(seq, "successful", 100);
     }
     for (size_t i = 0; i < k; i++) free(rows[i].data);
     free(rows);
@@ -207,12 +217,15 @@ static void run_job(worker *w, int64_t seq) {
     free(doc_txt);
     cJSON_Delete(series);
   } else if (rc == TM_ECANCELED) {
-    if (atomic_load(&w->cancel) == CANCEL_DRAIN) srv_store_requeue(st, seq);
+    if (atomic_load(&w->cancel) == CANCEL_DRAIN && srv_store_requeue(st, seq))
+      srv_sse_status(seq, "accepted", 0);
     /* CANCEL_USER: the store already says dismissed. */
   } else {
     char *msg = srv_errors_text(rc, &errs);
-    if (persist(w, srv_store_fail(st, seq, msg), again_fail, msg))
+    if (persist(w, srv_store_fail(st, seq, msg), again_fail, msg)) {
       srv_metrics_job_duration(srv_mono() - t0);
+      srv_sse_status(seq, "failed", NAN);
+    }
     fprintf(stderr, "jobs: job %lld failed: %s\n", (long long)seq, msg);
     free(msg);
   }
@@ -266,6 +279,7 @@ static void *worker_main(void *arg) {
     pthread_mutex_unlock(&j->mu);
 
     if (srv_store_start(j->cfg.store, seq)) {
+      srv_sse_status(seq, "running", 0);
       run_job(w, seq);
     } else {
       char why[256];

@@ -12,6 +12,7 @@
 #include "problem.h"
 #include "study_jobs.h"
 #include "routes.h"
+#include "sse.h"
 #include "tumbler/json.h"
 #include "tumbler/study.h"
 #include "util.h"
@@ -272,6 +273,7 @@ void srv_route_job_delete(srv_req *rq, srv_resp *rs) {
                      "the job's children could not be dismissed");
     return;
   }
+  srv_sse_status(seq, "dismissed", NAN);
   status_response(rq, rs, 200, rq->seg[1]);
 }
 

@@ -141,6 +141,11 @@ typedef struct {
   size_t resume_len;
   /* Set by the driver: how many steps the resume skipped (0 = none). */
   long *resumed_steps;
+  /* Optional: a new point of a series while the run goes on (the sweep
+   * driver: its metric at one parameter value, once per finished run, from
+   * the run's own summary; replicates each report). Called from any of the
+   * run's threads, one call at a time. */
+  void (*point)(void *user, const char *series, double x, double y);
 } tm_run_opts;
 
 /* Full validation of a scene document: generic schema checks, the engine's own
