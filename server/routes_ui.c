@@ -12,6 +12,7 @@
 
 extern const tm_embedded_file tm_web_files[];
 extern const tm_embedded_file tm_example_files[];
+extern const tm_embedded_file tm_schema_files[]; /* engine/schema.c reads it too */
 
 static const tm_embedded_file *web_file(const char *name) {
   for (const tm_embedded_file *f = tm_web_files; f->path; f++)

@@ -10,7 +10,7 @@
 #include <stdlib.h>
 
 #include "tumbler/image.h"
-#include "unit.h"
+#include "../check.h"
 
 enum { FW = 40, FH = 30, PAD = 6 };
 
@@ -128,5 +128,5 @@ int main(void) {
   free(png);
   free(png2);
   free(png3);
-  return unit_report("picture");
+  return check_report("unit_picture");
 }
