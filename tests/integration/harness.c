@@ -559,6 +559,20 @@ static int in_list(const char *s, const char *list) {
   return 0;
 }
 
+double th_wait_idle(const th_daemon *d, double timeout_s) {
+  double t0 = th_now(), busy = -1;
+  for (;;) {
+    th_resp r;
+    th_get(d, "/health", &r);
+    cJSON *h = th_json(&r);
+    busy = th_num(h, "busy_workers", -1);
+    cJSON_Delete(h);
+    th_resp_free(&r);
+    if (busy == 0 || th_now() - t0 >= timeout_s) return busy;
+    th_sleep_ms(20);
+  }
+}
+
 cJSON *th_wait_job(const th_daemon *d, const char *id, const char *states,
                    double timeout_s) {
   double t0 = th_now();

@@ -126,6 +126,9 @@ cJSON *th_job(const th_daemon *d, const char *id);
  * Returns the last status info (caller deletes) or NULL. */
 cJSON *th_wait_job(const th_daemon *d, const char *id, const char *states,
                    double timeout_s);
+/* Polls GET /health every 20 ms until busy_workers is 0 or timeout_s passes;
+ * returns the last busy_workers seen (-1 if /health did not answer). */
+double th_wait_idle(const th_daemon *d, double timeout_s);
 /* Checks that a status info document has every contract field with the right
  * type; records checks. */
 void th_check_status_info(const cJSON *info, const char *what);

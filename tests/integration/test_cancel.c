@@ -84,17 +84,7 @@ int main(int argc, char **argv) {
   cJSON_Delete(j);
 
   /* The worker is free again: health shows it idle, a small job completes. */
-  t0 = th_now();
-  double busy = -1;
-  while (th_now() - t0 < 2) {
-    th_get(&d, "/health", &r);
-    cJSON *h = th_json(&r);
-    busy = th_num(h, "busy_workers", -1);
-    cJSON_Delete(h);
-    th_resp_free(&r);
-    if (busy == 0) break;
-    th_sleep_ms(50);
-  }
+  double busy = th_wait_idle(&d, 2);
   TH_CHECK(busy == 0, "busy_workers back to 0 after the cancel (got %g)", busy);
   char small_id[128];
   if (TH_CHECK(th_submit(&d, th_scene_small("cancel-after", 3), small_id, sizeof small_id) == 201,

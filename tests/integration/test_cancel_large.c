@@ -75,16 +75,7 @@ int main(int argc, char **argv) {
     cJSON_Delete(j);
     /* The status flips at once; what takes the engine's step is the worker
      * coming free, which is what a second job waits for. */
-    double busy = -1;
-    while (th_now() - tc < 10) {
-      th_get(&d, "/health", &r);
-      cJSON *h = th_json(&r);
-      busy = th_num(h, "busy_workers", -1);
-      cJSON_Delete(h);
-      th_resp_free(&r);
-      if (busy == 0) break;
-      th_sleep_ms(20);
-    }
+    double busy = th_wait_idle(&d, 10);
     double df = th_now() - tc;
     TH_CHECK(busy == 0 && df <= 1.0, "%s: worker free %.3f s after DELETE, want <= 1 s", eng, df);
     th_note("%s: dismissed %.3f s, worker free %.3f s after DELETE (progress was %.1f %%)", eng, dt,
