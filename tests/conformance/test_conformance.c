@@ -36,7 +36,7 @@
 
 #define CONF_ALLOC_FIRST   300  /* every one of the first N allocations fails once */
 #define CONF_ALLOC_SAMPLE  60   /* then this many spread over the rest of the run */
-#define CONF_ALLOC_SECONDS 4.0  /* per engine and kind of allocation */
+#define CONF_ALLOC_SECONDS 3.0  /* per engine and kind of allocation */
 #define CONF_BUDGET_S      0.05 /* estimated seconds a shrunk example may take */
 
 /* ---- check categories (the broken-engine mode asks for one) -------------- */
