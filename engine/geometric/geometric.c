@@ -100,6 +100,9 @@ static void estimate_cfg(const geo_config *cfg, tm_estimate *e) {
   /* the boundary layer adds a band of its depth along the old surface */
   double bl_cells = fmin(cfg->bl_depth / cell, N);
   double per = wedge + (8 + 2 * bl_cells) * chord + 50;
+  /* non-convex: the level search, the trapped-air flood and the collapses
+   * cost 3-5x a convex avalanche (tests/bench/README.md) */
+  if (cfg->shape.nonconvex) per *= 5;
   double grid_cells = (w / cell + 2) * (h / cell + 2);
   e->elements = inside;
   e->steps = steps;
