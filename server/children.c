@@ -158,6 +158,7 @@ static void finish_parent(srv_children *c, study_entry *e, const cJSON *body) {
       srv_store_fail(c->store, e->seq, "out of memory while storing the result");
     else if (srv_store_finish(c->store, e->seq, &out)) {
       srv_metrics_job_duration(srv_mono() - e->t0);
+      srv_sse_progress(e->seq, 100);
       srv_sse_status(e->seq, "successful", 100);
     }
     for (size_t i = 0; i < k; i++) free(rows[i].data);
@@ -215,7 +216,7 @@ static bool spawn(srv_children *c, study_entry *e, int first, int count) {
     e->n_child = first + count;
     for (int k = 0; k < count; k++) {
       if (rows[k].created)
-        srv_jobs_enqueue(c->jobs, rows[k].seq, false);
+        srv_jobs_enqueue_keyed(c->jobs, rows[k].seq, e->seq, false);
       else
         collect(c, e, first + k);
     }
@@ -231,7 +232,10 @@ static void pump(srv_children *c, study_entry *e, const cJSON *body) {
   for (;;) {
     if (tm_study_received(e->study) < tm_study_issued(e->study)) {
       srv_store_progress(c->store, e->seq, 100.0 * tm_study_progress(e->study));
-      srv_sse_progress(e->seq, 100.0 * tm_study_progress(e->study));
+      /* watchers hear of each finished child (the last one's is the 100 %
+       * sent with the parent's result) */
+      if (tm_study_received(e->study) > 0)
+        srv_sse_progress(e->seq, 100.0 * tm_study_progress(e->study));
       return;
     }
     int first = 0, count = 0;

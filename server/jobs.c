@@ -1,6 +1,8 @@
-/* Queue + worker pool. The queue is an array sorted by seq (appends are the
- * common case; recovered and concurrently committed jobs are inserted in
- * place). A worker's `cancel` is read by the engine loop between steps:
+/* Queue + worker pool. The queue is an array sorted by (key, seq), where
+ * the key is the job's own seq, or its parent's for a study's or sweep's
+ * child, so children run in their parent's place, ahead of jobs submitted
+ * after it (appends are the common case; recovered and concurrently
+ * committed jobs are inserted in place). A worker's `cancel` is read by the engine loop between steps:
  * CANCEL_USER ends the job dismissed (the store already says so),
  * CANCEL_DRAIN puts it back to accepted for the next start. */
 #include "jobs.h"
@@ -39,6 +41,7 @@ struct srv_jobs {
   pthread_mutex_t mu;
   pthread_cond_t work_cv, idle_cv;
   int64_t *queue;
+  int64_t *qkey; /* ordering key of queue[i] (see the top) */
   size_t head, len, cap; /* queue[head .. head+len) */
   long reserved;
   int busy;
@@ -346,32 +349,44 @@ void srv_jobs_release(srv_jobs *j) {
 }
 
 void srv_jobs_enqueue(srv_jobs *j, int64_t seq, bool reserved) {
+  srv_jobs_enqueue_keyed(j, seq, seq, reserved);
+}
+
+void srv_jobs_enqueue_keyed(srv_jobs *j, int64_t seq, int64_t key, bool reserved) {
   pthread_mutex_lock(&j->mu);
   if (reserved && j->reserved > 0) j->reserved--;
   if (j->head + j->len == j->cap) {
     if (j->head > 0) {
       memmove(j->queue, j->queue + j->head, j->len * sizeof *j->queue);
+      memmove(j->qkey, j->qkey + j->head, j->len * sizeof *j->qkey);
       j->head = 0;
     }
     if (j->len == j->cap) {
       size_t cap = j->cap ? j->cap * 2 : 256;
       int64_t *q = realloc(j->queue, cap * sizeof *q);
-      if (!q) {
+      if (q) j->queue = q;
+      int64_t *k = q ? realloc(j->qkey, cap * sizeof *k) : NULL;
+      if (k) j->qkey = k;
+      if (!q || !k) {
         pthread_mutex_unlock(&j->mu);
         fprintf(stderr, "jobs: out of memory; job %lld stays accepted until restart\n",
                 (long long)seq);
         return;
       }
-      j->queue = q;
       j->cap = cap;
     }
   }
-  /* Insert in seq order, scanning from the tail (usually zero steps). */
+  /* Insert in (key, seq) order, scanning from the tail (usually zero steps). */
   size_t pos = j->len;
-  while (pos > 0 && j->queue[j->head + pos - 1] > seq) pos--;
+  while (pos > 0 && (j->qkey[j->head + pos - 1] > key ||
+                     (j->qkey[j->head + pos - 1] == key && j->queue[j->head + pos - 1] > seq)))
+    pos--;
   memmove(j->queue + j->head + pos + 1, j->queue + j->head + pos,
           (j->len - pos) * sizeof *j->queue);
+  memmove(j->qkey + j->head + pos + 1, j->qkey + j->head + pos,
+          (j->len - pos) * sizeof *j->qkey);
   j->queue[j->head + pos] = seq;
+  j->qkey[j->head + pos] = key;
   j->len++;
   pthread_cond_signal(&j->work_cv);
   pthread_mutex_unlock(&j->mu);
@@ -383,6 +398,8 @@ void srv_jobs_cancel(srv_jobs *j, int64_t seq) {
     if (j->queue[j->head + i] != seq) continue;
     memmove(j->queue + j->head + i, j->queue + j->head + i + 1,
             (j->len - i - 1) * sizeof *j->queue);
+    memmove(j->qkey + j->head + i, j->qkey + j->head + i + 1,
+            (j->len - i - 1) * sizeof *j->qkey);
     j->len--;
     break;
   }
@@ -450,6 +467,7 @@ void srv_jobs_destroy(srv_jobs *j) {
   pthread_cond_destroy(&j->idle_cv);
   srv_children_destroy(j->children);
   free(j->queue);
+  free(j->qkey);
   free(j->w);
   free(j);
 }

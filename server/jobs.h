@@ -38,6 +38,9 @@ bool srv_jobs_reserve(srv_jobs *j);
 void srv_jobs_release(srv_jobs *j);
 /* Queues a committed job (kept in seq order). */
 void srv_jobs_enqueue(srv_jobs *j, int64_t seq, bool reserved);
+/* The same, ordered by `key` before seq: a child passes its parent's seq so
+ * that it runs in its parent's place in the queue. */
+void srv_jobs_enqueue_keyed(srv_jobs *j, int64_t seq, int64_t key, bool reserved);
 /* Removes a queued job, or asks its worker to stop between steps (the store
  * already says dismissed). */
 void srv_jobs_cancel(srv_jobs *j, int64_t seq);
