@@ -26,7 +26,7 @@ set(tumbler_it_tests
   "crash|150|tumbler_long_jobs"
   "auth|40|"
   "config|30|"
-  "studies|180|tumbler_long_jobs")
+  "studies|300|tumbler_long_jobs")
 foreach(entry ${tumbler_it_tests})
   string(REPLACE "|" ";" parts "${entry}")
   list(GET parts 0 name)

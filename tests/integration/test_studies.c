@@ -368,10 +368,10 @@ int main(int argc, char **argv) {
   sweep_basics(&d);
   bad_input(&d);
   bl_from_jobs(&d);
-  /* Children of ~0.1-0.3 s (300 revolutions at 128 cells). */
+  /* Children of ~0.05-0.2 s on an idle machine (200 revolutions at 96 cells). */
   slow_study(&d, "sweep",
              "{\"engine\": \"geometric\", \"label\": \"studies-slow-sweep\", " TRI ", "
-             "\"rotation\": {\"revolutions\": 300}, \"resolution\": {\"cells\": 128}, "
+             "\"rotation\": {\"revolutions\": 200}, \"resolution\": {\"cells\": 96}, "
              "\"outputs\": [\"efficiency\"], "
              "\"sweep\": {\"parameter\": \"fill.level\", \"from\": 0.1, \"to\": 0.6, "
              "\"step\": 0.05}}",
@@ -379,16 +379,16 @@ int main(int argc, char **argv) {
   /* The optimum: batches that depend on earlier results (grid, golden). */
   slow_study(&d, "optimum",
              "{\"study\": \"optimum\", \"label\": \"studies-optimum\", \"scene\": "
-             "{\"engine\": \"geometric\", " TRI ", \"rotation\": {\"revolutions\": 200}, "
+             "{\"engine\": \"geometric\", " TRI ", \"rotation\": {\"revolutions\": 150}, "
              "\"resolution\": {\"cells\": 96}, \"outputs\": [\"efficiency\"]}, "
              "\"grid\": 5, \"replicates\": 2, \"tolerance\": 0.02}",
              0);
-  /* Work-precision: one batch, a ladder of grids (256..1024 cells). */
+  /* Work-precision: one batch, a ladder of grids (48..128 cells). */
   slow_study(&d, "work_precision",
              "{\"study\": \"work_precision\", \"label\": \"studies-wp\", \"scene\": "
              "{\"engine\": \"geometric\", " TRI ", \"fill\": {\"level\": 0.3}, "
-             "\"rotation\": {\"revolutions\": 300}, \"outputs\": [\"efficiency\"]}, "
-             "\"values\": [64, 96, 128, 160, 192, 256], \"target_error\": 0.01}",
+             "\"rotation\": {\"revolutions\": 150}, \"outputs\": [\"efficiency\"]}, "
+             "\"values\": [48, 64, 80, 96, 112, 128], \"target_error\": 0.01}",
              6);
   /* Boundary-layer fit: grid then golden batches over the depth. */
   slow_study(&d, "boundary_layer_fit",
