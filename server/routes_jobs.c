@@ -254,13 +254,21 @@ void srv_route_job_delete(srv_req *rq, srv_resp *rs) {
   }
   if (strcmp(prev, "accepted") == 0 || strcmp(prev, "running") == 0)
     srv_jobs_cancel(rq->app->jobs, seq);
-  if (srv_children_dismiss(srv_jobs_children(rq->app->jobs), seq,
+  cJSON *info = srv_store_status(rq->app->store, rq->seg[1], NULL, NULL);
+  /* A study or sweep (it has a kind): its children go with it. */
+  if (info && cJSON_GetObjectItemCaseSensitive(info, "kind") &&
+      srv_children_dismiss(srv_jobs_children(rq->app->jobs), seq,
                            ch && strcmp(ch, "dismiss") == 0) < 0) {
+    cJSON_Delete(info);
     srv_resp_problem(rs, 503, "storage", "Storage unavailable",
                      "the job's children could not be dismissed");
     return;
   }
-  status_response(rq, rs, 200, rq->seg[1]);
+  if (!info) {
+    srv_resp_problem(rs, 500, "storage", "Storage error", "the job could not be read back");
+    return;
+  }
+  srv_resp_json(rs, 200, info);
 }
 
 /* Finds a job that has results; otherwise answers 404 or 409 and returns 0. */
