@@ -417,16 +417,17 @@ static tm_status wp_finish(tm_study *s, void *data, tm_result *out, tm_errors *e
   double lnA = m ? (sy - q * sx) / m : 0;
   cJSON *rec = cJSON_AddObjectToObject(study, "recommended");
   cJSON_AddNumberToObject(rec, "target_error", d->target);
+  /* The coarsest rung from which on every finer one meets the target too (a
+   * coarse rung that lands near the reference by chance is not enough). */
   int pick = -1;
-  for (int k = 0; k < n && pick < 0; k++)
-    if (err[ord[k]] <= d->target) pick = ord[k];
+  for (int k = n - 1; k >= 0 && err[ord[k]] <= d->target; k--) pick = ord[k];
   if (pick >= 0) {
     cJSON_AddNumberToObject(rec, "resolution", d->values[pick]);
     cJSON_AddNumberToObject(rec, "error", err[pick]);
     cJSON_AddNumberToObject(rec, "predicted_wall_seconds", wall[pick]);
     cJSON_AddBoolToObject(rec, "extrapolated", false);
-    cJSON_AddStringToObject(rec, "method", "the coarsest rung of the ladder whose error meets "
-                            "the target; its cost is the one measured");
+    cJSON_AddStringToObject(rec, "method", "the coarsest rung of the ladder from which on "
+                            "every rung meets the target; its cost is the one measured");
   } else if (isfinite(p) && err[f] > 0) {
     /* err ~ C h^p through the finest rung */
     double hn = h[f] * pow(d->target / err[f], 1 / p);
@@ -434,11 +435,31 @@ static tm_status wp_finish(tm_study *s, void *data, tm_result *out, tm_errors *e
     if (!d->step_like) v = ceil(v);
     cJSON_AddNumberToObject(rec, "resolution", v);
     cJSON_AddNumberToObject(rec, "error", d->target);
-    cJSON_AddNumberToObject(rec, "predicted_wall_seconds", exp(lnA + q * log(1 / hn)));
+    /* Cost: the engine's own estimate at that resolution, scaled by what
+     * the finest rung measured against its estimate; else the power law
+     * fitted to the ladder's wall times. */
+    double pred = exp(lnA + q * log(1 / hn));
+    bool by_estimate = false;
+    cJSON *sv = study_scene_at(study_base(s), d->pointer, v, 0);
+    cJSON *sf = study_scene_at(study_base(s), d->pointer, d->values[f], 0);
+    tm_estimate ev = {0}, ef = {0};
+    tm_errors ee = {0};
+    if (sv && sf && tm_scene_check(sv, NULL, &ev, &ee) == TM_OK &&
+        tm_scene_check(sf, NULL, &ef, &ee) == TM_OK && ev.seconds > 0 && ef.seconds > 0 &&
+        wall[f] > 0) {
+      pred = wall[f] * ev.seconds / ef.seconds;
+      by_estimate = true;
+    }
+    tm_errors_free(&ee);
+    cJSON_Delete(sv);
+    cJSON_Delete(sf);
+    cJSON_AddNumberToObject(rec, "predicted_wall_seconds", pred);
     cJSON_AddBoolToObject(rec, "extrapolated", true);
-    char mm[240];
-    snprintf(mm, sizeof mm, "beyond the ladder: error ~ h^%.3g through the finest rung, wall "
-             "time ~ resolution^%.3g fitted to the ladder's runs", p, q);
+    char mm[300];
+    snprintf(mm, sizeof mm, "beyond the ladder: error ~ h^%.3g through the finest rung; cost %s",
+             p, by_estimate ? "the engine's estimate there, scaled by the finest rung's measured "
+                              "over estimated wall time"
+                            : "from wall time ~ resolution^q fitted to the ladder's runs");
     cJSON_AddStringToObject(rec, "method", mm);
   } else {
     cJSON_AddNullToObject(rec, "resolution");
