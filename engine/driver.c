@@ -106,9 +106,9 @@ tm_status tm_run_leaf(const tm_engine_ops *eng, const cJSON *scene,
   return st;
 }
 
-tm_status tm_run_batch(const tm_engine_ops *eng, cJSON *const *scenes, int n, const tm_run_opts *opts,
-                       int done, int total, tm_result *res, tm_status *st,
-                       tm_errors *errs) {
+tm_status tm_run_batch(const tm_engine_ops *eng, cJSON *const *scenes, int n,
+                       const tm_run_opts *opts, int done, int total,
+                       tm_result *res, tm_status *st, tm_errors *errs) {
   tm_run_opts po = {0};
   if (opts) po = *opts;
   po.threads = 1;

@@ -483,7 +483,8 @@ static bool list_param(void *user, const char *key, const char *val) {
   if (strcmp(key, "engine") == 0) return *val ? (q->engine = val, true) : fail_param(lp, key, "must not be empty%s", "");
   if (strcmp(key, "shape") == 0) return *val ? (q->shape = val, true) : fail_param(lp, key, "must not be empty%s", "");
   if (strcmp(key, "label") == 0) return (q->label = val, true);
-  if (strcmp(key, "kind") == 0) return *val ? (q->kind = val, true) : fail_param(lp, key, "must not be empty%s", "");
+  if (strcmp(key, "kind") == 0)
+    return *val ? (q->kind = val, true) : fail_param(lp, key, "must not be empty%s", "");
   if (strcmp(key, "parent") == 0) {
     /* parent=ID: the children of a study; parent=none: jobs that are no
      * study's child. */
@@ -559,7 +560,8 @@ static bool list_param(void *user, const char *key, const char *val) {
     return true;
   }
   return fail_param(lp, key,
-                    "unknown query parameter; use state, engine, shape, label, parent, kind, fill_min, "
+                    "unknown query parameter; use state, engine, shape, label, parent, kind, "
+                    "fill_min, "
                     "fill_max, created_after, created_before, <metric>_min, <metric>_max, "
                     "sort, limit, cursor%s",
                     "");

@@ -55,8 +55,10 @@ static tm_status opt_read(const cJSON *body, opt_data *d, tm_errors *errs) {
   tm_errors *e = errs ? errs : &local;
   size_t before = e->count;
   memset(d, 0, sizeof *d);
-  static const char *const ok[] = {"study", "label", "scene", "parameter", "metric", "goal", "range",
-                                   "grid", "replicates", "tolerance", "max_evaluations", NULL};
+  static const char *const ok[] = {"study",      "label",     "scene",
+                                   "parameter",  "metric",    "goal",
+                                   "range",      "grid",      "replicates",
+                                   "tolerance",  "max_evaluations", NULL};
   const cJSON *m;
   cJSON_ArrayForEach(m, body) {
     bool known = false;
@@ -353,20 +355,16 @@ static int cmp_x(const void *a, const void *b) {
 
 static tm_status opt_finish(tm_study *s, void *data, tm_result *out, tm_errors *errs) {
   opt_data *d = data;
-  for (int k = 0; k < tm_study_issued(s); k++)
-    if (study_status(s, k) != TM_OK) {
-      tm_errors_add(errs, "", "optimum study: run %d (%s = %g, replicate %d) failed: %s", k,
-                    d->param, d->ev[0].x, 0, study_message(s, k) ? study_message(s, k) : "");
-      /* name the right evaluation */
-      for (int i = 0; i < d->n_ev; i++)
-        if (k >= d->ev[i].first && k < d->ev[i].first + d->per_eval)
-          snprintf(errs->items[errs->count - 1].detail, sizeof errs->items[0].detail,
-                   "optimum study: run %d (%s = %g, replicate %d) failed: %s", k, d->param,
-                   d->ev[i].x, k - d->ev[i].first,
-                   study_message(s, k) ? study_message(s, k) : "");
-      study_total_cost(s, out);
-      return study_status(s, k);
-    }
+  for (int k = 0; k < tm_study_issued(s); k++) {
+    if (study_status(s, k) == TM_OK) continue;
+    int i = 0; /* the evaluation this run belongs to */
+    while (i + 1 < d->n_ev && k >= d->ev[i + 1].first) i++;
+    tm_errors_add(errs, "", "optimum study: run %d (%s = %g, replicate %d) failed: %s", k,
+                  d->param, d->ev[i].x, k - d->ev[i].first,
+                  study_message(s, k) ? study_message(s, k) : "");
+    study_total_cost(s, out);
+    return study_status(s, k);
+  }
   for (int i = 0; i < d->n_ev; i++)
     if (isnan(d->ev[i].mean)) eval_measure(s, d, &d->ev[i]);
   int b = 0;

@@ -26,9 +26,9 @@ struct tm_study {
   bool done;
 };
 
-static const study_kind *const kinds[] = {&tm_study_kind_sweep, &tm_study_kind_optimum,
-                                          &tm_study_kind_boundary_layer, &tm_study_kind_work_precision,
-                                          NULL};
+static const study_kind *const kinds[] = {
+    &tm_study_kind_sweep, &tm_study_kind_optimum, &tm_study_kind_boundary_layer,
+    &tm_study_kind_work_precision, NULL};
 
 const char *const *tm_study_kinds(void) {
   static const char *names[sizeof kinds / sizeof kinds[0]];

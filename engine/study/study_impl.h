@@ -53,7 +53,8 @@ cJSON *study_scene_at(const cJSON *base, const char *pointer, double value,
 /* The seed of replicate 0: the scene's own, else 1. */
 double study_base_seed(const cJSON *scene);
 /* Sums every numeric member of the children's cost into cost (their total
- * work), their cpu_seconds into points_cpu_seconds (wall times overlap), and each member's largest value into cost.max; marks
+ * work), their cpu_seconds into points_cpu_seconds (wall times overlap),
+ * and each member's largest value into cost.max; marks
  * the children's outputs as computed. */
 void study_total_cost(const tm_study *s, tm_result *out);
 /* Snaps v to 12 significant digits (0.05 + 2 * 0.05 prints as 0.15). */

@@ -32,17 +32,17 @@ void tm_run_decorate(tm_result *out, const char *engine, const cJSON *scene,
                      double c0);
 
 /* Runs n independent scenes (each a complete single-run scene with its own
- * "engine") through tm_run_leaf(eng, ...), in parallel with OpenMP over opts->threads
- * threads, each run single-threaded and writing only its own slot, so the
+ * "engine") through tm_run_leaf(eng, ...), in parallel with OpenMP over
+ * opts->threads threads, each run single-threaded and writing only its own slot, so the
  * outcome does not depend on the thread count. res[i] must be
  * tm_result_init'ed and errs[i] zeroed by the caller; st[i] receives each
  * run's status (TM_ECANCELED for runs not started once opts->cancelled says
  * stop). opts->progress, if set, is called with (done + k) / total after each
  * finished run (k runs finished in this batch). Returns TM_OK (the per-run
  * outcomes are in st[]). */
-tm_status tm_run_batch(const tm_engine_ops *eng, cJSON *const *scenes, int n, const tm_run_opts *opts,
-                       int done, int total, tm_result *res, tm_status *st,
-                       tm_errors *errs);
+tm_status tm_run_batch(const tm_engine_ops *eng, cJSON *const *scenes, int n,
+                       const tm_run_opts *opts, int done, int total,
+                       tm_result *res, tm_status *st, tm_errors *errs);
 
 /* Seconds of the monotonic wall clock and of the process's CPU time (for the
  * `cost` every engine reports). Thread-safe. */
