@@ -267,14 +267,22 @@ void srv_route_job_delete(srv_req *rq, srv_resp *rs) {
   }
   if (strcmp(prev, "accepted") == 0 || strcmp(prev, "running") == 0)
     srv_jobs_cancel(rq->app->jobs, seq);
-  if (srv_children_dismiss(srv_jobs_children(rq->app->jobs), seq,
+  cJSON *info = srv_store_status(rq->app->store, rq->seg[1], NULL, NULL);
+  /* A study or sweep (it has a kind): its children go with it. */
+  if (info && cJSON_GetObjectItemCaseSensitive(info, "kind") &&
+      srv_children_dismiss(srv_jobs_children(rq->app->jobs), seq,
                            ch && strcmp(ch, "dismiss") == 0) < 0) {
+    cJSON_Delete(info);
     srv_resp_problem(rs, 503, "storage", "Storage unavailable",
                      "the job's children could not be dismissed");
     return;
   }
   srv_sse_status(seq, "dismissed", NAN);
-  status_response(rq, rs, 200, rq->seg[1]);
+  if (!info) {
+    srv_resp_problem(rs, 500, "storage", "Storage error", "the job could not be read back");
+    return;
+  }
+  srv_resp_json(rs, 200, info);
 }
 
 /* Finds a job that has results; otherwise answers 404 or 409 and returns 0. */
@@ -491,7 +499,8 @@ static bool list_param(void *user, const char *key, const char *val) {
   if (strcmp(key, "engine") == 0) return *val ? (q->engine = val, true) : fail_param(lp, key, "must not be empty%s", "");
   if (strcmp(key, "shape") == 0) return *val ? (q->shape = val, true) : fail_param(lp, key, "must not be empty%s", "");
   if (strcmp(key, "label") == 0) return (q->label = val, true);
-  if (strcmp(key, "kind") == 0) return *val ? (q->kind = val, true) : fail_param(lp, key, "must not be empty%s", "");
+  if (strcmp(key, "kind") == 0)
+    return *val ? (q->kind = val, true) : fail_param(lp, key, "must not be empty%s", "");
   if (strcmp(key, "parent") == 0) {
     /* parent=ID: the children of a study; parent=none: jobs that are no
      * study's child. */
@@ -567,7 +576,8 @@ static bool list_param(void *user, const char *key, const char *val) {
     return true;
   }
   return fail_param(lp, key,
-                    "unknown query parameter; use state, engine, shape, label, parent, kind, fill_min, "
+                    "unknown query parameter; use state, engine, shape, label, parent, kind, "
+                    "fill_min, "
                     "fill_max, created_after, created_before, <metric>_min, <metric>_max, "
                     "sort, limit, cursor%s",
                     "");

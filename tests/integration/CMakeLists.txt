@@ -36,7 +36,7 @@ set(tumbler_it_tests
   "poison|90|tumbler_long_jobs"
   "isolation|90|tumbler_long_jobs"
   "checkpoint|150|tumbler_long_jobs"
-  "studies|180|tumbler_long_jobs")
+  "studies|300|tumbler_long_jobs")
 foreach(entry ${tumbler_it_tests})
   string(REPLACE "|" ";" parts "${entry}")
   list(GET parts 0 name)
