@@ -649,9 +649,10 @@ static tm_status validate(const cJSON *scene, tm_errors *errs) {
   return st;
 }
 
-/* Bytes per particle of the system as measured (864 for a dense fcc bed with
- * its two pair lists, tests/validation/dem/test_engine.c), rounded up. */
-#define DEM_BYTES_PER_PARTICLE 900.0
+/* Bytes per particle of the system as measured (973 for a dense fcc bed with
+ * its two pair lists and the subset bookkeeping, tests/validation/dem/test_engine.c),
+ * rounded up. */
+#define DEM_BYTES_PER_PARTICLE 1000.0
 
 static tm_status estimate(const cJSON *scene, tm_estimate *est) {
   tm_dem_scene *c = malloc(sizeof *c);

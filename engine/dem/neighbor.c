@@ -694,7 +694,7 @@ tm_status tm_dem_rebuild_team(tm_dem_system *s, const tm_dem_model *m) {
 
 tm_status tm_dem_rebuild(tm_dem_system *s, const tm_dem_model *m) {
   int T = s->nthreads;
-  if (T > 1 && s->n > 2000 && s->na > 2000 && !omp_in_parallel()) {
+  if (T > 1 && s->n > 2000 && !omp_in_parallel()) {
     tm_status st = TM_OK;
 #pragma omp parallel num_threads(T)
     {

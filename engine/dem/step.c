@@ -648,7 +648,6 @@ static tm_status run_serial(tm_dem_system *s, tm_dem_model *m, long nsteps,
     if (s->turn_left < 0) flags |= 1;
     s->time += m->dt;
     s->steps++;
-    s->work += s->na;
     if (flags & 6) {
       explain(s, m, flags, vmax2, bad, why, why_len);
       return TM_EUNSTABLE;
@@ -660,6 +659,7 @@ static tm_status run_serial(tm_dem_system *s, tm_dem_model *m, long nsteps,
         return st;
       }
     }
+    s->work += s->na; /* the force loop's particles */
     wall_now w[TM_DEM_WALLS_NOW];
     int nw = walls_at(m, m->angle, w);
     memset(s->ft, 0, 64 * (size_t)s->na);
@@ -680,8 +680,9 @@ static tm_status run_serial(tm_dem_system *s, tm_dem_model *m, long nsteps,
  * step's first barrier orders that before the buffers are cleared again. */
 static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
                               char *why, size_t why_len) {
-  const int T = s->nthreads, n = s->na;
+  const int T = s->nthreads;
   const double turn = m->omega * m->dt;
+  long work = 0;
   int tflags[DEM_MAX_THREADS], tbad[DEM_MAX_THREADS];
   double tvmax[DEM_MAX_THREADS];
   const double angle0 = m->angle, time0 = s->time;
@@ -698,6 +699,9 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
 #pragma omp single
       fewer = 1;
     } else {
+      /* the active prefix can change at a rebuild (frozen ones come into
+       * reach): the ranges follow it */
+      int n = s->na;
       int i0 = (int)((long)n * t / T), i1 = (int)((long)n * (t + 1) / T);
       long step;
       int fl = 0;
@@ -705,7 +709,10 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
       for (step = 0; step < nsteps && !stop; step++) {
         tflags[t] = kick_drift(s, m, step == 0 ? 0.5 * m->dt : m->dt, i0, i1, &tvmax[t], &tbad[t]);
         if (t == 0) {
-          /* the passive frozen ones turn with the container unseen */
+          /* the passive frozen ones turn with the container unseen (a
+           * rebuild in this call brings them up to date) */
+          s->passive_turn += turn;
+          s->fz_angle += turn;
           s->turn_left -= fabs(turn);
           if (s->turn_left < 0) tflags[0] |= 1;
         }
@@ -721,7 +728,10 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
             if (t == 0) rst = r;
             break;
           }
+          n = s->na;
+          i0 = (int)((long)n * t / T), i1 = (int)((long)n * (t + 1) / T);
         }
+        if (t == 0) work += n;
         wall_now w[TM_DEM_WALLS_NOW];
         int nw = walls_at(m, angle0 + (step + 1) * m->omega * m->dt, w);
         memset(s->ft + 8 * (size_t)i0, 0, 64 * (size_t)(i1 - i0));
@@ -766,9 +776,7 @@ static tm_status run_parallel(tm_dem_system *s, tm_dem_model *m, long nsteps,
   s->time = time0 + done * m->dt;
   s->steps = steps0 + done;
   s->team_steps += done;
-  s->work += done * n;
-  s->passive_turn += done * turn;
-  s->fz_angle += done * turn;
+  s->work += work;
   s->barrier_spin_ns = atomic_load(&bar.spin_ns);
   if (rst != TM_OK) {
     snprintf(why, why_len, "out of memory rebuilding the neighbour list");

@@ -38,9 +38,10 @@ static const tm_dem_material MAT = {.density = 2500, .youngs = 1e7, .poisson = 0
 /* An fcc-like bed of side x side x depth sites at spacing 2.02 A, centred on
  * the axis, the sites with x < -far_from left out when far is 0 (so a bed
  * with and one without the far bulk share the tags of the rest). */
+static int bed_threads = 1;
 static tm_dem_system *bed(int side, int depth, int with_far, double far_x, int *nmob,
                           double mob_x0, double mob_x1) {
-  tm_dem_system *s = tm_dem_create(side * side * depth, 1);
+  tm_dem_system *s = tm_dem_create(side * side * depth, bed_threads);
   double sp = 2.02 * A, h = 0.5 * (side - 1) * sp;
   /* first the ones that are not far (mobile or near), then the far ones */
   for (int pass = 0; pass < 2; pass++)
@@ -117,8 +118,12 @@ static void cost(void) {
   tm_dem_destroy(sub);
 }
 
-static void invisible(void) {
-  int side = 30, depth = 2, nm1, nm2;
+/* side 30, one thread: the serial loop; side 64 with the system that has
+ * the far bulk on two threads: the team loop, whose ranges follow the active
+ * prefix as frozen ones join it (results are the same at any thread count,
+ * test_threads.c, so the comparison stays exact). */
+static void invisible(int side, int threads) {
+  int depth = 2, nm1, nm2;
   double sp = 2.02 * A, h = 0.5 * (side - 1) * sp;
   tm_dem_model m1, m2;
   model(&m1, h + sp);
@@ -126,7 +131,10 @@ static void invisible(void) {
   m1.omega = m2.omega = 3.0; /* rad/s: the frozen ones turn, several rebuilds */
   /* mobile: a band near x = 0.01; far: x < -0.005, well beyond reach */
   double far_x = -0.005, x0 = 0.008, x1 = 0.014;
+  if (side > 30) x0 = 0.0, x1 = 0.03; /* about 2,900 mobile: the team path */
+  bed_threads = threads;
   tm_dem_system *a = bed(side, depth, 1, far_x, &nm1, x0, x1);
+  bed_threads = 1;
   tm_dem_system *b = bed(side, depth, 0, far_x, &nm2, x0, x1);
   int na = tm_dem_count(a), nb = tm_dem_count(b);
   /* the far ones' start, to check where they end */
@@ -155,16 +163,25 @@ static void invisible(void) {
     double x = c * p[0] - sn * p[1], y = sn * p[0] + c * p[1];
     worst_far = fmax(worst_far, fmax(fabs(xa[4 * i] - x), fabs(xa[4 * i + 1] - y)));
   }
-  printf("invisible: %d particles with the far bulk, %d without, %d mobile; after %ld steps "
+  printf("invisible (%d threads): %d particles with the far bulk, %d without, %d mobile; after %ld steps "
          "(%.3f rad) max position difference %.3g m; far ones off their rotation by %.3g m; "
          "rebuilds %ld and %ld; work %ld and %ld\n",
-         na, nb, nm1, steps, ang, worst, worst_far, tm_dem_rebuilds(a), tm_dem_rebuilds(b),
+         tm_dem_threads(a), na, nb, nm1, steps, ang, worst, worst_far, tm_dem_rebuilds(a), tm_dem_rebuilds(b),
          tm_dem_work(a), tm_dem_work(b));
   CHECK(nm1 == nm2 && nm1 > 0, "mobile sets differ");
   CHECK(worst <= 1e-12, "the far frozen bulk changed the trajectories by %.3g m", worst);
   CHECK(worst_far <= 1e-12, "far frozen particles off their circle by %.3g m", worst_far);
   CHECK(tm_dem_work(a) == tm_dem_work(b), "work with the far bulk %ld, without %ld",
         tm_dem_work(a), tm_dem_work(b));
+  if (threads > 1)
+    CHECK(tm_dem_team_steps(a) == tm_dem_steps(a), "the team took %ld of %ld steps",
+          tm_dem_team_steps(a), tm_dem_steps(a));
+  if (side > 30) {
+    free(start);
+    tm_dem_destroy(a);
+    tm_dem_destroy(b);
+    return;
+  }
 
   /* 3: switch: release a band at the other side, freeze the first one */
   long w0 = tm_dem_work(a), st0 = tm_dem_steps(a);
@@ -317,7 +334,8 @@ int main(void) {
   setvbuf(stdout, NULL, _IOLBF, 0);
   gsl_set_error_handler_off();
   cost();
-  invisible();
+  invisible(30, 1);
+  invisible(64, 2);
   cancel();
   hooks();
   printf("%s (%d failures)\n", dem_failures ? "FAILED" : "passed", dem_failures);
