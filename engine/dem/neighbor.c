@@ -448,7 +448,7 @@ static tm_status rebuild_prep(tm_dem_system *s, const tm_dem_model *m, rebuild_g
   for (int k = 0; k < na; k++) s->mv_dst[k] = k;
   /* the others of the slots involved ([0, max(na, na_old)) and the joiners'
    * own slots) fill the slots the prefix does not use */
-  int top = na > na_old ? na : na_old, nm = na, nf = 0;
+  int top = na > na_old ? na : na_old, nm = na, nf = 0; /* nf: free slots, = leftovers */
   int32_t *fre = items; /* free slots (items is no longer needed) */
   for (int q = na; q < top; q++) fre[nf++] = q;
   for (int k = 0; k < nj; k++)
@@ -459,7 +459,7 @@ static tm_status rebuild_prep(tm_dem_system *s, const tm_dem_model *m, rebuild_g
       s->mv_dst[nm] = fre[nm - na];
       nm++;
     }
-  (void)nf;
+  if (nm - na != nf) return TM_EINTERNAL; /* a slot lost: cannot happen */
   s->mv_n = nm;
   s->na_next = na;
 

@@ -109,8 +109,7 @@ static int profile_hits(const tm_dem_profile *P, double qx, double qy, double r,
   double best = INFINITY;
   profile_hit near = {-1, 0, 0, 0};
   int inside_cross = 0; /* crossings of a ray towards +x: point in polygon */
-  double tprev = 0; /* clamp state of the previous edge: t >= len */
-  int prev_clamped_end = 0;
+  int prev_clamped_end = 0; /* the previous edge's closest point is its end */
   int first_clamped_start = 0;
   for (int e = 0; e < n; e++) {
     int e1 = e + 1 == n ? 0 : e + 1;
@@ -136,7 +135,6 @@ static int profile_hits(const tm_dem_profile *P, double qx, double qy, double r,
         out[k++] = (profile_hit){DEM_PROFILE_ID + e, P->ey[e], -P->ex[e], dist};
     }
     prev_clamped_end = ce;
-    (void)tprev;
   }
   /* vertex 0: closes the loop */
   if (prev_clamped_end && first_clamped_start) {
