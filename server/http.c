@@ -237,7 +237,30 @@ void srv_resp_json(srv_resp *rs, int status, cJSON *doc) {
   srv_resp_bytes(rs, status, "application/json", txt, strlen(txt));
 }
 
+/* Replaces *text (cJSON-allocated) by its sanitized copy if it is not UTF-8. */
+static void utf8_fix(char **text) {
+  size_t n = *text ? strlen(*text) : 0;
+  if (!*text || srv_utf8_invalid_at(*text, n) == n) return;
+  size_t cap = 3 * n + 5;
+  char *clean = cJSON_malloc(cap);
+  if (!clean) return;
+  srv_utf8_sanitize(*text, clean, cap);
+  cJSON_free(*text);
+  *text = clean;
+}
+
+/* Problem documents echo what the client sent (parameter names, values):
+ * every string and key of one is made valid UTF-8 before it is sent. */
+static void utf8_fix_tree(cJSON *node) {
+  for (cJSON *c = node; c; c = c->next) {
+    if (c->string && !(c->type & cJSON_StringIsConst)) utf8_fix(&c->string);
+    if (cJSON_IsString(c) && !(c->type & cJSON_IsReference)) utf8_fix(&c->valuestring);
+    if (c->child) utf8_fix_tree(c->child);
+  }
+}
+
 void srv_resp_problem_doc(srv_resp *rs, cJSON *problem) {
+  if (problem) utf8_fix_tree(problem->child);
   const cJSON *s = cJSON_GetObjectItemCaseSensitive(problem, "status");
   int status = cJSON_IsNumber(s) ? (int)s->valuedouble : 500;
   srv_resp_json(rs, status, problem);

@@ -154,7 +154,9 @@ static void run_job(worker *w, int64_t seq) {
     int att = srv_store_attempts(st, seq);
     fprintf(stderr, "jobs: job %lld: %s (attempt %d of %ld)\n", (long long)seq, msg, att,
             j->cfg.max_attempts);
-    if (att >= 0 && att < j->cfg.max_attempts && srv_store_requeue(st, seq)) {
+    /* An attempt that saved a checkpoint was making progress: again. */
+    bool progress = j->cfg.checkpoint_interval > 0 && srv_store_checkpoint_since_start(st, seq);
+    if (att >= 0 && (att < j->cfg.max_attempts || progress) && srv_store_requeue(st, seq)) {
       srv_jobs_enqueue(j, seq, false);
     } else {
       char why[4200];

@@ -999,7 +999,11 @@ static int op_fail_poison(srv_store *s, void *arg) {
                           "UPDATE jobs SET state = 'failed', finished_ms = ?2, message ="
                           " printf('poison job: started %d times (max-attempts = %d) and"
                           " each time its process died before it ended; not retried',"
-                          " attempts, ?1) WHERE state = 'running' AND attempts >= ?1");
+                          " attempts, ?1) WHERE state = 'running' AND attempts >= ?1"
+                          /* an attempt that saved a checkpoint made progress:
+                           * that job is long, not poison */
+                          " AND NOT EXISTS (SELECT 1 FROM checkpoints c WHERE c.seq ="
+                          " jobs.seq AND c.saved_ms >= jobs.started_ms)");
   if (!st) return -1;
   sqlite3_bind_int64(st, 1, max);
   sqlite3_bind_int64(st, 2, srv_now_ms());
@@ -1109,6 +1113,18 @@ cJSON *srv_store_status(srv_store *s, const char *id, int64_t *seq,
   }
   sqlite3_reset(st);
   return o;
+}
+
+bool srv_store_checkpoint_since_start(srv_store *s, int64_t seq) {
+  conn *c = reader(s);
+  if (!c) return false;
+  sqlite3_stmt *st = prep(c, "SELECT 1 FROM checkpoints c JOIN jobs j ON j.seq = c.seq"
+                             " WHERE c.seq = ?1 AND c.saved_ms >= j.started_ms");
+  if (!st) return false;
+  sqlite3_bind_int64(st, 1, seq);
+  bool yes = sqlite3_step(st) == SQLITE_ROW;
+  sqlite3_reset(st);
+  return yes;
 }
 
 int srv_store_attempts(srv_store *s, int64_t seq) {

@@ -107,7 +107,8 @@ int srv_store_dismiss(srv_store *s, const char *id, int64_t *seq,
                       char prev_state[16]);
 /* Poison jobs, before srv_store_recover: a job still `running` after
  * max_attempts starts died with its process each time; it is failed with
- * that reason instead of being run again. Returns how many, or -1. */
+ * that reason instead of being run again, unless its last attempt saved a
+ * checkpoint (it was making progress). Returns how many, or -1. */
 long srv_store_fail_poison(srv_store *s, long max_attempts);
 /* Crash recovery: running -> accepted, then the accepted jobs in submission
  * order (malloc'd array, caller frees). Returns 0 or -1. */
@@ -132,6 +133,9 @@ cJSON *srv_store_status(srv_store *s, const char *id, int64_t *seq,
 void srv_store_checkpoint_put(srv_store *s, int64_t seq, const void *data, size_t len);
 void *srv_store_checkpoint_get(srv_store *s, int64_t seq, size_t *len);
 void srv_store_checkpoint_drop(srv_store *s, int64_t seq);
+/* True if the job saved a checkpoint since it was last started (it made
+ * progress: a long job, not a poison one). */
+bool srv_store_checkpoint_since_start(srv_store *s, int64_t seq);
 /* How many times the job was started, or -1. */
 int srv_store_attempts(srv_store *s, int64_t seq);
 /* Scene text of a job (malloc'd) or NULL. */

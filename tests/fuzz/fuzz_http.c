@@ -84,6 +84,17 @@ static void check_response(const char *r, size_t n) {
   }
 }
 
+/* True once buf holds one whole response (head, and a body of its
+ * Content-Length; a head without one has no body here but for chunked). */
+static bool first_complete(const char *buf, size_t n) {
+  const char *end = memmem(buf, n, "\r\n\r\n", 4);
+  if (!end) return false;
+  size_t head = (size_t)(end + 4 - buf);
+  const char *cl = memmem(buf, head, "\r\nContent-Length: ", 18);
+  if (cl) return n >= head + (size_t)strtoul(cl + 18, NULL, 10);
+  return !memmem(buf, head, "chunked", 7);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   struct sockaddr_in sa = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
@@ -108,6 +119,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     ssize_t r = recv(fd, buf + got, sizeof buf - 1 - got, 0);
     if (r <= 0 || got + (size_t)r >= sizeof buf - 1) break;
     got += (size_t)r;
+    if (first_complete(buf, got)) break; /* no need to wait for the close */
   }
   close(fd);
   static long inputs, answered;

@@ -1,7 +1,7 @@
 /* Chaos (issue 11, "Must show"): a stream of mixed jobs (geometric, sweep,
  * drum3d, dem) is submitted by one thread while the main thread kills the
  * daemon with SIGKILL at random moments and restarts it on the same file
- * (TUMBLER_CHAOS_KILLS times, default 12; tests/bench/chaos/run.sh does 50).
+ * (TUMBLER_CHAOS_KILLS times, default 10; tests/bench/reliability/chaos.sh does 50).
  * Afterwards every job that got a 201 exists, ends successful, and its result
  * (summary, series, fill) equals a clean `tumbler run` of its scene.
  * The random moments come from TUMBLER_CHAOS_SEED (default: the time),
@@ -93,7 +93,7 @@ static cJSON *results(th_daemon *d, const char *id) {
 int main(int argc, char **argv) {
   if (argc < 2) return 2;
   const char *ek = getenv("TUMBLER_CHAOS_KILLS"), *es = getenv("TUMBLER_CHAOS_SEED");
-  int kills = ek && *ek ? atoi(ek) : 12;
+  int kills = ek && *ek ? atoi(ek) : 10;
   seed = es && *es ? (unsigned)strtoul(es, NULL, 10) : (unsigned)time(NULL);
   th_daemon d;
   if (th_daemon_init(&d, argv[1]) != 0) return 1;

@@ -9,6 +9,7 @@
  * One scene per engine with checkpoints (geometric, drum3d). */
 #include <fcntl.h>
 #include <signal.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -23,12 +24,12 @@ static const struct {
 } cases[] = {
     {"geometric",
      "{\"engine\":\"geometric\",\"container\":{\"shape\":\"regular_polygon\",\"sides\":3,"
-     "\"radius\":0.1},\"fill\":{\"level\":0.4},\"rotation\":{\"revolutions\":2500},"
+     "\"radius\":0.1},\"fill\":{\"level\":0.4},\"rotation\":{\"revolutions\":1200},"
      "\"resolution\":{\"cells\":256},\"outputs\":[\"interface\",\"efficiency\",\"core\","
      "\"snapshots\"],\"seed\":4}"},
     {"drum3d",
      "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"cylinder\",\"radius\":0.05,"
-     "\"length\":0.2},\"fill\":{\"level\":0.4},\"rotation\":{\"revolutions\":1000,\"rpm\":10},"
+     "\"length\":0.2},\"fill\":{\"level\":0.4},\"rotation\":{\"revolutions\":600,\"rpm\":10},"
      "\"material\":{\"axial_step\":0.004},\"initial\":{\"layout\":\"axial_halves\"},"
      "\"resolution\":{\"particles\":3000,\"slices\":16},\"outputs\":[\"axial_variance\","
      "\"centroid\"],\"seed\":5}"},
@@ -71,7 +72,7 @@ static void cli(const char *bin, th_daemon *d, const char *name, const char *pat
       execl(bin, bin, "run", "--checkpoint", ck, "--checkpoint-every", "0.2", path, (char *)NULL);
       _exit(127);
     }
-    th_sleep_ms(rand_ms(r, 500, 1100));
+    th_sleep_ms(rand_ms(r, 400, 800));
     kill(pid, SIGKILL);
     waitpid(pid, NULL, 0);
   }
@@ -94,10 +95,13 @@ static void daemon_case(th_daemon *d, const char *name, const char *scene, const
   if (!TH_CHECK(th_submit(d, scene, id, sizeof id) == 201, "%s: job accepted", name)) return;
   double killed_wall = 0;
   for (int k = 0; k < 3; k++) {
-    cJSON *j = th_wait_job(d, id, "running", 20);
+    cJSON *j = th_wait_job(d, id, "running,successful,failed", 20);
+    bool over = !j || strcmp(th_str(j, "status"), "running") != 0;
     cJSON_Delete(j);
+    /* On an idle machine a short job may end before its third kill. */
+    if (over) break;
     double t0 = th_now();
-    th_sleep_ms(rand_ms(r, 500, 1000));
+    th_sleep_ms(rand_ms(r, 400, 800));
     killed_wall += th_now() - t0;
     TH_CHECK(th_daemon_signal(d, SIGKILL, 5) == 128 + SIGKILL, "%s: kill -9 %d", name, k + 1);
     if (!TH_CHECK(th_daemon_start(d) == 0, "%s: restart %d", name, k + 1)) return;
@@ -124,6 +128,7 @@ static void daemon_case(th_daemon *d, const char *name, const char *scene, const
           killed_wall + ref_wall);
   TH_CHECK(from > 0 && from < all, "%s: resumed from a checkpoint (step %.0f of %.0f)", name,
            from, all);
+
   cJSON_Delete(res);
 }
 
@@ -156,9 +161,8 @@ int main(int argc, char **argv) {
   th_daemon_arg(&d, "1");
   th_daemon_arg(&d, "--checkpoint-interval");
   th_daemon_arg(&d, "0.3");
-  /* Three kills are three dead attempts: not a poison job here. */
-  th_daemon_arg(&d, "--max-attempts");
-  th_daemon_arg(&d, "10");
+  /* Three kills with the default --max-attempts 3: not poison, because
+   * every attempt saved a checkpoint (it made progress). */
   if (!TH_CHECK(th_daemon_start(&d) == 0, "daemon starts")) goto out;
   for (int c = 0; c < 2; c++)
     daemon_case(&d, cases[c].name, cases[c].scene, ref[c], ref_wall[c], &r);

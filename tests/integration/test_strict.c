@@ -114,6 +114,12 @@ static void utf8(th_daemon *d) {
   th_get(d, "/jobs?limit=1000", &r);
   TH_CHECK(r.status == 200 && th_utf8_valid(r.body, r.len), "GET /jobs is valid UTF-8");
   th_resp_free(&r);
+  /* A query parameter name with invalid bytes is echoed in the 400 (found
+   * by tests/fuzz/fuzz_http): still UTF-8. */
+  th_get(d, "/jobs?limit=5&%D0ort=-efficiency", &r);
+  TH_CHECK(r.status == 400 && th_utf8_valid(r.body, r.len),
+           "400 for a parameter name with invalid bytes is valid UTF-8 (status %ld)", r.status);
+  th_resp_free(&r);
   /* A path with invalid bytes is echoed in the 404 detail: still UTF-8. */
   th_get(d, "/jobs/%C0%AF%ED%B3%BF", &r);
   TH_CHECK(r.status == 404 && th_utf8_valid(r.body, r.len),
