@@ -563,7 +563,15 @@ srv_store *srv_store_open(const char *path, bool sync_full, char *err,
    * closed only after SQLite closed its connections (closing any descriptor
    * of the file would drop the process's POSIX locks on it). */
   s->lock_fd = open(path, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (s->lock_fd < 0 || flock(s->lock_fd, LOCK_EX | LOCK_NB) != 0) {
+  /* A killed daemon's job processes (isolate.c) share its lock until the
+   * kernel has delivered their death signal: a few milliseconds. Wait that
+   * long before calling the file busy. */
+  int locked = s->lock_fd >= 0 ? flock(s->lock_fd, LOCK_EX | LOCK_NB) : -1;
+  for (int i = 0; locked != 0 && s->lock_fd >= 0 && errno == EWOULDBLOCK && i < 40; i++) {
+    usleep(50000);
+    locked = flock(s->lock_fd, LOCK_EX | LOCK_NB);
+  }
+  if (s->lock_fd < 0 || locked != 0) {
     snprintf(err, errlen, "%s: %s", path,
              s->lock_fd >= 0 && errno == EWOULDBLOCK
                  ? "in use by another tumbler serve; stop it or give another --db"

@@ -38,7 +38,8 @@ int LLVMFuzzerInitialize(int *argc, char ***argv) {
   snprintf(db, sizeof db, "%s/fuzz.db", dir);
   char *args[] = {"--db", db, "--synchronous", "normal", "--isolation", "thread",
                   "--workers", "1", "--max-queue", "50", "--max-body", "65536",
-                  "--request-timeout", "2", "--checkpoint-interval", "0"};
+                  "--request-timeout", "0.3", "--connection-timeout", "1",
+                  "--checkpoint-interval", "0"};
   if (srv_config_load(&cfg, (int)(sizeof args / sizeof args[0]), args, err, sizeof err) != 0)
     abort();
   app.cfg = &cfg;
