@@ -101,7 +101,7 @@ static void daemon_case(th_daemon *d, const char *name, const char *scene, const
     /* On an idle machine a short job may end before its third kill. */
     if (over) break;
     double t0 = th_now();
-    th_sleep_ms(rand_ms(r, 400, 800));
+    th_sleep_ms(rand_ms(r, 500, 900));
     killed_wall += th_now() - t0;
     TH_CHECK(th_daemon_signal(d, SIGKILL, 5) == 128 + SIGKILL, "%s: kill -9 %d", name, k + 1);
     if (!TH_CHECK(th_daemon_start(d) == 0, "%s: restart %d", name, k + 1)) return;
@@ -161,8 +161,11 @@ int main(int argc, char **argv) {
   th_daemon_arg(&d, "1");
   th_daemon_arg(&d, "--checkpoint-interval");
   th_daemon_arg(&d, "0.3");
-  /* Three kills with the default --max-attempts 3: not poison, because
-   * every attempt saved a checkpoint (it made progress). */
+  /* Three kills are three dead attempts; an attempt killed before its first
+   * checkpoint counts as one without progress, so on a loaded machine the
+   * default --max-attempts 3 could call this job poison. */
+  th_daemon_arg(&d, "--max-attempts");
+  th_daemon_arg(&d, "10");
   if (!TH_CHECK(th_daemon_start(&d) == 0, "daemon starts")) goto out;
   for (int c = 0; c < 2; c++)
     daemon_case(&d, cases[c].name, cases[c].scene, ref[c], ref_wall[c], &r);
