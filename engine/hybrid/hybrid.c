@@ -272,7 +272,6 @@ static int run_dem(hy_state *st, long budget, long check, int (*done)(hy_state *
     tm_status r = tm_dem_run(st->s, &st->m, n, why, sizeof why);
     double wt = tm_clock_wall() - t0;
     st->step_wall += wt;
-    if (st->phase == PH_AVAL) st->rot_wall += wt;
     long w1 = tm_dem_work(st->s);
     double ps = (double)(w1 - st->work_seen);
     st->work_seen = w1;
@@ -377,7 +376,7 @@ static void geo_fractions(const hy_cfg *c, double *mob, double *shell) {
   double ts = c->has_angles ? c->theta_s : 24 * M_PI / 180;
   tm_hybrid_line ld = tm_hybrid_surface_line(sh, td, 1, td, A);
   tm_hybrid_line ls = tm_hybrid_surface_line(sh, td, 1, ts, A);
-  double depth = c->bl * c->dv, reach = 4 * c->d.rmax_all;
+  double depth = c->bl * c->dv, reach = 2.5 * c->d.rmax_all + c->d.skin;
   double am = tm_hybrid_mobile_area(sh, &ld, &ls, depth);
   double ar = tm_hybrid_mobile_area(sh, &ld, &ls, depth + reach);
   *mob = A > 0 ? fmin(1, am / A) : 1;
@@ -399,7 +398,8 @@ static tm_status estimate(const cJSON *scene, tm_estimate *est) {
     double navals = c->d.revolutions * 2 * M_PI / delta;
     double mob, shell;
     geo_fractions(c, &mob, &shell);
-    double per = 0.5 * (c->t_min + c->t_max) / dt;
+    /* an avalanche of these drums ran 3-6 t_min (tests/bench/README.md) */
+    double per = fmin(c->t_max, 5 * c->t_min) / dt;
     double psteps = N * (settle + cal) + navals * per * N * (mob + shell);
     est->elements = N;
     est->steps = settle + cal + navals * per;
@@ -447,12 +447,7 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
     st->lab = malloc(sizeof(double) * 4 * n);
     if (!st->lab) return TM_ENOMEM;
   }
-  /* fill as the dem engine does (same placement, same generator) */
-  r = tm_dem_scene_build(d, 0, st->rng, &st->m0, &st->s, errs);
-  if (r != TM_OK) return r;
-  st->m = st->m0;
   for (size_t i = 0; i < n; i++) st->bed_of[i] = (int32_t)i;
-  st->bytes_sys_max = tm_dem_bytes_per_particle(st->s) * tm_dem_count(st->s);
   st->sense = d->ccw ? 1 : -1;
   st->omega = st->sense * 2 * M_PI * d->rpm / 60;
   st->alpha_end = d->revolutions * 2 * M_PI;
@@ -578,7 +573,7 @@ static tm_status aval_start(hy_state *st) {
   st->beta_before = measure_incl(st);
   tm_hybrid_line ld = tm_hybrid_surface_line(sh, st->theta, st->sense, c->theta_d, st->area);
   tm_hybrid_line ls = tm_hybrid_surface_line(sh, st->theta, st->sense, c->theta_s, st->area);
-  double depth = c->bl * c->dv, reach = 4 * c->d.rmax_all;
+  double depth = c->bl * c->dv, reach = 2.5 * c->d.rmax_all + c->d.skin;
   st->n_mob = tm_hybrid_classify(st->n, st->xr, &ld, &ls, depth, reach, st->cls, &st->n_shell);
   st->aval_rev = revs_now(st);
   if (st->n_mob == 0) return TM_OK;
@@ -626,14 +621,36 @@ static void aval_end(hy_state *st) {
   next_trigger(st);
 }
 
+static int step_inner(hy_state *st, double *progress, tm_errors *errs);
+
+/* The rotation's wall time counts everything after the calibration: rigid
+ * turns, the split, building the DEM systems, the avalanches. */
 static int step(void *p, double *progress, tm_errors *errs) {
   hy_state *st = p;
+  int rot = st->phase == PH_TURN || st->phase == PH_AVAL;
+  double t0 = tm_clock_wall();
+  int r = step_inner(st, progress, errs);
+  if (rot) st->rot_wall += tm_clock_wall() - t0;
+  return r;
+}
+
+static int step_inner(hy_state *st, double *progress, tm_errors *errs) {
   const hy_cfg *c = &st->c;
   const tm_dem_scene *d = &c->d;
   int fin = 0, r = 0;
   tm_status rs;
   switch (st->phase) {
   case PH_SETTLE: {
+    if (!st->s) {
+      /* the first unit: fill as the dem engine does (same placement, same
+       * generator); a step of its own so a cancel need not wait for it */
+      tm_status br = tm_dem_scene_build(d, 0, st->rng, &st->m0, &st->s, errs);
+      if (br != TM_OK) return -(int)br;
+      st->m = st->m0;
+      st->bytes_sys_max = tm_dem_bytes_per_particle(st->s) * tm_dem_count(st->s);
+      *progress = 0;
+      return TM_STEP_MORE;
+    }
     /* the dem engine's settling, in bounded units */
     char why[320] = "";
     double t0 = tm_clock_wall();

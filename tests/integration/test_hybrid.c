@@ -161,7 +161,7 @@ int main(int argc, char **argv) {
   j = th_wait_job(&d, id, "running,successful,failed", 30);
   TH_CHECK(is(j, "running"), "large job running (got %s)", th_str(j, "status"));
   cJSON_Delete(j);
-  th_sleep_ms(1500);
+  th_sleep_ms(3000);
   snprintf(path, sizeof path, "/jobs/%s", id);
   double tc = th_now();
   th_delete(&d, path, &r);
@@ -173,6 +173,12 @@ int main(int argc, char **argv) {
   TH_CHECK(dt < 1.0, "dismissed %.3f s after DELETE (limit 1 s)", dt);
   th_note("hybrid cancel took %.3f s", dt);
   cJSON_Delete(j);
+  /* the worker is free again: a new small job runs to the end */
+  if (TH_CHECK(th_submit(&d, SMALL, id, sizeof id) == 201, "job after the cancel accepted")) {
+    j = th_wait_job(&d, id, "successful,failed,dismissed", 100);
+    TH_CHECK(is(j, "successful"), "job after the cancel successful (got %s)", th_str(j, "status"));
+    cJSON_Delete(j);
+  }
 
 stop:
   TH_CHECK(th_daemon_stop(&d) == 0, "daemon exits 0 on SIGTERM");

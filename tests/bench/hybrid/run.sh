@@ -10,9 +10,10 @@
 # Usage: tests/bench/hybrid/run.sh [REVOLUTIONS] [THREADS]   (build/ must exist)
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
-REVS=${1:-0.1}
+REVS=${1:-0.5}
+PARTS=${PARTS:-"speed fractions"}
 THREADS=${2:-1}
-BIN=build/tumbler
+BIN=${BIN:-build/tumbler}
 OUT=build/bench-hybrid
 mkdir -p "$OUT"
 echo "load: $(uptime)"
@@ -31,14 +32,15 @@ for k in ("material", "hybrid", "initial"):
     s.pop(k, None)
 print(json.dumps(s))
 PY
+if [[ " $PARTS " == *" speed "* ]]; then
 $BIN run "$OUT/speed-dem.json" --threads "$THREADS" > "$OUT/speed-dem.out"
 $BIN run "$OUT/speed-hybrid.json" --threads "$THREADS" > "$OUT/speed-hybrid.out"
-python3 - "$OUT" <<'PY'
+python3 - "$OUT" "$REVS" <<'PY'
 import json, sys
 o = sys.argv[1]
 d = json.load(open(o + "/speed-dem.out")); h = json.load(open(o + "/speed-hybrid.out"))
 dc, hc = d["cost"], h["cost"]
-print("speed: %d particles, %s revolutions at %s rpm" % (hc["particles"], h["summary"].get("hybrid", {}).get("avalanches"), "1"))
+print("speed: %d particles, %s revolutions at 1 rpm" % (hc["particles"], sys.argv[2]))
 print("  dem    particles %d  wall %.1f s  rotation %.1f s  rotation particle-steps %.3g" %
       (dc["particles"], dc["wall_seconds"], dc["rotation_seconds"], dc["rotation_steps"] * dc["particles"]))
 print("  hybrid particles %d  wall %.1f s  rotation %.1f s  rotation particle-steps %.3g  avalanches %d  dem_fraction_mean %.3f" %
@@ -49,15 +51,19 @@ print("  ratio dem/hybrid: rotation wall %.1fx, rotation work %.1fx, whole run (
        dc["rotation_steps"] * dc["particles"] / max(hc["rotation_particle_steps"], 1),
        dc["wall_seconds"] / max(hc["wall_seconds"], 1e-9)))
 PY
-echo "fraction of particles in DEM per avalanche (Figure 18 bidisperse scene, boundary layer 6):"
+fi
+[[ " $PARTS " == *" fractions "* ]] || exit 0
+# (the identical-species scene in a 4 cm drum: the dem fill cannot place the
+# 3:1 bidisperse bed above f = 0.6)
+echo "fraction of particles in DEM per avalanche (identical 1.5 mm spheres, R = 4 cm, boundary layer 6):"
 for f in 0.3 0.4 0.6 0.75; do
   python3 - "$f" <<'PY' > "$OUT/frac-$f.json"
 import json, sys
-s = json.load(open("schema/examples/hybrid-segregation-slab.json"))
+s = json.load(open("schema/examples/hybrid-identical-side-by-side.json"))
+s["container"]["radius"] = 0.04
 s["fill"]["level"] = float(sys.argv[1])
-s["rotation"]["revolutions"] = 0.1
-s["material"] = {"dynamic_angle": 28, "static_angle": 22}
-s["outputs"] = ["segregation"]
+s["rotation"]["revolutions"] = 0.15
+s["outputs"] = ["lacey"]
 print(json.dumps(s))
 PY
   $BIN run "$OUT/frac-$f.json" --threads "$THREADS" > "$OUT/frac-$f.out"
