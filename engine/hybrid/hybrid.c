@@ -29,8 +29,9 @@
 static const char *const LAYOUTS[] = {"mixed", "side_by_side", "layered", NULL};
 enum { LAYOUT_MIXED = 0, LAYOUT_SIDE = 1, LAYOUT_LAYERED = 2 };
 
-/* Default boundary layer (diameters): the convergence study of
- * tests/bench/hybrid (README "hybrid"); the paper: 5-10. */
+/* Default boundary layer (diameters): the paper's back-calculated 6
+ * (MODEL.md section 1; its hybrid used 5-10); tests/bench/hybrid/bl.sh is
+ * the convergence study that should confirm it. */
 #define HY_BL_DEFAULT 6.0
 /* Particle-steps per step() call: a few tenths of a second on one core. */
 #define HY_BUDGET 1e6
@@ -972,9 +973,10 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   tm_json_set_num(cost, "rotation_seconds", st->rot_wall);
   cJSON *eo = tm_json_obj(doc, "error");
   cJSON_AddStringToObject(eo, "method",
-                          "boundary-layer truncation: the change of the final segregation "
-                          "index against the widest boundary layer of the convergence study "
-                          "(tests/bench/README.md, hybrid), plus avalanches cut at max time");
+                          "not estimated yet: the boundary-layer convergence study "
+                          "(tests/bench/hybrid/bl.sh) is to give the error of the default "
+                          "width; reported here is the fraction of avalanches cut at "
+                          "max_avalanche_time");
   tm_json_set_num(eo, "avalanches_cut_fraction",
                   st->avalanches ? (double)st->cut / st->avalanches : 0);
   if (c->out_lacey) tm_result_mark_output(res, "lacey");
