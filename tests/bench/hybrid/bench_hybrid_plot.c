@@ -51,7 +51,7 @@ int main(int argc, char **argv) {
   if (plot_init(&pl, 640, 420, 0, xmax > 0 ? xmax : 1, y0, y1)) return 1;
   plot_axes(&pl, xmax > 1 ? 0.5 : 0.05, (y1 - y0) / 5, "revolutions", series);
   const uint8_t red[3] = {200, 40, 40}, blue[3] = {40, 80, 200}, black[3] = {0, 0, 0};
-  plot_text(&pl, pl.left, 8, argv[5], black, 1);
+  plot_text(&pl, pl.left + 150, 8, argv[5], black, 1); /* right of the y label */
   for (int i = 0; i < nf; i++) {
     const char *eng = cJSON_GetStringValue(cJSON_GetObjectItem(docs[i], "engine"));
     const cJSON *pts = cJSON_GetObjectItem(

@@ -9,16 +9,18 @@ cd "$(dirname "$0")/../../.."
 REVS=${1:-0.5}
 FILL=${2:-0.4}
 THREADS=${3:-1}
-OUT=build/bench-hybrid/bl
+RADIUS=${RADIUS:-0.04}
+OUT=build/bench-hybrid/bl-R${RADIUS:-0.04}
 mkdir -p "$OUT"
 echo "load: $(uptime)"
 for bl in 2 4 6 8 12; do
-  python3 - "$bl" "$REVS" "$FILL" <<'PY' > "$OUT/bl$bl.json"
+  python3 - "$bl" "$REVS" "$FILL" "$RADIUS" <<'PY' > "$OUT/bl$bl.json"
 import json, sys
 s = json.load(open("schema/examples/hybrid-segregation-slab.json"))
 s["hybrid"]["boundary_layer"] = float(sys.argv[1])
 s["rotation"]["revolutions"] = float(sys.argv[2])
 s["fill"]["level"] = float(sys.argv[3])
+s["container"]["radius"] = float(sys.argv[4])
 s["outputs"] = ["segregation", "lacey"]
 print(json.dumps(s))
 PY
