@@ -638,6 +638,22 @@ static tm_status geo_save(const void *state, unsigned char **data, size_t *len) 
   bool touched = g->touched != NULL;
   TM_CKW(&b, touched);
   if (touched) tm_ckw_put(&b, g->touched, ncell);
+  /* A non-convex run's arch and void bookkeeping (nc.c) is not in this
+   * format: such a run takes no checkpoint and starts over after a restart
+   * (the same result, only later). */
+  if (g->nc) {
+    free(b.p);
+    return TM_EINVAL;
+  }
+  TM_CKW(&b, s->n_core);
+  tm_ckw_put(&b, s->core_x, (size_t)s->n_core * sizeof *s->core_x);
+  tm_ckw_put(&b, s->core_y, (size_t)s->n_core * sizeof *s->core_y);
+  TM_CKW(&b, s->n_void);
+  tm_ckw_put(&b, s->void_x, (size_t)s->n_void * sizeof *s->void_x);
+  tm_ckw_put(&b, s->void_n, (size_t)s->n_void * sizeof *s->void_n);
+  TM_CKW(&b, s->n_void_a);
+  tm_ckw_put(&b, s->void_a_x, (size_t)s->n_void_a * sizeof *s->void_a_x);
+  tm_ckw_put(&b, s->void_a, (size_t)s->n_void_a * sizeof *s->void_a);
   TM_CKW(&b, s->n_snaps_taken);
   for (int i = 0; i < s->n_snaps_taken; i++) {
     TM_CKW(&b, s->snap_size[i]);
@@ -704,6 +720,17 @@ static tm_status geo_restore(void *state, const unsigned char *data, size_t len)
   TM_CKR(&r, touched);
   if (touched != (g->touched != NULL)) return TM_EINVAL;
   if (touched) tm_ckr_get(&r, g->touched, ncell);
+  if (g->nc) return TM_EINVAL;
+  long nco = 0, nvo = 0, nva = 0;
+  TM_CKR(&r, nco);
+  if (!geo_get_pair(&r, &s->core_x, &s->core_y, &s->cap_core, nco)) return TM_EINVAL;
+  s->n_core = nco;
+  TM_CKR(&r, nvo);
+  if (!geo_get_pair(&r, &s->void_x, &s->void_n, &s->cap_void, nvo)) return TM_EINVAL;
+  s->n_void = nvo;
+  TM_CKR(&r, nva);
+  if (!geo_get_pair(&r, &s->void_a_x, &s->void_a, &s->cap_void_a, nva)) return TM_EINVAL;
+  s->n_void_a = nva;
   int n = 0;
   TM_CKR(&r, n);
   if (r.bad || n < 0 || n > GEO_MAX_SNAPSHOTS) return TM_EINVAL;

@@ -489,6 +489,7 @@ async function viewJobs() {
     mk("engine", "engine"), mk("shape", "shape"), mk("label", "label"),
     mk("fill_min", "fill ≥", { type: "number", step: "any" }), mk("fill_max", "fill ≤", { type: "number", step: "any" }),
     mk("efficiency_min", "efficiency ≥", { type: "number", step: "any" }),
+    mk("parent", "parent", { placeholder: "none" }),
     mk("sort", "sort", { placeholder: "-created" }), mk("limit", "per page", { type: "number", min: "1", max: "1000" }),
     h("button", { type: "submit", text: "Apply" })));
   form.addEventListener("submit", (ev) => {
@@ -499,7 +500,9 @@ async function viewJobs() {
     route();
   });
   main.append(form);
-  const list = await call(() => api.listJobs(q));
+  // Top-level jobs unless the URL asks for a parent's children (a sweep's
+  // points and a study's runs are jobs too, listed under their parent).
+  const list = await call(() => api.listJobs({ parent: "none", ...q }));
   const t = h("table", { id: "job-list" }, h("tr", {}, ["", "job", "label", "engine", "status", "efficiency", "created"].map((c) => h("th", { scope: "col", text: c }))));
   for (const j of list.jobs) {
     const cb = h("input", { type: "checkbox", class: "pick", value: j.id, "aria-label": `select ${j.id} for comparison` });

@@ -43,7 +43,7 @@ import { Tumbler } from "${api}/client.js";
 const token = location.hash.slice(1) || null;
 const t = new Tumbler({ base: "${api}", token });
 try {
-  const list = await t.listJobs({ state: "successful", limit: 5 });
+  const list = await t.listJobs({ state: "successful", parent: "none", limit: 5 });
   const job = await t.getJob("${job}");
   document.getElementById("out").textContent = "jobs:" + list.jobs.length + " status:" + job.status;
 } catch (e) { document.getElementById("out").textContent = "error:" + e.status + ":" + e.message; }

@@ -148,6 +148,14 @@ static double shrink(const tm_engine_ops *eng, cJSON *sc) {
     cJSON_Delete(t);
   }
   cap_num(sc, "/dem/settle/max_time", 0.02);
+  /* The hybrid calibrates missing angles by a full-DEM run whose length the
+   * knobs above do not bound; the contract is the same with given angles
+   * (tests/validation/hybrid covers the calibration). */
+  if (strcmp(eng->name, "hybrid") == 0 && !tm_json_at(sc, "/material")) {
+    cJSON *mat = cJSON_Parse("{\"dynamic_angle\": 30, \"static_angle\": 25}");
+    tm_json_put(sc, "/material", mat);
+    cJSON_Delete(mat);
+  }
   cap_num(sc, "/fill/level", 0.1); /* particle engines size the bed by it */
   cap_num(sc, "/fill/mass_fraction", 0.1);
   cJSON *sp = (cJSON *)tm_json_at(sc, "/species");

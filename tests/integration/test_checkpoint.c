@@ -24,12 +24,12 @@ static const struct {
 } cases[] = {
     {"geometric",
      "{\"engine\":\"geometric\",\"container\":{\"shape\":\"regular_polygon\",\"sides\":3,"
-     "\"radius\":0.1},\"fill\":{\"level\":0.4},\"rotation\":{\"revolutions\":1200},"
+     "\"radius\":0.1},\"fill\":{\"level\":0.4},\"rotation\":{\"revolutions\":3600},"
      "\"resolution\":{\"cells\":256},\"outputs\":[\"interface\",\"efficiency\",\"core\","
      "\"snapshots\"],\"seed\":4}"},
     {"drum3d",
      "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"cylinder\",\"radius\":0.05,"
-     "\"length\":0.2},\"fill\":{\"level\":0.4},\"rotation\":{\"revolutions\":600,\"rpm\":10},"
+     "\"length\":0.2},\"fill\":{\"level\":0.4},\"rotation\":{\"revolutions\":1800,\"rpm\":10},"
      "\"material\":{\"axial_step\":0.004},\"initial\":{\"layout\":\"axial_halves\"},"
      "\"resolution\":{\"particles\":3000,\"slices\":16},\"outputs\":[\"axial_variance\","
      "\"centroid\"],\"seed\":5}"},
