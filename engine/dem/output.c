@@ -195,7 +195,8 @@ static int cmp_z(const void *a, const void *b, void *ctx) {
 }
 
 tm_status tm_dem_scene_snapshot_png(const tm_dem_scene *c, const tm_dem_system *s,
-                           double angle, unsigned char **png, size_t *size) {
+                                    double angle, const char *engine, unsigned char **png,
+                                    size_t *size) {
   dem_sync((tm_dem_system *)s);
   int W = c->pixels;
   uint8_t *img = malloc((size_t)W * W * 3);
@@ -207,23 +208,25 @@ tm_status tm_dem_scene_snapshot_png(const tm_dem_scene *c, const tm_dem_system *
   }
   memset(img, 255, (size_t)W * W * 3);
   double R = c->radius, scale = W / (2.1 * R);
-  /* container outline (lab frame: turned by the container angle) */
+  /* container outline (lab frame: turned by the container angle), in field
+   * pixels, drawn over the particles by tm_picture_png */
   int poly = c->shape == TM_DEM_POLYGON || c->shape == TM_DEM_OUTLINE;
-  int nv = poly ? c->cross.n : 720;
+  int nv = poly ? c->cross.n : 360;
+  double *xy = malloc(sizeof(double) * 2 * (size_t)nv);
+  if (!xy) {
+    free(img);
+    free(order);
+    return TM_ENOMEM;
+  }
   for (int k = 0; k < nv; k++) {
-    tm_vec2 a, b;
+    tm_vec2 a;
     if (poly) {
       a = tm_vec2_rot(c->cross.v[k], angle);
-      b = tm_vec2_rot(c->cross.v[(k + 1) % nv], angle);
     } else {
       a.x = R * cos(2 * M_PI * k / nv), a.y = R * sin(2 * M_PI * k / nv);
-      b.x = R * cos(2 * M_PI * (k + 1) / nv), b.y = R * sin(2 * M_PI * (k + 1) / nv);
     }
-    for (int t = 0; t <= 200; t++) {
-      double x = a.x + (b.x - a.x) * t / 200.0, y = a.y + (b.y - a.y) * t / 200.0;
-      int px = (int)((x + 1.05 * R) * scale), py = (int)((1.05 * R - y) * scale);
-      if (px >= 0 && px < W && py >= 0 && py < W) memset(img + 3 * ((size_t)py * W + px), 90, 3);
-    }
+    xy[2 * k] = (a.x + 1.05 * R) * scale;
+    xy[2 * k + 1] = (1.05 * R - a.y) * scale;
   }
   for (int i = 0; i < s->n; i++) order[i] = i;
   qsort_r(order, (size_t)s->n, sizeof(int), cmp_z, s->xr);
@@ -251,7 +254,32 @@ tm_status tm_dem_scene_snapshot_png(const tm_dem_scene *c, const tm_dem_system *
       }
     }
   }
-  tm_status st = tm_png_encode_rgb(img, W, W, png, size);
+  /* legend: one entry per species (its name, or "species k"), caption: the
+   * engine, the container, the fill asked for and the revolution */
+  tm_legend_item leg[TM_DEM_MAX_SPECIES];
+  char names[TM_DEM_MAX_SPECIES][96];
+  int nl = c->nspecies < TM_DEM_MAX_SPECIES ? c->nspecies : TM_DEM_MAX_SPECIES;
+  for (int k = 0; k < nl; k++) {
+    if (c->sp[k].name[0])
+      snprintf(names[k], sizeof names[k], "%s (r %.3g mm)", c->sp[k].name, 1e3 * c->sp[k].radius);
+    else
+      snprintf(names[k], sizeof names[k], "species %d (r %.3g mm)", k, 1e3 * c->sp[k].radius);
+    leg[k].label = names[k];
+    tm_palette_species(k, leg[k].rgb);
+  }
+  const char *shape = c->shape == TM_DEM_CYLINDER ? "cylinder"
+                      : c->shape == TM_DEM_SLAB   ? "slab"
+                      : c->shape == TM_DEM_POLYGON ? "regular prism"
+                                                   : "polygon prism";
+  char caption[256];
+  snprintf(caption, sizeof caption, "%s \xc2\xb7 %s, radius %.3g m \xc2\xb7 fill %s %.3g \xc2\xb7 %ld particles \xc2\xb7 revolution %.3g",
+           engine ? engine : "dem", shape, R,
+           c->fill_kind == TM_DEM_FILL_MASS ? "mass fraction" : "level", c->fill_value, (long)s->n,
+           fabs(angle) / (2 * M_PI));
+  tm_picture pic = {.min_width = 384, .outline = xy, .n_outline = nv, .legend = leg,
+                    .n_legend = nl, .caption = caption};
+  tm_status st = tm_picture_png(img, W, W, &pic, png, size);
+  free(xy);
   free(img);
   free(order);
   return st;

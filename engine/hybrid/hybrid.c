@@ -871,7 +871,7 @@ static tm_status observe(void *p, tm_result *res) {
     if (c->out_snap) {
       unsigned char *png = NULL;
       size_t size = 0;
-      if (tm_dem_scene_snapshot_png(c, v, st->theta, &png, &size) == TM_OK) {
+      if (tm_dem_scene_snapshot_png(c, v, st->theta, "hybrid", &png, &size) == TM_OK) {
         snprintf(name, sizeof name, "snapshot-rev%g.png", c->snap_rev[k]);
         tm_result_add_artifact(res, name, "image/png", png, size);
       }

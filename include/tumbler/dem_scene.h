@@ -121,9 +121,12 @@ double tm_dem_scene_lacey(const tm_dem_scene *c, const tm_dem_system *s);
 double tm_dem_scene_segregation(const tm_dem_scene *c, const tm_dem_system *s);
 /* Dynamic angle of repose (degrees) from a line fit of the free surface. */
 double tm_dem_scene_repose_deg(const tm_dem_scene *c, const tm_dem_system *s);
-/* End-view PNG at container angle `angle` (rad), coloured by species. */
+/* End-view PNG at container angle `angle` (rad), coloured by species, with
+ * the container outline, a legend of the species and a caption naming
+ * `engine` ("dem", "hybrid"), the container, the fill and the revolution. */
 tm_status tm_dem_scene_snapshot_png(const tm_dem_scene *c, const tm_dem_system *s,
-                                    double angle, unsigned char **png, size_t *size);
+                                    double angle, const char *engine, unsigned char **png,
+                                    size_t *size);
 /* Legacy VTK particle file (ParaView). */
 tm_status tm_dem_vtk(const tm_dem_system *s, unsigned char **out, size_t *size);
 
