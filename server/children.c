@@ -134,38 +134,15 @@ static void finish_parent(srv_children *c, study_entry *e, const cJSON *body) {
                   cJSON_GetObjectItemCaseSensitive(body, "study") ? body : base, st, NULL,
                   tm_clock_wall() - (srv_mono() - e->t0), c0);
   if (st == TM_OK) {
-    cJSON *series = srv_result_take_series(res.doc);
-    size_t n = (size_t)cJSON_GetArraySize(series), k = 0;
-    srv_series_row *rows = calloc(n ? n : 1, sizeof *rows);
-    cJSON *one;
-    cJSON_ArrayForEach(one, series) {
-      if (!rows || k >= n) break;
-      rows[k].name = one->string;
-      rows[k].data = cJSON_PrintUnformatted(one);
-      if (rows[k].data) k++;
-    }
-    const cJSON *sum = cJSON_GetObjectItemCaseSensitive(res.doc, "summary");
-    char *sum_txt = sum ? cJSON_PrintUnformatted(sum) : strdup("{}");
-    char *doc_txt = cJSON_PrintUnformatted(res.doc);
-    srv_job_output out = {.summary = sum_txt,
-                          .doc = doc_txt,
-                          .fill_level = NAN,
-                          .series = rows,
-                          .n_series = k,
-                          .artifacts = res.artifacts,
-                          .n_artifacts = res.n_artifacts};
-    if (!rows || !sum_txt || !doc_txt)
+    srv_result_rows rr;
+    if (!srv_result_rows_make(&rr, &res, false))
       srv_store_fail(c->store, e->seq, "out of memory while storing the result");
-    else if (srv_store_finish(c->store, e->seq, &out)) {
+    else if (srv_store_finish(c->store, e->seq, &rr.out)) {
       srv_metrics_job_duration(srv_mono() - e->t0);
       srv_sse_progress(e->seq, 100);
       srv_sse_status(e->seq, "successful", 100);
     }
-    for (size_t i = 0; i < k; i++) free(rows[i].data);
-    free(rows);
-    free(sum_txt);
-    free(doc_txt);
-    cJSON_Delete(series);
+    srv_result_rows_free(&rr);
   } else {
     char *msg = srv_errors_text(st, &errs);
     if (srv_store_fail(c->store, e->seq, msg)) srv_sse_status(e->seq, "failed", NAN);

@@ -186,41 +186,15 @@ static void run_job(worker *w, int64_t seq) {
     }
     free(msg);
   } else if (rc == TM_OK) {
-    cJSON *series = srv_result_take_series(res.doc);
-    size_t n = (size_t)cJSON_GetArraySize(series);
-    srv_series_row *rows = calloc(n ? n : 1, sizeof *rows);
-    size_t k = 0;
-    cJSON *one;
-    cJSON_ArrayForEach(one, series) {
-      if (!rows || k >= n) break;
-      rows[k].name = one->string;
-      rows[k].data = cJSON_PrintUnformatted(one);
-      if (rows[k].data) k++;
-    }
-    const cJSON *sum = cJSON_GetObjectItemCaseSensitive(res.doc, "summary");
-    char *sum_txt = sum ? cJSON_PrintUnformatted(sum) : strdup("{}");
-    char *doc_txt = cJSON_PrintUnformatted(res.doc);
-    const cJSON *fl = cJSON_GetObjectItemCaseSensitive(
-        cJSON_GetObjectItemCaseSensitive(res.doc, "fill"), "level");
-    srv_job_output out = {.summary = sum_txt,
-                          .doc = doc_txt,
-                          .fill_level = cJSON_IsNumber(fl) ? fl->valuedouble : NAN,
-                          .series = rows,
-                          .n_series = k,
-                          .artifacts = res.artifacts,
-                          .n_artifacts = res.n_artifacts};
-    if (!rows || !sum_txt || !doc_txt) {
+    srv_result_rows rr;
+    if (!srv_result_rows_make(&rr, &res, true)) {
       const char *m = "out of memory while storing the result";
       persist(w, srv_store_fail(st, seq, m), again_fail, m);
-    } else if (persist(w, srv_store_finish(st, seq, &out), again_finish, &out)) {
+    } else if (persist(w, srv_store_finish(st, seq, &rr.out), again_finish, &rr.out)) {
       srv_metrics_job_duration(srv_mono() - t0);
       srv_sse_status(seq, "successful", 100);
     }
-    for (size_t i = 0; i < k; i++) free(rows[i].data);
-    free(rows);
-    free(sum_txt);
-    free(doc_txt);
-    cJSON_Delete(series);
+    srv_result_rows_free(&rr);
   } else if (rc == TM_ECANCELED) {
     if (atomic_load(&w->cancel) == CANCEL_DRAIN && srv_store_requeue(st, seq))
       srv_sse_status(seq, "accepted", 0);

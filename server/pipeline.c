@@ -1,6 +1,7 @@
 /* Scene -> result, the same for the CLI and the workers (see pipeline.h). */
 #include "pipeline.h"
 
+#include <math.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -163,4 +164,40 @@ void srv_scene_shape(const cJSON *scene, const char **shape, const char **name) 
     if (cJSON_IsNumber(n) && n->valuedouble >= 3 && n->valuedouble <= 12)
       *name = names[(int)n->valuedouble];
   }
+}
+
+bool srv_result_rows_make(srv_result_rows *r, tm_result *res, bool index_fill) {
+  *r = (srv_result_rows){0};
+  r->series = srv_result_take_series(res->doc);
+  size_t n = (size_t)cJSON_GetArraySize(r->series), k = 0;
+  r->rows = calloc(n ? n : 1, sizeof *r->rows);
+  cJSON *one;
+  cJSON_ArrayForEach(one, r->series) {
+    if (!r->rows || k >= n) break;
+    r->rows[k].name = one->string;
+    r->rows[k].data = cJSON_PrintUnformatted(one);
+    if (r->rows[k].data) k++;
+  }
+  const cJSON *sum = cJSON_GetObjectItemCaseSensitive(res->doc, "summary");
+  r->summary = sum ? cJSON_PrintUnformatted(sum) : strdup("{}");
+  r->doc = cJSON_PrintUnformatted(res->doc);
+  const cJSON *fl = cJSON_GetObjectItemCaseSensitive(
+      cJSON_GetObjectItemCaseSensitive(res->doc, "fill"), "level");
+  r->out = (srv_job_output){.summary = r->summary,
+                            .doc = r->doc,
+                            .fill_level = index_fill && cJSON_IsNumber(fl) ? fl->valuedouble : NAN,
+                            .series = r->rows,
+                            .n_series = k,
+                            .artifacts = res->artifacts,
+                            .n_artifacts = res->n_artifacts};
+  return r->rows && r->summary && r->doc;
+}
+
+void srv_result_rows_free(srv_result_rows *r) {
+  for (size_t i = 0; r->rows && i < r->out.n_series; i++) free(r->rows[i].data);
+  free(r->rows);
+  free(r->summary);
+  free(r->doc);
+  cJSON_Delete(r->series);
+  *r = (srv_result_rows){0};
 }

@@ -8,6 +8,7 @@
 #include <cjson/cJSON.h>
 #include <stddef.h>
 
+#include "store.h"
 #include "tumbler/engine.h"
 
 /* Parses and checks a scene. On success returns it (caller deletes) and fills
@@ -27,6 +28,22 @@ cJSON *srv_result_take_series(cJSON *doc);
  * sets "job" (null for the CLI), artifact hrefs, and appends `series`
  * (ownership taken; NULL for none). */
 void srv_result_publish(cJSON *doc, const char *job_id, cJSON *series);
+
+/* A finished result as the store's rows: `out` points into the texts and
+ * series held here (and at res's artifacts), so keep res and this until
+ * srv_store_finish returns. With index_fill, out.fill_level is the result's
+ * fill.level (NAN when absent), else NAN. */
+typedef struct {
+  srv_job_output out;
+  cJSON *series;        /* detached doc.series */
+  srv_series_row *rows;
+  char *summary, *doc;
+} srv_result_rows;
+/* Takes res->doc's series out and prints the rest. False when out of memory
+ * (free it all the same). */
+bool srv_result_rows_make(srv_result_rows *r, tm_result *res, bool index_fill);
+/* Frees what make held; accepts a zeroed or failed one. */
+void srv_result_rows_free(srv_result_rows *r);
 
 /* One line of text from an error list ("pointer: detail; ..."), malloc'd. */
 char *srv_errors_text(tm_status st, const tm_errors *errs);
