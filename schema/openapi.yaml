@@ -96,7 +96,7 @@ paths:
         same key with a different body is refused.
 
         A study body `{"study": KIND, "scene": {...}, ...}` (study.schema.json:
-        optimum, work_precision, boundary_layer_fit) and a scene with a `sweep`
+        optimum, work_precision, boundary_layer_fit, precession) and a scene with a `sweep`
         block create a parent job whose children are ordinary jobs (listed by
         `GET /jobs?parent=ID`, filtered and sorted like any job); the parent's
         progress is the share of its children done, its result holds the
@@ -147,6 +147,19 @@ paths:
                     outputs: [core]
                   particle_diameter: 0.001
                   data: [{fill: 0.7, core_fraction: 0.0511}, {fill: 0.9, core_fraction: 0.3795}]
+              precession:
+                summary: Core precession per revolution, two frictions and three fill levels (dem)
+                value:
+                  study: precession
+                  scene:
+                    engine: dem
+                    species: [{radius: 0.001, density: 2500, youngs_modulus: 1e6, friction: 0.5, count: 700}]
+                    container: {shape: slab, radius: 0.015, length: 0.002}
+                    rotation: {rpm: 30, revolutions: 4}
+                    outputs: [core, interface_angle]
+                  fills: [0.6, 0.75, 0.9]
+                  materials: [{name: low friction, set: {/species/0/friction: 0.1}}, {name: high friction, set: {/species/0/friction: 0.8}}]
+                  fit_from: 1
               circle:
                 summary: A circular drum 30 % full, 5 revolutions
                 value:
@@ -233,7 +246,7 @@ paths:
           schema: {type: string}
         - name: kind
           in: query
-          description: Studies of one kind (sweep, optimum, work_precision, boundary_layer_fit)
+          description: Studies of one kind (sweep, optimum, work_precision, boundary_layer_fit, precession)
           schema: {type: string}
         - name: efficiency_min
           in: query
@@ -753,7 +766,7 @@ components:
         message: {type: [string, "null"]}
         parent: {type: [string, "null"], description: The id of the study or sweep this job is a child of}
         child_index: {type: integer, minimum: 0, description: Position among its parent's children}
-        kind: {type: string, description: 'Study kind of a parent: sweep, optimum, work_precision, boundary_layer_fit'}
+        kind: {type: string, description: 'Study kind of a parent: sweep, optimum, work_precision, boundary_layer_fit, precession'}
         links:
           type: array
           items: {$ref: "#/components/schemas/Link"}
@@ -792,7 +805,7 @@ components:
       description: A study body as described by study.schema.json beside this file.
       required: [study, scene]
       properties:
-        study: {type: string, enum: [optimum, work_precision, boundary_layer_fit]}
+        study: {type: string, enum: [optimum, work_precision, boundary_layer_fit, precession]}
         label: {type: string}
         scene: {$ref: "#/components/schemas/Scene"}
       additionalProperties: true

@@ -10,6 +10,7 @@
 #include <time.h>
 
 #include "dem_internal.h"
+#include "tumbler/dem_observe.h"
 #include "tumbler/json.h"
 
 /* ---- configuration -------------------------------------------------------- */
@@ -25,7 +26,7 @@ static const char *const RDISTS[] = {"uniform", "normal", NULL};
 static const char *const ENDS[] = {"rotating", "fixed", NULL};
 static const char *const OUTPUTS[] = {"lacey",          "segregation", "repose_angle",
                                       "kinetic_energy", "snapshots",   "vtk",
-                                      NULL};
+                                      "core",           "interface_angle", NULL};
 
 static double mass_of(double r, double rho) {
   return rho * (4.0 / 3.0) * M_PI * r * r * r;
@@ -485,6 +486,7 @@ tm_status tm_dem_scene_read_ex(const cJSON *scene, tm_dem_scene *c, tm_errors *e
   if (tm_json_outputs(scene, names, want, errs)) {
     c->out_lacey = want[0], c->out_seg = want[1], c->out_repose = want[2];
     c->out_ke = want[3], c->out_snap = want[4], c->out_vtk = want[5];
+    c->out_core = want[6], c->out_iface = want[7];
     /* mixing and segregation compare species */
     const cJSON *o, *outs = tm_json_at(scene, "/outputs");
     int k = 0;
@@ -686,7 +688,7 @@ typedef struct {
   long obs_every;
   int obs_due, snap_next, snap_due[TM_DEM_MAX_SNAP];
   tm_dem_settle settle;
-  double lacey, seg, repose, ke;
+  tm_dem_observer *obs;   /* the series and snapshots (shared with the hybrid) */
   double step_wall;       /* seconds spent in the step kernels */
   long particle_steps;
   double rot_wall;        /* of which while turning */
@@ -752,7 +754,15 @@ static void destroy(void *p) {
   if (!st) return;
   tm_dem_destroy(st->s);
   if (st->rng) gsl_rng_free(st->rng);
+  tm_dem_observer_destroy(st->obs);
   free(st);
+}
+
+static double obs_ke(void *p) {
+  dem_state *st = p;
+  double ke;
+  tm_dem_energy(st->s, &st->m, &ke, NULL, NULL);
+  return ke;
 }
 
 static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
@@ -771,7 +781,9 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   if (st->rot_total < 1) st->rot_total = 1;
   st->obs_every = st->rot_total / st->c.series_points;
   if (st->obs_every < 1) st->obs_every = 1;
-  st->lacey = st->seg = st->repose = NAN;
+  tm_dem_observer_hooks h = {.kinetic_energy = obs_ke};
+  st->obs = tm_dem_observer_create(&st->c, "dem", &h);
+  if (!st->obs) return TM_ENOMEM;
   return TM_OK;
 }
 
@@ -857,55 +869,30 @@ static double revs(const dem_state *st) {
   return st->c.revolutions * (double)st->rot_done / (double)st->rot_total;
 }
 
+/* The bed as the observer sees it (the system's arrays, after a sync). */
+static tm_dem_bed bed_of(dem_state *st) {
+  tm_dem_system *s = st->s;
+  dem_sync(s);
+  tm_dem_bed b = {.n = s->n, .xr = s->xr, .species = s->species, .id = s->tag, .v = s->vm,
+                  .angle = st->m.angle, .revolutions = revs(st),
+                  .fill_mass = st->settle.fill_mass};
+  return b;
+}
+
 static tm_status observe(void *p, tm_result *res) {
   dem_state *st = p;
   const tm_dem_scene *c = &st->c;
   if (st->obs_due) {
     st->obs_due = 0;
-    double x = revs(st);
-    if (c->out_ke) {
-      double ke;
-      tm_dem_energy(st->s, &st->m, &ke, NULL, NULL);
-      st->ke = ke;
-      tm_series_add(tm_result_series(res, "kinetic_energy", "revolutions", "J"), x, ke);
-    }
-    if (c->out_lacey) {
-      st->lacey = tm_dem_scene_lacey(c, st->s);
-      if (isfinite(st->lacey))
-        tm_series_add(tm_result_series(res, "lacey", "revolutions", "Lacey index"), x, st->lacey);
-    }
-    if (c->out_seg) {
-      st->seg = tm_dem_scene_segregation(c, st->s);
-      if (isfinite(st->seg))
-        tm_series_add(tm_result_series(res, "segregation", "revolutions",
-                                       "radial segregation index"), x, st->seg);
-    }
-    if (c->out_repose && st->rot_done > 0) {
-      st->repose = tm_dem_scene_repose_deg(c, st->s);
-      if (isfinite(st->repose))
-        tm_series_add(tm_result_series(res, "repose_angle", "revolutions", "degrees"), x, st->repose);
-    }
+    tm_dem_bed b = bed_of(st);
+    tm_status r = tm_dem_observer_sample(st->obs, &b, st, res);
+    if (r != TM_OK) return r;
   }
   for (int k = 0; k < c->nsnap; k++) {
     if (!st->snap_due[k]) continue;
     st->snap_due[k] = 0;
-    char name[96];
-    if (c->out_snap) {
-      unsigned char *png = NULL;
-      size_t size = 0;
-      if (tm_dem_scene_snapshot_png(c, st->s, st->m.angle, "dem", &png, &size) == TM_OK) {
-        snprintf(name, sizeof name, "snapshot-rev%g.png", c->snap_rev[k]);
-        tm_result_add_artifact(res, name, "image/png", png, size);
-      }
-    }
-    if (c->out_vtk) {
-      unsigned char *v = NULL;
-      size_t size = 0;
-      if (tm_dem_vtk(st->s, &v, &size) == TM_OK) {
-        snprintf(name, sizeof name, "particles-rev%g.vtk", c->snap_rev[k]);
-        tm_result_add_artifact(res, name, "application/vnd.vtk", v, size);
-      }
-    }
+    tm_dem_bed b = bed_of(st);
+    tm_dem_observer_snapshot(st->obs, &b, k, res);
   }
   return TM_OK;
 }
@@ -969,9 +956,7 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   cJSON *sm = tm_json_obj(doc, "summary");
   double ke;
   tm_dem_energy(st->s, &st->m, &ke, NULL, NULL);
-  if (c->out_lacey && isfinite(st->lacey)) tm_json_set_num(sm, "lacey_final", st->lacey);
-  if (c->out_seg && isfinite(st->seg)) tm_json_set_num(sm, "segregation_final", st->seg);
-  if (c->out_repose && isfinite(st->repose)) tm_json_set_num(sm, "repose_angle_deg", st->repose);
+  tm_dem_observer_summary(st->obs, sm);
   tm_json_set_num(sm, "dt", c->dt);
   tm_json_set_num(sm, "dt_auto", c->dt_auto_value);
   tm_json_set_num(sm, "dt_limit", c->dt_limit);
@@ -1025,12 +1010,7 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
                             "against the exact calibration of the contact law");
     tm_json_set_num(eo, "restitution_target", et);
   }
-  if (c->out_lacey) tm_result_mark_output(res, "lacey");
-  if (c->out_seg) tm_result_mark_output(res, "segregation");
-  if (c->out_repose) tm_result_mark_output(res, "repose_angle");
-  if (c->out_ke) tm_result_mark_output(res, "kinetic_energy");
-  if (c->out_snap) tm_result_mark_output(res, "snapshots");
-  if (c->out_vtk) tm_result_mark_output(res, "vtk");
+  tm_dem_observer_mark(st->obs, res);
   return TM_OK;
 }
 

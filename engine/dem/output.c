@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "dem_internal.h"
+#include "tumbler/dem_observe.h"
 #include "tumbler/image.h"
 
 static double vol(double r) { return r * r * r; } /* 4/3 pi cancels out */
@@ -147,24 +148,29 @@ double tm_dem_scene_segregation(const tm_dem_scene *c, const tm_dem_system *s) {
 }
 
 double tm_dem_scene_repose_deg(const tm_dem_scene *c, const tm_dem_system *s) {
+  (void)c;
   dem_sync((tm_dem_system *)s);
-  if (s->n < 10) return NAN;
+  return tm_dem_bed_repose_deg(s->n, s->xr);
+}
+
+double tm_dem_bed_repose_deg(int n, const double *xr) {
+  if (n < 10) return NAN;
   double dm = 0, xmin = INFINITY, xmax = -INFINITY;
-  for (int i = 0; i < s->n; i++) {
-    const double *p = s->xr + 4 * i;
+  for (int i = 0; i < n; i++) {
+    const double *p = xr + 4 * i;
     dm += 2 * p[3];
     if (p[0] < xmin) xmin = p[0];
     if (p[0] > xmax) xmax = p[0];
   }
-  dm /= s->n;
+  dm /= n;
   double w = 2 * dm;
   int nb = (int)ceil((xmax - xmin) / w);
   if (nb < 5) return NAN;
   double *top = malloc(sizeof(double) * (size_t)nb);
   if (!top) return NAN;
   for (int b = 0; b < nb; b++) top[b] = -INFINITY;
-  for (int i = 0; i < s->n; i++) {
-    const double *p = s->xr + 4 * i;
+  for (int i = 0; i < n; i++) {
+    const double *p = xr + 4 * i;
     int b = (int)floor((p[0] - xmin) / w);
     if (b >= nb) b = nb - 1;
     if (p[1] + p[3] > top[b]) top[b] = p[1] + p[3];
@@ -180,7 +186,6 @@ double tm_dem_scene_repose_deg(const tm_dem_scene *c, const tm_dem_system *s) {
     k++;
   }
   free(top);
-  (void)c;
   if (k < 3) return NAN;
   double den = k * sxx - sx * sx;
   if (den <= 0) return NAN;
@@ -198,6 +203,14 @@ tm_status tm_dem_scene_snapshot_png(const tm_dem_scene *c, const tm_dem_system *
                                     double angle, const char *engine, unsigned char **png,
                                     size_t *size) {
   dem_sync((tm_dem_system *)s);
+  tm_dem_bed b = {.n = s->n, .xr = s->xr, .species = s->species, .id = s->tag, .v = s->vm,
+                  .angle = angle};
+  return tm_dem_bed_snapshot_png(c, &b, engine, png, size);
+}
+
+tm_status tm_dem_bed_snapshot_png(const tm_dem_scene *c, const tm_dem_bed *s, const char *engine,
+                                  unsigned char **png, size_t *size) {
+  double angle = s->angle;
   int W = c->pixels;
   uint8_t *img = malloc((size_t)W * W * 3);
   int *order = malloc(sizeof(int) * (size_t)(s->n ? s->n : 1));
@@ -229,7 +242,7 @@ tm_status tm_dem_scene_snapshot_png(const tm_dem_scene *c, const tm_dem_system *
     xy[2 * k + 1] = (1.05 * R - a.y) * scale;
   }
   for (int i = 0; i < s->n; i++) order[i] = i;
-  qsort_r(order, (size_t)s->n, sizeof(int), cmp_z, s->xr);
+  qsort_r(order, (size_t)s->n, sizeof(int), cmp_z, (void *)s->xr);
   for (int q = 0; q < s->n; q++) {
     int i = order[q];
     const double *p = s->xr + 4 * i;
@@ -321,6 +334,13 @@ static void tb_printf(tbuf *b, const char *fmt, ...) {
 
 tm_status tm_dem_vtk(const tm_dem_system *s, unsigned char **out, size_t *size) {
   dem_sync((tm_dem_system *)s);
+  tm_dem_bed bed = {.n = s->n, .xr = s->xr, .species = s->species, .id = s->tag, .v = s->vm};
+  return tm_dem_bed_vtk(&bed, out, size);
+}
+
+/* Without ids the index is the id, without velocities they are zero (the
+ * hybrid's bed between avalanches, turning with the container). */
+tm_status tm_dem_bed_vtk(const tm_dem_bed *s, unsigned char **out, size_t *size) {
   tbuf b = {malloc(4096), 0, 4096, 0};
   if (!b.p) return TM_ENOMEM;
   int n = s->n;
@@ -335,10 +355,12 @@ tm_status tm_dem_vtk(const tm_dem_system *s, unsigned char **out, size_t *size) 
   tb_printf(&b, "SCALARS species int 1\nLOOKUP_TABLE default\n");
   for (int i = 0; i < n; i++) tb_printf(&b, "%d\n", s->species[i]);
   tb_printf(&b, "SCALARS id int 1\nLOOKUP_TABLE default\n");
-  for (int i = 0; i < n; i++) tb_printf(&b, "%d\n", s->tag[i]);
+  for (int i = 0; i < n; i++) tb_printf(&b, "%d\n", s->id ? s->id[i] : i);
   tb_printf(&b, "VECTORS velocity double\n");
-  for (int i = 0; i < n; i++)
-    tb_printf(&b, "%.6g %.6g %.6g\n", s->vm[4 * i], s->vm[4 * i + 1], s->vm[4 * i + 2]);
+  for (int i = 0; i < n; i++) {
+    const double *v = s->v ? s->v + 4 * i : (const double[3]){0, 0, 0};
+    tb_printf(&b, "%.6g %.6g %.6g\n", v[0], v[1], v[2]);
+  }
   if (b.bad) {
     free(b.p);
     return TM_ENOMEM;

@@ -19,6 +19,7 @@
 #include <gsl/gsl_rng.h>
 
 #include "tumbler/dem.h"
+#include "tumbler/dem_observe.h"
 #include "tumbler/dem_scene.h"
 #include "tumbler/engine.h"
 #include "tumbler/hybrid.h"
@@ -172,7 +173,7 @@ typedef struct {
   /* observations */
   double obs_every;    /* radians between observation points */
   int obs_next, obs_due, snap_due[TM_DEM_MAX_SNAP], snap_done[TM_DEM_MAX_SNAP];
-  double lacey, seg, repose, ke;
+  tm_dem_observer *obs; /* the series and snapshots (shared with dem) */
   /* cost */
   long steps_total;
   double psteps_total, psteps_settle, psteps_rot;
@@ -338,7 +339,8 @@ static void write_back(hy_state *st) {
 /* ---- engine ops ------------------------------------------------------------ */
 
 static const char *const OUTPUTS[] = {"lacey", "segregation", "repose_angle",
-                                      "kinetic_energy", "snapshots", "vtk", NULL};
+                                      "kinetic_energy", "snapshots", "vtk",
+                                      "core", "interface_angle", NULL};
 
 static cJSON *describe(void) {
   cJSON *d = cJSON_CreateObject();
@@ -424,8 +426,12 @@ static void destroy(void *p) {
   free(st->cls);
   free(st->bed_of);
   free(st->lab);
+  tm_dem_observer_destroy(st->obs);
   free(st);
 }
+
+static double obs_ke(void *p);
+static double obs_repose(void *p);
 
 static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   hy_state *st = calloc(1, sizeof *st);
@@ -444,7 +450,7 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   st->cls = malloc(n);
   st->bed_of = malloc(sizeof(int32_t) * n);
   if (!st->xr || !st->sp || !st->cls || !st->bed_of) return TM_ENOMEM;
-  if (d->out_lacey || d->out_repose || d->out_snap || d->out_vtk) {
+  if (d->out_lacey || d->out_repose || d->out_snap || d->out_vtk || d->out_core || d->out_iface) {
     st->lab = malloc(sizeof(double) * 4 * n);
     if (!st->lab) return TM_ENOMEM;
   }
@@ -453,7 +459,9 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   st->omega = st->sense * 2 * M_PI * d->rpm / 60;
   st->alpha_end = d->revolutions * 2 * M_PI;
   st->obs_every = st->alpha_end / d->series_points;
-  st->lacey = st->seg = st->repose = NAN;
+  tm_dem_observer_hooks h = {.kinetic_energy = obs_ke, .repose_deg = obs_repose};
+  st->obs = tm_dem_observer_create(d, "hybrid", &h);
+  if (!st->obs) return TM_ENOMEM;
   st->phase = PH_SETTLE;
   return TM_OK;
 }
@@ -782,21 +790,6 @@ static const double *lab_xr(hy_state *st) {
   return st->lab;
 }
 
-/* A transient dem system of the bed in the lab frame, for the dem engine's
- * PNG and VTK writers (only at snapshot points). */
-static tm_dem_system *lab_system(const hy_state *st, const double *lab) {
-  tm_dem_system *s = tm_dem_create(st->n > 0 ? st->n : 1, 1);
-  if (!s) return NULL;
-  for (int i = 0; i < st->n; i++) {
-    const double *p = lab + 4 * i;
-    if (tm_dem_add(s, p[0], p[1], p[2], p[3], st->c.d.sp[st->sp[i]].mat.density, st->sp[i]) < 0) {
-      tm_dem_destroy(s);
-      return NULL;
-    }
-  }
-  return s;
-}
-
 /* Kinetic energy of the bed turning as a solid body (J). */
 static double ke_rigid(const hy_state *st) {
   double e = 0, w = st->omega;
@@ -806,6 +799,15 @@ static double ke_rigid(const hy_state *st) {
     e += 0.5 * m * w * w * (p[0] * p[0] + p[1] * p[1]) + 0.5 * 0.4 * m * r * r * w * w;
   }
   return e;
+}
+
+static double obs_ke(void *p) { return ke_rigid(p); }
+
+/* The free surface fitted through the column tops in the container frame. */
+static double obs_repose(void *p) {
+  hy_state *st = p;
+  double b = tm_hybrid_surface_fit(st->n, st->xr, st->theta, st->sense, col_width(&st->c), NULL);
+  return fabs(b) * 180 / M_PI;
 }
 
 static tm_status observe(void *p, tm_result *res) {
@@ -827,65 +829,20 @@ static tm_status observe(void *p, tm_result *res) {
   int snap = 0;
   for (int k = 0; k < c->nsnap; k++) snap |= st->snap_due[k];
   if (!st->obs_due && !snap) return TM_OK;
-  const double *lab = lab_xr(st);
-  double x = revs_now(st);
+  /* the bed by id in the lab frame, at rest relative to the container */
+  tm_dem_bed b = {.n = st->n, .xr = lab_xr(st), .species = st->sp, .angle = st->theta,
+                  .revolutions = revs_now(st), .fill_mass = st->fill_mass};
   if (st->obs_due) {
     st->obs_due = 0;
-    if (c->out_ke) {
-      st->ke = ke_rigid(st);
-      tm_series_add(tm_result_series(res, "kinetic_energy", "revolutions", "J"), x, st->ke);
-    }
-    if (c->out_lacey) {
-      double R = c->radius, lo[3] = {-R, -R, 0}, hi[3] = {R, R, c->length};
-      st->lacey = st->n >= 2 ? tm_dem_lacey_index(st->n, lab, st->sp, 0, tm_dem_lacey_cell(st->n, lab),
-                                                  lo, hi, NULL)
-                             : NAN;
-      if (isfinite(st->lacey))
-        tm_series_add(tm_result_series(res, "lacey", "revolutions", "Lacey index"), x, st->lacey);
-    }
-    if (c->out_seg) {
-      int small = 0;
-      for (int k = 1; k < c->nspecies; k++)
-        if (c->sp[k].radius < c->sp[small].radius) small = k;
-      st->seg = tm_dem_segregation_index(st->n, lab, st->sp, small);
-      if (isfinite(st->seg))
-        tm_series_add(tm_result_series(res, "segregation", "revolutions",
-                                       "radial segregation index"), x, st->seg);
-    }
-    if (c->out_repose && x > 0) {
-      /* the free surface fitted through the column tops, as dem's */
-      double b = tm_hybrid_surface_fit(st->n, st->xr, st->theta, st->sense, col_width(&st->c), NULL);
-      st->repose = fabs(b) * 180 / M_PI;
-      if (isfinite(st->repose))
-        tm_series_add(tm_result_series(res, "repose_angle", "revolutions", "degrees"), x, st->repose);
-    }
+    tm_status r = tm_dem_observer_sample(st->obs, &b, st, res);
+    if (r != TM_OK) return r;
   }
-  tm_dem_system *v = NULL;
   for (int k = 0; k < c->nsnap; k++) {
     if (!st->snap_due[k]) continue;
     st->snap_due[k] = 0;
     st->snap_done[k] = 1;
-    if (!v && (c->out_snap || c->out_vtk)) v = lab_system(st, lab);
-    if (!v) continue;
-    char name[96];
-    if (c->out_snap) {
-      unsigned char *png = NULL;
-      size_t size = 0;
-      if (tm_dem_scene_snapshot_png(c, v, st->theta, "hybrid", &png, &size) == TM_OK) {
-        snprintf(name, sizeof name, "snapshot-rev%g.png", c->snap_rev[k]);
-        tm_result_add_artifact(res, name, "image/png", png, size);
-      }
-    }
-    if (c->out_vtk) {
-      unsigned char *out = NULL;
-      size_t size = 0;
-      if (tm_dem_vtk(v, &out, &size) == TM_OK) {
-        snprintf(name, sizeof name, "particles-rev%g.vtk", c->snap_rev[k]);
-        tm_result_add_artifact(res, name, "application/vnd.vtk", out, size);
-      }
-    }
+    tm_dem_observer_snapshot(st->obs, &b, k, res);
   }
-  tm_dem_destroy(v);
   return TM_OK;
 }
 
@@ -901,9 +858,7 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   cJSON_AddBoolToObject(fill, "settled", st->settled);
   tm_json_set_num(doc, "fill.settle_seconds", st->settle_steps * c->dt);
   cJSON *sm = tm_json_obj(doc, "summary");
-  if (c->out_lacey && isfinite(st->lacey)) tm_json_set_num(sm, "lacey_final", st->lacey);
-  if (c->out_seg && isfinite(st->seg)) tm_json_set_num(sm, "segregation_final", st->seg);
-  if (c->out_repose && isfinite(st->repose)) tm_json_set_num(sm, "repose_angle_deg", st->repose);
+  tm_dem_observer_summary(st->obs, sm);
   tm_json_set_num(sm, "dt", c->dt);
   tm_json_set_num(sm, "dt_auto", c->dt_auto_value);
   tm_json_set_num(sm, "dt_limit", c->dt_limit);
@@ -979,12 +934,7 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
                           "max_avalanche_time");
   tm_json_set_num(eo, "avalanches_cut_fraction",
                   st->avalanches ? (double)st->cut / st->avalanches : 0);
-  if (c->out_lacey) tm_result_mark_output(res, "lacey");
-  if (c->out_seg) tm_result_mark_output(res, "segregation");
-  if (c->out_repose) tm_result_mark_output(res, "repose_angle");
-  if (c->out_ke) tm_result_mark_output(res, "kinetic_energy");
-  if (c->out_snap) tm_result_mark_output(res, "snapshots");
-  if (c->out_vtk) tm_result_mark_output(res, "vtk");
+  tm_dem_observer_mark(st->obs, res);
   return TM_OK;
 }
 

@@ -28,7 +28,7 @@ struct tm_study {
 
 static const study_kind *const kinds[] = {
     &tm_study_kind_sweep, &tm_study_kind_optimum, &tm_study_kind_boundary_layer,
-    &tm_study_kind_work_precision, NULL};
+    &tm_study_kind_work_precision, &tm_study_kind_precession, NULL};
 
 const char *const *tm_study_kinds(void) {
   static const char *names[sizeof kinds / sizeof kinds[0]];
@@ -215,7 +215,8 @@ tm_status tm_study_put(tm_study *s, int i, tm_status st, const cJSON *doc,
   s->received++;
   s->st[i] = st;
   if (st == TM_OK && doc) {
-    /* Everything but the series (large, and never read by a kind). */
+    /* Everything but the series (large, and never read by a kind), except
+     * the one the kind reads. */
     cJSON *keep = cJSON_CreateObject();
     const cJSON *it;
     cJSON_ArrayForEach(it, doc) {
@@ -227,6 +228,15 @@ tm_status tm_study_put(tm_study *s, int i, tm_status st, const cJSON *doc,
         break;
       }
       cJSON_AddItemToObject(keep, it->string, c);
+    }
+    const cJSON *ks = s->kind->keep_series
+                          ? cJSON_GetObjectItemCaseSensitive(
+                                cJSON_GetObjectItemCaseSensitive(doc, "series"), s->kind->keep_series)
+                          : NULL;
+    if (keep && ks) {
+      cJSON *sr = cJSON_AddObjectToObject(keep, "series");
+      cJSON *c = sr ? cJSON_Duplicate(ks, 1) : NULL;
+      if (c) cJSON_AddItemToObject(sr, s->kind->keep_series, c);
     }
     /* Through JSON text once, as a stored child's result is: cJSON prints
      * 15 significant digits when they read back within a relative epsilon,

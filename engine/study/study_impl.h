@@ -25,12 +25,15 @@ typedef struct {
   /* Children expected in all (for progress). */
   int (*expected)(const tm_study *s, const void *data);
   void (*destroy)(void *data);
+  /* A series the kind reads (kept with the child's result; NULL: none). */
+  const char *keep_series;
 } study_kind;
 
 extern const study_kind tm_study_kind_sweep;
 extern const study_kind tm_study_kind_optimum;
 extern const study_kind tm_study_kind_boundary_layer;
 extern const study_kind tm_study_kind_work_precision;
+extern const study_kind tm_study_kind_precession;
 
 /* The body (the study's own copy) and its base scene. */
 const cJSON *study_body(const tm_study *s);
@@ -38,7 +41,8 @@ const cJSON *study_base(const tm_study *s);
 /* Adds a child (ownership of scene taken, also on failure). */
 tm_status study_add(tm_study *s, cJSON *scene);
 /* The kept result of child i (summary, fill, error, cost, outputs, status,
- * study: everything but series), NULL if not back or failed. */
+ * study: everything but series, except the kind's keep_series), NULL if not
+ * back or failed. */
 const cJSON *study_doc(const tm_study *s, int i);
 tm_status study_status(const tm_study *s, int i);
 const char *study_message(const tm_study *s, int i);

@@ -54,6 +54,7 @@ typedef struct {
   tm_dem_damping damping;
   double settle_max_time, settle_speed;
   int out_lacey, out_seg, out_repose, out_ke, out_snap, out_vtk;
+  int out_core, out_iface;    /* core, interface_angle (tumbler/dem_observe.h) */
   int nsnap;
   double snap_rev[TM_DEM_MAX_SNAP];
   int pixels;

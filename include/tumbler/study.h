@@ -94,4 +94,12 @@ tm_status tm_study_run(const tm_engine_ops *eng, const cJSON *body,
                        const tm_run_opts *opts, tm_result *out,
                        tm_errors *errs);
 
+/* The precession study's fit (exposed for its closed-form test): the least
+ * squares line through the n points (x[i], y[i]) with x >= from and y
+ * finite (gsl_fit_linear). Returns the points used; *slope, its standard
+ * error *se = sqrt(cov11) (scatter about the line, n - 2 degrees of
+ * freedom) and *intercept, NAN below 3 points. */
+int tm_study_precession_fit(const double *x, const double *y, int n, double from, double *slope,
+                            double *se, double *intercept);
+
 #endif
