@@ -50,19 +50,17 @@ tm_status tm_run_single(const tm_engine_ops *eng, const cJSON *scene,
       break;
     }
     double progress = 0;
-    int r = eng->step(state, &progress, errs);
+    bool done = false;
+    st = eng->step(state, &progress, &done, errs);
     steps++;
-    if (r < 0) {
-      st = (tm_status)(-r);
-      break;
-    }
+    if (st != TM_OK) break;
     if (eng->observe) st = eng->observe(state, out);
     double t = tm_clock_wall();
-    if (opts && opts->progress && (t - last_report > 0.2 || r == TM_STEP_DONE)) {
+    if (opts && opts->progress && (t - last_report > 0.2 || done)) {
       opts->progress(opts->user, progress);
       last_report = t;
     }
-    if (r == TM_STEP_DONE) break;
+    if (done) break;
     if (ckpt && opts->checkpoint && opts->checkpoint_interval > 0 && st == TM_OK &&
         t - last_ckpt >= opts->checkpoint_interval) {
       unsigned char *b = NULL;

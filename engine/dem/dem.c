@@ -779,7 +779,7 @@ static long snap_step(const dem_state *st, int k) {
   return lround(st->c.snap_rev[k] / st->c.revolutions * (double)st->rot_total);
 }
 
-static int run_steps(dem_state *st, long n, tm_errors *errs) {
+static tm_status run_steps(dem_state *st, long n, tm_errors *errs) {
   char why[320] = "";
   double t0 = tm_clock_wall(), c0 = tm_clock_cpu();
   tm_status r = tm_dem_run(st->s, &st->m, n, why, sizeof why);
@@ -793,12 +793,12 @@ static int run_steps(dem_state *st, long n, tm_errors *errs) {
   }
   if (r != TM_OK) {
     tm_errors_add(errs, "", "%s", why[0] ? why : tm_status_message(r));
-    return -(int)r;
+    return r;
   }
-  return 0;
+  return TM_OK;
 }
 
-static int step(void *p, double *progress, tm_errors *errs) {
+static tm_status step(void *p, double *progress, bool *done, tm_errors *errs) {
   dem_state *st = p;
   const tm_dem_scene *c = &st->c;
   if (st->phase == 0) {
@@ -811,7 +811,7 @@ static int step(void *p, double *progress, tm_errors *errs) {
     st->particle_steps += (st->settle.steps - before) * (long)st->s->n;
     if (r != TM_OK) {
       tm_errors_add(errs, "", "%s", why[0] ? why : tm_status_message(r));
-      return -(int)r;
+      return r;
     }
     st->settle_steps = st->settle.steps;
     if (st->settle.done) {
@@ -823,7 +823,7 @@ static int step(void *p, double *progress, tm_errors *errs) {
     }
     double t = st->settle_steps * c->dt;
     *progress = 0.1 * fmin(1.0, t / fmax(c->settle_max_time, 1e-30));
-    return TM_STEP_MORE;
+    return TM_OK;
   }
   /* next event: an observation point or a snapshot */
   long next = (st->rot_done / st->obs_every + 1) * st->obs_every;
@@ -837,8 +837,8 @@ static int step(void *p, double *progress, tm_errors *errs) {
   if (next - st->rot_done > unit) next = st->rot_done + unit; /* cancellation */
   long n = next - st->rot_done;
   if (n > 0) {
-    int r = run_steps(st, n, errs);
-    if (r) return r;
+    tm_status r = run_steps(st, n, errs);
+    if (r != TM_OK) return r;
     st->rot_done = next;
   }
   if (st->rot_done % st->obs_every == 0 || st->rot_done == st->rot_total) st->obs_due = 1;
@@ -848,9 +848,9 @@ static int step(void *p, double *progress, tm_errors *errs) {
   *progress = 0.1 + 0.9 * (double)st->rot_done / (double)st->rot_total;
   if (st->rot_done >= st->rot_total) {
     st->phase = 2;
-    return TM_STEP_DONE;
+    *done = true;
   }
-  return TM_STEP_MORE;
+  return TM_OK;
 }
 
 static double revs(const dem_state *st) {

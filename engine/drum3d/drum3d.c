@@ -803,7 +803,7 @@ static double progress_of(const d3_state *st) {
  * particle moves (at least one block). With no batch in flight, first plans
  * one of up to st->batch events, stopping early where an output is due (its
  * state is the one before the first later event). */
-static int step(void *p, double *progress, tm_errors *errs) {
+static tm_status step(void *p, double *progress, bool *done, tm_errors *errs) {
   d3_state *st = p;
   if (st->nev > 0) {
     double per = D3_STEP_MOVES / ((double)st->nev * D3_BLOCK);
@@ -813,22 +813,23 @@ static int step(void *p, double *progress, tm_errors *errs) {
     st->b_next = b1;
     if (b1 == st->nb && !finish_batch(st)) {
       tm_errors_add(errs, "", "the avalanche step failed (out of memory)");
-      return -(int)TM_ENOMEM;
+      return TM_ENOMEM;
     }
     *progress = progress_of(st);
-    return TM_STEP_MORE;
+    return TM_OK;
   }
   const double end = st->cfg.revolutions * (1 + 1e-12);
   double tn = next_time(st);
-  bool done = tn > end;
-  tm_status s = emit_due(st, done ? INFINITY : tn);
+  bool last = tn > end;
+  tm_status s = emit_due(st, last ? INFINITY : tn);
   if (s != TM_OK) {
     tm_errors_add(errs, "", "recording an output failed (out of memory)");
-    return -(int)s;
+    return s;
   }
-  if (done) {
+  if (last) {
     *progress = 1;
-    return TM_STEP_DONE;
+    *done = true;
+    return TM_OK;
   }
   double due = next_due(st);
   st->nev = 0;
@@ -845,7 +846,7 @@ static int step(void *p, double *progress, tm_errors *errs) {
       plan_rotational(st, st->nev);
     st->ev_t[st->nev++] = tn;
   }
-  return step(st, progress, errs);
+  return step(st, progress, done, errs);
 }
 
 /* Series points, at most ~2000 (every k-th record plus the last). */

@@ -301,7 +301,7 @@ static tm_status record_until(geo_state *s, double upto) {
   return TM_OK;
 }
 
-static int geo_step(void *state, double *progress, tm_errors *errs) {
+static tm_status geo_step(void *state, double *progress, bool *done, tm_errors *errs) {
   geo_state *s = state;
   double d = draw_delta(s);
   /* Everything due while the bed rests before this avalanche: snapshots and
@@ -309,14 +309,15 @@ static int geo_step(void *state, double *progress, tm_errors *errs) {
   tm_status st = record_until(s, fmin(s->turned_deg + d - 1e-7, s->total_deg));
   if (st != TM_OK) {
     tm_errors_add(errs, "", "out of memory while recording the run");
-    return -(int)st;
+    return st;
   }
   if (s->turned_deg + d > s->total_deg + 1e-9) {
     st = record_until(s, s->total_deg);
-    if (st != TM_OK) return -(int)st;
+    if (st != TM_OK) return st;
     s->turned_deg = s->total_deg;
     *progress = 1;
-    return TM_STEP_DONE;
+    *done = true;
+    return TM_OK;
   }
   double phi_new = s->g.phi + s->cfg.direction * d * DEG;
   /* non-convex: the kernel estimates its level from the last one (a cut of
@@ -332,7 +333,7 @@ static int geo_step(void *state, double *progress, tm_errors *errs) {
                : geo_grid_avalanche(&s->g, phi_new, bl, c, s->rng);
   if (st != TM_OK) {
     tm_errors_add(errs, "", "out of memory during an avalanche");
-    return -(int)st;
+    return st;
   }
   s->c_new = c;
   s->turned_deg += d;
@@ -341,10 +342,10 @@ static int geo_step(void *state, double *progress, tm_errors *errs) {
   if (push2(&s->sx, &s->sy, &s->ns, &s->cap_s, s->turned_deg / 360.0,
             geo_grid_interface(&s->g))) {
     tm_errors_add(errs, "", "out of memory while recording the run");
-    return -TM_ENOMEM;
+    return TM_ENOMEM;
   }
   *progress = s->turned_deg / s->total_deg;
-  return TM_STEP_MORE;
+  return TM_OK;
 }
 
 /* ---- finish -------------------------------------------------------------- */

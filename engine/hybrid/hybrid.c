@@ -251,9 +251,9 @@ static double ke_rel(const tm_dem_system *s, double w) {
 
 /* Runs up to `budget` steps of the DEM system in chunks of `check` steps,
  * stopping early when done(st) says so after a chunk. The container stops
- * turning when it reaches alpha_end. Returns 0, or -(status). */
-static int run_dem(hy_state *st, long budget, long check, int (*done)(hy_state *),
-                   int *finished, tm_errors *errs) {
+ * turning when it reaches alpha_end. Returns TM_OK or the failure. */
+static tm_status run_dem(hy_state *st, long budget, long check, int (*done)(hy_state *),
+                        int *finished, tm_errors *errs) {
   long left = budget;
   *finished = 0;
   while (left > 0) {
@@ -285,15 +285,15 @@ static int run_dem(hy_state *st, long budget, long check, int (*done)(hy_state *
     st->run_time += n * st->m.dt;
     if (r != TM_OK) {
       tm_errors_add(errs, "", "%s", why[0] ? why : tm_status_message(r));
-      return -(int)r;
+      return r;
     }
     left -= n;
     if (done && done(st)) {
       *finished = 1;
-      return 0;
+      return TM_OK;
     }
   }
-  return 0;
+  return TM_OK;
 }
 
 static long budget_steps(const hy_state *st) {
@@ -622,23 +622,24 @@ static void aval_end(hy_state *st) {
   next_trigger(st);
 }
 
-static int step_inner(hy_state *st, double *progress, tm_errors *errs);
+static tm_status step_inner(hy_state *st, double *progress, bool *done, tm_errors *errs);
 
 /* The rotation's wall time counts everything after the calibration: rigid
  * turns, the split, building the DEM systems, the avalanches. */
-static int step(void *p, double *progress, tm_errors *errs) {
+static tm_status step(void *p, double *progress, bool *done, tm_errors *errs) {
   hy_state *st = p;
   int rot = st->phase == PH_TURN || st->phase == PH_AVAL;
   double t0 = tm_clock_wall();
-  int r = step_inner(st, progress, errs);
+  tm_status r = step_inner(st, progress, done, errs);
   if (rot) st->rot_wall += tm_clock_wall() - t0;
   return r;
 }
 
-static int step_inner(hy_state *st, double *progress, tm_errors *errs) {
+static tm_status step_inner(hy_state *st, double *progress, bool *done, tm_errors *errs) {
   const hy_cfg *c = &st->c;
   const tm_dem_scene *d = &c->d;
-  int fin = 0, r = 0;
+  int fin = 0;
+  tm_status r = TM_OK;
   tm_status rs;
   switch (st->phase) {
   case PH_SETTLE: {
@@ -646,11 +647,11 @@ static int step_inner(hy_state *st, double *progress, tm_errors *errs) {
       /* the first unit: fill as the dem engine does (same placement, same
        * generator); a step of its own so a cancel need not wait for it */
       tm_status br = tm_dem_scene_build(d, 0, st->rng, &st->m0, &st->s, errs);
-      if (br != TM_OK) return -(int)br;
+      if (br != TM_OK) return br;
       st->m = st->m0;
       st->bytes_sys_max = tm_dem_bytes_per_particle(st->s) * tm_dem_count(st->s);
       *progress = 0;
-      return TM_STEP_MORE;
+      return TM_OK;
     }
     /* the dem engine's settling, in bounded units */
     char why[320] = "";
@@ -665,12 +666,12 @@ static int step_inner(hy_state *st, double *progress, tm_errors *errs) {
     st->steps_total += st->settle.steps - s0;
     if (sr != TM_OK) {
       tm_errors_add(errs, "", "%s", why[0] ? why : tm_status_message(sr));
-      return -(int)sr;
+      return sr;
     }
     *progress = 0.1 * fmin(1.0, st->settle.steps * d->dt / fmax(d->settle_max_time, 1e-30));
-    if (!st->settle.done) return TM_STEP_MORE;
+    if (!st->settle.done) return TM_OK;
     rs = settle_finish(st);
-    if (rs != TM_OK) return -(int)rs;
+    if (rs != TM_OK) return rs;
     st->obs_due = 1;
     st->obs_next = 1;
     mark_events(st, 0);
@@ -685,12 +686,12 @@ static int step_inner(hy_state *st, double *progress, tm_errors *errs) {
       st->cal_angle = st->m.angle;
       st->cal_max = -INFINITY;
       st->phase = PH_CAL;
-      if (rs != TM_OK) return -(int)rs;
+      if (rs != TM_OK) return rs;
     } else {
       st->phase = PH_TURN;
       next_trigger(st);
     }
-    return TM_STEP_MORE;
+    return TM_OK;
   }
   case PH_CAL: {
     /* calibration: full DEM of the settled bed in the turning container,
@@ -702,7 +703,7 @@ static int step_inner(hy_state *st, double *progress, tm_errors *errs) {
     while (left > 0 && !fin) {
       long n = chk < left ? chk : left;
       r = run_dem(st, n, n, NULL, &fin, errs);
-      if (r) break;
+      if (r != TM_OK) break;
       left -= n;
       double b = system_incl(st);
       if (!isfinite(b)) continue;
@@ -716,9 +717,9 @@ static int step_inner(hy_state *st, double *progress, tm_errors *errs) {
       if (st->sense * (st->m.angle - st->cal_angle) > c->max_tilt) fin = 1;
     }
     st->cal_seconds += tm_clock_wall() - w0;
-    if (r) return r;
+    if (r != TM_OK) return r;
     *progress = 0.1 + 0.1 * fmin(1.0, st->sense * (st->m.angle - st->cal_angle) / fmax(c->max_tilt, 1e-9));
-    if (!fin) return TM_STEP_MORE;
+    if (!fin) return TM_OK;
     st->cal_found = st->cal_state == 1;
     st->cal_theta_d = st->cal_found ? st->cal_max : c->theta_d;
     st->cal_theta_s = st->cal_found ? st->cal_min : c->theta_s;
@@ -730,7 +731,7 @@ static int step_inner(hy_state *st, double *progress, tm_errors *errs) {
     st->s = NULL;
     st->phase = PH_TURN;
     next_trigger(st);
-    return TM_STEP_MORE;
+    return TM_OK;
   }
   case PH_TURN: {
     double a = st->sense * st->theta;
@@ -742,28 +743,30 @@ static int step_inner(hy_state *st, double *progress, tm_errors *errs) {
       st->theta = st->sense * st->alpha_end;
       st->phase = PH_DONE;
       *progress = 1;
-      return TM_STEP_DONE;
+      *done = true;
+      return TM_OK;
     }
     if (to >= st->trigger - 1e-12) {
       rs = aval_start(st);
-      if (rs != TM_OK) return -(int)rs;
+      if (rs != TM_OK) return rs;
       if (st->phase != PH_AVAL) next_trigger(st); /* nothing to release */
     }
     *progress = 0.2 + 0.8 * to / st->alpha_end;
-    return TM_STEP_MORE;
+    return TM_OK;
   }
   case PH_AVAL: {
     double w0 = tm_clock_wall();
     r = run_dem(st, budget_steps(st), check_steps(st), aval_done, &fin, errs);
     (void)w0;
-    if (r) return r;
+    if (r != TM_OK) return r;
     if (fin) aval_end(st);
     *progress = 0.2 + 0.8 * fmin(1.0, st->sense * st->m.angle / st->alpha_end);
-    return TM_STEP_MORE;
+    return TM_OK;
   }
   default:
     *progress = 1;
-    return TM_STEP_DONE;
+    *done = true;
+    return TM_OK;
   }
 }
 

@@ -77,11 +77,6 @@ tm_limits tm_limits_default(void);
 
 /* ---- engine ops --------------------------------------------------------- */
 
-/* Step outcome: TM_STEP_MORE to be called again, TM_STEP_DONE when finished;
- * any negative value is -(tm_status) of a failure (the engine has put a message
- * in errs). */
-enum { TM_STEP_DONE = 0, TM_STEP_MORE = 1 };
-
 typedef struct tm_engine_ops {
   const char *name;
   const char *title; /* one line for GET /engines */
@@ -96,8 +91,10 @@ typedef struct tm_engine_ops {
   /* Allocates the run for a valid scene; *state may be partially filled on
    * failure and is then passed to destroy. */
   tm_status (*init)(const cJSON *scene, void **state, tm_errors *errs);
-  /* Advances one unit of work; *progress in [0, 1] afterwards. */
-  int (*step)(void *state, double *progress, tm_errors *errs);
+  /* Advances one unit of work; *progress in [0, 1] afterwards. The caller
+   * sets *done = false; the engine sets it true on the last unit. Returns
+   * TM_OK, or a failure with a message in errs (*done is then ignored). */
+  tm_status (*step)(void *state, double *progress, bool *done, tm_errors *errs);
   /* Optional: emit intermediate observations (called after every step). */
   tm_status (*observe)(void *state, tm_result *res);
   /* Final metrics, fits, artifacts. */

@@ -259,20 +259,17 @@ static tm_status run_ops(const tm_engine_ops *eng, const cJSON *sc, run_ctl *c, 
       break;
     }
     double p = -1;
-    int r = eng->step(state, &p, errs);
+    bool done = false;
+    st = eng->step(state, &p, &done, errs);
     c->steps++;
-    if (r < 0) {
-      st = (tm_status)-r;
-      break;
-    }
-    bool bad =
-        !isfinite(p) || p < 0 || p > 1 || p < prev || (r == TM_STEP_DONE && !(p >= 1 - 1e-12));
+    if (st != TM_OK) break;
+    bool bad = !isfinite(p) || p < 0 || p > 1 || p < prev || (done && !(p >= 1 - 1e-12));
     if (bad && !c->progress_bad++)
       snprintf(c->why, sizeof c->why, "step %ld: progress %.17g after %.17g%s", c->steps, p, prev,
-               r == TM_STEP_DONE ? " (done)" : "");
+               done ? " (done)" : "");
     prev = p;
     if (eng->observe) st = eng->observe(state, res);
-    if (r == TM_STEP_DONE) break;
+    if (done) break;
     if (c->steps > 50000000) {
       st = TM_EINTERNAL;
       snprintf(c->why, sizeof c->why, "no end after %ld steps", c->steps);
@@ -710,11 +707,11 @@ static tm_status broken_init(const cJSON *sc, void **state, tm_errors *e) {
   s->init_ok = st == TM_OK;
   return st;
 }
-static int broken_step(void *state, double *progress, tm_errors *e) {
+static tm_status broken_step(void *state, double *progress, bool *done, tm_errors *e) {
   broken_state *s = state;
   if (g_mode == C_CANCEL && !s->scratch) s->scratch = malloc(64);
-  int r = g_inner->step(s->inner, progress, e);
-  if (g_mode == C_PROGRESS && r == TM_STEP_MORE && *progress > 0.5) *progress -= 0.25;
+  tm_status r = g_inner->step(s->inner, progress, done, e);
+  if (g_mode == C_PROGRESS && r == TM_OK && !*done && *progress > 0.5) *progress -= 0.25;
   return r;
 }
 static tm_status broken_finish(void *state, tm_result *res, tm_errors *e) {

@@ -154,15 +154,16 @@ static tm_status cnt_init(const cJSON *s, void **st, tm_errors *e) {
   if (tm_json_has(s, "/fail_init")) return tm_errors_add(e, "/fail_init", "init refused");
   return TM_OK;
 }
-static int cnt_step(void *st, double *progress, tm_errors *e) {
+static tm_status cnt_step(void *st, double *progress, bool *done, tm_errors *e) {
   count_state *c = st;
   if (c->done == c->fail_at) {
     tm_errors_add(e, "", "unstable at step %d", c->done);
-    return -TM_EUNSTABLE;
+    return TM_EUNSTABLE;
   }
   c->done++;
   *progress = (double)c->done / c->n;
-  return c->done < c->n ? TM_STEP_MORE : TM_STEP_DONE;
+  *done = c->done >= c->n;
+  return TM_OK;
 }
 static tm_status cnt_observe(void *st, tm_result *r) {
   count_state *c = st;
@@ -306,11 +307,12 @@ static tm_status core_init(const cJSON *s, void **st, tm_errors *e) {
   *f = tm_json_num(s, "/fill/level", 0.25, NULL);
   return TM_OK;
 }
-static int core_step(void *st, double *progress, tm_errors *e) {
+static tm_status core_step(void *st, double *progress, bool *done, tm_errors *e) {
   (void)st;
   (void)e;
   *progress = 1;
-  return TM_STEP_DONE;
+  *done = true;
+  return TM_OK;
 }
 static tm_status core_finish(void *st, tm_result *r, tm_errors *e) {
   (void)e;

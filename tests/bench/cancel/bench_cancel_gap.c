@@ -39,11 +39,12 @@ int main(int argc, char **argv) {
   double start = tm_clock_wall();
   while (st == TM_OK && tm_clock_wall() - start < budget) {
     double a = tm_clock_wall(), ac = tm_clock_cpu();
-    int r = eng->step(state, &p, &e);
+    bool done = false;
+    st = eng->step(state, &p, &done, &e);
     double dt = tm_clock_wall() - a, dc = tm_clock_cpu() - ac;
     steps++;
     if (dt > worst) worst = dt, worst_cpu = dc, worst_at = steps;
-    if (r != TM_STEP_MORE) break;
+    if (st != TM_OK || done) break;
   }
   double d0 = tm_clock_wall();
   eng->destroy(state);

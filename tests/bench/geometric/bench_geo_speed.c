@@ -38,7 +38,8 @@ static double run(const char *text, double *moved, double *aval, double *init_s)
   }
   double t1 = now();
   double p;
-  while (tm_engine_geometric.step(st, &p, &e) == TM_STEP_MORE) {
+  bool done = false;
+  while (!done && tm_engine_geometric.step(st, &p, &done, &e) == TM_OK) {
   }
   double t2 = now();
   tm_result r;
