@@ -98,6 +98,24 @@ static void post_finish(srv_req *rq, srv_resp *rs, void *p) {
      * commit (a worker may have started it since; GET says so). */
     cJSON *info = srv_status_info(ps->id, ps->nj.engine, ps->nj.label, "accepted", 0,
                                   ps->created, -1, -1, 0, NULL);
+    /* the family fields GET gives: a POSTed job is no child; a study or
+     * sweep has its kind and a link to its children */
+    if (info) {
+      cJSON_AddNullToObject(info, "parent");
+      if (ps->nj.kind) {
+        cJSON_AddStringToObject(info, "kind", ps->nj.kind);
+        cJSON *links = cJSON_GetObjectItemCaseSensitive(info, "links");
+        cJSON *l = cJSON_IsArray(links) ? cJSON_CreateObject() : NULL;
+        char href[96];
+        snprintf(href, sizeof href, "/jobs?parent=%s", ps->id);
+        if (l) {
+          cJSON_AddStringToObject(l, "rel", "children");
+          cJSON_AddStringToObject(l, "href", href);
+          cJSON_AddStringToObject(l, "type", "application/json");
+          cJSON_AddItemToArray(links, l);
+        }
+      }
+    }
     snprintf(loc, sizeof loc, "/jobs/%s", ps->id);
     srv_resp_header(rs, "Location", loc);
     srv_resp_json(rs, 201, info);

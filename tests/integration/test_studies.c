@@ -134,7 +134,45 @@ static void sweep_basics(th_daemon *d) {
       "\"outputs\": [\"efficiency\", \"core\"], "
       "\"sweep\": {\"parameter\": \"fill.level\", \"from\": 0.1, \"to\": 0.6, \"step\": 0.05}}";
   char id[64];
-  if (!TH_CHECK(th_submit(d, body, id, sizeof id) == 201, "sweep accepted")) return;
+  /* The 201 body has the family fields GET gives: parent null, the kind and
+   * a children link (issue 13). */
+  th_resp r0;
+  if (!TH_CHECK(th_post_json(d, "/jobs", body, &r0) == 201, "sweep accepted")) {
+    th_resp_free(&r0);
+    return;
+  }
+  cJSON *created = cJSON_Parse(r0.body);
+  th_resp_free(&r0);
+  snprintf(id, sizeof id, "%s", th_str(created, "id") ? th_str(created, "id") : "");
+  const cJSON *par = cJSON_GetObjectItemCaseSensitive(created, "parent");
+  TH_CHECK(par && cJSON_IsNull(par), "201 body: parent null");
+  TH_CHECK(th_str(created, "kind") && !strcmp(th_str(created, "kind"), "sweep"), "201 body: kind sweep");
+  int chl = 0;
+  const cJSON *lk;
+  cJSON_ArrayForEach(lk, cJSON_GetObjectItemCaseSensitive(created, "links")) {
+    char want[96];
+    snprintf(want, sizeof want, "/jobs?parent=%s", id);
+    chl |= th_str(lk, "rel") && !strcmp(th_str(lk, "rel"), "children") && th_str(lk, "href") &&
+           !strcmp(th_str(lk, "href"), want);
+  }
+  TH_CHECK(chl, "201 body: a children link");
+  cJSON_Delete(created);
+  {
+    /* a single run: parent null and no kind, as GET says */
+    th_resp r1;
+    th_post_json(d, "/jobs", "{\"engine\": \"geometric\", \"label\": \"studies-single\", " TRI
+                 ", \"rotation\": {\"revolutions\": 1}, \"resolution\": {\"cells\": 48}}", &r1);
+    cJSON *one = cJSON_Parse(r1.body);
+    TH_CHECK(r1.status == 201 && one && cJSON_IsNull(cJSON_GetObjectItemCaseSensitive(one, "parent")) &&
+                 !cJSON_GetObjectItemCaseSensitive(one, "kind"),
+             "201 body of a single run: parent null, no kind");
+    cJSON *g = one && th_str(one, "id") ? th_job(d, th_str(one, "id")) : NULL;
+    TH_CHECK(g && cJSON_IsNull(cJSON_GetObjectItemCaseSensitive(g, "parent")) &&
+                 !cJSON_GetObjectItemCaseSensitive(g, "kind"), "and GET agrees");
+    cJSON_Delete(g);
+    cJSON_Delete(one);
+    th_resp_free(&r1);
+  }
   cJSON *fin = th_wait_job(d, id, "successful,failed,dismissed", 60);
   TH_CHECK(is(fin, "successful"), "sweep successful (got %s)", th_str(fin, "status"));
   TH_CHECK(th_str(fin, "kind") && !strcmp(th_str(fin, "kind"), "sweep"), "parent kind sweep");
