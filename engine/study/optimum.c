@@ -59,17 +59,7 @@ static tm_status opt_read(const cJSON *body, opt_data *d, tm_errors *errs) {
                                    "parameter",  "metric",    "goal",
                                    "range",      "grid",      "replicates",
                                    "tolerance",  "max_evaluations", NULL};
-  const cJSON *m;
-  cJSON_ArrayForEach(m, body) {
-    bool known = false;
-    for (int i = 0; ok[i]; i++) known |= m->string && strcmp(m->string, ok[i]) == 0;
-    if (!known) {
-      char p[128];
-      snprintf(p, sizeof p, "/%.100s", m->string ? m->string : "");
-      tm_errors_add(e, p, "unknown field; an optimum study accepts study, label, scene, parameter, "
-                    "metric, goal, range, grid, replicates, tolerance, max_evaluations");
-    }
-  }
+  study_known_fields(body, ok, "an optimum study", e);
   d->param = tm_json_str(body, "/parameter", "fill.level", e);
   if (d->param && (!study_dotted_to_pointer(d->param, d->pointer, sizeof d->pointer) ||
                    strcmp(d->param, "engine") == 0 || strncmp(d->param, "seed", 4) == 0))
@@ -483,17 +473,7 @@ static tm_status bl_read(const cJSON *body, opt_data *d, tm_errors *errs) {
   static const char *const ok[] = {"study", "label", "scene", "data", "source_jobs",
                                    "particle_diameter", "range", "grid", "tolerance",
                                    "max_evaluations", NULL};
-  const cJSON *m;
-  cJSON_ArrayForEach(m, body) {
-    bool known = false;
-    for (int i = 0; ok[i]; i++) known |= m->string && strcmp(m->string, ok[i]) == 0;
-    if (!known) {
-      char p[128];
-      snprintf(p, sizeof p, "/%.100s", m->string ? m->string : "");
-      tm_errors_add(e, p, "unknown field; a boundary_layer_fit accepts study, label, scene, "
-                    "data, particle_diameter, range, grid, tolerance, max_evaluations");
-    }
-  }
+  study_known_fields(body, ok, "a boundary_layer_fit", e);
   const cJSON *scene = cJSON_GetObjectItemCaseSensitive(body, "scene");
   const cJSON *en = tm_json_at(scene, "/engine");
   if (!cJSON_IsString(en) || strcmp(en->valuestring, "geometric") != 0)

@@ -23,7 +23,8 @@
 
 typedef struct {
   int nf, nm;
-  double fills[PR_MAX_FILLS];
+  bool by_count;                  /* "counts" instead of "fills" */
+  double fills[PR_MAX_FILLS];     /* fill levels, or total particle counts */
   char names[PR_MAX_MATS][64];
   const cJSON *sets[PR_MAX_MATS]; /* the body's (the study's own copy) */
   double fit_from;
@@ -34,25 +35,38 @@ static tm_status pr_read(const cJSON *body, pr_data *d, tm_errors *errs) {
   tm_errors *e = errs ? errs : &local;
   size_t before = e->count;
   memset(d, 0, sizeof *d);
-  static const char *const ok[] = {"study", "label", "scene", "fills", "materials", "fit_from",
-                                   NULL};
-  const cJSON *m;
-  cJSON_ArrayForEach(m, body) {
-    bool known = false;
-    for (int i = 0; ok[i]; i++) known |= m->string && strcmp(m->string, ok[i]) == 0;
-    if (!known) {
-      char p[128];
-      snprintf(p, sizeof p, "/%.100s", m->string ? m->string : "");
-      tm_errors_add(e, p, "unknown field; a precession study accepts study, label, scene, "
-                    "fills, materials, fit_from");
-    }
-  }
+  static const char *const ok[] = {"study", "label", "scene", "fills", "counts", "materials",
+                                   "fit_from", NULL};
+  study_known_fields(body, ok, "a precession study", e);
   const char *engine = tm_json_str(body, "/scene/engine", "", NULL);
   if (strcmp(engine, "dem") != 0 && strcmp(engine, "hybrid") != 0)
     tm_errors_add(e, "/scene/engine", "must be \"dem\" or \"hybrid\": the interface angle "
                   "inside the core is measured on particles");
   const cJSON *f = cJSON_GetObjectItemCaseSensitive(body, "fills");
-  if (f) {
+  const cJSON *cn = cJSON_GetObjectItemCaseSensitive(body, "counts");
+  if (f && cn) tm_errors_add(e, "/counts", "give fills or counts, not both");
+  if (cn) {
+    /* the bed by particle count (a dense bed the fill estimate cannot
+     * place): every species' count scaled to the total, fill reached
+     * reported per run */
+    int n = cJSON_IsArray(cn) ? cJSON_GetArraySize(cn) : -1;
+    if (n < 1 || n > PR_MAX_FILLS)
+      tm_errors_add(e, "/counts", "must be 1 to %d total particle counts", PR_MAX_FILLS);
+    for (int i = 0; i < n && i < PR_MAX_FILLS; i++) {
+      char p[32];
+      snprintf(p, sizeof p, "/counts/%d", i);
+      d->fills[i] = (double)tm_json_int_range(body, p, 0, 1, 50000000, e);
+    }
+    const cJSON *sp, *spa = tm_json_at(body, "/scene/species");
+    cJSON_ArrayForEach(sp, spa)
+      if (!cJSON_IsNumber(cJSON_GetObjectItemCaseSensitive(sp, "count"))) {
+        tm_errors_add(e, "/counts", "needs every scene species to give a count (scaled to the "
+                      "totals)");
+        break;
+      }
+    d->nf = n > 0 && n <= PR_MAX_FILLS ? n : 0;
+    d->by_count = true;
+  } else if (f) {
     int n = cJSON_IsArray(f) ? cJSON_GetArraySize(f) : -1;
     if (n < 1 || n > PR_MAX_FILLS)
       tm_errors_add(e, "/fills", "must be 1 to %d fill levels in (0, 1]", PR_MAX_FILLS);
@@ -159,11 +173,26 @@ static bool put_at(cJSON *doc, const char *pointer, const cJSON *value) {
 static cJSON *pr_scene(const cJSON *base, const pr_data *d, int m, double f) {
   cJSON *sc = cJSON_Duplicate(base, 1);
   if (!sc) return NULL;
-  cJSON *fill = cJSON_GetObjectItemCaseSensitive(sc, "fill");
-  if (cJSON_IsObject(fill)) cJSON_DeleteItemFromObjectCaseSensitive(fill, "mass_fraction");
-  cJSON *num = cJSON_CreateNumber(f);
-  bool ok = num && tm_json_put(sc, "/fill/level", num);
-  cJSON_Delete(num);
+  bool ok = true;
+  if (d->by_count) {
+    double tot = 0;
+    cJSON *sp, *spa = cJSON_GetObjectItemCaseSensitive(sc, "species");
+    cJSON_ArrayForEach(sp, spa) tot += tm_json_num(sp, "/count", 0, NULL);
+    long left = lround(f);
+    int k = 0, ns = cJSON_GetArraySize(spa);
+    cJSON_ArrayForEach(sp, spa) {
+      long c = ++k == ns ? left : lround(f * tm_json_num(sp, "/count", 0, NULL) / fmax(tot, 1));
+      left -= c;
+      cJSON *num = cJSON_CreateNumber((double)c);
+      ok = ok && num && cJSON_ReplaceItemInObjectCaseSensitive(sp, "count", num);
+    }
+  } else {
+    cJSON *fill = cJSON_GetObjectItemCaseSensitive(sc, "fill");
+    if (cJSON_IsObject(fill)) cJSON_DeleteItemFromObjectCaseSensitive(fill, "mass_fraction");
+    cJSON *num = cJSON_CreateNumber(f);
+    ok = num && tm_json_put(sc, "/fill/level", num);
+    cJSON_Delete(num);
+  }
   /* the outputs the analysis reads, with what the scene asked for */
   cJSON *outs = cJSON_GetObjectItemCaseSensitive(sc, "outputs");
   if (!cJSON_IsArray(outs)) {
@@ -441,7 +470,8 @@ static tm_status pr_finish(tm_study *s, void *data, tm_result *out, tm_errors *e
       int k = m * d->nf + i;
       if (study_status(s, k) != TM_OK) {
         st = study_status(s, k);
-        tm_errors_add(errs, "", "precession: the run of %s at fill %g failed: %s", d->names[m],
+        tm_errors_add(errs, "", "precession: the run of %s at %s %g failed: %s", d->names[m],
+                      d->by_count ? "count" : "fill",
                       d->fills[i], study_message(s, k) ? study_message(s, k) : "");
         break;
       }
@@ -455,17 +485,24 @@ static tm_status pr_finish(tm_study *s, void *data, tm_result *out, tm_errors *e
         y[n] = cJSON_GetArrayItem(p, 1)->valuedouble;
         n++;
       }
-      r[k].pts = pts, r[k].m = m, r[k].fill = d->fills[i];
+      double reached = tm_json_num(doc, "/fill/level", NAN, NULL);
+      /* by count, the figure's fill axis is the level reached */
+      r[k].pts = pts, r[k].m = m, r[k].fill = d->by_count ? reached : d->fills[i];
       int used = tm_study_precession_fit(x, y, n, d->fit_from, &r[k].slope, &r[k].se, &r[k].intercept);
       cJSON *o = cJSON_CreateObject();
       cJSON_AddStringToObject(o, "material", d->names[m]);
-      cJSON_AddNumberToObject(o, "fill", d->fills[i]);
-      tm_json_set_num(o, "fill_reached", tm_json_num(doc, "/fill/level", NAN, NULL));
+      if (d->by_count) {
+        cJSON_AddNumberToObject(o, "count", d->fills[i]);
+        tm_json_set_num(o, "fill", reached);
+      } else {
+        cJSON_AddNumberToObject(o, "fill", d->fills[i]);
+      }
+      tm_json_set_num(o, "fill_reached", reached);
       if (isfinite(r[k].slope)) {
         cJSON_AddNumberToObject(o, "theta_p_deg_per_rev", r[k].slope);
         cJSON_AddNumberToObject(o, "stderr", r[k].se);
         cJSON_AddNumberToObject(o, "intercept_deg", r[k].intercept);
-        if (!(fabs(best) >= fabs(r[k].slope))) best = r[k].slope, best_fill = d->fills[i];
+        if (!(fabs(best) >= fabs(r[k].slope))) best = r[k].slope, best_fill = r[k].fill;
       } else {
         cJSON_AddNullToObject(o, "theta_p_deg_per_rev");
         cJSON_AddStringToObject(o, "why", n == 0 ? "no interface angle was measured (the core "

@@ -352,6 +352,23 @@ cJSON *study_scene_at(const cJSON *base, const char *pointer, double value,
   return pt;
 }
 
+void study_known_fields(const cJSON *body, const char *const *ok, const char *what,
+                        tm_errors *e) {
+  char list[400] = "";
+  size_t n = 0;
+  for (int i = 0; ok[i] && n < sizeof list - 1; i++)
+    n += (size_t)snprintf(list + n, sizeof list - n, "%s%s", i ? ", " : "", ok[i]);
+  const cJSON *m;
+  cJSON_ArrayForEach(m, body) {
+    bool known = false;
+    for (int i = 0; ok[i]; i++) known |= m->string && strcmp(m->string, ok[i]) == 0;
+    if (known) continue;
+    char p[128];
+    snprintf(p, sizeof p, "/%.100s", m->string ? m->string : "");
+    tm_errors_add(e, p, "unknown field; %s accepts %s", what, list);
+  }
+}
+
 double study_snap(double v) {
   double sc = pow(10, 12 - ceil(log10(fabs(v) + 1e-300)));
   if (v != 0 && isfinite(sc)) v = round(v * sc) / sc;

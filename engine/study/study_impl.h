@@ -61,6 +61,10 @@ double study_base_seed(const cJSON *scene);
  * and each member's largest value into cost.max; marks
  * the children's outputs as computed. */
 void study_total_cost(const tm_study *s, tm_result *out);
+/* Adds an error for every member of body not in the NULL-ended list ok:
+ * "unknown field; <what> accepts a, b, ...". */
+void study_known_fields(const cJSON *body, const char *const *ok, const char *what,
+                        tm_errors *e);
 /* Snaps v to 12 significant digits (0.05 + 2 * 0.05 prints as 0.15). */
 double study_snap(double v);
 

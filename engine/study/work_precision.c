@@ -61,17 +61,7 @@ static tm_status wp_read(const cJSON *body, wp_data *d, tm_errors *errs) {
   memset(d, 0, sizeof *d);
   static const char *const ok[] = {"study", "label", "scene", "parameter", "values", "metric",
                                    "order", "target_error", NULL};
-  const cJSON *m;
-  cJSON_ArrayForEach(m, body) {
-    bool known = false;
-    for (int i = 0; ok[i]; i++) known |= m->string && strcmp(m->string, ok[i]) == 0;
-    if (!known) {
-      char p[128];
-      snprintf(p, sizeof p, "/%.100s", m->string ? m->string : "");
-      tm_errors_add(e, p, "unknown field; a work_precision study accepts study, label, scene, "
-                    "parameter, values, metric, order, target_error");
-    }
-  }
+  study_known_fields(body, ok, "a work_precision study", e);
   const char *engine = tm_json_str(body, "/scene/engine", "", NULL);
   int def = -1;
   for (size_t i = 0; i < sizeof k_defaults / sizeof k_defaults[0]; i++)

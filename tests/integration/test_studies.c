@@ -255,7 +255,8 @@ static void sweep_basics(th_daemon *d) {
 /* A slow study: progress rises, a cancel mid-way dismisses the children
  * still open; another copy killed with -9 mid-way finishes after a restart
  * with the answer of an uninterrupted copy. */
-static void slow_study(th_daemon *d, const char *what, const char *body, int n_expect) {
+static void slow_study(th_daemon *d, const char *what, const char *body, int n_expect,
+                       void (*check_result)(const cJSON *res)) {
   char id[64], path[256];
   th_resp r;
   /* Progress and cancel. */
@@ -313,6 +314,7 @@ static void slow_study(th_daemon *d, const char *what, const char *body, int n_e
   cJSON *ra = results(d, id2), *rb = results(d, ref);
   char *ta = ra ? answer(ra) : NULL, *tb = rb ? answer(rb) : NULL;
   TH_CHECK(ta && tb && !strcmp(ta, tb), "%s: same answer after kill -9 as uninterrupted", what);
+  if (check_result && rb) check_result(rb);
   if (ta && tb && strcmp(ta, tb)) th_note("%.400s\n%.400s", ta, tb);
   ch = children(d, id2, NULL);
   int n = cJSON_GetArraySize(ch);
@@ -370,6 +372,44 @@ static void bl_from_jobs(th_daemon *d) {
   th_resp_free(&r);
 }
 
+/* The precession result's structure: a run per material x count, each with
+ * its fill reached and points, and a slope with a standard error or a null
+ * with the reason (the fit itself: validation_studies_precession). */
+static void precession_result(const cJSON *res) {
+  const cJSON *runs = cJSON_GetObjectItemCaseSensitive(
+      cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(res, "study"),
+                                       "precession"), "runs");
+  TH_CHECK(cJSON_GetArraySize(runs) == 4, "precession: 4 runs (%d)", cJSON_GetArraySize(runs));
+  const char *mats[] = {"steep", "steep", "flat", "flat"};
+  int k = 0, fitted = 0;
+  const cJSON *r;
+  cJSON_ArrayForEach(r, runs) {
+    TH_CHECK(th_str(r, "material") && !strcmp(th_str(r, "material"), mats[k & 3]),
+             "precession run %d: material %s", k, mats[k & 3]);
+    TH_CHECK(th_num(r, "fill", -1) > 0.5 && th_num(r, "fill", -1) < 1,
+             "precession run %d: fill reached %g", k, th_num(r, "fill", -1));
+    const cJSON *tp = cJSON_GetObjectItemCaseSensitive(r, "theta_p_deg_per_rev");
+    if (cJSON_IsNumber(tp)) {
+      fitted++;
+      TH_CHECK(th_num(r, "stderr", -1) >= 0 && th_num(r, "points", 0) >= 3,
+               "precession run %d: slope with stderr and >= 3 points", k);
+      /* the hybrid moves no particle outside an avalanche: no precession
+       * beyond the core's erosion (< 10 deg a revolution here) */
+      TH_CHECK(fabs(tp->valuedouble) < 10, "precession run %d: hybrid theta_p %g", k,
+               tp->valuedouble);
+    } else {
+      TH_CHECK(cJSON_IsNull(tp) && th_str(r, "why"), "precession run %d: null with a reason", k);
+    }
+    k++;
+  }
+  TH_CHECK(fitted >= 1, "precession: at least one run fitted (%d)", fitted);
+  int svg = 0;
+  const cJSON *a;
+  cJSON_ArrayForEach(a, cJSON_GetObjectItemCaseSensitive(res, "artifacts"))
+    svg |= th_str(a, "name") && !strcmp(th_str(a, "name"), "precession.svg");
+  TH_CHECK(svg, "precession: the figure precession.svg");
+}
+
 static void bad_input(th_daemon *d) {
   th_resp r;
   const char *bodies[][2] = {
@@ -413,21 +453,21 @@ int main(int argc, char **argv) {
              "\"outputs\": [\"efficiency\"], "
              "\"sweep\": {\"parameter\": \"fill.level\", \"from\": 0.1, \"to\": 0.6, "
              "\"step\": 0.05}}",
-             11);
+             11, NULL);
   /* The optimum: batches that depend on earlier results (grid, golden). */
   slow_study(&d, "optimum",
              "{\"study\": \"optimum\", \"label\": \"studies-optimum\", \"scene\": "
              "{\"engine\": \"geometric\", " TRI ", \"rotation\": {\"revolutions\": 150}, "
              "\"resolution\": {\"cells\": 96}, \"outputs\": [\"efficiency\"]}, "
              "\"grid\": 5, \"replicates\": 2, \"tolerance\": 0.02}",
-             0);
+             0, NULL);
   /* Work-precision: one batch, a ladder of grids (48..128 cells). */
   slow_study(&d, "work_precision",
              "{\"study\": \"work_precision\", \"label\": \"studies-wp\", \"scene\": "
              "{\"engine\": \"geometric\", " TRI ", \"fill\": {\"level\": 0.3}, "
              "\"rotation\": {\"revolutions\": 150}, \"outputs\": [\"efficiency\"]}, "
              "\"values\": [48, 64, 80, 96, 112, 128], \"target_error\": 0.01}",
-             6);
+             6, NULL);
   /* Boundary-layer fit: grid then golden batches over the depth. */
   slow_study(&d, "boundary_layer_fit",
              "{\"study\": \"boundary_layer_fit\", \"label\": \"studies-bl\", \"scene\": "
@@ -437,7 +477,20 @@ int main(int argc, char **argv) {
              "[\"core\"]}, \"particle_diameter\": 0.001, \"grid\": 6, \"tolerance\": 0.5, "
              "\"data\": [{\"fill\": 0.7, \"core_fraction\": 0.0511}, {\"fill\": 0.8, "
              "\"core_fraction\": 0.165}, {\"fill\": 0.9, \"core_fraction\": 0.3795}]}",
-             0);
+             0, NULL);
+  /* Precession: tiny hybrid drums (~3-5 s a child), 2 materials x 2 counts. */
+  slow_study(&d, "precession",
+             "{\"study\": \"precession\", \"label\": \"studies-precession\", \"scene\": "
+             "{\"engine\": \"hybrid\", \"species\": [{\"radius\": 0.0005, \"density\": 2500, "
+             "\"youngs_modulus\": 1e5, \"restitution\": 0.5, \"friction\": 0.5, \"count\": 320}], "
+             "\"container\": {\"shape\": \"slab\", \"radius\": 0.008, \"length\": 0.0022}, "
+             "\"fill\": {\"method\": \"lattice\"}, \"rotation\": {\"rpm\": 2, \"revolutions\": 2}, "
+             "\"material\": {\"dynamic_angle\": 40, \"static_angle\": 25}, \"hybrid\": "
+             "{\"boundary_layer\": 1}, \"dem\": {\"contact_steps\": 16, \"settle\": {\"max_time\": "
+             "0.2}, \"series_points\": 8}}, \"counts\": [300, 320], \"materials\": [{\"name\": "
+             "\"steep\", \"set\": {\"/material/dynamic_angle\": 40}}, {\"name\": \"flat\", "
+             "\"set\": {\"/material/dynamic_angle\": 37}}], \"fit_from\": 1}",
+             4, precession_result);
   th_daemon_stop(&d);
 out:
   th_daemon_cleanup(&d);
