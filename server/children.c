@@ -103,6 +103,18 @@ static bool collect(srv_children *c, study_entry *e, int i) {
   bool ended = true;
   if (strcmp(state, "successful") == 0) {
     cJSON *doc = srv_store_result(c->store, e->child[i], NULL);
+    /* the store keeps series apart: the one the kind reads goes back in */
+    const char *need = tm_study_series_needed(e->study);
+    cJSON *one = doc && need ? srv_store_series(c->store, e->child[i], need) : NULL;
+    if (one) {
+      cJSON *sr = cJSON_GetObjectItemCaseSensitive(doc, "series");
+      if (!cJSON_IsObject(sr)) {
+        cJSON_DeleteItemFromObjectCaseSensitive(doc, "series");
+        sr = cJSON_AddObjectToObject(doc, "series");
+      }
+      if (sr) cJSON_AddItemToObject(sr, need, one);
+      else cJSON_Delete(one);
+    }
     publish_point(e, i, doc);
     tm_study_put(e->study, i, doc ? TM_OK : TM_EIO, doc,
                  doc ? NULL : "the child's result could not be read");

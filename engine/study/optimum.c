@@ -585,17 +585,49 @@ static tm_status bl_finish(tm_study *s, void *data, tm_result *out, tm_errors *e
   double a = -curv; /* SSE ~ SSE_min + a (x - x0)^2 */
   double half = a > 0 ? sqrt(s2 / a) : NAN;
   if (!(half >= d->tol)) half = isnan(half) ? d->c - d->a : d->tol;
+  /* A flat minimum (e.g. every measured core empty: any deep enough layer
+   * explains it) has no unique depth: the depths whose misfit equals the
+   * least one span more than the tolerance. Then the answer is the range of
+   * depths that fit, [the smallest evaluated one, the largest], bracketed
+   * below by the deepest evaluated depth that misfits. */
+  double flo = INFINITY, fhi = -INFINITY, below = -INFINITY;
+  for (int i = 0; i < d->n_ev; i++)
+    if (-d->ev[i].mean <= -best.mean * (1 + 1e-9) + 1e-12) {
+      flo = fmin(flo, d->ev[i].x);
+      fhi = fmax(fhi, d->ev[i].x);
+    }
+  bool flat = fhi - flo > 2 * d->tol;
+  if (flat) {
+    for (int i = 0; i < d->n_ev; i++)
+      if (d->ev[i].x < flo && d->ev[i].x > below) below = d->ev[i].x;
+    depth = flo;
+    half = NAN;
+  }
   cJSON *study = cJSON_AddObjectToObject(out->doc, "study");
   cJSON_AddStringToObject(study, "kind", "boundary_layer_fit");
   cJSON *bl = cJSON_AddObjectToObject(study, "boundary_layer");
+  cJSON_AddBoolToObject(bl, "unique", !flat);
+  if (flat) {
+    cJSON *fr = cJSON_AddArrayToObject(bl, "fitting_range");
+    cJSON_AddItemToArray(fr, cJSON_CreateNumber(flo));
+    cJSON_AddItemToArray(fr, cJSON_CreateNumber(fhi));
+    if (isfinite(below)) cJSON_AddNumberToObject(bl, "misfits_at", below);
+    cJSON_AddStringToObject(bl, "note", fhi >= d->hi - d->tol
+                            ? "every depth from fitting_range[0] up to the range's end explains "
+                              "the data equally well (e.g. all cores empty): a lower bound, "
+                              "between misfits_at and fitting_range[0]"
+                            : "the misfit is flat over fitting_range: no unique depth");
+  }
   cJSON_AddNumberToObject(bl, "diameters", depth);
   cJSON_AddNumberToObject(bl, "metres", depth * d->diam);
+  double ilo = flat ? (isfinite(below) ? below : flo) : fmax(0, depth - half);
+  double ihi = flat ? fhi : depth + half;
   cJSON *iv = cJSON_AddArrayToObject(bl, "interval");
-  cJSON_AddItemToArray(iv, cJSON_CreateNumber(fmax(0, depth - half)));
-  cJSON_AddItemToArray(iv, cJSON_CreateNumber(depth + half));
+  cJSON_AddItemToArray(iv, cJSON_CreateNumber(ilo));
+  cJSON_AddItemToArray(iv, cJSON_CreateNumber(ihi));
   cJSON *im = cJSON_AddArrayToObject(bl, "interval_metres");
-  cJSON_AddItemToArray(im, cJSON_CreateNumber(fmax(0, depth - half) * d->diam));
-  cJSON_AddItemToArray(im, cJSON_CreateNumber((depth + half) * d->diam));
+  cJSON_AddItemToArray(im, cJSON_CreateNumber(ilo * d->diam));
+  cJSON_AddItemToArray(im, cJSON_CreateNumber(ihi * d->diam));
   cJSON_AddNumberToObject(bl, "particle_diameter", d->diam);
   cJSON_AddNumberToObject(bl, "rms_misfit", sqrt(sse / d->n_data));
   cJSON_AddNumberToObject(bl, "runs", tm_study_issued(s));
@@ -621,7 +653,7 @@ static tm_status bl_finish(tm_study *s, void *data, tm_result *out, tm_errors *e
   cJSON *summary = tm_json_obj(out->doc, "summary");
   tm_json_set_num(summary, "boundary_layer_diameters", depth);
   tm_json_set_num(summary, "boundary_layer_m", depth * d->diam);
-  tm_json_set_num(out->doc, "error.estimate", half);
+  tm_json_set_num(out->doc, "error.estimate", flat ? 0.5 * (ihi - ilo) : half);
   cJSON *err = tm_json_obj(out->doc, "error");
   cJSON_DeleteItemFromObjectCaseSensitive(err, "method");
   cJSON_AddStringToObject(err, "method", "half width of study.boundary_layer.interval, in "

@@ -262,6 +262,7 @@ tm_status tm_study_put(tm_study *s, int i, tm_status st, const cJSON *doc,
 }
 
 bool tm_study_test(const tm_study *s) { return s->done; }
+const char *tm_study_series_needed(const tm_study *s) { return s->kind->keep_series; }
 int tm_study_issued(const tm_study *s) { return s->n; }
 int tm_study_received(const tm_study *s) { return s->received; }
 

@@ -69,6 +69,10 @@ const cJSON *tm_study_child(const tm_study *s, int i);
  * TM_OK, or TM_EINVAL for an index not issued. */
 tm_status tm_study_put(tm_study *s, int i, tm_status st, const cJSON *doc,
                        const char *message);
+/* The name of the one child series the study's analysis reads (e.g.
+ * "interface_angle" for precession), or NULL: a caller that stores series
+ * apart from the result hands that one back in with the result. */
+const char *tm_study_series_needed(const tm_study *s);
 /* True when no more children are wanted (after the last batch came back, or
  * after a child failed). */
 bool tm_study_test(const tm_study *s);

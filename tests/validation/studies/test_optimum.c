@@ -196,9 +196,39 @@ static void boundary_layer_round_trip(void) {
   cJSON_Delete(r);
 }
 
+/* All cores empty (the dem square drum of tests/bench/README.md): every
+ * layer deep enough explains the data, so the fit says it is not unique and
+ * gives the depths that fit; the model core of a square drum of circumradius
+ * 25 diameters at fill 0.788 vanishes between 8 and 9 diameters (0.0016 at
+ * 8, geometric engine, 256 cells): the fitting range starts at or above 8
+ * and the misfit is seen below it. */
+static void boundary_layer_flat(void) {
+  const char *text =
+      "{\"study\": \"boundary_layer_fit\", \"scene\": {\"engine\": \"geometric\", "
+      "\"container\": {\"shape\": \"regular_polygon\", \"sides\": 4, \"radius\": 0.025}, "
+      "\"rotation\": {\"revolutions\": 1}, \"material\": {\"dynamic_angle\": 30, "
+      "\"static_angle\": 25}, \"resolution\": {\"cells\": 256}, \"outputs\": [\"core\"]}, "
+      "\"particle_diameter\": 0.001, \"range\": [0, 15], \"data\": [{\"fill\": 0.697, "
+      "\"core_fraction\": 0}, {\"fill\": 0.788, \"core_fraction\": 0}]}";
+  double w;
+  cJSON *r = run(text, &w);
+  const cJSON *u = tm_json_at(r, "/study/boundary_layer/unique");
+  double f0 = tm_json_num(r, "/study/boundary_layer/fitting_range/0", NAN, NULL);
+  double f1 = tm_json_num(r, "/study/boundary_layer/fitting_range/1", NAN, NULL);
+  double mis = tm_json_num(r, "/study/boundary_layer/misfits_at", NAN, NULL);
+  printf("boundary layer, all cores empty: fits from %.3f to %.3f diameters, misfits at %.3f\n",
+         f0, f1, mis);
+  CHECK(cJSON_IsFalse(u), "a flat misfit is reported as not unique");
+  CHECK(f0 >= 8 - 1e-9 && f0 <= 10.5 && f1 >= 14, "fitting range [%g, %g] starts past 8", f0, f1);
+  CHECK(mis < f0 && mis >= 6, "the deepest misfitting depth %g is below it", mis);
+  CHECK(tm_json_at(r, "/study/boundary_layer/note") != NULL, "and says it is a lower bound");
+  cJSON_Delete(r);
+}
+
 int main(void) {
   closed_form();
   boundary_layer_round_trip();
+  boundary_layer_flat();
   table1();
   printf("validation_studies_optimum: %d failure(s)\n", failures);
   return failures ? 1 : 0;
