@@ -153,11 +153,13 @@ paths:
                   study: precession
                   scene:
                     engine: dem
-                    species: [{radius: 0.001, density: 2500, youngs_modulus: 1e6, friction: 0.5, count: 700}]
-                    container: {shape: slab, radius: 0.015, length: 0.002}
-                    rotation: {rpm: 30, revolutions: 4}
+                    species: [{radius: 0.0005, density: 2500, youngs_modulus: 1e5, friction: 0.5, count: 1000}]
+                    container: {shape: slab, radius: 0.015, length: 0.0022}
+                    fill: {method: lattice}
+                    rotation: {rpm: 40, revolutions: 3}
+                    dem: {contact_steps: 16, series_points: 45}
                     outputs: [core, interface_angle]
-                  fills: [0.6, 0.75, 0.9]
+                  counts: [930, 1100, 1220]
                   materials: [{name: low friction, set: {/species/0/friction: 0.1}}, {name: high friction, set: {/species/0/friction: 0.8}}]
                   fit_from: 1
               circle:
