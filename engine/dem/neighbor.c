@@ -694,14 +694,17 @@ tm_status tm_dem_rebuild_team(tm_dem_system *s, const tm_dem_model *m) {
 
 tm_status tm_dem_rebuild(tm_dem_system *s, const tm_dem_model *m) {
   int T = s->nthreads;
-  if (T > 1 && s->n > 2000 && !omp_in_parallel()) {
-    tm_status st = TM_OK;
-#pragma omp parallel num_threads(T)
-    {
-      tm_status r = tm_dem_rebuild_team(s, m);
-      if (omp_get_thread_num() == 0) st = r;
-    }
-    return st;
+  /* Always a region of its own, of one thread when small: the team code's
+   * orphaned worksharing constructs (omp for / single) would otherwise bind
+   * to an enclosing region, e.g. the loop of a study's batch of runs
+   * (tm_run_batch), and corrupt its schedule (a crash of `tumbler run` of
+   * any dem sweep or study). */
+  int nt = T > 1 && s->n > 2000 && !omp_in_parallel() ? T : 1;
+  tm_status st = TM_OK;
+#pragma omp parallel num_threads(nt)
+  {
+    tm_status r = tm_dem_rebuild_team(s, m);
+    if (omp_get_thread_num() == 0) st = r;
   }
-  return tm_dem_rebuild_team(s, m);
+  return st;
 }

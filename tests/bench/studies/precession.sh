@@ -1,8 +1,7 @@
 #!/bin/bash
 # The dem precession study of tests/bench/README.md "Studies", through the
 # real daemon (children are jobs; one worker, niced, one thread: 2 cores for
-# 6 engineers). `tumbler run` of a dem study crashes in process (a dem child
-# inside tm_run_batch, also on main: see the README), so the daemon runs it.
+# 6 engineers), the production path for a study's children.
 #   bash tests/bench/studies/precession.sh [BODY.json] [OUT_DIR] [PORT]
 set -e
 cd "$(dirname "$0")/../../.."

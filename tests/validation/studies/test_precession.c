@@ -172,5 +172,28 @@ int main(void) {
     tm_errors_free(&e2);
     cJSON_Delete(b2);
   }
+  /* A real dem study in process (tm_study_run -> tm_run_batch): the dem
+   * neighbour rebuild's worksharing constructs used to bind to the batch's
+   * OpenMP loop and crash it. Tiny: 120 spheres, 0.05 revolution. */
+  {
+    const char *dem_body =
+        "{\"study\": \"precession\", \"scene\": {\"engine\": \"dem\", \"species\": "
+        "[{\"radius\": 0.0005, \"density\": 2500, \"youngs_modulus\": 1e5, \"count\": 120}], "
+        "\"container\": {\"shape\": \"slab\", \"radius\": 0.006, \"length\": 0.0022}, "
+        "\"fill\": {\"method\": \"lattice\"}, \"rotation\": {\"rpm\": 40, \"revolutions\": 0.05}, "
+        "\"dem\": {\"contact_steps\": 16, \"settle\": {\"max_time\": 0.05}, \"series_points\": 5}}, "
+        "\"counts\": [100, 120], \"fit_from\": 0.01}";
+    cJSON *db = cJSON_Parse(dem_body);
+    tm_result dr;
+    tm_errors de = {0};
+    tm_result_init(&dr);
+    tm_status ds = tm_study_run(NULL, db, &o, &dr, &de);
+    CHECK(ds == TM_OK, "a dem study runs in process (%s)", tm_status_message(ds));
+    for (size_t i = 0; i < de.count; i++) printf("  %s %s\n", de.items[i].pointer, de.items[i].detail);
+    CHECK(cJSON_GetArraySize(tm_json_at(dr.doc, "/study/precession/runs")) == 2, "two dem runs");
+    tm_result_free(&dr);
+    tm_errors_free(&de);
+    cJSON_Delete(db);
+  }
   return check_report("validation_studies_precession");
 }
