@@ -30,7 +30,7 @@ echo "final: $S"
 curl -sf localhost:$PORT/jobs/$ID/results > "$OUT/result.json"
 curl -sf localhost:$PORT/jobs/$ID/artifacts/precession.svg > "$OUT/precession.svg"
 uptime
-cp "$OUT/precession.svg" tests/bench/figures/precession-dem.svg
+cp "$OUT/precession.svg" tests/bench/figures/$(basename "$BODY" .json).svg
 python3 - "$OUT/result.json" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))
