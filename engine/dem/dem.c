@@ -532,13 +532,21 @@ tm_status tm_dem_scene_read_ex(const cJSON *scene, tm_dem_scene *c, tm_errors *e
     double h = c->cross.ymin + level * (c->cross.ymax - c->cross.ymin);
     double area = tm_shape_area_below(&c->cross, M_PI / 2, h);
     double vbed = c->length * area;
-    double inv_rho = 0, dvol = 0;
+    double inv_rho = 0, dvol = 0, num = 0;
     for (int k = 0; k < c->nspecies; k++) {
       inv_rho += c->sp[k].mass_fraction / c->sp[k].mat.density;
-      dvol += c->sp[k].mass_fraction * 2 * c->sp[k].radius;
+      double nk = c->sp[k].mass_fraction / (c->sp[k].mat.density * mean_volume(&c->sp[k]));
+      num += nk;
+      dvol += nk * 2 * c->sp[k].radius;
     }
+    dvol /= num;
     /* walls loosen the packing within about a radius: discount a layer of
-     * half a diameter on the end walls and on the wetted container wall */
+     * half a diameter on the end walls and on the wetted container wall.
+     * The diameter is the number-weighted mean: the layer at a wall is one
+     * particle thick and in a mixture mostly the numerous small ones, which
+     * fill the gaps the large ones leave there (the mass-weighted mean made
+     * the 3:1 beds of Figure 18 settle 0.04-0.12 below the level asked;
+     * tests/bench/reliability/bench_fill). */
     double wet = wetted_perimeter(&c->cross, h);
     double phi = DEM_PACKING * fmax(0.2, 1 - dvol / c->length) *
                  fmax(0.2, 1 - 0.5 * dvol * wet / fmax(area, 1e-300));
@@ -718,6 +726,9 @@ static tm_status validate(const cJSON *scene, tm_errors *errs) {
   tm_dem_scene *c = malloc(sizeof *c);
   if (!c) return TM_ENOMEM;
   tm_status st = tm_dem_scene_read(scene, c, errs);
+  /* a bed the fill cannot place is an invalid scene: refuse it now (422),
+   * not when its run starts */
+  if (st == TM_OK) st = tm_dem_scene_fits(c, errs);
   free(c);
   return st;
 }

@@ -361,6 +361,7 @@ static tm_status validate(const cJSON *scene, tm_errors *errs) {
   hy_cfg *c = malloc(sizeof *c);
   if (!c) return TM_ENOMEM;
   tm_status st = hy_cfg_read(scene, c, errs);
+  if (st == TM_OK) st = tm_dem_scene_fits(&c->d, errs); /* dem's fill refuses it later */
   free(c);
   return st;
 }

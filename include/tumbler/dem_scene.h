@@ -85,6 +85,13 @@ void tm_dem_scene_model(const tm_dem_scene *c, tm_dem_model *m);
  * naming the field if they do not fit. */
 tm_status tm_dem_scene_fill(const tm_dem_scene *c, tm_dem_system *s, gsl_rng *rng,
                             tm_errors *errs);
+/* Decides, without placing anything, whether tm_dem_scene_fill of c with a
+ * fresh generator seeded from c->seed (as the dem and hybrid engines fill)
+ * succeeds: TM_OK, or TM_EINVAL with the same error by JSON pointer the fill
+ * would give (/fill/level, /fill/mass_fraction or /species). Costs one pass
+ * over the placement lattice (beds with markedly larger particles: about a
+ * dozen passes over the region). For validate. */
+tm_status tm_dem_scene_fits(const tm_dem_scene *c, tm_errors *errs);
 
 /* Creates the system (nthreads as tm_dem_create), builds the model, fills and
  * evaluates the first forces: what the dem engine does before settling.
