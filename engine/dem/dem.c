@@ -546,9 +546,10 @@ tm_status tm_dem_scene_read_ex(const cJSON *scene, tm_dem_scene *c, tm_errors *e
      * particle thick and in a mixture mostly the numerous small ones, which
      * fill the gaps the large ones leave there (the mass-weighted mean made
      * the 3:1 beds of Figure 18 settle 0.04-0.12 below the level asked;
-     * tests/bench/reliability/bench_fill). */
+     * `dem_fill settle`, tests/bench/README.md). The bulk packing is the
+     * mixture's (dem_bed_packing, fill.c). */
     double wet = wetted_perimeter(&c->cross, h);
-    double phi = DEM_PACKING * fmax(0.2, 1 - dvol / c->length) *
+    double phi = dem_bed_packing(c) * fmax(0.2, 1 - dvol / c->length) *
                  fmax(0.2, 1 - 0.5 * dvol * wet / fmax(area, 1e-300));
     double mtot = phi * vbed / inv_rho;
     c->n = 0;

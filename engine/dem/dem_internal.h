@@ -9,4 +9,9 @@
 
 #define DEM_PACKING 0.58 /* solid fraction of a settled random bed */
 
+/* Solid fraction of the settled bed of c's species by mass_fraction, away
+ * from walls: DEM_PACKING for particles of similar sizes, more when small
+ * ones fill the gaps between markedly larger ones (fill.c). */
+double dem_bed_packing(const tm_dem_scene *c);
+
 #endif

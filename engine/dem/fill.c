@@ -77,6 +77,34 @@ static long sites(const tm_dem_scene *c, double sp, double cl, long want, double
   return l.k;
 }
 
+/* Two classes as the fill makes them (large: radius > 1.5 x the smallest),
+ * by volume fraction xl of the solid and the ratio rho of their volume-
+ * weighted mean diameters (small / large). The specific volume (1 / solid
+ * fraction) lies between that of one size, v0 = 1 / DEM_PACKING, and
+ * Furnas's limit of a vanishing size ratio, v_inf = max(xl v0 (the small
+ * ones in the voids of the large), xl + (1 - xl) v0 (the large ones as
+ * solid lumps in the small)); v = v0 - (v0 - v_inf) (1 - rho)^3.3. The
+ * exponent is fitted: the 3:1 beds of Figure 18 (xl 0.75) settled 7 % denser
+ * than one size at both f = 0.4 and 0.75 (`dem_fill settle`,
+ * tests/bench/README.md), which 3.3 gives. */
+double dem_bed_packing(const tm_dem_scene *c) {
+  double rsmall = INFINITY;
+  for (int q = 0; q < c->nspecies; q++)
+    if (c->sp[q].mass_fraction > 0 && c->sp[q].radius < rsmall) rsmall = c->sp[q].radius;
+  double vl = 0, vs = 0, dl = 0, ds = 0;
+  for (int q = 0; q < c->nspecies; q++) {
+    const tm_dem_species_cfg *s = &c->sp[q];
+    if (!(s->mass_fraction > 0)) continue;
+    double v = s->mass_fraction / s->mat.density;
+    if (s->radius > 1.5 * rsmall) vl += v, dl += v * 2 * s->radius;
+    else vs += v, ds += v * 2 * s->radius;
+  }
+  if (!(vl > 0) || !(vs > 0)) return DEM_PACKING;
+  double xl = vl / (vl + vs), rho = (ds / vs) / (dl / vl);
+  double v0 = 1 / DEM_PACKING, vinf = fmax(xl * v0, xl + (1 - xl) * v0);
+  return 1 / (v0 - (v0 - vinf) * pow(1 - rho, 3.3));
+}
+
 /* The pointer of the field that sets the particle count. */
 static const char *count_field(const tm_dem_scene *c) {
   if (c->by_count) return "/species";

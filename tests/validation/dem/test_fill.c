@@ -6,8 +6,9 @@
  * segregation index of the placed bed within +-0.1, the range the identical-
  * particle beds keep in test_segregation). tm_dem_scene_fits (what validate
  * runs) agrees with the fill on beds that fit and on beds that do not, and
- * names the field. The settled fill level against the request is measured
- * in tests/bench/reliability (bench_fill: minutes of settling). */
+ * names the field. Settled in a 2 cm drum, the level reached is within 0.05
+ * of the request (`dem_fill settle 0.04 0.75` settles the 4 cm beds: minutes; figures in
+ * tests/bench/README.md, Reliability). */
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_rng.h>
 #include <stdlib.h>
@@ -117,6 +118,48 @@ static void case_fits(double R, double level, const char *method, int seed, int 
   }
 }
 
+/* Settles the bed of SCENE (Y = 1 MPa, 10 steps per contact) in a drum of
+ * radius R at `level` through tm_run; returns the settled fill.level. */
+static double dem_fill_settled(double R, double level, int seed, int threads) {
+  char text[2048];
+  snprintf(text, sizeof text,
+           "{\"engine\":\"dem\",\"species\":["
+           "{\"name\":\"small dense\",\"radius\":0.0005,\"density\":7500,\"youngs_modulus\":1e6,"
+           "\"restitution\":0.5,\"friction\":0.5,\"mass_fraction\":0.5},"
+           "{\"name\":\"large light\",\"radius\":0.0015,\"density\":2500,\"youngs_modulus\":1e6,"
+           "\"restitution\":0.5,\"friction\":0.5,\"mass_fraction\":0.5}],"
+           "\"container\":{\"shape\":\"slab\",\"radius\":%g,\"length\":0.009},"
+           "\"fill\":{\"level\":%g},\"rotation\":{\"rpm\":1,\"revolutions\":0.0001},"
+           "\"dem\":{\"settle\":{\"max_time\":0.4},\"contact_steps\":10},"
+           "\"outputs\":[\"kinetic_energy\"],\"seed\":%d}",
+           R, level, seed);
+  size_t off;
+  cJSON *scene = tm_scene_parse(text, strlen(text), &off);
+  tm_errors errs = {0};
+  double lv = NAN;
+  if (tm_scene_check(scene, NULL, NULL, &errs) == TM_OK) {
+    tm_run_opts o = {0};
+    o.threads = threads;
+    tm_result r;
+    tm_result_init(&r);
+    double t0 = secs();
+    if (tm_run(scene, &o, &r, &errs) == TM_OK) {
+      lv = cJSON_GetNumberValue(tm_json_at(r.doc, "/fill/level"));
+      printf("R %g m, level %g: %g particles settled to level %.3f (%+.3f) in %.2f s of "
+             "simulated time, %.1f s\n",
+             R, level, cJSON_GetNumberValue(tm_json_at(r.doc, "/summary/particles")), lv,
+             lv - level, cJSON_GetNumberValue(tm_json_at(r.doc, "/fill/settle_seconds")),
+             secs() - t0);
+    }
+    tm_result_free(&r);
+  }
+  for (size_t i = 0; i < errs.count; i++)
+    printf("  error %s: %s\n", errs.items[i].pointer, errs.items[i].detail);
+  tm_errors_free(&errs);
+  cJSON_Delete(scene);
+  return lv;
+}
+
 /* dem_fill R LEVEL [small_radius]: times tm_dem_scene_fits alone on one bed. */
 static int time_fits(double R, double level, double rs) {
   char text[1024];
@@ -140,6 +183,10 @@ static int time_fits(double R, double level, double rs) {
 
 int main(int argc, char **argv) {
   gsl_set_error_handler_off();
+  /* dem_fill settle R LEVEL [seed [threads]]: one settled bed (the bench) */
+  if (argc >= 4 && !strcmp(argv[1], "settle"))
+    return isfinite(dem_fill_settled(atof(argv[2]), atof(argv[3]), argc > 4 ? atoi(argv[4]) : 7,
+                                     argc > 5 ? atoi(argv[5]) : 1)) ? 0 : 1;
   if (argc >= 3) return time_fits(atof(argv[1]), atof(argv[2]), argc > 3 ? atof(argv[3]) : 0.0005);
   /* the paper's Figure 18 beds (f = 0.4 and 0.75) and 0.7 */
   case_fits(0.04, 0.75, "lattice", 7, 1);
@@ -165,6 +212,16 @@ int main(int argc, char **argv) {
     CHECK(fill(&c, 1, p, sizeof p) == TM_OK, "placed");
     tm_errors_free(&e);
     cJSON_Delete(j);
+  }
+  /* The level is the settled bed's: the height of its free surface (the
+   * median top of the central columns, tm_dem_scene_surface_height) over the
+   * container's height, what the result reports as fill.level. Settled in a
+   * drum of 2 cm (the ctest budget; `dem_fill settle 0.04 0.75` settles
+   * the 4 cm beds of Figure 18): within 0.05 of the request, the scatter of the surface of a
+   * bed of 1.5 mm grains over 4 cm (a grain's radius is 0.04 of the height). */
+  for (int k = 0; k < 2; k++) {
+    double want = k ? 0.75 : 0.4, lv = dem_fill_settled(0.02, want, 7, 1);
+    CHECK(fabs(lv - want) < 0.05, "settled level %.3f for %.2f asked", lv, want);
   }
   printf("%s (%d failures)\n", check_failures ? "FAILED" : "passed", check_failures);
   return check_failures ? 1 : 0;

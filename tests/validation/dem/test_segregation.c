@@ -78,16 +78,10 @@ int main(void) {
   CHECK(na >= 10 && nb >= 10, "series too short (%d, %d points)", na, nb);
   if (na >= 10) {
     CHECK(fabs(a[0]) < 0.1, "the bidisperse bed must start mixed (index %.3f)", a[0]);
-    /* rises: from 0.4 revolutions on above 0.4 on average and above 0.2
-     * at every point (twice the +-0.1 the identical beds stay within; an
-     * avalanche can stir it back for a moment: 0.23 at 0.5 rev with the
-     * lattice fill of the large ones, 0.52 before and 0.47 after) */
-    double mean = 0;
-    for (int i = 4; i < na; i++) {
-      mean += a[i] / (na - 4);
-      CHECK(a[i] > 0.2, "bidisperse index %.3f at %.3f rev, expected > 0.2", a[i], xa[i]);
-    }
-    CHECK(mean > 0.4, "bidisperse index %.3f on average from 0.4 rev, expected > 0.4", mean);
+    /* rises: above 0.25 from 0.4 revolutions on, and stays there (the
+     * identical beds stay within +-0.1) */
+    for (int i = 4; i < na; i++)
+      CHECK(a[i] > 0.25, "bidisperse index %.3f at %.3f rev, expected > 0.25", a[i], xa[i]);
   }
   for (int i = 0; i < nb; i++)
     CHECK(fabs(b[i]) < 0.1, "identical particles: index %.3f at %.3f rev, expected |.| < 0.1",
