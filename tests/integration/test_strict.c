@@ -9,7 +9,9 @@
  * - a dem scene's summary is the same at one and two threads (nothing that
  *   depends on threads in `summary`);
  * - README names the status the daemon gives for a reused Idempotency-Key;
- *   `tumbler run` of a dem scene whose particles do not fit exits 2 with 422. */
+ *   `tumbler run` of a dem scene whose particles do not fit exits 2 with 422,
+ *   and POST /jobs of a dem or hybrid bed that does not fit gets 422 naming
+ *   the field (no job), while the Figure 18 bed at f = 0.75 gets 201. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -227,6 +229,60 @@ static void dem_not_fitting(const char *bin, th_daemon *d) {
   free(err);
 }
 
+/* A bed the fill cannot place is refused at submission (422 naming the field
+ * that sets the count), not given 201 and failed when its run starts: a
+ * dem and a hybrid 3:1 bed at fill 0.9 in a 1.2 cm slab, and the count scene
+ * above. The Figure 18 bed at 0.75 (R 4 cm) is taken. No job is created. */
+static void dem_not_fitting_daemon(th_daemon *d) {
+  static const char *const beds[][2] = {
+      {"{\"engine\":\"dem\",\"species\":[{\"radius\":0.0005,\"density\":7500,"
+       "\"mass_fraction\":0.5},{\"radius\":0.0015,\"density\":2500,\"mass_fraction\":0.5}],"
+       "\"container\":{\"shape\":\"slab\",\"radius\":0.012,\"length\":0.009},"
+       "\"fill\":{\"level\":0.9},\"rotation\":{\"rpm\":1,\"revolutions\":0.01}}",
+       "/fill/level"},
+      {"{\"engine\":\"hybrid\",\"species\":[{\"radius\":0.0005,\"density\":7500,"
+       "\"mass_fraction\":0.5},{\"radius\":0.0015,\"density\":2500,\"mass_fraction\":0.5}],"
+       "\"container\":{\"shape\":\"slab\",\"radius\":0.012,\"length\":0.009},"
+       "\"fill\":{\"mass_fraction\":0.85},\"rotation\":{\"rpm\":1,\"revolutions\":0.01},"
+       "\"material\":{\"dynamic_angle\":30,\"static_angle\":25}}",
+       "/fill/mass_fraction"},
+      {"{\"engine\":\"dem\",\"species\":[{\"radius\":0.001,\"count\":200}],"
+       "\"container\":{\"radius\":0.012,\"length\":0.006},"
+       "\"rotation\":{\"rpm\":30,\"revolutions\":0.05},\"outputs\":[\"kinetic_energy\"]}",
+       "/species"},
+  };
+  int before = job_count(d);
+  for (size_t i = 0; i < sizeof beds / sizeof beds[0]; i++) {
+    th_resp r;
+    th_post_json(d, "/jobs", beds[i][0], &r);
+    cJSON *p = th_check_problem(&r, 422, 0, "POST of a bed that does not fit");
+    const cJSON *e0 = cJSON_GetArrayItem(cJSON_GetObjectItem(p, "errors"), 0);
+    const char *ptr = th_str(e0, "pointer");
+    TH_CHECK(ptr && !strcmp(ptr, beds[i][1]), "bed %zu: 422 names %s (got %s: %s)", i,
+             beds[i][1], ptr ? ptr : "-", th_str(e0, "detail") ? th_str(e0, "detail") : "-");
+    cJSON_Delete(p);
+    th_resp_free(&r);
+  }
+  TH_CHECK(job_count(d) == before, "no job created for a bed that does not fit (%d -> %d)",
+           before, job_count(d));
+  /* the paper's Figure 18 bed at f = 0.75 fits: 201 (then cancelled) */
+  const char *fig18 =
+      "{\"engine\":\"dem\",\"species\":[{\"radius\":0.0005,\"density\":7500,"
+      "\"mass_fraction\":0.5},{\"radius\":0.0015,\"density\":2500,\"mass_fraction\":0.5}],"
+      "\"container\":{\"shape\":\"slab\",\"radius\":0.04,\"length\":0.009},"
+      "\"fill\":{\"level\":0.75},\"rotation\":{\"rpm\":1,\"revolutions\":0.01}}";
+  char id[64] = "";
+  long st = th_submit(d, fig18, id, sizeof id);
+  TH_CHECK(st == 201, "the Figure 18 bed at f = 0.75 is accepted (got %ld)", st);
+  if (st == 201) {
+    char path[128];
+    snprintf(path, sizeof path, "/jobs/%s", id);
+    th_resp r;
+    th_delete(d, path, &r);
+    th_resp_free(&r);
+  }
+}
+
 int main(int argc, char **argv) {
   if (argc < 3) return 2;
   th_daemon d;
@@ -248,6 +304,7 @@ int main(int argc, char **argv) {
   idempotency_doc(&d, argv[2]);
   thread_independent_summary(d.bin, &d);
   dem_not_fitting(d.bin, &d);
+  dem_not_fitting_daemon(&d);
   TH_CHECK(th_daemon_stop(&d) == 0, "SIGTERM: exit 0");
 out:
   if (th_failures) th_daemon_dump_log(&d);
