@@ -22,72 +22,98 @@ typedef struct {
   size_t size;     /* bytes for strings */
   double lo, hi;   /* bounds for numbers */
   const char *help;
+  const char *def; /* default, as it would be given (NULL: none, or set in defaults()) */
+  const char *const *choices; /* NULL-terminated: the only values a string may take */
 } opt_def;
+
+static const char *const sched_choices[] = {"batch", "idle", "other", NULL};
+static const char *const sync_choices[] = {"normal", "full", NULL};
+static const char *const isolation_choices[] = {"process", "thread", NULL};
 
 #define F(field) offsetof(srv_config, field), sizeof(((srv_config *)0)->field)
 static const opt_def options[] = {
-    {"listen", OPT_STR, F(listen), 0, 0, "ADDR:PORT to listen on (port 0 = pick one)"},
-    {"db", OPT_STR, F(db), 0, 0, "SQLite database file"},
-    {"workers", OPT_LONG, F(workers), 1, 256, "simulation worker threads"},
-    {"threads-per-job", OPT_LONG, F(threads_per_job), 1, 256, "OpenMP threads per job"},
-    {"worker-nice", OPT_LONG, F(worker_nice), 0, 19, "nice of worker threads, so HTTP wins the CPU"},
+    {"listen", OPT_STR, F(listen), 0, 0, "ADDR:PORT to listen on (port 0 = pick one)",
+     .def = "127.0.0.1:8080"},
+    {"db", OPT_STR, F(db), 0, 0, "SQLite database file", .def = "./var/tumbler.db"},
+    {"workers", OPT_LONG, F(workers), 1, 256, "simulation worker threads",
+     .def = NULL /* half the cores: defaults() */},
+    {"threads-per-job", OPT_LONG, F(threads_per_job), 1, 256, "OpenMP threads per job",
+     .def = "1"},
+    {"worker-nice", OPT_LONG, F(worker_nice), 0, 19,
+     "nice of worker threads, so HTTP wins the CPU", .def = "10"},
     {"worker-sched", OPT_STR, F(worker_sched), 0, 0,
-     "worker scheduling policy: batch, idle or other (Linux)"},
-    {"http-threads", OPT_LONG, F(http_threads), 1, 64, "HTTP thread pool size"},
-    {"max-queue", OPT_LONG, F(max_queue), 1, 10000000, "accepted jobs before 503"},
-    {"max-body", OPT_LONG, F(max_body), 64, 1 << 30, "largest request body, bytes"},
-    {"token-file", OPT_STR, F(token_file), 0, 0, "bearer tokens, one per line"},
-    {"grace", OPT_DOUBLE, F(grace), 0, 86400, "SIGTERM drain grace, seconds"},
-    {"cors-origin", OPT_LIST, F(cors), 0, 0, "allowed CORS origin (repeatable, * = any)"},
-    {"max-elements", OPT_DOUBLE, F(max_elements), 0, 1e15, "per-job cells/particles (0 = none)"},
-    {"max-steps", OPT_DOUBLE, F(max_steps), 0, 1e18, "per-job steps (0 = none)"},
-    {"max-bytes", OPT_DOUBLE, F(max_bytes), 0, 1e15, "per-job memory, bytes (0 = none)"},
-    {"max-seconds", OPT_DOUBLE, F(max_seconds), 0, 1e9, "per-job estimated seconds (0 = none)"},
+     "worker scheduling policy: batch, idle or other (Linux)", .def = "batch",
+     .choices = sched_choices},
+    {"http-threads", OPT_LONG, F(http_threads), 1, 64, "HTTP thread pool size", .def = "4"},
+    {"max-queue", OPT_LONG, F(max_queue), 1, 10000000, "accepted jobs before 503",
+     .def = "1000"},
+    {"max-body", OPT_LONG, F(max_body), 64, 1 << 30, "largest request body, bytes",
+     .def = "1048576"},
+    {"token-file", OPT_STR, F(token_file), 0, 0, "bearer tokens, one per line", .def = NULL},
+    {"grace", OPT_DOUBLE, F(grace), 0, 86400, "SIGTERM drain grace, seconds", .def = "30"},
+    {"cors-origin", OPT_LIST, F(cors), 0, 0, "allowed CORS origin (repeatable, * = any)",
+     .def = NULL},
+    /* the per-job limits default to tm_limits_default(): defaults() */
+    {"max-elements", OPT_DOUBLE, F(max_elements), 0, 1e15, "per-job cells/particles (0 = none)",
+     .def = NULL},
+    {"max-steps", OPT_DOUBLE, F(max_steps), 0, 1e18, "per-job steps (0 = none)", .def = NULL},
+    {"max-bytes", OPT_DOUBLE, F(max_bytes), 0, 1e15, "per-job memory, bytes (0 = none)",
+     .def = NULL},
+    {"max-seconds", OPT_DOUBLE, F(max_seconds), 0, 1e9, "per-job estimated seconds (0 = none)",
+     .def = NULL},
     {"synchronous", OPT_STR, F(synchronous), 0, 0,
-     "SQLite synchronous: full (fsync per group commit) or normal"},
-    {"connection-timeout", OPT_DOUBLE, F(conn_timeout), 1, 3600, "idle connection timeout, s"},
+     "SQLite synchronous: full (fsync per group commit) or normal", .def = "full",
+     .choices = sync_choices},
+    {"connection-timeout", OPT_DOUBLE, F(conn_timeout), 1, 3600, "idle connection timeout, s",
+     .def = "30"},
     {"request-timeout", OPT_DOUBLE, F(request_timeout), 0, 3600,
-     "deadline for a whole request (head and body), s (0 = none)"},
+     "deadline for a whole request (head and body), s (0 = none)", .def = "60"},
     {"max-attempts", OPT_LONG, F(max_attempts), 1, 1000,
-     "starts of a job (crashes included) before it is failed"},
+     "starts of a job (crashes included) before it is failed", .def = "3"},
     {"isolation", OPT_STR, F(isolation), 0, 0,
-     "process (each job in a worker process of its own) or thread"},
+     "process (each job in a worker process of its own) or thread", .def = "process",
+     .choices = isolation_choices},
     {"checkpoint-interval", OPT_DOUBLE, F(checkpoint_interval), 0, 86400,
-     "seconds between checkpoints of a running job, resumed after a restart (0 = off)"},
+     "seconds between checkpoints of a running job, resumed after a restart (0 = off)",
+     .def = "60"},
     {"integrity-timeout", OPT_DOUBLE, F(integrity_timeout), 0, 86400,
-     "time bound of the start-up quick_check, s (0 = skip it)"},
-    {"config", OPT_STR, F(config), 0, 0, "key = value file with these names"},
+     "time bound of the start-up quick_check, s (0 = skip it)", .def = "10"},
+    {"config", OPT_STR, F(config), 0, 0, "key = value file with these names", .def = NULL},
 };
 #undef F
 #define N_OPTIONS (sizeof options / sizeof options[0])
 
+static int set(srv_config *c, const opt_def *o, const char *val, char *err, size_t errlen);
+
+/* The table's defaults, then those that depend on the machine or the
+ * library. synchronous defaults to FULL: a 201 means the job is on disk
+ * (fsync'ed), also across a power loss; the group commit makes it cheap
+ * enough (store.c). */
 static void defaults(srv_config *c) {
   memset(c, 0, sizeof *c);
-  snprintf(c->listen, sizeof c->listen, "127.0.0.1:8080");
-  snprintf(c->db, sizeof c->db, "./var/tumbler.db");
+  char err[160];
+  for (size_t i = 0; i < N_OPTIONS; i++)
+    if (options[i].def && set(c, &options[i], options[i].def, err, sizeof err) != 0)
+      fprintf(stderr, "config: bad default: %s\n", err); /* a bug in the table */
   long n = sysconf(_SC_NPROCESSORS_ONLN);
   c->workers = n / 2 > 1 ? n / 2 : 1;
-  c->threads_per_job = 1;
-  c->worker_nice = 10;
-  snprintf(c->worker_sched, sizeof c->worker_sched, "batch");
-  c->http_threads = 4;
-  c->max_queue = 1000;
-  c->max_body = 1 << 20;
-  c->grace = 30;
   tm_limits l = tm_limits_default();
   c->max_elements = l.max_elements;
   c->max_steps = l.max_steps;
   c->max_bytes = l.max_bytes;
   c->max_seconds = l.max_seconds;
-  /* FULL: a 201 means the job is on disk (fsync'ed), also across a power
-   * loss; the group commit makes it cheap enough (store.c). */
-  snprintf(c->synchronous, sizeof c->synchronous, "full");
-  c->conn_timeout = 30;
-  c->request_timeout = 60;
-  c->max_attempts = 3;
-  c->integrity_timeout = 10;
-  snprintf(c->isolation, sizeof c->isolation, "process");
-  c->checkpoint_interval = 60;
+}
+
+/* A string option outside its choices: "--NAME: expected A, B or C". */
+static int check_choice(const opt_def *o, const char *v, char *err, size_t errlen) {
+  int n = 0;
+  for (; o->choices[n]; n++)
+    if (strcmp(v, o->choices[n]) == 0) return 0;
+  size_t k = (size_t)snprintf(err, errlen, "--%s: expected", o->name);
+  for (int i = 0; i < n && k < errlen; i++)
+    k += (size_t)snprintf(err + k, errlen - k, "%s%s", i == 0 ? " " : i == n - 1 ? " or " : ", ",
+                          o->choices[i]);
+  return -1;
 }
 
 static const opt_def *find(const char *name, size_t len) {
@@ -100,8 +126,7 @@ static const opt_def *find(const char *name, size_t len) {
   return NULL;
 }
 
-static int set(srv_config *c, const opt_def *o, const char *val, char *err,
-               size_t errlen) {
+static int set(srv_config *c, const opt_def *o, const char *val, char *err, size_t errlen) {
   char *base = (char *)c + o->offset;
   switch (o->type) {
   case OPT_STR:
@@ -253,18 +278,11 @@ int srv_config_load(srv_config *c, int argc, char **argv, char *err,
     }
     if (set(c, o, val, err, errlen)) return -1;
   }
-  if (strcmp(c->worker_sched, "batch") != 0 && strcmp(c->worker_sched, "idle") != 0 &&
-      strcmp(c->worker_sched, "other") != 0) {
-    snprintf(err, errlen, "--worker-sched: expected batch, idle or other");
-    return -1;
-  }
-  if (strcmp(c->isolation, "process") != 0 && strcmp(c->isolation, "thread") != 0) {
-    snprintf(err, errlen, "--isolation: expected process or thread");
-    return -1;
-  }
-  if (strcmp(c->synchronous, "normal") != 0 && strcmp(c->synchronous, "full") != 0) {
-    snprintf(err, errlen, "--synchronous: expected normal or full");
-    return -1;
-  }
+  /* Choices are checked once everything is read (a file's value may be
+   * replaced by a flag). */
+  for (size_t i = 0; i < N_OPTIONS; i++)
+    if (options[i].choices &&
+        check_choice(&options[i], (const char *)c + options[i].offset, err, errlen) != 0)
+      return -1;
   return 0;
 }

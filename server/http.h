@@ -13,6 +13,7 @@
 
 #include "config.h"
 #include "jobs.h"
+#include "status.h"
 #include "store.h"
 #include "tumbler/engine.h"
 

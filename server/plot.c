@@ -467,7 +467,7 @@ static char *svg_to_png(const char *svg, size_t len, int W, int H, size_t *out_l
 static cJSON *load_job(srv_req *rq, srv_resp *rs, const char *id, cJSON **series) {
   int64_t seq = 0;
   char state[16];
-  cJSON *info = srv_store_status(rq->app->store, id, &seq, state);
+  cJSON *info = srv_job_status(rq->app->store, id, &seq, state);
   if (!info) {
     srv_resp_problem(rs, 404, "not-found", "Unknown job", "there is no job '%s'", id);
     return NULL;

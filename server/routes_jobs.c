@@ -33,7 +33,7 @@ static void not_found_job(srv_req *rq, srv_resp *rs) {
 }
 
 static void status_response(srv_req *rq, srv_resp *rs, int status, const char *id) {
-  cJSON *info = srv_store_status(rq->app->store, id, NULL, NULL);
+  cJSON *info = srv_job_status(rq->app->store, id, NULL, NULL);
   if (!info) {
     srv_resp_problem(rs, 500, "storage", "Storage error", "the job could not be read back");
     return;
@@ -237,7 +237,7 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
 }
 
 void srv_route_job_get(srv_req *rq, srv_resp *rs) {
-  cJSON *info = srv_store_status(rq->app->store, rq->seg[1], NULL, NULL);
+  cJSON *info = srv_job_status(rq->app->store, rq->seg[1], NULL, NULL);
   if (!info) {
     not_found_job(rq, rs);
     return;
@@ -267,7 +267,7 @@ void srv_route_job_delete(srv_req *rq, srv_resp *rs) {
   }
   if (strcmp(prev, "accepted") == 0 || strcmp(prev, "running") == 0)
     srv_jobs_cancel(rq->app->jobs, seq);
-  cJSON *info = srv_store_status(rq->app->store, rq->seg[1], NULL, NULL);
+  cJSON *info = srv_job_status(rq->app->store, rq->seg[1], NULL, NULL);
   /* A study or sweep (it has a kind): its children go with it. */
   if (info && cJSON_GetObjectItemCaseSensitive(info, "kind") &&
       srv_children_dismiss(srv_jobs_children(rq->app->jobs), seq,
@@ -289,7 +289,7 @@ void srv_route_job_delete(srv_req *rq, srv_resp *rs) {
 static int64_t finished_job(srv_req *rq, srv_resp *rs) {
   int64_t seq = 0;
   char state[16];
-  cJSON *info = srv_store_status(rq->app->store, rq->seg[1], &seq, state);
+  cJSON *info = srv_job_status(rq->app->store, rq->seg[1], &seq, state);
   if (!info) {
     not_found_job(rq, rs);
     return 0;
@@ -435,251 +435,4 @@ void srv_route_job_artifact(srv_req *rq, srv_resp *rs) {
   /* The type string lives in the response's lifetime via a header copy. */
   srv_resp_bytes(rs, 200, NULL, (char *)data, n);
   srv_resp_header(rs, "Content-Type", type);
-}
-
-/* ---- GET /jobs ---------------------------------------------------------------- */
-
-typedef struct {
-  srv_store *store;
-  srv_list_query q;
-  const char *cursor;
-  char bad[64];
-  char why[256];
-} list_parse;
-
-static const char *const job_states[] = {"accepted", "running", "successful", "failed",
-                                         "dismissed", NULL};
-
-static bool fail_param(list_parse *lp, const char *key, const char *fmt, const char *val) {
-  snprintf(lp->bad, sizeof lp->bad, "%.60s", key);
-  snprintf(lp->why, sizeof lp->why, fmt, val);
-  return false;
-}
-
-static bool parse_states(list_parse *lp, const char *key, const char *val) {
-  const char *p = val;
-  while (*p) {
-    size_t n = strcspn(p, ",");
-    int hit = -1;
-    for (int i = 0; job_states[i]; i++)
-      if (strlen(job_states[i]) == n && strncmp(job_states[i], p, n) == 0) hit = i;
-    if (hit < 0)
-      return fail_param(lp, key,
-                        "'%s' is not a state; use accepted, running, successful, failed or "
-                        "dismissed (comma-separated)",
-                        val);
-    bool dup = false;
-    for (int i = 0; i < lp->q.n_states; i++) dup |= lp->q.states[i] == job_states[hit];
-    if (!dup) lp->q.states[lp->q.n_states++] = job_states[hit];
-    p += n;
-    if (*p == ',') p++;
-  }
-  if (!lp->q.n_states) return fail_param(lp, key, "an empty state list%s", "");
-  return true;
-}
-
-static srv_metric_filter *metric_slot(list_parse *lp, const char *name, size_t n) {
-  for (int i = 0; i < lp->q.n_metrics; i++)
-    if (strlen(lp->q.metrics[i].name) == n && strncmp(lp->q.metrics[i].name, name, n) == 0)
-      return &lp->q.metrics[i];
-  if (lp->q.n_metrics == SRV_LIST_MAX_METRICS || n >= sizeof lp->q.metrics[0].name) return NULL;
-  srv_metric_filter *m = &lp->q.metrics[lp->q.n_metrics++];
-  memset(m, 0, sizeof *m);
-  memcpy(m->name, name, n);
-  m->name[n] = 0;
-  return m;
-}
-
-static bool list_param(void *user, const char *key, const char *val) {
-  list_parse *lp = user;
-  srv_list_query *q = &lp->q;
-  double d;
-  long l;
-  if (strcmp(key, "state") == 0 || strcmp(key, "status") == 0) return parse_states(lp, key, val);
-  if (strcmp(key, "engine") == 0) return *val ? (q->engine = val, true) : fail_param(lp, key, "must not be empty%s", "");
-  if (strcmp(key, "shape") == 0) return *val ? (q->shape = val, true) : fail_param(lp, key, "must not be empty%s", "");
-  if (strcmp(key, "label") == 0) return (q->label = val, true);
-  if (strcmp(key, "kind") == 0)
-    return *val ? (q->kind = val, true) : fail_param(lp, key, "must not be empty%s", "");
-  if (strcmp(key, "parent") == 0) {
-    /* parent=ID: the children of a study; parent=none: jobs that are no
-     * study's child. */
-    if (strcmp(val, "none") == 0) return (q->top_level = true, true);
-    cJSON *info = srv_store_status(lp->store, val, &q->parent_seq, NULL);
-    if (!info) return fail_param(lp, key, "there is no job '%s' (or use parent=none)", val);
-    cJSON_Delete(info);
-    q->has_parent = true;
-    return true;
-  }
-  if (strcmp(key, "fill_min") == 0 || strcmp(key, "fill_max") == 0) {
-    if (!srv_parse_double(val, &d)) return fail_param(lp, key, "'%s' is not a number", val);
-    if (key[5] == 'm' && key[6] == 'i') {
-      q->has_fill_min = true;
-      q->fill_min = d;
-    } else {
-      q->has_fill_max = true;
-      q->fill_max = d;
-    }
-    return true;
-  }
-  if (strcmp(key, "created_after") == 0 || strcmp(key, "created_before") == 0) {
-    int64_t ms;
-    if (!srv_parse_rfc3339(val, &ms))
-      return fail_param(lp, key, "'%s' is not an RFC 3339 date-time (2026-01-31T12:00:00Z)", val);
-    if (key[8] == 'a') {
-      q->has_after = true;
-      q->after = ms;
-    } else {
-      q->has_before = true;
-      q->before = ms;
-    }
-    return true;
-  }
-  if (strcmp(key, "limit") == 0) {
-    if (!srv_parse_long(val, &l) || l < 1 || l > 1000)
-      return fail_param(lp, key, "'%s' is not an integer in 1..1000", val);
-    q->limit = l;
-    return true;
-  }
-  if (strcmp(key, "cursor") == 0) return (lp->cursor = val, true);
-  if (strcmp(key, "sort") == 0) {
-    const char *name = val[0] == '-' ? val + 1 : val;
-    if (strlen(name) >= sizeof q->sort ||
-        (strcmp(name, "created") != 0 && strcmp(name, "fill") != 0 &&
-         !srv_store_metric_known(lp->store, name)))
-      return fail_param(lp, key,
-                        "'%s' is not a sort key; use created, fill or a summary metric "
-                        "(efficiency, rate_per_rev, ...), with '-' for descending",
-                        val);
-    q->desc = val[0] == '-';
-    memcpy(q->sort, name, strlen(name) + 1);
-    return true;
-  }
-  size_t kl = strlen(key);
-  if (kl > 4 && (strcmp(key + kl - 4, "_min") == 0 || strcmp(key + kl - 4, "_max") == 0)) {
-    char name[64];
-    if (kl - 4 >= sizeof name) return fail_param(lp, key, "unknown query parameter%s", "");
-    memcpy(name, key, kl - 4);
-    name[kl - 4] = 0;
-    if (!srv_store_metric_known(lp->store, name))
-      return fail_param(lp, key, "'%s' is not a summary metric of any stored job", name);
-    if (!srv_parse_double(val, &d)) return fail_param(lp, key, "'%s' is not a number", val);
-    srv_metric_filter *m = metric_slot(lp, name, kl - 4);
-    if (!m) return fail_param(lp, key, "too many metric filters%s", "");
-    if (key[kl - 2] == 'i') {
-      m->has_min = true;
-      m->min = d;
-    } else {
-      m->has_max = true;
-      m->max = d;
-    }
-    return true;
-  }
-  return fail_param(lp, key,
-                    "unknown query parameter; use state, engine, shape, label, parent, kind, "
-                    "fill_min, "
-                    "fill_max, created_after, created_before, <metric>_min, <metric>_max, "
-                    "sort, limit, cursor%s",
-                    "");
-}
-
-static void cursor_encode(const srv_list_query *q, bool is_null, double v, int64_t seq,
-                          char *out, size_t cap) {
-  char txt[160];
-  snprintf(txt, sizeof txt, "%s%s|%c|%.17g|%lld", q->desc ? "-" : "", q->sort,
-           is_null ? 'n' : 'v', is_null ? 0.0 : v, (long long)seq);
-  size_t k = 0;
-  for (const char *p = txt; *p && k + 2 < cap; p++)
-    k += (size_t)snprintf(out + k, cap - k, "%02x", (unsigned char)*p);
-  out[k] = 0;
-}
-
-static bool cursor_decode(list_parse *lp) {
-  char txt[160];
-  size_t n = strlen(lp->cursor);
-  if (n % 2 || n / 2 >= sizeof txt) return false;
-  for (size_t i = 0; i < n / 2; i++) {
-    unsigned v;
-    if (sscanf(lp->cursor + 2 * i, "%2x", &v) != 1) return false;
-    txt[i] = (char)v;
-  }
-  txt[n / 2] = 0;
-  char sort[80], flag;
-  double v;
-  long long seq;
-  if (sscanf(txt, "%79[^|]|%c|%lf|%lld", sort, &flag, &v, &seq) != 4) return false;
-  char want[80];
-  snprintf(want, sizeof want, "%s%s", lp->q.desc ? "-" : "", lp->q.sort);
-  if (strcmp(sort, want) != 0 || flag != 'v') return false;
-  lp->q.has_cursor = true;
-  lp->q.cur_null = flag == 'n';
-  lp->q.cur_val = v;
-  lp->q.cur_seq = seq;
-  return true;
-}
-
-typedef struct {
-  srv_buf *b;
-  int n;
-} next_ctx;
-
-static bool copy_param(void *user, const char *key, const char *val) {
-  next_ctx *nc = user;
-  if (strcmp(key, "cursor") == 0) return true;
-  srv_buf_add(nc->b, nc->n++ ? "&" : "?", 1);
-  srv_buf_urlenc(nc->b, key);
-  srv_buf_add(nc->b, "=", 1);
-  srv_buf_urlenc(nc->b, val);
-  return true;
-}
-
-void srv_route_jobs_list(srv_req *rq, srv_resp *rs) {
-  list_parse lp;
-  memset(&lp, 0, sizeof lp);
-  lp.store = rq->app->store;
-  lp.q.limit = 50;
-  snprintf(lp.q.sort, sizeof lp.q.sort, "created");
-  lp.q.desc = true;
-  if (!srv_req_each_query(rq, list_param, &lp)) {
-    cJSON *p = srv_problem_new(400, "bad-parameter", "Invalid query parameter", NULL);
-    char detail[400];
-    snprintf(detail, sizeof detail, "%s: %s", lp.bad, lp.why);
-    cJSON_ReplaceItemInObjectCaseSensitive(p, "detail", cJSON_CreateString(detail));
-    cJSON_AddStringToObject(p, "parameter", lp.bad);
-    srv_resp_problem_doc(rs, p);
-    return;
-  }
-  if (lp.cursor && !cursor_decode(&lp)) {
-    cJSON *p = srv_problem_new(400, "bad-parameter", "Invalid query parameter",
-                               "cursor: not a cursor of this listing (use the next link as given)");
-    cJSON_AddStringToObject(p, "parameter", "cursor");
-    srv_resp_problem_doc(rs, p);
-    return;
-  }
-  bool more = false, last_null = false;
-  double last_val = 0;
-  int64_t last_seq = 0;
-  cJSON *jobs = srv_store_list(rq->app->store, &lp.q, &more, &last_null, &last_val, &last_seq);
-  if (!jobs) {
-    srv_resp_problem(rs, 500, "storage", "Storage error", "the listing failed");
-    return;
-  }
-  cJSON *o = cJSON_CreateObject();
-  int count = cJSON_GetArraySize(jobs);
-  cJSON_AddItemToObject(o, "jobs", jobs);
-  if (more) {
-    srv_buf b = {0};
-    next_ctx nc = {&b, 0};
-    srv_buf_printf(&b, "/jobs");
-    srv_req_each_query(rq, copy_param, &nc);
-    char cur[400];
-    cursor_encode(&lp.q, last_null, last_val, last_seq, cur, sizeof cur);
-    srv_buf_printf(&b, "%scursor=%s", nc.n ? "&" : "?", cur);
-    cJSON_AddStringToObject(o, "next", b.p ? b.p : "");
-    srv_buf_free(&b);
-  } else {
-    cJSON_AddNullToObject(o, "next");
-  }
-  cJSON_AddNumberToObject(o, "count", count);
-  srv_resp_json(rs, 200, o);
 }

@@ -209,7 +209,7 @@ static void watcher_free(void *cls) {
 void srv_route_job_events(srv_req *rq, srv_resp *rs) {
   int64_t seq = 0;
   char state[16];
-  cJSON *info = srv_store_status(rq->app->store, rq->seg[1], &seq, state);
+  cJSON *info = srv_job_status(rq->app->store, rq->seg[1], &seq, state);
   if (!info) {
     srv_resp_problem(rs, 404, "not-found", "Unknown job", "there is no job '%s'", rq->seg[1]);
     return;
@@ -244,7 +244,7 @@ void srv_route_job_events(srv_req *rq, srv_resp *rs) {
   }
   pthread_mutex_unlock(&hub.mu);
 
-  info = srv_store_status(rq->app->store, rq->seg[1], NULL, state);
+  info = srv_job_status(rq->app->store, rq->seg[1], NULL, state);
   char *txt = info ? cJSON_PrintUnformatted(info) : NULL;
   cJSON_Delete(info);
   pthread_mutex_lock(&hub.mu);

@@ -117,17 +117,27 @@ int srv_store_recover(srv_store *s, int64_t **seqs, size_t *n);
 
 /* ---- reads ---------------------------------------------------------------- */
 
-/* Builds status info (contract JSON) from its fields; times in Unix ms, -1
- * for null; label/message may be NULL. */
-cJSON *srv_status_info(const char *id, const char *engine, const char *label,
-                       const char *state, double progress, int64_t created_ms,
-                       int64_t started_ms, int64_t finished_ms, int attempts,
-                       const char *message);
-/* Status info of a job (contract JSON, with "parent", "child_index" and
- * "kind", and a "children" link for a parent), or NULL if unknown. seq/state may be
- * NULL. */
-cJSON *srv_store_status(srv_store *s, const char *id, int64_t *seq,
-                        char state[16]);
+/* One job as stored: the jobs table, its parent named by id. The strings
+ * are the row's own; free with srv_job_row_free. (The status-info JSON with
+ * its links is built from it in routes: status.h.) */
+typedef struct {
+  int64_t seq;
+  char id[32], engine[32], state[16];
+  char *label, *message; /* NULL for none */
+  double progress;       /* percent, 0..100 */
+  int64_t created_ms, started_ms, finished_ms; /* Unix ms, -1 for none */
+  int attempts;
+  bool has_parent; /* a study's child: parent (its id) and child_index */
+  char parent[32];
+  int child_index;
+  char kind[32]; /* study kind of a parent, "" otherwise */
+  char *summary; /* list rows of finished jobs: JSON text of doc.summary */
+} srv_job_row;
+void srv_job_row_free(srv_job_row *r);
+/* Frees rows[0..n) and the array. */
+void srv_job_rows_free(srv_job_row *rows, size_t n);
+/* The row of job `id`; false (row zeroed) if unknown or on a read error. */
+bool srv_store_job(srv_store *s, const char *id, srv_job_row *row);
 /* Checkpoints of running jobs (table checkpoints, 0003): put replaces the
  * job's last one (asynchronous; the bytes are copied; ignored once the job
  * is no longer running), get returns it (malloc'd, *len) or NULL, drop
@@ -182,12 +192,12 @@ typedef struct {
   int64_t cur_seq;
 } srv_list_query;
 
-/* One page: an array of status infos (+ "summary" when finished). Sorting by
- * fill or a metric lists only the jobs that have a value for it. *more says
- * whether another page follows; last_* give the keyset of the last row. NULL on
- * error. */
-cJSON *srv_store_list(srv_store *s, const srv_list_query *q, bool *more,
-                      bool *last_null, double *last_val, int64_t *last_seq);
+/* One page of at most q->limit rows (*rows malloc'd, with summary set for
+ * finished jobs; free with srv_job_rows_free). Sorting by fill or a metric
+ * lists only the jobs that have a value for it. *more says whether another
+ * page follows; last_* give the keyset of the last row. False on error. */
+bool srv_store_list(srv_store *s, const srv_list_query *q, srv_job_row **rows, size_t *n,
+                    bool *more, bool *last_null, double *last_val, int64_t *last_seq);
 /* True if `name` can be a summary metric (letters, digits, '_'). */
 bool srv_store_metric_name_ok(const char *name);
 /* True if `name` is an indexed metric or a number in some stored summary. */

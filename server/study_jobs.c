@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "problem.h"
+#include "status.h"
 #include "tumbler/json.h"
 
 static int refuse(cJSON **problem, const char *pointer, const char *detail) {
@@ -46,7 +47,7 @@ int srv_study_resolve(srv_store *store, const char *body, size_t len, char **out
     snprintf(ptr, sizeof ptr, "/jobs/%d", k);
     int64_t seq = 0;
     char state[16] = "";
-    cJSON *info = cJSON_IsString(id) ? srv_store_status(store, id->valuestring, &seq, state)
+    cJSON *info = cJSON_IsString(id) ? srv_job_status(store, id->valuestring, &seq, state)
                                      : NULL;
     cJSON_Delete(info);
     cJSON *res = info && strcmp(state, "successful") == 0 ? srv_store_result(store, seq, NULL)
