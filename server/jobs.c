@@ -339,13 +339,14 @@ void srv_jobs_enqueue_keyed(srv_jobs *j, int64_t seq, int64_t key, bool reserved
     }
     if (j->len == j->cap) {
       size_t cap = j->cap ? j->cap * 2 : 256;
-      int64_t *q = realloc(j->queue, cap * sizeof *q);
+      /* bounded: max-queue's own bound, beyond which a job waits for a restart */
+      int64_t *q = cap <= 2 * (size_t)10000000 ? realloc(j->queue, cap * sizeof *q) : NULL;
       if (q) j->queue = q;
       int64_t *k = q ? realloc(j->qkey, cap * sizeof *k) : NULL;
       if (k) j->qkey = k;
       if (!q || !k) {
         pthread_mutex_unlock(&j->mu);
-        fprintf(stderr, "jobs: out of memory; job %lld stays accepted until restart\n",
+        fprintf(stderr, "jobs: queue full or out of memory; job %lld stays accepted until restart\n",
                 (long long)seq);
         return;
       }

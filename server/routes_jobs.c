@@ -121,13 +121,16 @@ static void post_finish(srv_req *rq, srv_resp *rs, void *p) {
   srv_resp_header(rs, "Retry-After", "1");
 }
 
-void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
+/* The checks of a POST, in order, filling ps (scene, facts, key, hash) and
+ * reserving a queue slot. False when rs holds the answer already: a refusal,
+ * or the status of the job an Idempotency-Key replay names. */
+static bool post_check(srv_req *rq, srv_resp *rs, post_state *ps) {
   srv_app *app = rq->app;
   if (atomic_load(&app->draining)) {
     srv_resp_problem(rs, 503, "shutting-down", "Shutting down",
                      "the server is draining and accepts no new jobs; retry later");
     srv_resp_header(rs, "Retry-After", "30");
-    return;
+    return false;
   }
   const char *ct = srv_req_header(rq, "Content-Type");
   if (!json_content_type(ct)) {
@@ -135,105 +138,94 @@ void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
                      "POST /jobs takes Content-Type: application/json (got %s)",
                      ct ? ct : "none");
     srv_resp_header(rs, "Accept-Post", "application/json");
-    return;
+    return false;
   }
   cJSON *problem = NULL;
-  char *resolved = NULL; /* a study naming stored jobs gets their data */
-  if (srv_study_resolve(app->store, rq->body, rq->body_len, &resolved, &problem) != 0) {
+  /* a study naming stored jobs gets their data */
+  if (srv_study_resolve(app->store, rq->body, rq->body_len, &ps->resolved, &problem) != 0) {
     srv_resp_problem_doc(rs, problem);
-    return;
+    return false;
   }
-  const char *text = resolved ? resolved : rq->body;
-  size_t text_len = resolved ? strlen(resolved) : rq->body_len;
-  cJSON *scene = srv_scene_load(text, text_len, &app->limits, NULL, &problem);
-  if (!scene) {
-    free(resolved);
+  const char *text = ps->resolved ? ps->resolved : rq->body;
+  size_t text_len = ps->resolved ? strlen(ps->resolved) : rq->body_len;
+  ps->scene = srv_scene_load(text, text_len, &app->limits, NULL, &problem);
+  if (!ps->scene) {
     srv_resp_problem_doc(rs, problem);
-    return;
+    return false;
   }
-  char hash[33];
-  srv_hash128(rq->body, rq->body_len, hash);
+  srv_hash128(rq->body, rq->body_len, ps->hash);
   const char *key = srv_req_header(rq, "Idempotency-Key");
-  char id[32], loc[64];
-  int64_t seq = 0;
-  if (key && (!*key || strlen(key) > 255)) {
-    cJSON_Delete(scene);
-    free(resolved);
+  if (key && (!*key || strlen(key) >= sizeof ps->key)) {
     srv_resp_problem(rs, 400, "bad-idempotency-key", "Bad Idempotency-Key",
                      "Idempotency-Key must be 1 to 255 characters");
-    return;
+    return false;
   }
-  char old_hash[40];
+  char id[32], old_hash[40];
+  int64_t seq = 0;
   /* A replay is answered even when the queue is full. */
   if (key && srv_store_idem_lookup(app->store, key, id, &seq, old_hash)) {
-    cJSON_Delete(scene);
-    free(resolved);
-    if (strcmp(old_hash, hash) != 0) {
+    if (strcmp(old_hash, ps->hash) != 0) {
       srv_resp_problem(rs, 422, "idempotency-key-reused", "Idempotency-Key reused",
                        "the Idempotency-Key was used with a different body (job %s)", id);
-      return;
+      return false;
     }
+    char loc[64];
     snprintf(loc, sizeof loc, "/jobs/%s", id);
     srv_resp_header(rs, "Location", loc);
     status_response(rq, rs, 200, id);
-    return;
+    return false;
   }
   if (!srv_jobs_reserve(app->jobs)) {
-    cJSON_Delete(scene);
-    free(resolved);
     srv_resp_problem(rs, 503, "queue-full", "Queue full",
                      "%d jobs are waiting (max-queue = %ld); retry later",
                      srv_jobs_queue_depth(app->jobs), app->cfg->max_queue);
     srv_resp_header(rs, "Retry-After", "5");
-    return;
+    return false;
   }
   /* A study's facts are those of the scene its runs derive from. */
-  const cJSON *base = tm_study_scene(scene);
-  const cJSON *en = tm_json_at(base, "/engine");
-  const cJSON *label = tm_json_at(scene, "/label");
+  const cJSON *base = tm_study_scene(ps->scene);
+  const cJSON *label = tm_json_at(ps->scene, "/label");
   if (!label) label = tm_json_at(base, "/label");
   const cJSON *fill = tm_json_at(base, "/fill/level");
-  srv_new_job nj = {.scene = text,
-                    .scene_len = text_len,
-                    .engine = en->valuestring,
-                    .label = cJSON_IsString(label) ? label->valuestring : NULL,
-                    .fill_level = cJSON_IsNumber(fill) ? fill->valuedouble : NAN,
-                    .idem_key = key,
-                    .body_hash = hash,
-                    .kind = tm_study_kind(scene)};
-  srv_scene_shape(base, &nj.shape, &nj.shape_name);
-  /* The commit is waited for without holding this HTTP thread: the insert
-   * joins the writer's next group commit and the connection is suspended
-   * until that commit is on disk (post_committed, writer thread), then
-   * answered (post_finish, HTTP thread). */
-  post_state *ps = calloc(1, sizeof *ps);
-  if (!ps) {
-    cJSON_Delete(scene);
-    free(resolved);
-    srv_jobs_release(app->jobs);
-    srv_resp_problem(rs, 500, "internal", "Internal error", "out of memory");
-    return;
-  }
-  ps->app = app;
-  ps->scene = scene;
-  ps->resolved = resolved;
-  ps->nj = nj;
   if (key) snprintf(ps->key, sizeof ps->key, "%s", key);
-  ps->nj.idem_key = key ? ps->key : NULL;
-  memcpy(ps->hash, hash, sizeof hash);
-  ps->nj.body_hash = ps->hash;
+  ps->nj = (srv_new_job){.scene = text,
+                         .scene_len = text_len,
+                         .engine = tm_json_at(base, "/engine")->valuestring,
+                         .label = cJSON_IsString(label) ? label->valuestring : NULL,
+                         .fill_level = cJSON_IsNumber(fill) ? fill->valuedouble : NAN,
+                         .idem_key = key ? ps->key : NULL,
+                         .body_hash = ps->hash,
+                         .kind = tm_study_kind(ps->scene)};
+  srv_scene_shape(base, &ps->nj.shape, &ps->nj.shape_name);
+  return true;
+}
+
+/* The commit is waited for without holding this HTTP thread: the insert
+ * joins the writer's next group commit and the connection is suspended
+ * until that commit is on disk (post_committed, writer thread), then
+ * answered (post_finish, HTTP thread). ps is the deferral's from here. */
+static void post_commit(srv_req *rq, srv_resp *rs, post_state *ps) {
+  ps->app = rq->app;
   ps->d = srv_req_defer(rq, rs, post_finish, post_free, ps);
   if (!ps->d) {
     post_free(ps);
-    srv_jobs_release(app->jobs);
+    srv_jobs_release(rq->app->jobs);
     srv_resp_problem(rs, 500, "internal", "Internal error", "out of memory");
-    return;
-  }
-  if (!srv_store_insert_async(app->store, &ps->nj, post_committed, ps)) {
+  } else if (!srv_store_insert_async(rq->app->store, &ps->nj, post_committed, ps)) {
     ps->rc = SRV_INS_ERROR;
-    srv_jobs_release(app->jobs);
+    srv_jobs_release(rq->app->jobs);
     srv_defer_resume(ps->d);
   }
+}
+
+void srv_route_jobs_post(srv_req *rq, srv_resp *rs) {
+  post_state *ps = calloc(1, sizeof *ps);
+  if (!ps)
+    srv_resp_problem(rs, 500, "internal", "Internal error", "out of memory");
+  else if (!post_check(rq, rs, ps))
+    post_free(ps);
+  else
+    post_commit(rq, rs, ps);
 }
 
 void srv_route_job_get(srv_req *rq, srv_resp *rs) {
@@ -377,7 +369,7 @@ void srv_route_job_series(srv_req *rq, srv_resp *rs) {
   }
   cJSON *pts = cJSON_GetObjectItemCaseSensitive(s, "points");
   if (csv) {
-    srv_buf b = {0};
+    srv_buf b = {.limit = SRV_BUF_MAX};
     /* header: the x label and the series name (e.g. revolutions,interface) */
     cJSON *xl = cJSON_GetObjectItemCaseSensitive(s, "x");
     csv_field(&b, cJSON_IsString(xl) && xl->valuestring[0] ? xl->valuestring : "x");

@@ -307,7 +307,7 @@ void srv_route_jobs_list(srv_req *rq, srv_resp *rs) {
   for (size_t i = 0; i < count; i++) cJSON_AddItemToArray(jobs, srv_status_json(&rows[i], true));
   srv_job_rows_free(rows, count);
   if (more) {
-    srv_buf b = {0};
+    srv_buf b = {.limit = 256 << 10}; /* the request line is shorter still */
     next_ctx nc = {&b, 0};
     srv_buf_printf(&b, "/jobs");
     srv_req_each_query(rq, copy_param, &nc);

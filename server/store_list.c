@@ -50,7 +50,7 @@ bool srv_store_list(srv_store *s, const srv_list_query *q, srv_job_row **rows, s
   *more = false;
   conn *c = store_reader(s);
   if (!c || q->limit < 1) return false;
-  srv_buf sql = {0};
+  srv_buf sql = {.limit = 64 << 10}; /* ~200 bytes a filter, at most 16 metrics */
   char key[160];
   const char *tie = "j.seq";
   bool by_seq = strcmp(q->sort, "created") == 0;

@@ -328,6 +328,27 @@ int srv_store_dismiss(srv_store *s, const char *id, int64_t *seq,
   return 1;
 }
 
+/* A list of job seqs grows up to STORE_MAX_SEQS: the most jobs a queue may
+ * hold (max-queue's bound), beyond which the operation fails. */
+#define STORE_MAX_SEQS ((size_t)10000000)
+
+static bool seqs_push(int64_t **seqs, size_t *n, size_t *cap, int64_t v) {
+  if (*n == *cap) {
+    size_t c = *cap ? 2 * *cap : 64;
+    if (c > STORE_MAX_SEQS) c = STORE_MAX_SEQS;
+    if (*n >= c) {
+      fprintf(stderr, "store: more than %zu jobs in one list\n", STORE_MAX_SEQS);
+      return false;
+    }
+    int64_t *p = realloc(*seqs, c * sizeof *p);
+    if (!p) return false;
+    *seqs = p;
+    *cap = c;
+  }
+  (*seqs)[(*n)++] = v;
+  return true;
+}
+
 typedef struct {
   int64_t *seqs;
   size_t n, cap;
@@ -343,17 +364,10 @@ static int op_recover(srv_store *s, void *arg) {
   sqlite3_stmt *st = store_prep(s->w, "SELECT seq FROM jobs WHERE state = 'accepted' ORDER BY seq");
   if (!st) return -1;
   while (sqlite3_step(st) == SQLITE_ROW) {
-    if (a->n == a->cap) {
-      size_t cap = a->cap ? a->cap * 2 : 64;
-      int64_t *p = realloc(a->seqs, cap * sizeof *p);
-      if (!p) {
-        sqlite3_reset(st);
-        return -1;
-      }
-      a->seqs = p;
-      a->cap = cap;
+    if (!seqs_push(&a->seqs, &a->n, &a->cap, sqlite3_column_int64(st, 0))) {
+      sqlite3_reset(st);
+      return -1;
     }
-    a->seqs[a->n++] = sqlite3_column_int64(st, 0);
   }
   sqlite3_reset(st);
   return 0;
@@ -527,18 +541,12 @@ static int op_dismiss_children(srv_store *s, void *arg) {
     const char *state = (const char *)sqlite3_column_text(st, 1);
     bool live = strcmp(state, "accepted") == 0 || strcmp(state, "running") == 0;
     if (!live && !a->all) continue;
-    if (a->n == a->cap) {
-      size_t cap = a->cap ? 2 * a->cap : 64;
-      int64_t *p = realloc(a->seqs, cap * sizeof *p);
-      if (!p) {
-        sqlite3_reset(st);
-        return -1;
-      }
-      a->seqs = p;
-      a->cap = cap;
-    }
     /* the sign marks a finished child: dismissed, but not in the queue */
-    a->seqs[a->n++] = live ? sqlite3_column_int64(st, 0) : -sqlite3_column_int64(st, 0);
+    int64_t seq = sqlite3_column_int64(st, 0);
+    if (!seqs_push(&a->seqs, &a->n, &a->cap, live ? seq : -seq)) {
+      sqlite3_reset(st);
+      return -1;
+    }
   }
   sqlite3_reset(st);
   for (size_t i = 0; i < a->n; i++)

@@ -92,7 +92,8 @@ bool srv_parse_rfc3339(const char *s, int64_t *ms) {
 
 bool srv_buf_add(srv_buf *b, const void *data, size_t n) {
   if (b->failed) return false;
-  if (b->limit && b->len + n > b->limit) {
+  size_t limit = b->limit ? b->limit : SRV_BUF_MAX;
+  if (n > limit || b->len > limit - n) {
     b->failed = true;
     return false;
   }

@@ -18,7 +18,9 @@ void srv_rfc3339(int64_t ms, char *out, size_t cap);
  * returns false on anything else. */
 bool srv_parse_rfc3339(const char *s, int64_t *ms);
 
-/* A growable byte buffer; appends fail (and set `failed`) past `limit`. */
+/* A growable byte buffer; appends fail (and set `failed`) past `limit`, or
+ * past SRV_BUF_MAX when limit is 0: no buffer grows without bound. */
+#define SRV_BUF_MAX ((size_t)64 << 20)
 typedef struct {
   char *p;
   size_t len, cap, limit;
