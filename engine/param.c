@@ -21,11 +21,17 @@ int tm_param_enum(const cJSON *scene, const tm_param *p, tm_errors *errs) {
 /* One line per engine with a table. */
 extern const tm_param d3_params[];
 extern const int d3_param_count;
+extern const tm_param geo_params[];
+extern const int geo_param_count;
 
 const tm_param *tm_param_table(const char *engine, int *count) {
   if (engine && strcmp(engine, "drum3d") == 0) {
     *count = d3_param_count;
     return d3_params;
+  }
+  if (engine && strcmp(engine, "geometric") == 0) {
+    *count = geo_param_count;
+    return geo_params;
   }
   *count = 0;
   return NULL;

@@ -8,7 +8,63 @@
 #include <string.h>
 
 #include "geo.h"
+#include "param.h"
 #include "tumbler/json.h"
+
+const char *const geo_shape_names[] = {"circle", "regular_polygon", "polygon", "bent_star",
+                                       NULL};
+static const char *const baffle_dirs[] = {"out", "in", NULL};
+static const char *const dirs[] = {"cw", "ccw", NULL};
+static const char *const layouts[] = {"side_by_side", "top_bottom", "region", NULL};
+
+/* Every scalar field the engine reads, written once (engine/param.h): the
+ * reader below reads through these rows, geo_describe reports from them,
+ * and tests/conformance/test_params.c checks each against
+ * schema/engines/geometric.schema.json (and the scene schema it refers to).
+ * A NAN default is derived by the reader (inner_radius half the radius,
+ * pixels the cells) or means "absent" (sides, baffle count, mass_fraction,
+ * rpm, delta, particle_diameter). */
+#define NUM(ptr, def, lo, lo_open, hi, hi_open, unit)                          \
+  {ptr, TM_PARAM_NUM, def, lo, hi, lo_open, hi_open, NULL, NULL, unit}
+#define INT(ptr, def, lo, hi) {ptr, TM_PARAM_INT, def, lo, hi, 0, 0, NULL, NULL, ""}
+#define ENUM(ptr, names, def) {ptr, TM_PARAM_ENUM, NAN, 0, 0, 0, 0, names, def, ""}
+const tm_param geo_params[GEO_P_COUNT] = {
+    [GEO_P_SHAPE] = ENUM("/container/shape", geo_shape_names, "circle"),
+    [GEO_P_RADIUS] = NUM("/container/radius", 0.1, 0, true, 1e4, false, "m"),
+    [GEO_P_SIDES] = INT("/container/sides", NAN, 3, 12),
+    [GEO_P_INNER] = NUM("/container/inner_radius", NAN, 0, true, 1e4, false, "m"),
+    [GEO_P_ARMS] = INT("/container/arms", 5, 3, 12),
+    [GEO_P_BEND] = NUM("/container/bend", 0, -180, false, 180, false, "deg"),
+    [GEO_P_B_COUNT] = INT("/container/baffles/count", NAN, 1, TM_BAFFLES_MAX),
+    [GEO_P_B_DEPTH] = NUM("/container/baffles/depth", 0.2, 0, true, 1, false, ""),
+    [GEO_P_B_WIDTH] = NUM("/container/baffles/width", 0.15, 0, true, 1, false, ""),
+    [GEO_P_B_DIR] = ENUM("/container/baffles/direction", baffle_dirs, "out"),
+    [GEO_P_LEVEL] = NUM("/fill/level", 0.25, 0, true, 1, false, ""),
+    [GEO_P_MASS] = NUM("/fill/mass_fraction", NAN, 0, true, 1, false, ""),
+    [GEO_P_DIRECTION] = ENUM("/rotation/direction", dirs, "cw"),
+    [GEO_P_REVS] = NUM("/rotation/revolutions", 10, 0, true, 1e5, false, ""),
+    [GEO_P_RPM] = NUM("/rotation/rpm", NAN, 0, true, 1e4, false, "1/min"),
+    [GEO_P_THETA_D] = NUM("/material/dynamic_angle", 60, 0, true, 90, true, "deg"),
+    [GEO_P_THETA_S] = NUM("/material/static_angle", 52, 0, false, 90, true, "deg"),
+    [GEO_P_DELTA] = NUM("/material/delta", NAN, 0, true, 60, false, "deg"),
+    [GEO_P_SPREAD] = NUM("/material/delta_spread", 0, 0, false, 30, false, "deg"),
+    [GEO_P_BL_DEPTH] = NUM("/boundary_layer/depth", 0, 0, false, 1e4, false, ""),
+    [GEO_P_BL_DIAM] = NUM("/boundary_layer/particle_diameter", NAN, 0, true, 1, false, "m"),
+    [GEO_P_LAYOUT] = ENUM("/initial/layout", layouts, "side_by_side"),
+    [GEO_P_CELLS] = INT("/resolution/cells", 256, 4, 65536),
+    [GEO_P_PIXELS] = INT("/snapshots/pixels", NAN, 16, 4096),
+};
+const int geo_param_count = GEO_P_COUNT;
+#undef NUM
+#undef INT
+#undef ENUM
+
+static double num(const cJSON *sc, int id, double derived, tm_errors *errs) {
+  return tm_param_num(sc, &geo_params[id], derived, errs);
+}
+static int choice(const cJSON *sc, int id, tm_errors *errs) {
+  return tm_param_enum(sc, &geo_params[id], errs);
+}
 
 static const char *const k_top[] = {"engine", "label", "seed", "outputs", "sweep",
                                     "container", "fill", "rotation", "material",
@@ -25,7 +81,7 @@ static const char *const k_bl[] = {"depth", "particle_diameter", NULL};
 static const char *const k_initial[] = {"layout", "region", NULL};
 static const char *const k_resolution[] = {"cells", NULL};
 static const char *const k_snapshots[] = {"revolutions", "pixels", NULL};
-static const char *const k_outputs[] = {"interface", "efficiency", "core",
+const char *const geo_output_names[] = {"interface", "efficiency", "core",
                                         "snapshots", "wedges", "voids", NULL};
 
 /* Refuses members not in `allowed` (a misspelt field must not be ignored). */
@@ -156,11 +212,8 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
   check_keys(tm_json_at(scene, "/snapshots"), "/snapshots", k_snapshots, errs);
 
   /* container */
-  static const char *const shapes[] = {"circle", "regular_polygon", "polygon", "bent_star",
-                                       NULL};
-  int shape = tm_json_enum(scene, "/container/shape", "circle", shapes, errs);
-  double radius = tm_json_num_range(scene, "/container/radius", 0.1, 0, true, 1e4,
-                                    false, errs);
+  int shape = choice(scene, GEO_P_SHAPE, errs);
+  double radius = num(scene, GEO_P_RADIUS, NAN, errs);
   bool shape_ok = false;
   cfg->shape_kind = shape;
   if (shape == 0) {
@@ -170,7 +223,7 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
       tm_errors_add(errs, "/container/sides",
                     "is required for a regular_polygon: an integer from 3 to 12");
     } else {
-      long sides = tm_json_int_range(scene, "/container/sides", 0, 3, 12, errs);
+      long sides = (long)num(scene, GEO_P_SIDES, 0, errs);
       if (sides >= 3) {
         cfg->sides = (int)sides;
         shape_ok = tm_shape_regular(&cfg->shape, (int)sides, radius);
@@ -198,10 +251,9 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
       }
     }
   } else if (shape == 3) {
-    double inner = tm_json_num_range(scene, "/container/inner_radius", 0.5 * radius, 0, true,
-                                     1e4, false, errs);
-    long arms = tm_json_int_range(scene, "/container/arms", 5, 3, 12, errs);
-    double bend = tm_json_num_range(scene, "/container/bend", 0, -180, false, 180, false, errs);
+    double inner = num(scene, GEO_P_INNER, 0.5 * radius, errs);
+    long arms = (long)num(scene, GEO_P_ARMS, NAN, errs);
+    double bend = num(scene, GEO_P_BEND, NAN, errs);
     if (tm_json_has(scene, "/container/inner_radius") && !(inner < radius)) {
       tm_errors_add(errs, "/container/inner_radius",
                     "is %g m; must be below radius (%g m): the valleys between the arms",
@@ -234,17 +286,13 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
     } else if (shape_ok) {
       tm_baffles b;
       memset(&b, 0, sizeof b);
-      b.count = (int)tm_json_int_range(scene, "/container/baffles/count", 0, 1, TM_BAFFLES_MAX,
-                                       errs);
+      b.count = (int)num(scene, GEO_P_B_COUNT, 0, errs);
       if (!tm_json_has(scene, "/container/baffles/count"))
         tm_errors_add(errs, "/container/baffles/count",
                       "is required: the number of baffles, 1 to %d", TM_BAFFLES_MAX);
-      b.depth = radius * tm_json_num_range(scene, "/container/baffles/depth", 0.2, 0, true, 1,
-                                           false, errs);
-      b.width = radius * tm_json_num_range(scene, "/container/baffles/width", 0.15, 0, true, 1,
-                                           false, errs);
-      static const char *const bdir[] = {"out", "in", NULL};
-      int d = tm_json_enum(scene, "/container/baffles/direction", "out", bdir, errs);
+      b.depth = radius * num(scene, GEO_P_B_DEPTH, NAN, errs);
+      b.width = radius * num(scene, GEO_P_B_WIDTH, NAN, errs);
+      int d = choice(scene, GEO_P_B_DIR, errs);
       b.inward = d == 1;
       const cJSON *an = tm_json_at(scene, "/container/baffles/angles");
       bool angles_ok = true;
@@ -305,8 +353,10 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
   /* fill */
   bool has_level = tm_json_has(scene, "/fill/level");
   bool has_mf = tm_json_has(scene, "/fill/mass_fraction");
-  double level = tm_json_num_range(scene, "/fill/level", 0.25, 0, true, 1, false, errs);
-  double mf = tm_json_num_range(scene, "/fill/mass_fraction", NAN, 0, true, 1, false, errs);
+  double level = num(scene, GEO_P_LEVEL, NAN, errs);
+  size_t e_mf = errs->count;
+  double mf = num(scene, GEO_P_MASS, NAN, errs);
+  if (!has_mf || errs->count > e_mf) mf = NAN; /* absent or refused: not a fill */
   if (has_level && has_mf)
     tm_errors_add(errs, "/fill",
                   "give either level or mass_fraction, not both (the result reports both)");
@@ -321,27 +371,22 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
   }
 
   /* rotation */
-  static const char *const dirs[] = {"cw", "ccw", NULL};
-  int dir = tm_json_enum(scene, "/rotation/direction", "cw", dirs, errs);
+  int dir = choice(scene, GEO_P_DIRECTION, errs);
   cfg->direction = dir == 1 ? -1 : 1;
-  cfg->revolutions = tm_json_num_range(scene, "/rotation/revolutions", 10, 0, true,
-                                       1e5, false, errs);
-  cfg->rpm = tm_json_num_range(scene, "/rotation/rpm", 0, 0, true, 1e4, false, errs);
+  cfg->revolutions = num(scene, GEO_P_REVS, NAN, errs);
+  cfg->rpm = num(scene, GEO_P_RPM, 0, errs);
 
   /* material */
   bool has_delta = tm_json_has(scene, "/material/delta");
   bool has_angles = tm_json_has(scene, "/material/dynamic_angle") ||
                     tm_json_has(scene, "/material/static_angle");
-  double dyn = tm_json_num_range(scene, "/material/dynamic_angle", 60, 0, true, 90,
-                                 true, errs);
-  double sta = tm_json_num_range(scene, "/material/static_angle", 52, 0, false, 90,
-                                 true, errs);
+  double dyn = num(scene, GEO_P_THETA_D, NAN, errs);
+  double sta = num(scene, GEO_P_THETA_S, NAN, errs);
   if (has_delta && has_angles) {
     tm_errors_add(errs, "/material/delta",
                   "give either delta or the dynamic and static angles, not both");
   } else if (has_delta) {
-    cfg->delta_deg = tm_json_num_range(scene, "/material/delta", 8, 0, true, 60,
-                                       false, errs);
+    cfg->delta_deg = num(scene, GEO_P_DELTA, 8, errs);
   } else if (sta >= dyn) {
     tm_errors_add(errs, "/material/static_angle",
                   "is %g deg; must be below the dynamic angle (%g deg): the "
@@ -353,14 +398,11 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
   } else {
     cfg->delta_deg = dyn - sta;
   }
-  cfg->delta_spread_deg = tm_json_num_range(scene, "/material/delta_spread", 0, 0,
-                                            false, 30, false, errs);
+  cfg->delta_spread_deg = num(scene, GEO_P_SPREAD, NAN, errs);
 
   /* boundary layer */
-  cfg->bl_diameters = tm_json_num_range(scene, "/boundary_layer/depth", 0, 0, false,
-                                        1e4, false, errs);
-  cfg->particle_diameter = tm_json_num_range(scene, "/boundary_layer/particle_diameter",
-                                             0, 0, true, 1, false, errs);
+  cfg->bl_diameters = num(scene, GEO_P_BL_DEPTH, NAN, errs);
+  cfg->particle_diameter = num(scene, GEO_P_BL_DIAM, 0, errs);
   if (cfg->bl_diameters > 0 && !tm_json_has(scene, "/boundary_layer/particle_diameter"))
     tm_errors_add(errs, "/boundary_layer/particle_diameter",
                   "is required when boundary_layer.depth > 0: the particle diameter "
@@ -372,8 +414,7 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
                   "set it to 0 or use a convex container");
 
   /* initial layout */
-  static const char *const layouts[] = {"side_by_side", "top_bottom", "region", NULL};
-  int lay = tm_json_enum(scene, "/initial/layout", "side_by_side", layouts, errs);
+  int lay = choice(scene, GEO_P_LAYOUT, errs);
   cfg->layout = lay < 0 ? 0 : lay;
   if (lay == GEO_LAYOUT_REGION) {
     int n = read_points(scene, "/initial/region", cfg->region, GEO_MAX_REGION, errs);
@@ -396,7 +437,7 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
   }
 
   /* resolution */
-  cfg->cells = (int)tm_json_int_range(scene, "/resolution/cells", 256, 4, 65536, errs);
+  cfg->cells = (int)num(scene, GEO_P_CELLS, NAN, errs);
   /* The bed needs at least 2 cells (an avalanche exchanges cells of one bed).
    * The area estimate is off by less than the cells along the perimeter of a
    * convex container (< 2 (nx + ny)); count exactly (a chord per row) only
@@ -418,7 +459,7 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
 
   /* outputs (interface and efficiency when none are named) */
   bool want[6] = {false};
-  if (!tm_json_outputs(scene, k_outputs, want, errs)) want[0] = want[1] = true;
+  if (!tm_json_outputs(scene, geo_output_names, want, errs)) want[0] = want[1] = true;
   cfg->want_interface = want[0];
   cfg->want_efficiency = want[1];
   cfg->want_core = want[2];
@@ -427,9 +468,7 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
   cfg->want_voids = want[5];
 
   /* snapshots */
-  cfg->snap_pixels = (int)tm_json_int_range(scene, "/snapshots/pixels",
-                                            cfg->cells > 4096 ? 4096 : cfg->cells, 16,
-                                            4096, errs);
+  cfg->snap_pixels = (int)num(scene, GEO_P_PIXELS, cfg->cells > 4096 ? 4096 : cfg->cells, errs);
   const cJSON *sr = tm_json_at(scene, "/snapshots/revolutions");
   if (sr) {
     if (!cJSON_IsArray(sr) || cJSON_GetArraySize(sr) < 1 ||

@@ -9,6 +9,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "param.h"
 #include "tumbler/engine.h"
 #include "tumbler/geometry.h"
 
@@ -16,6 +17,20 @@
 #define GEO_MAX_REGION 256
 
 enum { GEO_LAYOUT_SIDE, GEO_LAYOUT_TOP, GEO_LAYOUT_REGION };
+
+/* The rows of the engine's parameter table (config.c, engine/param.h). */
+enum {
+  GEO_P_SHAPE, GEO_P_RADIUS, GEO_P_SIDES, GEO_P_INNER, GEO_P_ARMS, GEO_P_BEND,
+  GEO_P_B_COUNT, GEO_P_B_DEPTH, GEO_P_B_WIDTH, GEO_P_B_DIR, GEO_P_LEVEL, GEO_P_MASS,
+  GEO_P_DIRECTION, GEO_P_REVS, GEO_P_RPM, GEO_P_THETA_D, GEO_P_THETA_S, GEO_P_DELTA,
+  GEO_P_SPREAD, GEO_P_BL_DEPTH, GEO_P_BL_DIAM, GEO_P_LAYOUT, GEO_P_CELLS, GEO_P_PIXELS,
+  GEO_P_COUNT
+};
+extern const tm_param geo_params[GEO_P_COUNT];
+extern const int geo_param_count;
+/* The names the reader accepts at /outputs and /container/shape (describe). */
+extern const char *const geo_output_names[];
+extern const char *const geo_shape_names[];
 
 /* Everything the engine reads from a scene, with defaults applied. */
 typedef struct {

@@ -577,22 +577,33 @@ static void geo_destroy(void *state) {
   free(s);
 }
 
+/* A JSON array of a NULL-terminated name list. */
+static cJSON *names_array(const char *const *names) {
+  cJSON *a = cJSON_CreateArray();
+  for (int i = 0; a && names[i]; i++) cJSON_AddItemToArray(a, cJSON_CreateString(names[i]));
+  return a;
+}
+
 static cJSON *geo_describe(void) {
   cJSON *d = cJSON_CreateObject();
   cJSON_AddStringToObject(d, "schema", "engines/geometric.schema.json");
-  const char *outs[] = {"interface", "efficiency", "core", "snapshots", "wedges", "voids"};
-  cJSON_AddItemToObject(d, "outputs", cJSON_CreateStringArray(outs, 6));
-  const char *shapes[] = {"circle", "regular_polygon", "polygon", "bent_star"};
-  cJSON_AddItemToObject(d, "containers", cJSON_CreateStringArray(shapes, 4));
+  cJSON_AddItemToObject(d, "outputs", names_array(geo_output_names));
+  cJSON_AddItemToObject(d, "containers", names_array(geo_shape_names));
   cJSON_AddStringToObject(d, "model",
                           "2-D wedge mapping with a random map inside the wedge "
                           "(MODEL.md section 1)");
+  /* the defaults a client most often wants, from the parameter table */
   cJSON *def = cJSON_AddObjectToObject(d, "defaults");
-  tm_json_set_num(def, "resolution.cells", 256);
-  tm_json_set_num(def, "fill.level", 0.25);
-  tm_json_set_num(def, "rotation.revolutions", 10);
-  tm_json_set_num(def, "material.dynamic_angle", 60);
-  tm_json_set_num(def, "material.static_angle", 52);
+  static const int shown[] = {GEO_P_CELLS, GEO_P_LEVEL, GEO_P_REVS, GEO_P_THETA_D,
+                              GEO_P_THETA_S};
+  for (size_t i = 0; i < sizeof shown / sizeof shown[0]; i++) {
+    const tm_param *p = &geo_params[shown[i]];
+    char key[64];
+    snprintf(key, sizeof key, "%s", p->pointer + 1);
+    for (char *c = key; *c; c++)
+      if (*c == '/') *c = '.';
+    tm_json_set_num(def, key, p->def);
+  }
   cJSON_AddBoolToObject(d, "deterministic", 1);
   /* What tests/conformance holds the engine to. */
   cJSON *pr = cJSON_AddObjectToObject(d, "promises");

@@ -15,13 +15,31 @@
 #include "tumbler/json.h"
 #include "tumbler/schema.h"
 
+/* The scene schema, which engine schemas refer to ("../scene.schema.json#/$defs/fill"). */
+static cJSON *g_scene;
+
+/* Follows $ref (within a document or into the scene schema) to the schema
+ * itself; *doc becomes the document it lives in. */
+static const cJSON *deref(const cJSON *s, const cJSON **doc) {
+  for (int hops = 0; s && hops < 8; hops++) {
+    const char *ref = tm_json_str(s, "/$ref", NULL, NULL);
+    if (!ref) return s;
+    const char *hash = strchr(ref, '#');
+    if (hash != ref) *doc = g_scene; /* the only other file referred to */
+    s = hash && *doc ? tm_json_at(*doc, hash + 1) : NULL;
+  }
+  return s;
+}
+
 /* The schema of the property at a scene pointer: properties all the way. */
 static const cJSON *prop_schema(const cJSON *root, const char *pointer) {
-  const cJSON *s = root;
+  const cJSON *s = root, *doc = root;
   char buf[160];
   snprintf(buf, sizeof buf, "%s", pointer);
   for (char *tok = strtok(buf, "/"); tok && s; tok = strtok(NULL, "/"))
-    s = cJSON_GetObjectItemCaseSensitive(cJSON_GetObjectItemCaseSensitive(s, "properties"), tok);
+    s = deref(cJSON_GetObjectItemCaseSensitive(
+                  cJSON_GetObjectItemCaseSensitive(deref(s, &doc), "properties"), tok),
+              &doc);
   return s;
 }
 
@@ -74,13 +92,15 @@ static void check_row(const char *eng, const cJSON *root, const tm_param *p) {
 }
 
 /* Every scalar leaf (number, integer, enum) of the schema has a row. */
-static void check_leaves(const char *eng, const cJSON *node, const char *path, const tm_param *t,
-                         int n) {
+static void check_leaves(const char *eng, const cJSON *doc, const cJSON *node, const char *path,
+                         const tm_param *t, int n) {
   const cJSON *props = cJSON_GetObjectItemCaseSensitive(node, "properties");
-  const cJSON *c;
-  cJSON_ArrayForEach(c, props) {
+  const cJSON *c0;
+  cJSON_ArrayForEach(c0, props) {
+    const cJSON *cdoc = doc, *c = deref(c0, &cdoc);
+    if (!c) continue;
     char ptr[160];
-    snprintf(ptr, sizeof ptr, "%s/%s", path, c->string);
+    snprintf(ptr, sizeof ptr, "%s/%s", path, c0->string);
     const char *type = tm_json_str(c, "/type", "", NULL);
     bool leaf = !strcmp(type, "number") || !strcmp(type, "integer") ||
                 cJSON_IsArray(cJSON_GetObjectItemCaseSensitive(c, "enum"));
@@ -89,7 +109,7 @@ static void check_leaves(const char *eng, const cJSON *node, const char *path, c
       for (int i = 0; i < n; i++) found |= strcmp(t[i].pointer, ptr) == 0;
       CHECK(found, "%s %s: in the schema but not in the parameter table", eng, ptr);
     }
-    check_leaves(eng, c, ptr, t, n);
+    check_leaves(eng, cdoc, c, ptr, t, n);
   }
 }
 
@@ -124,6 +144,8 @@ static void check_reader(const tm_engine_ops *e, const cJSON *base, const tm_par
 }
 
 int main(void) {
+  g_scene = cJSON_Parse(tm_schema_text("scene.schema.json"));
+  CHECK(g_scene != NULL, "no embedded scene.schema.json");
   const tm_engine_ops *const *all = tm_engines();
   int tables = 0;
   for (int k = 0; all[k]; k++) {
@@ -145,11 +167,12 @@ int main(void) {
       check_row(all[k]->name, root, &t[i]);
       check_reader(all[k], base, &t[i]);
     }
-    check_leaves(all[k]->name, root, "", t, n);
+    check_leaves(all[k]->name, root, root, "", t, n);
     printf("%s: %d parameters checked against %s\n", all[k]->name, n, path);
     cJSON_Delete(base);
     cJSON_Delete(root);
   }
   CHECK(tables > 0, "no engine has a parameter table");
+  cJSON_Delete(g_scene);
   return check_report("conformance_params");
 }
