@@ -301,7 +301,7 @@ static tm_status record_until(geo_state *s, double upto) {
   return TM_OK;
 }
 
-static int geo_step(void *state, double *progress, tm_errors *errs) {
+static tm_status geo_step(void *state, double *progress, bool *done, tm_errors *errs) {
   geo_state *s = state;
   double d = draw_delta(s);
   /* Everything due while the bed rests before this avalanche: snapshots and
@@ -309,14 +309,15 @@ static int geo_step(void *state, double *progress, tm_errors *errs) {
   tm_status st = record_until(s, fmin(s->turned_deg + d - 1e-7, s->total_deg));
   if (st != TM_OK) {
     tm_errors_add(errs, "", "out of memory while recording the run");
-    return -(int)st;
+    return st;
   }
   if (s->turned_deg + d > s->total_deg + 1e-9) {
     st = record_until(s, s->total_deg);
-    if (st != TM_OK) return -(int)st;
+    if (st != TM_OK) return st;
     s->turned_deg = s->total_deg;
     *progress = 1;
-    return TM_STEP_DONE;
+    *done = true;
+    return TM_OK;
   }
   double phi_new = s->g.phi + s->cfg.direction * d * DEG;
   /* non-convex: the kernel estimates its level from the last one (a cut of
@@ -332,7 +333,7 @@ static int geo_step(void *state, double *progress, tm_errors *errs) {
                : geo_grid_avalanche(&s->g, phi_new, bl, c, s->rng);
   if (st != TM_OK) {
     tm_errors_add(errs, "", "out of memory during an avalanche");
-    return -(int)st;
+    return st;
   }
   s->c_new = c;
   s->turned_deg += d;
@@ -341,10 +342,10 @@ static int geo_step(void *state, double *progress, tm_errors *errs) {
   if (push2(&s->sx, &s->sy, &s->ns, &s->cap_s, s->turned_deg / 360.0,
             geo_grid_interface(&s->g))) {
     tm_errors_add(errs, "", "out of memory while recording the run");
-    return -TM_ENOMEM;
+    return TM_ENOMEM;
   }
   *progress = s->turned_deg / s->total_deg;
-  return TM_STEP_MORE;
+  return TM_OK;
 }
 
 /* ---- finish -------------------------------------------------------------- */
@@ -576,22 +577,33 @@ static void geo_destroy(void *state) {
   free(s);
 }
 
+/* A JSON array of a NULL-terminated name list. */
+static cJSON *names_array(const char *const *names) {
+  cJSON *a = cJSON_CreateArray();
+  for (int i = 0; a && names[i]; i++) cJSON_AddItemToArray(a, cJSON_CreateString(names[i]));
+  return a;
+}
+
 static cJSON *geo_describe(void) {
   cJSON *d = cJSON_CreateObject();
   cJSON_AddStringToObject(d, "schema", "engines/geometric.schema.json");
-  const char *outs[] = {"interface", "efficiency", "core", "snapshots", "wedges", "voids"};
-  cJSON_AddItemToObject(d, "outputs", cJSON_CreateStringArray(outs, 6));
-  const char *shapes[] = {"circle", "regular_polygon", "polygon", "bent_star"};
-  cJSON_AddItemToObject(d, "containers", cJSON_CreateStringArray(shapes, 4));
+  cJSON_AddItemToObject(d, "outputs", names_array(geo_output_names));
+  cJSON_AddItemToObject(d, "containers", names_array(geo_shape_names));
   cJSON_AddStringToObject(d, "model",
                           "2-D wedge mapping with a random map inside the wedge "
                           "(MODEL.md section 1)");
+  /* the defaults a client most often wants, from the parameter table */
   cJSON *def = cJSON_AddObjectToObject(d, "defaults");
-  tm_json_set_num(def, "resolution.cells", 256);
-  tm_json_set_num(def, "fill.level", 0.25);
-  tm_json_set_num(def, "rotation.revolutions", 10);
-  tm_json_set_num(def, "material.dynamic_angle", 60);
-  tm_json_set_num(def, "material.static_angle", 52);
+  static const int shown[] = {GEO_P_CELLS, GEO_P_LEVEL, GEO_P_REVS, GEO_P_THETA_D,
+                              GEO_P_THETA_S};
+  for (size_t i = 0; i < sizeof shown / sizeof shown[0]; i++) {
+    const tm_param *p = &geo_params[shown[i]];
+    char key[64];
+    snprintf(key, sizeof key, "%s", p->pointer + 1);
+    for (char *c = key; *c; c++)
+      if (*c == '/') *c = '.';
+    tm_json_set_num(def, key, p->def);
+  }
   cJSON_AddBoolToObject(d, "deterministic", 1);
   /* What tests/conformance holds the engine to. */
   cJSON *pr = cJSON_AddObjectToObject(d, "promises");
