@@ -9,6 +9,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "../ckpt_buf.h"
 #include "dem_internal.h"
 #include "tumbler/json.h"
 
@@ -1046,6 +1047,57 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   return TM_OK;
 }
 
+/* Checkpoints: the fields of the state that change while running (init
+ * rebuilds the rest from the scene), the generator, then the system
+ * (engine/dem/checkpoint.c). A field added to dem_state that a step
+ * changes belongs in this list. */
+#define DEM_CKPT_FIELDS(X)                                                                    \
+  X(m) X(phase) X(rot_done) X(settle_steps) X(obs_due) X(snap_next) X(snap_due) X(settle)    \
+  X(lacey) X(seg) X(repose) X(ke) X(step_wall) X(particle_steps) X(rot_wall) X(rot_cpu)       \
+  X(rot_particle_steps)
+
+static tm_status save(const void *p, unsigned char **data, size_t *len) {
+  const dem_state *st = p;
+  tm_ckw w = {0};
+#define DEM_PUT(f) TM_CKW(&w, st->f);
+  DEM_CKPT_FIELDS(DEM_PUT)
+#undef DEM_PUT
+  tm_status r = dem_ckpt_save_rng(st->rng, &w);
+  if (r == TM_OK) r = dem_ckpt_save_system(st->s, &w);
+  if (r != TM_OK || w.failed) {
+    free(w.p);
+    return r != TM_OK ? r : TM_ENOMEM;
+  }
+  *data = w.p;
+  *len = w.len;
+  return TM_OK;
+}
+
+static tm_status restore(void *p, const unsigned char *data, size_t len) {
+  dem_state *st = p;
+  dem_state *tmp = malloc(sizeof *tmp);
+  size_t rs = gsl_rng_size(st->rng);
+  void *rb = malloc(rs);
+  tm_status res = rb && tmp ? TM_EINVAL : TM_ENOMEM;
+  if (res == TM_EINVAL) {
+    *tmp = *st;
+    tm_ckr r = {data, len, 0, false};
+#define DEM_GET(f) TM_CKR(&r, tmp->f);
+    DEM_CKPT_FIELDS(DEM_GET)
+#undef DEM_GET
+    /* the system comes last and is checked whole before it is written */
+    if (!r.bad && dem_ckpt_read_rng(st->rng, &r, rb, rs) == rs)
+      res = dem_ckpt_restore_system(st->s, &r);
+    if (res == TM_OK) {
+      memcpy(gsl_rng_state(st->rng), rb, rs);
+      *st = *tmp;
+    }
+  }
+  free(rb);
+  free(tmp);
+  return res;
+}
+
 const tm_engine_ops tm_engine_dem = {
     .name = "dem",
     .title = "soft-sphere particle dynamics (Hertz-Mindlin, rotating drums, prisms, slabs)",
@@ -1057,4 +1109,6 @@ const tm_engine_ops tm_engine_dem = {
     .observe = observe,
     .finish = finish,
     .destroy = destroy,
+    .save = save,
+    .restore = restore,
 };
