@@ -702,6 +702,7 @@ typedef struct {
   double rot_wall;        /* of which while turning */
   double rot_cpu;         /* process CPU seconds while turning */
   long rot_particle_steps;
+  long resumed_at;        /* steps done when restored from a checkpoint (cost) */
 } dem_state;
 
 static cJSON *describe(void) {
@@ -1019,6 +1020,8 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   /* Per-thread buffers make it depend on the thread count: cost, not summary. */
   tm_json_set_num(cost, "memory_bytes_per_particle", tm_dem_bytes_per_particle(st->s));
   tm_json_set_num(cost, "steps", (double)steps);
+  /* of which this attempt ran steps - resumed_at (a checkpoint's resume) */
+  if (st->resumed_at > 0) tm_json_set_num(cost, "resumed_at_steps", (double)st->resumed_at);
   tm_json_set_num(cost, "step_seconds", st->step_wall);
   tm_json_set_num(cost, "particle_steps_per_second",
                   st->step_wall > 0 ? (double)st->particle_steps / st->step_wall : 0);
@@ -1091,6 +1094,7 @@ static tm_status restore(void *p, const unsigned char *data, size_t len) {
     if (res == TM_OK) {
       memcpy(gsl_rng_state(st->rng), rb, rs);
       *st = *tmp;
+      st->resumed_at = st->settle_steps + st->rot_done;
     }
   }
   free(rb);

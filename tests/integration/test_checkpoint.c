@@ -6,7 +6,9 @@
  * `tumbler run` of the scene; the steps it computed after the last restart
  * are fewer than the whole run, which a restart from zero would redo. The
  * same for `tumbler run --checkpoint FILE` killed three times (geometric).
- * One scene per engine with checkpoints (geometric, drum3d). */
+ * One scene per engine with checkpoints (geometric, drum3d, dem); the dem
+ * job's last attempt also takes less CPU than the whole clean run (a
+ * restart from zero would redo it all). */
 #include <fcntl.h>
 #include <signal.h>
 #include <stdbool.h>
@@ -33,7 +35,17 @@ static const struct {
      "\"material\":{\"axial_step\":0.004},\"initial\":{\"layout\":\"axial_halves\"},"
      "\"resolution\":{\"particles\":3000,\"slices\":16},\"outputs\":[\"axial_variance\","
      "\"centroid\"],\"seed\":5}"},
+    /* a 3:1 bed in a slab: contact histories, rebuilds, generator */
+    {"dem",
+     "{\"engine\":\"dem\",\"species\":[{\"radius\":0.0008,\"density\":7500,"
+     "\"youngs_modulus\":1e6,\"mass_fraction\":0.5},{\"radius\":0.0016,\"density\":2500,"
+     "\"youngs_modulus\":1e6,\"mass_fraction\":0.5}],\"container\":{\"shape\":\"slab\","
+     "\"radius\":0.03,\"length\":0.0064},\"fill\":{\"level\":0.4},"
+     "\"rotation\":{\"rpm\":30,\"revolutions\":1},\"dem\":{\"settle\":{\"max_time\":0.15},"
+     "\"contact_steps\":10,\"series_points\":20},\"outputs\":[\"kinetic_energy\","
+     "\"segregation\",\"lacey\",\"snapshots\"],\"seed\":9}"},
 };
+#define NCASES (int)(sizeof cases / sizeof cases[0])
 
 static int same_result(const cJSON *a, const cJSON *b, const char *what) {
   const char *keys[] = {"summary", "series", "fill", "artifacts", "error", NULL};
@@ -101,7 +113,11 @@ static void daemon_case(th_daemon *d, const char *name, const char *scene, const
     /* On an idle machine a short job may end before its third kill. */
     if (over) break;
     double t0 = th_now();
-    th_sleep_ms(rand_ms(r, 500, 900));
+    /* dem: a unit of work is up to 2e6 particle-steps (0.2-0.5 s here) and
+     * the first checkpoint follows the first unit after 0.3 s, so kill a
+     * little later than the others, not always before it */
+    bool dem = !strcmp(name, "dem");
+    th_sleep_ms(rand_ms(r, dem ? 1200 : 500, dem ? 2000 : 900));
     killed_wall += th_now() - t0;
     TH_CHECK(th_daemon_signal(d, SIGKILL, 5) == 128 + SIGKILL, "%s: kill -9 %d", name, k + 1);
     if (!TH_CHECK(th_daemon_start(d) == 0, "%s: restart %d", name, k + 1)) return;
@@ -128,6 +144,21 @@ static void daemon_case(th_daemon *d, const char *name, const char *scene, const
           killed_wall + ref_wall);
   TH_CHECK(from > 0 && from < all, "%s: resumed from a checkpoint (step %.0f of %.0f)", name,
            from, all);
+  if (!strcmp(name, "dem")) {
+    /* less compute in all than restarting from zero: the killed attempts
+     * cost the same either way, and the last one ran only the time steps
+     * after its checkpoint (cost.resumed_at_steps; the machine's load does
+     * not enter a step count), where a restart would run them all */
+    double steps = th_num(cost, "steps", -1), at = th_num(cost, "resumed_at_steps", 0);
+    double ref_steps = th_num(cJSON_GetObjectItem(ref, "cost"), "steps", -2);
+    th_note("%s: the last attempt ran %.0f of the %.0f time steps (%.0f %%); its CPU %.2f s, "
+            "the clean run's %.2f s",
+            name, steps - at, steps, 100 * (steps - at) / steps, th_num(cost, "cpu_seconds", -1),
+            th_num(cJSON_GetObjectItem(ref, "cost"), "cpu_seconds", -1));
+    TH_CHECK(steps == ref_steps && at > 0 && steps - at < ref_steps,
+             "%s: the last attempt ran fewer time steps than a restart from zero (%.0f of %.0f)",
+             name, steps - at, ref_steps);
+  }
 
   cJSON_Delete(res);
 }
@@ -139,10 +170,10 @@ int main(int argc, char **argv) {
   const char *es = getenv("TUMBLER_CHAOS_SEED");
   unsigned seed = es && *es ? (unsigned)strtoul(es, NULL, 10) : (unsigned)time(NULL), r = seed;
   th_note("seed %u (TUMBLER_CHAOS_SEED replays it)", seed);
-  cJSON *ref[2] = {NULL, NULL};
-  double ref_wall[2] = {0, 0};
-  char path[2][512];
-  for (int c = 0; c < 2; c++) {
+  cJSON *ref[NCASES] = {NULL};
+  double ref_wall[NCASES] = {0};
+  char path[NCASES][512];
+  for (int c = 0; c < NCASES; c++) {
     char fname[64];
     snprintf(fname, sizeof fname, "%s.json", cases[c].name);
     th_write_file(&d, fname, cases[c].scene, path[c], sizeof path[c]);
@@ -167,11 +198,11 @@ int main(int argc, char **argv) {
   th_daemon_arg(&d, "--max-attempts");
   th_daemon_arg(&d, "10");
   if (!TH_CHECK(th_daemon_start(&d) == 0, "daemon starts")) goto out;
-  for (int c = 0; c < 2; c++)
+  for (int c = 0; c < NCASES; c++)
     daemon_case(&d, cases[c].name, cases[c].scene, ref[c], ref_wall[c], &r);
   TH_CHECK(th_daemon_stop(&d) == 0, "clean stop");
 out:
-  for (int c = 0; c < 2; c++) cJSON_Delete(ref[c]);
+  for (int c = 0; c < NCASES; c++) cJSON_Delete(ref[c]);
   if (th_failures) th_daemon_dump_log(&d);
   th_daemon_cleanup(&d);
   return th_finish("integration_checkpoint");
