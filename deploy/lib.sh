@@ -48,6 +48,10 @@ TUMBLER_BUILD_PACKAGES=(build-essential cmake pkg-config libmicrohttpd-dev libcj
   libsqlite3-dev libgsl-dev libpng-dev libcurl4-openssl-dev
   librsvg2-dev fonts-dejavu-core)
 
+# The HTTP fuzz ctest (tests/ci_fuzz): clang with the libFuzzer runtime and
+# clang's OpenMP (Debian 12 names).
+TUMBLER_FUZZ_PACKAGES=(clang libclang-rt-14-dev libomp-dev)
+
 # build_tumbler [TARGET...]: configure ./build (RelWithDebInfo, tests on) and build
 # the targets (all when none is given) with every core.
 build_tumbler() {

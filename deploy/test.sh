@@ -13,7 +13,15 @@ need_commands node:nodejs npm:npm wrk:wrk
 # tests/browser: Debian's chromium, driven headless by playwright-core
 need_commands chromium:chromium
 mkdir -p build
+# tests/ci_fuzz: the fuzz target's own clang build, made here so that ctest's
+# time goes to fuzzing (the test skips, saying why, without clang)
+need_packages "${TUMBLER_FUZZ_PACKAGES[@]}" ||
+  echo "deploy: clang/libFuzzer not installed; fuzz_http_bounded will skip" >&2
 build_tumbler
+if command -v clang >/dev/null 2>&1; then
+  cmake --build build --target fuzz_http_build >build/fuzz-ci.log 2>&1 ||
+    echo "deploy: the fuzz build failed (build/fuzz-ci.log); fuzz_http_bounded will fail" >&2
+fi
 
 # -j2: two tests at a time on this 2-core machine. The timing-sensitive tests
 # (cancel within 1 s, crash recovery, full queue) share a RESOURCE_LOCK so two
