@@ -1053,11 +1053,12 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
 /* Checkpoints: the fields of the state that change while running (init
  * rebuilds the rest from the scene), the generator, then the system
  * (engine/dem/checkpoint.c). A field added to dem_state that a step
- * changes belongs in this list. */
+ * changes belongs in this list. The measures of the last observation
+ * (lacey, seg, repose, ke) are not saved: every run ends with an
+ * observation after its last checkpoint, which sets them again. */
 #define DEM_CKPT_FIELDS(X)                                                                    \
   X(m) X(phase) X(rot_done) X(settle_steps) X(obs_due) X(snap_next) X(snap_due) X(settle)    \
-  X(lacey) X(seg) X(repose) X(ke) X(step_wall) X(particle_steps) X(rot_wall) X(rot_cpu)       \
-  X(rot_particle_steps)
+  X(step_wall) X(particle_steps) X(rot_wall) X(rot_cpu) X(rot_particle_steps)
 
 static tm_status save(const void *p, unsigned char **data, size_t *len) {
   const dem_state *st = p;
