@@ -9,6 +9,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "../ckpt_buf.h"
 #include "dem_internal.h"
 #include "tumbler/dem_observe.h"
 #include "tumbler/json.h"
@@ -534,15 +535,24 @@ tm_status tm_dem_scene_read_ex(const cJSON *scene, tm_dem_scene *c, tm_errors *e
     double h = c->cross.ymin + level * (c->cross.ymax - c->cross.ymin);
     double area = tm_shape_area_below(&c->cross, M_PI / 2, h);
     double vbed = c->length * area;
-    double inv_rho = 0, dvol = 0;
+    double inv_rho = 0, dvol = 0, num = 0;
     for (int k = 0; k < c->nspecies; k++) {
       inv_rho += c->sp[k].mass_fraction / c->sp[k].mat.density;
-      dvol += c->sp[k].mass_fraction * 2 * c->sp[k].radius;
+      double nk = c->sp[k].mass_fraction / (c->sp[k].mat.density * mean_volume(&c->sp[k]));
+      num += nk;
+      dvol += nk * 2 * c->sp[k].radius;
     }
+    dvol /= num;
     /* walls loosen the packing within about a radius: discount a layer of
-     * half a diameter on the end walls and on the wetted container wall */
+     * half a diameter on the end walls and on the wetted container wall.
+     * The diameter is the number-weighted mean: the layer at a wall is one
+     * particle thick and in a mixture mostly the numerous small ones, which
+     * fill the gaps the large ones leave there (the mass-weighted mean made
+     * the 3:1 beds of Figure 18 settle 0.04-0.12 below the level asked;
+     * `dem_fill settle`, tests/bench/README.md). The bulk packing is the
+     * mixture's (dem_bed_packing, fill.c). */
     double wet = wetted_perimeter(&c->cross, h);
-    double phi = DEM_PACKING * fmax(0.2, 1 - dvol / c->length) *
+    double phi = dem_bed_packing(c) * fmax(0.2, 1 - dvol / c->length) *
                  fmax(0.2, 1 - 0.5 * dvol * wet / fmax(area, 1e-300));
     double mtot = phi * vbed / inv_rho;
     c->n = 0;
@@ -694,6 +704,7 @@ typedef struct {
   double rot_wall;        /* of which while turning */
   double rot_cpu;         /* process CPU seconds while turning */
   long rot_particle_steps;
+  long resumed_at;        /* steps done when restored from a checkpoint (cost) */
 } dem_state;
 
 static cJSON *describe(void) {
@@ -720,6 +731,9 @@ static tm_status validate(const cJSON *scene, tm_errors *errs) {
   tm_dem_scene *c = malloc(sizeof *c);
   if (!c) return TM_ENOMEM;
   tm_status st = tm_dem_scene_read(scene, c, errs);
+  /* a bed the fill cannot place is an invalid scene: refuse it now (422),
+   * not when its run starts */
+  if (st == TM_OK) st = tm_dem_scene_fits(c, errs);
   free(c);
   return st;
 }
@@ -991,6 +1005,8 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   /* Per-thread buffers make it depend on the thread count: cost, not summary. */
   tm_json_set_num(cost, "memory_bytes_per_particle", tm_dem_bytes_per_particle(st->s));
   tm_json_set_num(cost, "steps", (double)steps);
+  /* of which this attempt ran steps - resumed_at (a checkpoint's resume) */
+  if (st->resumed_at > 0) tm_json_set_num(cost, "resumed_at_steps", (double)st->resumed_at);
   tm_json_set_num(cost, "step_seconds", st->step_wall);
   tm_json_set_num(cost, "particle_steps_per_second",
                   st->step_wall > 0 ? (double)st->particle_steps / st->step_wall : 0);
@@ -1014,6 +1030,59 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   return TM_OK;
 }
 
+/* Checkpoints: the fields of the state that change while running (init
+ * rebuilds the rest from the scene), the generator, then the system
+ * (engine/dem/checkpoint.c). A field added to dem_state that a step
+ * changes belongs in this list. The measures of the last observation
+ * (lacey, seg, repose, ke) are not saved: every run ends with an
+ * observation after its last checkpoint, which sets them again. */
+#define DEM_CKPT_FIELDS(X)                                                                    \
+  X(m) X(phase) X(rot_done) X(settle_steps) X(obs_due) X(snap_next) X(snap_due) X(settle)    \
+  X(step_wall) X(particle_steps) X(rot_wall) X(rot_cpu) X(rot_particle_steps)
+
+static tm_status save(const void *p, unsigned char **data, size_t *len) {
+  const dem_state *st = p;
+  tm_ckw w = {0};
+#define DEM_PUT(f) TM_CKW(&w, st->f);
+  DEM_CKPT_FIELDS(DEM_PUT)
+#undef DEM_PUT
+  tm_status r = dem_ckpt_save_rng(st->rng, &w);
+  if (r == TM_OK) r = dem_ckpt_save_system(st->s, &w);
+  if (r != TM_OK || w.failed) {
+    free(w.p);
+    return r != TM_OK ? r : TM_ENOMEM;
+  }
+  *data = w.p;
+  *len = w.len;
+  return TM_OK;
+}
+
+static tm_status restore(void *p, const unsigned char *data, size_t len) {
+  dem_state *st = p;
+  dem_state *tmp = malloc(sizeof *tmp);
+  size_t rs = gsl_rng_size(st->rng);
+  void *rb = malloc(rs);
+  tm_status res = rb && tmp ? TM_EINVAL : TM_ENOMEM;
+  if (res == TM_EINVAL) {
+    *tmp = *st;
+    tm_ckr r = {data, len, 0, false};
+#define DEM_GET(f) TM_CKR(&r, tmp->f);
+    DEM_CKPT_FIELDS(DEM_GET)
+#undef DEM_GET
+    /* the system comes last and is checked whole before it is written */
+    if (!r.bad && dem_ckpt_read_rng(st->rng, &r, rb, rs) == rs)
+      res = dem_ckpt_restore_system(st->s, &r);
+    if (res == TM_OK) {
+      memcpy(gsl_rng_state(st->rng), rb, rs);
+      *st = *tmp;
+      st->resumed_at = st->settle_steps + st->rot_done;
+    }
+  }
+  free(rb);
+  free(tmp);
+  return res;
+}
+
 const tm_engine_ops tm_engine_dem = {
     .name = "dem",
     .title = "soft-sphere particle dynamics (Hertz-Mindlin, rotating drums, prisms, slabs)",
@@ -1025,4 +1094,6 @@ const tm_engine_ops tm_engine_dem = {
     .observe = observe,
     .finish = finish,
     .destroy = destroy,
+    .save = save,
+    .restore = restore,
 };
