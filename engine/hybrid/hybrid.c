@@ -38,6 +38,9 @@ enum { LAYOUT_MIXED = 0, LAYOUT_SIDE = 1, LAYOUT_LAYERED = 2 };
 /* Peak bytes per particle: the settling system of the dem engine (900, see
  * engine/dem/dem.c) plus the bed arrays. */
 #define HY_BYTES_PER_PARTICLE 1000.0
+/* Below this automatic time step (s) the stiffness drives the cost: 1 MPa
+ * spheres of 1.5 mm step at 1.1e-5 s, 70 GPa glass at ~1e-7 s. */
+#define HY_STIFF_DT 1e-6
 
 typedef struct {
   tm_dem_scene d;
@@ -182,6 +185,12 @@ typedef struct {
 
 /* ---- helpers -------------------------------------------------------------- */
 
+/* TUMBLER_HYBRID_TRACE: 1 = a line per avalanche, 2 = also its kinetic energy */
+static int hy_trace(void) {
+  const char *e = getenv("TUMBLER_HYBRID_TRACE");
+  return e ? atoi(e) : 0;
+}
+
 static double rot_x(double c, double s, const double *p) { return c * p[0] - s * p[1]; }
 static double rot_y(double c, double s, const double *p) { return s * p[0] + c * p[1]; }
 
@@ -313,6 +322,8 @@ static int aval_done(hy_state *st) {
   double e = ke_rel(st->s, st->m.omega);
   if (e > st->ke_peak) st->ke_peak = e;
   double g = st->c.d.gravity > 0 ? st->c.d.gravity : 9.81;
+  if (st->phase == PH_AVAL && hy_trace() > 1)
+    fprintf(stderr, "hybrid:   t %.4f ke %.3g\n", st->run_time, e);
   if (st->run_time >= st->c.t_min && e < st->c.ke_eps * g * st->c.dv) return 1;
   return st->run_time >= st->c.t_max;
 }
@@ -407,6 +418,16 @@ static tm_status estimate(const cJSON *scene, tm_estimate *est) {
     est->bytes = HY_BYTES_PER_PARTICLE * N + 1e6;
     est->seconds = psteps / 5e6;
     snprintf(est->driver, sizeof est->driver, "%s", c->d.by_count ? "/species" : "/fill/level");
+    /* a stiff material (glass: Y = 70 GPa, dt near 1e-7 s) makes the time
+     * step, not the particle count, the cost: name the stiffest species'
+     * modulus, the field to change (dt falls as Y^-0.4 to Y^-0.5: the Hertz
+     * contact and Rayleigh times) */
+    if (c->d.dt_auto && c->d.dt < HY_STIFF_DT) {
+      int k = 0;
+      for (int q = 1; q < c->d.nspecies; q++)
+        if (c->d.sp[q].mat.youngs > c->d.sp[k].mat.youngs) k = q;
+      snprintf(est->driver, sizeof est->driver, "/species/%d/youngs_modulus", k);
+    }
     snprintf(est->driver_steps, sizeof est->driver_steps, "%s",
              c->has_angles ? "/rotation/revolutions" : "/material");
   }
@@ -610,7 +631,7 @@ static void aval_end(hy_state *st) {
     if (st->c.theta_s > st->c.theta_d - 0.5 * M_PI / 180)
       st->c.theta_s = st->c.theta_d - 0.5 * M_PI / 180;
   }
-  if (getenv("TUMBLER_HYBRID_TRACE"))
+  if (hy_trace())
     fprintf(stderr, "hybrid: avalanche %ld at rev %.4f: mobile %d shell %d of %d, %ld steps "
             "(%.3f s), peak ke %.3g J/kg, surface %.2f -> %.2f deg\n",
             st->avalanches, st->aval_rev, st->n_mob, st->n_shell, st->n, st->run_steps,

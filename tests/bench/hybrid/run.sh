@@ -8,49 +8,72 @@
 #   2. the mean fraction of particles in DEM per avalanche at f = 0.3, 0.4,
 #      0.6, 0.75 (the Figure 18 bidisperse scene, a few avalanches each).
 # Usage: tests/bench/hybrid/run.sh [REVOLUTIONS] [THREADS]   (build/ must exist)
+# Scene knobs (defaults: the example's shallow bed, R = 3 cm, f = 0.3, 1 rpm):
+#   RADIUS (m), FILL (level), RPM, DEM_REVS (full dem's revolutions; default
+#   REVOLUTIONS). Full DEM's work is exactly particles x steps, linear in the
+#   revolutions (fixed dt, every particle every step), so with DEM_REVS <
+#   REVOLUTIONS the ratios are per revolution: dem's cost scaled by
+#   REVOLUTIONS/DEM_REVS, both rates measured in this invocation.
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 REVS=${1:-0.5}
 PARTS=${PARTS:-"speed fractions"}
 THREADS=${2:-1}
 BIN=${BIN:-build/tumbler}
+DEM_REVS=${DEM_REVS:-$REVS}
 OUT=build/bench-hybrid
 mkdir -p "$OUT"
 echo "load: $(uptime)"
-python3 - "$REVS" <<'PY' > "$OUT/speed-hybrid.json"
+python3 - "$REVS" "${RADIUS:-}" "${FILL:-}" "${RPM:-}" <<'PY2' > "$OUT/speed-hybrid.json"
 import json, sys
 s = json.load(open("schema/examples/hybrid-identical-side-by-side.json"))
 s["rotation"]["revolutions"] = float(sys.argv[1])
+if sys.argv[2]: s["container"]["radius"] = float(sys.argv[2])
+if sys.argv[3]: s["fill"]["level"] = float(sys.argv[3])
+if sys.argv[4]: s["rotation"]["rpm"] = float(sys.argv[4])
 s["outputs"] = ["lacey"]
 print(json.dumps(s))
-PY
-python3 - "$OUT/speed-hybrid.json" <<'PY' > "$OUT/speed-dem.json"
+PY2
+python3 - "$OUT/speed-hybrid.json" "$DEM_REVS" <<'PY2' > "$OUT/speed-dem.json"
 import json, sys
 s = json.load(open(sys.argv[1]))
 s["engine"] = "dem"
+s["rotation"]["revolutions"] = float(sys.argv[2])
 for k in ("material", "hybrid", "initial"):
     s.pop(k, None)
 print(json.dumps(s))
-PY
+PY2
 if [[ " $PARTS " == *" speed "* ]]; then
-$BIN run "$OUT/speed-dem.json" --threads "$THREADS" > "$OUT/speed-dem.out"
-$BIN run "$OUT/speed-hybrid.json" --threads "$THREADS" > "$OUT/speed-hybrid.out"
-python3 - "$OUT" "$REVS" <<'PY'
-import json, sys
-o = sys.argv[1]
+nice -n 10 $BIN run "$OUT/speed-dem.json" --threads "$THREADS" > "$OUT/speed-dem.out"
+echo "dem done: $(uptime)"
+TUMBLER_HYBRID_TRACE=1 nice -n 10 $BIN run "$OUT/speed-hybrid.json" --threads "$THREADS" > "$OUT/speed-hybrid.out" 2> "$OUT/speed-hybrid.trace"
+python3 - "$OUT" "$REVS" "$DEM_REVS" <<'PY2'
+import json, sys, math
+o = sys.argv[1]; rh = float(sys.argv[2]); rd = float(sys.argv[3])
 d = json.load(open(o + "/speed-dem.out")); h = json.load(open(o + "/speed-hybrid.out"))
-dc, hc = d["cost"], h["cost"]
-print("speed: %d particles, %s revolutions at 1 rpm" % (hc["particles"], sys.argv[2]))
-print("  dem    particles %d  wall %.1f s  rotation %.1f s  rotation particle-steps %.3g" %
-      (dc["particles"], dc["wall_seconds"], dc["rotation_seconds"], dc["rotation_steps"] * dc["particles"]))
-print("  hybrid particles %d  wall %.1f s  rotation %.1f s  rotation particle-steps %.3g  avalanches %d  dem_fraction_mean %.3f" %
-      (hc["particles"], hc["wall_seconds"], hc["rotation_seconds"], hc["rotation_particle_steps"],
-       h["summary"]["hybrid"]["avalanches"], h["summary"]["hybrid"]["dem_fraction_mean"]))
-print("  ratio dem/hybrid: rotation wall %.1fx, rotation work %.1fx, whole run (with the shared settling) %.1fx" %
-      (dc["rotation_seconds"] / max(hc["rotation_seconds"], 1e-9),
-       dc["rotation_steps"] * dc["particles"] / max(hc["rotation_particle_steps"], 1),
-       dc["wall_seconds"] / max(hc["wall_seconds"], 1e-9)))
-PY
+sc = json.load(open(o + "/speed-hybrid.json"))
+dc, hc = d["cost"], h["cost"]; y = h["summary"]["hybrid"]
+rpm = sc["rotation"]["rpm"]; R = sc["container"]["radius"]
+w = 2 * math.pi * rpm / 60
+print("speed: %d particles, R = %g m, f = %g, %g rpm (Froude w^2 R/g = %.2g); hybrid %g rev, dem %g rev" %
+      (hc["particles"], R, sc["fill"]["level"], rpm, w * w * R / 9.81, rh, rd))
+dw = dc["rotation_steps"] * dc["particles"]
+print("  dem    particles %d  wall %.1f s  cpu %.1f s  rotation %.1f s  rotation particle-steps %.3g" %
+      (dc["particles"], dc["wall_seconds"], dc["cpu_seconds"], dc["rotation_seconds"], dw))
+print("  hybrid particles %d  wall %.1f s  cpu %.1f s  rotation %.1f s  rotation particle-steps %.3g  avalanches %d  cut %d  dem_fraction_mean %.3f  shell %.3f" %
+      (hc["particles"], hc["wall_seconds"], hc["cpu_seconds"], hc["rotation_seconds"], hc["rotation_particle_steps"],
+       y["avalanches"], y["avalanches_cut_at_max_time"], y["dem_fraction_mean"], y["shell_fraction_mean"]))
+k = rh / rd
+print("  per %g revolution (dem scaled x%.3g): dem rotation wall %.1f s, work %.3g; hybrid rotation wall %.1f s, work %.3g" %
+      (rh, k, dc["rotation_seconds"] * k, dw * k, hc["rotation_seconds"], hc["rotation_particle_steps"]))
+print("  ratio dem/hybrid: rotation wall %.1fx, rotation work %.1fx (hybrid's own full-DEM count: %.1fx)" %
+      (dc["rotation_seconds"] * k / max(hc["rotation_seconds"], 1e-9),
+       dw * k / max(hc["rotation_particle_steps"], 1), hc.get("rotation_work_ratio", float("nan"))))
+print("  wall per particle-step: dem %.3g us, hybrid %.3g us (rotation)" %
+      (1e6 * dc["rotation_seconds"] / max(dw, 1), 1e6 * hc["rotation_seconds"] / max(hc["rotation_particle_steps"], 1)))
+print("  settling (shared, both engines): dem whole-run minus rotation %.1f s, hybrid %.1f s" %
+      (dc["wall_seconds"] - dc["rotation_seconds"], hc["wall_seconds"] - hc["rotation_seconds"]))
+PY2
 fi
 [[ " $PARTS " == *" fractions "* ]] || exit 0
 # (the identical-species scene in a 4 cm drum: the dem fill cannot place the

@@ -117,6 +117,46 @@ int main(void) {
     cJSON_Delete(sc);
   }
 
+  {
+    /* glass beads (Y = 70 GPa): the Figure 18 mix, ~3,000 particles, one
+     * revolution at 1 rpm is refused at the default limit, the message
+     * giving the estimated run time and pointing at the modulus to change;
+     * with Y = 1 MPa (the benches' soft spheres) the same scene passes the
+     * time limit (tests/bench/README.md, hybrid: 3.29e4 s against 3600 s) */
+    char path[512];
+    snprintf(path, sizeof path, "%s/schema/examples/hybrid-segregation-slab.json", TUMBLER_SOURCE_DIR);
+    cJSON *gl = read_json(path);
+    CHECK(gl != NULL, "read %s", path);
+    if (gl) {
+      cJSON *sp = cJSON_GetObjectItem(gl, "species");
+      for (int k = 0; k < cJSON_GetArraySize(sp); k++)
+        cJSON_ReplaceItemInObject(cJSON_GetArrayItem(sp, k), "youngs_modulus", cJSON_CreateNumber(7e10));
+      cJSON *one = cJSON_CreateNumber(1), *lv = cJSON_CreateNumber(0.35),
+            *mat = cJSON_Parse("{\"dynamic_angle\": 29, \"static_angle\": 24}");
+      tm_json_put(gl, "/rotation/revolutions", one);
+      tm_json_put(gl, "/fill/level", lv);
+      tm_json_put(gl, "/material", mat);
+      cJSON_Delete(one);
+      cJSON_Delete(lv);
+      cJSON_Delete(mat);
+      tm_errors e = {0};
+      tm_limits lim = tm_limits_default();
+      tm_estimate est = {0};
+      tm_status st = tm_scene_check(gl, &lim, &est, &e);
+      int named = 0;
+      for (size_t i = 0; i < e.count; i++)
+        if (strstr(e.items[i].pointer, "youngs_modulus") && strstr(e.items[i].detail, "estimated run time") &&
+            strstr(e.items[i].detail, "max_seconds"))
+          named = 1;
+      CHECK(st == TM_ELIMIT && named, "glass beads refused naming the run time and youngs_modulus "
+            "(status %d, first: %s %s)", st, e.count ? e.items[0].pointer : "-",
+            e.count ? e.items[0].detail : "-");
+      if (e.count) printf("glass beads: %s: %s\n", e.items[0].pointer, e.items[0].detail);
+      tm_errors_free(&e);
+      cJSON_Delete(gl);
+    }
+  }
+
   cJSON *sc = cJSON_Parse(SMALL);
   tm_result a, b;
   tm_status sa = run(sc, &a), sb = run(sc, &b);
