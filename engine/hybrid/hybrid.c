@@ -179,7 +179,7 @@ typedef struct {
   /* cost */
   long steps_total;
   double psteps_total, psteps_settle, psteps_rot;
-  double step_wall, rot_wall;
+  double step_wall, rot_wall, rot_cpu; /* rot_cpu: process CPU s while turning */
   double bytes_sys_max;
 } hy_state;
 
@@ -650,9 +650,9 @@ static int step_inner(hy_state *st, double *progress, tm_errors *errs);
 static int step(void *p, double *progress, tm_errors *errs) {
   hy_state *st = p;
   int rot = st->phase == PH_TURN || st->phase == PH_AVAL;
-  double t0 = tm_clock_wall();
+  double t0 = tm_clock_wall(), c0 = tm_clock_cpu();
   int r = step_inner(st, progress, errs);
-  if (rot) st->rot_wall += tm_clock_wall() - t0;
+  if (rot) st->rot_wall += tm_clock_wall() - t0, st->rot_cpu += tm_clock_cpu() - c0;
   return r;
 }
 
@@ -992,6 +992,7 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   if (st->psteps_rot > 0) tm_json_set_num(cost, "rotation_work_ratio", full / st->psteps_rot);
   tm_json_set_num(cost, "step_seconds", st->step_wall);
   tm_json_set_num(cost, "rotation_seconds", st->rot_wall);
+  tm_json_set_num(cost, "rotation_cpu_seconds", st->rot_cpu);
   cJSON *eo = tm_json_obj(doc, "error");
   cJSON_AddStringToObject(eo, "method",
                           "not estimated yet: the boundary-layer convergence study "

@@ -69,6 +69,9 @@ print("  per %g revolution (dem scaled x%.3g): dem rotation wall %.1f s, work %.
 print("  ratio dem/hybrid: rotation wall %.1fx, rotation work %.1fx (hybrid's own full-DEM count: %.1fx)" %
       (dc["rotation_seconds"] * k / max(hc["rotation_seconds"], 1e-9),
        dw * k / max(hc["rotation_particle_steps"], 1), hc.get("rotation_work_ratio", float("nan"))))
+dcpu, hcpu = dc.get("rotation_cpu_seconds", float("nan")), hc.get("rotation_cpu_seconds", float("nan"))
+print("  rotation CPU seconds (load-independent): dem %.1f x %.3g = %.1f, hybrid %.1f: ratio %.1fx" %
+      (dcpu, k, dcpu * k, hcpu, dcpu * k / max(hcpu, 1e-9)))
 print("  wall per particle-step: dem %.3g us, hybrid %.3g us (rotation)" %
       (1e6 * dc["rotation_seconds"] / max(dw, 1), 1e6 * hc["rotation_seconds"] / max(hc["rotation_particle_steps"], 1)))
 print("  settling (shared, both engines): dem whole-run minus rotation %.1f s, hybrid %.1f s" %
