@@ -410,8 +410,11 @@ static tm_status estimate(const cJSON *scene, tm_estimate *est) {
     double navals = c->d.revolutions * 2 * M_PI / delta;
     double mob, shell;
     geo_fractions(c, &mob, &shell);
-    /* an avalanche of these drums ran 3-6 t_min (tests/bench/README.md) */
-    double per = fmin(c->t_max, 5 * c->t_min) / dt;
+    /* an avalanche lasts a few times the free-fall time across the drum:
+     * 0.40 s mean = 4.4 sqrt(2R/g) over a revolution of the R = 4 cm,
+     * f = 0.6 bench (tests/bench/README.md, hybrid), at least 5 t_min */
+    double g = c->d.gravity > 0 ? c->d.gravity : 9.81;
+    double per = fmin(c->t_max, fmax(5 * c->t_min, 4.4 * sqrt(2 * c->d.radius / g))) / dt;
     double psteps = N * (settle + cal) + navals * per * N * (mob + shell);
     est->elements = N;
     est->steps = settle + cal + navals * per;
