@@ -185,6 +185,8 @@ int main(void) {
   double work = cJSON_GetObjectItem(cost, "rotation_particle_steps")->valuedouble;
   double full = cJSON_GetObjectItem(cost, "full_dem_rotation_particle_steps")->valuedouble;
   CHECK(work > 0 && work < full, "DEM work of the rotation %.3g below full DEM's %.3g", work, full);
+  const cJSON *rc = cJSON_GetObjectItem(cost, "rotation_cpu_seconds");
+  CHECK(cJSON_IsNumber(rc) && rc->valuedouble >= 0, "cost.rotation_cpu_seconds (the benches' load-independent time)");
   CHECK(cJSON_GetObjectItem(cost, "dem_particle_steps")->valuedouble >= work,
         "cost.dem_particle_steps counts settling and rotation");
   /* determinism: the same scene, the same numbers */
