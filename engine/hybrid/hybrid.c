@@ -956,10 +956,21 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   tm_json_set_num(cost, "rotation_cpu_seconds", st->rot_cpu);
   cJSON *eo = tm_json_obj(doc, "error");
   cJSON_AddStringToObject(eo, "method",
-                          "not estimated yet: the boundary-layer convergence study "
-                          "(tests/bench/hybrid/bl.sh) is to give the error of the default "
-                          "width; reported here is the fraction of avalanches cut at "
+                          "boundary-layer convergence (tests/bench/hybrid/bl.sh, Figure 18 "
+                          "mix, 3587 particles, f = 0.6, 2 seeds, 0.25 revolution): the mean "
+                          "final segregation index at 2/4/6/8 diameters differs from the "
+                          "12-diameter one by -0.124/-0.045/-0.006/+0.002 (seed spread "
+                          "0.06); reported per run is the fraction of avalanches cut at "
                           "max_avalanche_time");
+  /* the study's change of the mean at this width against 12 diameters
+   * (interpolated between the widths measured; beyond 12: 0) */
+  {
+    static const double w[] = {2, 4, 6, 8, 12}, e[] = {0.124, 0.045, 0.006, 0.002, 0};
+    double bl = hc->bl, err = bl <= w[0] ? e[0] : 0;
+    for (int k = 0; k < 4; k++)
+      if (bl > w[k] && bl <= w[k + 1]) err = e[k] + (e[k + 1] - e[k]) * (bl - w[k]) / (w[k + 1] - w[k]);
+    tm_json_set_num(eo, "segregation_bl_error_estimate", err);
+  }
   tm_json_set_num(eo, "avalanches_cut_fraction",
                   st->avalanches ? (double)st->cut / st->avalanches : 0);
   tm_dem_observer_mark(st->obs, res);
