@@ -39,6 +39,9 @@ enum { LAYOUT_MIXED = 0, LAYOUT_SIDE = 1, LAYOUT_LAYERED = 2 };
 /* Peak bytes per particle: the settling system of the dem engine (900, see
  * engine/dem/dem.c) plus the bed arrays. */
 #define HY_BYTES_PER_PARTICLE 1000.0
+/* Below this automatic time step (s) the stiffness drives the cost: 1 MPa
+ * spheres of 1.5 mm step at 1.1e-5 s, 70 GPa glass at ~1e-7 s. */
+#define HY_STIFF_DT 1e-6
 
 typedef struct {
   tm_dem_scene d;
@@ -177,11 +180,17 @@ typedef struct {
   /* cost */
   long steps_total;
   double psteps_total, psteps_settle, psteps_rot;
-  double step_wall, rot_wall;
+  double step_wall, rot_wall, rot_cpu; /* rot_cpu: process CPU s while turning */
   double bytes_sys_max;
 } hy_state;
 
 /* ---- helpers -------------------------------------------------------------- */
+
+/* TUMBLER_HYBRID_TRACE: 1 = a line per avalanche, 2 = also its kinetic energy */
+static int hy_trace(void) {
+  const char *e = getenv("TUMBLER_HYBRID_TRACE");
+  return e ? atoi(e) : 0;
+}
 
 static double rot_x(double c, double s, const double *p) { return c * p[0] - s * p[1]; }
 static double rot_y(double c, double s, const double *p) { return s * p[0] + c * p[1]; }
@@ -314,6 +323,8 @@ static int aval_done(hy_state *st) {
   double e = ke_rel(st->s, st->m.omega);
   if (e > st->ke_peak) st->ke_peak = e;
   double g = st->c.d.gravity > 0 ? st->c.d.gravity : 9.81;
+  if (st->phase == PH_AVAL && hy_trace() > 1)
+    fprintf(stderr, "hybrid:   t %.4f ke %.3g\n", st->run_time, e);
   if (st->run_time >= st->c.t_min && e < st->c.ke_eps * g * st->c.dv) return 1;
   return st->run_time >= st->c.t_max;
 }
@@ -402,14 +413,27 @@ static tm_status estimate(const cJSON *scene, tm_estimate *est) {
     double navals = c->d.revolutions * 2 * M_PI / delta;
     double mob, shell;
     geo_fractions(c, &mob, &shell);
-    /* an avalanche of these drums ran 3-6 t_min (tests/bench/README.md) */
-    double per = fmin(c->t_max, 5 * c->t_min) / dt;
+    /* an avalanche lasts a few times the free-fall time across the drum:
+     * 0.40 s mean = 4.4 sqrt(2R/g) over a revolution of the R = 4 cm,
+     * f = 0.6 bench (tests/bench/README.md, hybrid), at least 5 t_min */
+    double g = c->d.gravity > 0 ? c->d.gravity : 9.81;
+    double per = fmin(c->t_max, fmax(5 * c->t_min, 4.4 * sqrt(2 * c->d.radius / g))) / dt;
     double psteps = N * (settle + cal) + navals * per * N * (mob + shell);
     est->elements = N;
     est->steps = settle + cal + navals * per;
     est->bytes = HY_BYTES_PER_PARTICLE * N + 1e6;
     est->seconds = psteps / 5e6;
     snprintf(est->driver, sizeof est->driver, "%s", c->d.by_count ? "/species" : "/fill/level");
+    /* a stiff material (glass: Y = 70 GPa, dt near 1e-7 s) makes the time
+     * step, not the particle count, the cost: name the stiffest species'
+     * modulus, the field to change (dt falls as Y^-0.4 to Y^-0.5: the Hertz
+     * contact and Rayleigh times) */
+    if (c->d.dt_auto && c->d.dt < HY_STIFF_DT) {
+      int k = 0;
+      for (int q = 1; q < c->d.nspecies; q++)
+        if (c->d.sp[q].mat.youngs > c->d.sp[k].mat.youngs) k = q;
+      snprintf(est->driver, sizeof est->driver, "/species/%d/youngs_modulus", k);
+    }
     snprintf(est->driver_steps, sizeof est->driver_steps, "%s",
              c->has_angles ? "/rotation/revolutions" : "/material");
   }
@@ -619,7 +643,7 @@ static void aval_end(hy_state *st) {
     if (st->c.theta_s > st->c.theta_d - 0.5 * M_PI / 180)
       st->c.theta_s = st->c.theta_d - 0.5 * M_PI / 180;
   }
-  if (getenv("TUMBLER_HYBRID_TRACE"))
+  if (hy_trace())
     fprintf(stderr, "hybrid: avalanche %ld at rev %.4f: mobile %d shell %d of %d, %ld steps "
             "(%.3f s), peak ke %.3g J/kg, surface %.2f -> %.2f deg\n",
             st->avalanches, st->aval_rev, st->n_mob, st->n_shell, st->n, st->run_steps,
@@ -638,9 +662,9 @@ static tm_status step_inner(hy_state *st, double *progress, bool *done, tm_error
 static tm_status step(void *p, double *progress, bool *done, tm_errors *errs) {
   hy_state *st = p;
   int rot = st->phase == PH_TURN || st->phase == PH_AVAL;
-  double t0 = tm_clock_wall();
+  double t0 = tm_clock_wall(), c0 = tm_clock_cpu();
   tm_status r = step_inner(st, progress, done, errs);
-  if (rot) st->rot_wall += tm_clock_wall() - t0;
+  if (rot) st->rot_wall += tm_clock_wall() - t0, st->rot_cpu += tm_clock_cpu() - c0;
   return r;
 }
 
@@ -930,12 +954,24 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   if (st->psteps_rot > 0) tm_json_set_num(cost, "rotation_work_ratio", full / st->psteps_rot);
   tm_json_set_num(cost, "step_seconds", st->step_wall);
   tm_json_set_num(cost, "rotation_seconds", st->rot_wall);
+  tm_json_set_num(cost, "rotation_cpu_seconds", st->rot_cpu);
   cJSON *eo = tm_json_obj(doc, "error");
   cJSON_AddStringToObject(eo, "method",
-                          "not estimated yet: the boundary-layer convergence study "
-                          "(tests/bench/hybrid/bl.sh) is to give the error of the default "
-                          "width; reported here is the fraction of avalanches cut at "
+                          "boundary-layer convergence (tests/bench/hybrid/bl.sh, Figure 18 "
+                          "mix, 3587 particles, f = 0.6, 2 seeds, 0.25 revolution): the mean "
+                          "final segregation index at 2/4/6/8 diameters differs from the "
+                          "12-diameter one by -0.124/-0.045/-0.006/+0.002 (seed spread "
+                          "0.06); reported per run is the fraction of avalanches cut at "
                           "max_avalanche_time");
+  /* the study's change of the mean at this width against 12 diameters
+   * (interpolated between the widths measured; beyond 12: 0) */
+  {
+    static const double w[] = {2, 4, 6, 8, 12}, e[] = {0.124, 0.045, 0.006, 0.002, 0};
+    double bl = hc->bl, err = bl <= w[0] ? e[0] : 0;
+    for (int k = 0; k < 4; k++)
+      if (bl > w[k] && bl <= w[k + 1]) err = e[k] + (e[k + 1] - e[k]) * (bl - w[k]) / (w[k + 1] - w[k]);
+    tm_json_set_num(eo, "segregation_bl_error_estimate", err);
+  }
   tm_json_set_num(eo, "avalanches_cut_fraction",
                   st->avalanches ? (double)st->cut / st->avalanches : 0);
   tm_dem_observer_mark(st->obs, res);
