@@ -114,6 +114,17 @@ static inline void put_in(geo_grid *g, int32_t c, int8_t sc) {
   }
 }
 
+/* A bed cell changes species: pairs and line counts stay. */
+static inline void retype(geo_grid *g, int32_t c, int8_t sc) {
+  const int32_t off[4] = {1, -1, g->nx, -g->nx};
+  int8_t was = g->cell[c];
+  g->cell[c] = sc;
+  for (int q = 0; q < 4; q++) {
+    int sd = g->cell[c + off[q]];
+    g->unlike += sd >= 0 ? (sd != sc) - (sd != was) : 0;
+  }
+}
+
 /* ---- the level ----------------------------------------------------------- */
 
 typedef struct {
@@ -323,6 +334,29 @@ static long seal_trapped(geo_grid *g, double cn, double sn, long nl, long *nj) {
   const int8_t *cell = g->cell;
   for (long k = 0; k < nl; k++) role[g->nc_leave[k]] = R_LEAVE;
   for (long k = 0; k < n; k++) role[g->nc_join[k]] = R_JOIN;
+  /* Fast path: a joining cell whose straight-up chain of joining cells (the
+   * 4-neighbour most along n, keys rising >= 0.7 cell a step) ends in open
+   * air is open under the full rule below too. When every joining cell is,
+   * nothing is sealed; otherwise the full rule decides (roles reset). */
+  {
+    if (grow((void **)&g->nc_stack, &g->cap_stack, n + 1, sizeof *g->nc_stack)) return -1;
+    const int32_t up = fabs(cn) >= fabs(sn) ? (cn > 0 ? 1 : -1) : (sn > 0 ? g->nx : -g->nx);
+    int32_t *chain = g->nc_stack;
+    int unknown = 0;
+    for (long k = 0; k < n && !unknown; k++) {
+      int32_t x = g->nc_join[k];
+      long len = 0;
+      while (role[x] == R_JOIN) chain[len++] = x, x += up;
+      int open = role[x] == R_OPEN || role[x] == R_LEAVE || (cell[x] == GEO_FREE && role[x] == R_NONE);
+      if (!open) unknown = 1;
+      for (long h = 0; h < len; h++) role[chain[h]] = R_OPEN;
+    }
+    for (long k = 0; k < n; k++) role[g->nc_join[k]] = unknown ? R_JOIN : R_NONE;
+    if (!unknown) {
+      for (long k = 0; k < nl; k++) role[g->nc_leave[k]] = R_NONE;
+      return 0;
+    }
+  }
   /* quantised keys and a counting sort, highest first */
   long qmin = LONG_MAX, qmax = LONG_MIN;
   for (long k = 0; k < n; k++) {
@@ -434,7 +468,12 @@ static void shift_into(geo_grid *g, int32_t c) {
   int32_t prev = c;
   int8_t end = GEO_WALL;
   for (int s = 1; s < 4 * (g->nx + g->ny); s++) {
-    long i = lround(ci + s * dx), j = lround(cj + s * dy);
+    /* nearest cell (floor(x + 0.5): lround's result except at exact
+     * halves, which the path never lands on in practice; inline, it is
+     * the walk's main cost) */
+    double fx = ci + s * dx + 0.5, fy = cj + s * dy + 0.5;
+    if (fx < 0 || fy < 0) break;
+    long i = (long)fx, j = (long)fy;
     if (i < 0 || j < 0 || i >= g->nx || j >= g->ny) break;
     int32_t id = IDX(g, i, j);
     if (id == prev) continue;
@@ -452,22 +491,20 @@ static void shift_into(geo_grid *g, int32_t c) {
   if (k == 0) return;
   /* c takes col[0]'s contents, col[i] col[i+1]'s, the last one becomes free
    * (the line reached the air) or the void (the line was blocked). */
-  int8_t carry = g->cell[col[0]];
-  uint8_t tcarry = g->touched ? g->touched[col[0]] : 0;
-  take_out(g, col[0], GEO_FREE);
   recount(g, c, GEO_VOID, GEO_FREE);
   g->cell[c] = GEO_FREE; /* was VOID: no pairs to remove */
   g->void_cells--;
-  put_in(g, c, carry);
-  if (g->touched) g->touched[c] = tcarry;
+  put_in(g, c, g->cell[col[0]]);
+  if (g->touched) g->touched[c] = g->touched[col[0]];
+  /* bed to bed along the line: occupancy and pairs stay, only unlike pairs
+   * change, and only where the species changes */
   for (long i = 0; i + 1 < k; i++) {
-    int8_t sp = g->cell[col[i + 1]];
-    uint8_t t = g->touched ? g->touched[col[i + 1]] : 0;
-    take_out(g, col[i + 1], GEO_FREE);
-    put_in(g, col[i], sp);
-    if (g->touched) g->touched[col[i]] = t;
+    int8_t was = g->cell[col[i]], sp = g->cell[col[i + 1]];
+    if (g->touched) g->touched[col[i]] = g->touched[col[i + 1]];
+    if (sp != was) retype(g, col[i], sp);
   }
   int32_t last = col[k - 1];
+  take_out(g, last, GEO_FREE);
   if (g->touched) g->touched[last] = 0;
   g->shifted_cells += k;
   if (end == GEO_FREE) add_anomaly(g, last);
@@ -503,7 +540,7 @@ static tm_status arches(geo_grid *g) {
   const int32_t off[4] = {1, -1, g->nx, -g->nx};
   /* the neighbour most along n */
   int32_t up = fabs(cn) >= fabs(sn) ? (cn > 0 ? 1 : -1) : (sn > 0 ? g->nx : -g->nx);
-  long n0 = m;
+  long n0 = m, n_mark = 0;
   for (long k = 0; k < n0; k++) {
     int32_t seed = g->nc_void[k];
     if (g->cell[seed] != GEO_VOID || g->role[seed]) continue;
@@ -523,6 +560,12 @@ static tm_status arches(geo_grid *g) {
         }
       }
     }
+    /* the marks, to clear at the end (nc_bucket is seal_trapped's scratch,
+     * free here) */
+    if (grow((void **)&g->nc_bucket, &g->cap_bucket, n_mark + nc, sizeof *g->nc_bucket))
+      return TM_ENOMEM;
+    memcpy(g->nc_bucket + n_mark, g->nc_join, (size_t)nc * sizeof *g->nc_join);
+    n_mark += nc;
     int32_t top = seed;
     double ktop = -INFINITY;
     for (long h = 0; h < nc; h++) {
@@ -562,7 +605,7 @@ static tm_status arches(geo_grid *g) {
     }
   }
   /* component marks, including cells that stopped being voids */
-  memset(g->role, 0, (size_t)g->nx * g->ny);
+  for (long k = 0; k < n_mark; k++) g->role[g->nc_bucket[k]] = 0;
   return TM_OK;
 }
 

@@ -43,11 +43,12 @@ int main(int argc, char **argv) {
   static double xs[NCASE][512], ys[NCASE][512];
   int np[NCASE] = {0};
   double cost0 = 0, step_cost[NCASE], inside_k[NCASE];
-  printf("%-9s %8s %8s %8s %8s %9s %10s %7s\n", "case", "core@2", "core@N", "N/2", "vs_circ",
+  printf("%-9s %8s %8s %8s %8s %8s %9s %10s %7s\n", "case", "core@2", "core@N", "N/2", "late",
+         "vs_circ",
          "collapses", "us/av/kc", "x_conv");
   for (int k = 0; k < NCASE; k++) {
     double best = INFINITY;
-    for (int rep = 0; rep < 3; rep++) {
+    for (int rep = 0; rep < (getenv("NC_NOCOST") ? 0 : 3); rep++) {
       double cpu2[2], st2[2];
       for (int h = 0; h < 2; h++) {
         char t2[1024];
@@ -80,9 +81,10 @@ int main(int argc, char **argv) {
     snprintf(text, sizeof text,
              "{\"engine\":\"geometric\",\"container\":%s,\"fill\":{\"mass_fraction\":0.6},"
              "\"rotation\":{\"revolutions\":%g,\"direction\":\"%s\"},\"resolution\":{\"cells\":%d},"
-                 "\"material\":{\"delta\":8,\"delta_spread\":2},\"seed\":1,"
+                 "\"material\":{\"delta\":8,\"delta_spread\":%s},\"seed\":%s,"
              "\"outputs\":[\"core\",\"voids\"]}",
-             k_cases[k].container, revs, k_cases[k].dir, cells);
+             k_cases[k].container, revs, k_cases[k].dir, cells,
+             getenv("NC_SPREAD") ? getenv("NC_SPREAD") : "2", getenv("NC_SEED") ? getenv("NC_SEED") : "1");
     cJSON *sc = cJSON_Parse(text);
     tm_result r;
     tm_result_init(&r);
@@ -104,8 +106,10 @@ int main(int argc, char **argv) {
     double per = step_cost[k]; /* us per avalanche per 1000 inside cells */
     if (k == 0) cost0 = per;
     double coll = tm_json_at(r.doc, "/summary/voids/arches_collapsed")->valuedouble;
-    printf("%-9s %8.4f %8.4f %8.3f %8.3f %9.0f %10.3f %7.2f\n", k_cases[k].name, ys[k][2],
-           ys[k][np[k] - 1], ys[k][np[k] - 1] / ys[k][2], ys[k][np[k] - 1] / ys[0][np[0] - 1],
+    /* late: the core at N over the core at N/2 (steady erosion or not) */
+    printf("%-9s %8.4f %8.4f %8.3f %8.3f %8.3f %9.0f %10.3f %7.2f\n", k_cases[k].name, ys[k][2],
+           ys[k][np[k] - 1], ys[k][np[k] - 1] / ys[k][2],
+           ys[k][np[k] - 1] / ys[k][(np[k] - 1) / 2], ys[k][np[k] - 1] / ys[0][np[0] - 1],
            coll, per, per / cost0);
     tm_result_free(&r);
     tm_errors_free(&e);
