@@ -31,10 +31,48 @@ static const bench_case k_cases[] = {
     {"in4", B ",\"baffles\":{\"count\":4,\"depth\":0.25,\"width\":0.1,\"direction\":\"in\"}}", "cw"},
     {"in3", B ",\"baffles\":{\"count\":3,\"depth\":0.25,\"width\":0.1,\"direction\":\"in\"}}", "cw"},
     {"nonuni3", B ",\"baffles\":{\"count\":3,\"depth\":0.25,\"width\":0.2,\"angles\":[90,180,300]}}", "cw"},
-    {"star cw", "{\"shape\":\"bent_star\",\"radius\":0.1,\"arms\":5,\"inner_radius\":0.06,\"bend\":30}", "cw"},
-    {"star ccw", "{\"shape\":\"bent_star\",\"radius\":0.1,\"arms\":5,\"inner_radius\":0.06,\"bend\":30}", "ccw"},
+    {"star_cw", "{\"shape\":\"bent_star\",\"radius\":0.1,\"arms\":5,\"inner_radius\":0.06,\"bend\":30}", "cw"},
+    {"star_ccw", "{\"shape\":\"bent_star\",\"radius\":0.1,\"arms\":5,\"inner_radius\":0.06,\"bend\":30}", "ccw"},
 };
 #define NCASE ((int)(sizeof k_cases / sizeof k_cases[0]))
+
+/* CPU seconds per avalanche per 1000 inside cells of one container, from
+ * the difference of a run of revs and one of revs/4 revolutions (the grid
+ * build and the final core geometry cancel), best of reps; *inside gets the
+ * inside cell count. */
+static double step_cost_of(const char *container, const char *dir, int cells, double revs,
+                           int reps, double *inside) {
+  double best = INFINITY;
+  for (int rep = 0; rep < reps; rep++) {
+    double cpu2[2], st2[2];
+    for (int h = 0; h < 2; h++) {
+      char t2[1024];
+      snprintf(t2, sizeof t2,
+               "{\"engine\":\"geometric\",\"container\":%s,\"fill\":{\"mass_fraction\":0.6},"
+               "\"rotation\":{\"revolutions\":%g,\"direction\":\"%s\"},\"resolution\":{\"cells\":%d},"
+               "\"material\":{\"delta\":8,\"delta_spread\":2},\"seed\":1,"
+               "\"outputs\":[\"core\"]}",
+               container, h ? revs : revs / 4, dir, cells);
+      cJSON *s2 = cJSON_Parse(t2);
+      tm_result r2;
+      tm_result_init(&r2);
+      tm_errors e2 = {0};
+      tm_run_opts o2 = {0};
+      o2.threads = 1;
+      o2.limits = tm_limits_default();
+      if (tm_run(s2, &o2, &r2, &e2) != TM_OK) return NAN;
+      cpu2[h] = tm_json_at(r2.doc, "/cost/cpu_seconds")->valuedouble;
+      st2[h] = tm_json_at(r2.doc, "/cost/steps")->valuedouble;
+      *inside = tm_json_at(r2.doc, "/cost/cells")->valuedouble;
+      tm_result_free(&r2);
+      tm_errors_free(&e2);
+      cJSON_Delete(s2);
+    }
+    double per = (cpu2[1] - cpu2[0]) / (st2[1] - st2[0]) / (*inside / 1000) * 1e6;
+    best = per < best ? per : best;
+  }
+  return best;
+}
 
 int main(int argc, char **argv) {
   int cells = argc > 1 ? atoi(argv[1]) : 160;
@@ -42,41 +80,19 @@ int main(int argc, char **argv) {
   const char *fig = argc > 3 ? argv[3] : NULL;
   static double xs[NCASE][512], ys[NCASE][512];
   int np[NCASE] = {0};
-  double cost0 = 0, step_cost[NCASE], inside_k[NCASE];
-  printf("%-9s %8s %8s %8s %8s %8s %9s %10s %7s\n", "case", "core@2", "core@N", "N/2", "late",
-         "vs_circ",
-         "collapses", "us/av/kc", "x_conv");
+  int reps = getenv("NC_NOCOST") ? 0 : 3;
+  /* x_conv: against a plain circle with the same inside cells (its
+   * resolution scaled so: pi/4 res^2 cells), measured next to each case */
+  printf("%-9s %8s %8s %8s %8s %8s %9s %7s %10s %10s %7s\n", "case", "core@2", "core@N", "N/2",
+         "late", "vs_circ", "collapses", "cells", "us/av/kc", "circ_same", "x_conv");
   for (int k = 0; k < NCASE; k++) {
-    double best = INFINITY;
-    for (int rep = 0; rep < (getenv("NC_NOCOST") ? 0 : 3); rep++) {
-      double cpu2[2], st2[2];
-      for (int h = 0; h < 2; h++) {
-        char t2[1024];
-        snprintf(t2, sizeof t2,
-                 "{\"engine\":\"geometric\",\"container\":%s,\"fill\":{\"mass_fraction\":0.6},"
-                 "\"rotation\":{\"revolutions\":%g,\"direction\":\"%s\"},\"resolution\":{\"cells\":%d},"
-                 "\"material\":{\"delta\":8,\"delta_spread\":2},\"seed\":1,"
-                 "\"outputs\":[\"core\"]}",
-                 k_cases[k].container, h ? revs : revs / 4, k_cases[k].dir, cells);
-        cJSON *s2 = cJSON_Parse(t2);
-        tm_result r2;
-        tm_result_init(&r2);
-        tm_errors e2 = {0};
-        tm_run_opts o2 = {0};
-        o2.threads = 1;
-        o2.limits = tm_limits_default();
-        if (tm_run(s2, &o2, &r2, &e2) != TM_OK) return 1;
-        cpu2[h] = tm_json_at(r2.doc, "/cost/cpu_seconds")->valuedouble;
-        st2[h] = tm_json_at(r2.doc, "/cost/steps")->valuedouble;
-        inside_k[k] = tm_json_at(r2.doc, "/cost/cells")->valuedouble;
-        tm_result_free(&r2);
-        tm_errors_free(&e2);
-        cJSON_Delete(s2);
-      }
-      double per = (cpu2[1] - cpu2[0]) / (st2[1] - st2[0]) / (inside_k[k] / 1000) * 1e6;
-      best = per < best ? per : best;
+    double inside = 0, inside_c = 0, per = NAN, per_c = NAN;
+    if (reps) {
+      per = step_cost_of(k_cases[k].container, k_cases[k].dir, cells, revs, reps, &inside);
+      int res_c = (int)lround(sqrt(inside / (M_PI / 4)));
+      per_c = step_cost_of(k_cases[0].container, "cw", res_c, revs, reps, &inside_c);
     }
-    step_cost[k] = best;
+
     char text[1024];
     snprintf(text, sizeof text,
              "{\"engine\":\"geometric\",\"container\":%s,\"fill\":{\"mass_fraction\":0.6},"
@@ -103,14 +119,12 @@ int main(int argc, char **argv) {
       ys[k][np[k]] = cJSON_GetArrayItem(p, 1)->valuedouble;
       np[k]++;
     }
-    double per = step_cost[k]; /* us per avalanche per 1000 inside cells */
-    if (k == 0) cost0 = per;
     double coll = tm_json_at(r.doc, "/summary/voids/arches_collapsed")->valuedouble;
     /* late: the core at N over the core at N/2 (steady erosion or not) */
-    printf("%-9s %8.4f %8.4f %8.3f %8.3f %8.3f %9.0f %10.3f %7.2f\n", k_cases[k].name, ys[k][2],
-           ys[k][np[k] - 1], ys[k][np[k] - 1] / ys[k][2],
-           ys[k][np[k] - 1] / ys[k][(np[k] - 1) / 2], ys[k][np[k] - 1] / ys[0][np[0] - 1],
-           coll, per, per / cost0);
+    printf("%-9s %8.4f %8.4f %8.3f %8.3f %8.3f %9.0f %7.0f %10.3f %10.3f %7.2f\n",
+           k_cases[k].name, ys[k][2], ys[k][np[k] - 1], ys[k][np[k] - 1] / ys[k][2],
+           ys[k][np[k] - 1] / ys[k][(np[k] - 1) / 2], ys[k][np[k] - 1] / ys[0][np[0] - 1], coll,
+           inside, per, per_c, per / per_c);
     tm_result_free(&r);
     tm_errors_free(&e);
     cJSON_Delete(sc);
