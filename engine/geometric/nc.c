@@ -507,7 +507,23 @@ static void shift_into(geo_grid *g, int32_t c) {
   take_out(g, last, GEO_FREE);
   if (g->touched) g->touched[last] = 0;
   g->shifted_cells += k;
-  if (end == GEO_FREE) add_anomaly(g, last);
+  if (end == GEO_FREE) {
+    /* the dent is at the surface: grains resting above it (the line reached
+     * the air sideways, through a corner) settle into it, so it opens to the
+     * air above and the next avalanche fills it */
+    const double cn = g->co, sn = g->so;
+    const int32_t up = fabs(cn) >= fabs(sn) ? (cn > 0 ? 1 : -1) : (sn > 0 ? g->nx : -g->nx);
+    while (g->cell[last + up] >= 0) {
+      int32_t a = last + up;
+      put_in(g, last, g->cell[a]);
+      if (g->touched) g->touched[last] = g->touched[a];
+      take_out(g, a, GEO_FREE);
+      if (g->touched) g->touched[a] = 0;
+      last = a;
+      g->shifted_cells++;
+    }
+    add_anomaly(g, last);
+  }
   if (end != GEO_FREE) { /* blocked: the void moved up to the blocker */
     recount(g, last, GEO_FREE, GEO_VOID);
     g->cell[last] = GEO_VOID;

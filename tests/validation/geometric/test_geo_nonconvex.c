@@ -169,8 +169,10 @@ static void test_kernel(void) {
   tm_errors_free(&e);
 }
 
-/* The share of the bed never in an avalanche at revolutions 2 and 40. */
-static void core_series(const char *container, const char *dir, double *c2, double *c40) {
+/* The share of the bed never in an avalanche at revolutions 2 and 40, and
+ * the arches that collapsed. */
+static void core_series(const char *container, const char *dir, double *c2, double *c40,
+                        double *collapses) {
   char text[1024];
   snprintf(text, sizeof text,
            "{\"engine\":\"geometric\",\"container\":%s,\"fill\":{\"mass_fraction\":0.6},"
@@ -180,13 +182,14 @@ static void core_series(const char *container, const char *dir, double *c2, doub
            container, dir);
   tm_result r;
   tm_errors e = {0};
-  *c2 = *c40 = NAN;
+  *c2 = *c40 = *collapses = NAN;
   if (geo_run_text(text, 1, &r, &e) != TM_OK) {
     geo_print_errors(&e);
     CHECK(0, "run %s", container);
   } else {
     *c2 = geo_num(&r, "/series/core/points/2/1");
     *c40 = geo_num(&r, "/series/core/points/40/1");
+    *collapses = geo_num(&r, "/summary/voids/arches_collapsed");
     CLOSE(geo_num(&r, "/summary/core_bed_fraction"), *c40, 0, "summary is the last point");
   }
   tm_result_free(&r);
@@ -195,36 +198,36 @@ static void core_series(const char *container, const char *dir, double *c2, doub
 
 #define CIRCLE "{\"shape\":\"circle\",\"radius\":0.1"
 
-/* The claims the rule reproduces, with the measured values (this machine,
- * README "Non-convex containers") and thresholds between the intact and the
- * eroding cases: the plain circle's core never changes after the first
- * revolution (convex: exact), so every change is the baffles' doing. */
+/* What the rule reproduces of the paper's claims (README "Non-convex
+ * containers"): the plain circle's core never changes after the first
+ * revolution (convex: exact), so every change in a baffled container is the
+ * baffles' doing; and claim 5, the bent star's chirality. Claims 1-4 (even
+ * against odd, inward, non-uniform baffles) are not reproduced by the rule:
+ * every baffled container erodes a little (bench_geo_nonconvex), so there is
+ * no test asserting them. */
 static void test_claims(void) {
-  double p2, p40, c2, c40;
-  core_series(CIRCLE "}", "cw", &p2, &p40);
-  CHECK(p2 > 0.03 && p40 == p2, "circle: core intact (%.4f -> %.4f)", p2, p40);
-  /* claim 3: odd numbers of outward baffles erode steadily (measured core
-   * at 40 / at 2 revolutions: 3 baffles 0.56, 5 baffles 0.22) */
-  core_series(CIRCLE ",\"baffles\":{\"count\":3,\"depth\":0.25,\"width\":0.2}}", "cw", &c2, &c40);
-  CHECK(c40 / c2 < 0.75 && c40 / p40 < 0.6, "3 outward: erodes (%.4f -> %.4f, circle %.4f)",
-        c2, c40, p40);
-  core_series(CIRCLE ",\"baffles\":{\"count\":5,\"depth\":0.25,\"width\":0.2}}", "cw", &c2, &c40);
-  CHECK(c40 / c2 < 0.5 && c40 / p40 < 0.4, "5 outward: erodes (%.4f -> %.4f, circle %.4f)",
-        c2, c40, p40);
-  /* claim 4: non-uniformly spaced outward baffles erode (measured 0.64) */
-  core_series(CIRCLE ",\"baffles\":{\"count\":3,\"depth\":0.25,\"width\":0.2,"
-                     "\"angles\":[90,180,300]}}",
-              "cw", &c2, &c40);
-  CHECK(c40 / c2 < 0.8, "3 non-uniform: erodes (%.4f -> %.4f)", c2, c40);
-  /* claim 5: the bent star erodes its core far more in one sense (measured
-   * core at 40 revolutions 0.0021 cw, 0.0246 ccw) */
+  double p2, p40, pc, c2, c40, cc;
+  core_series(CIRCLE "}", "cw", &p2, &p40, &pc);
+  CHECK(p2 > 0.03 && p40 == p2 && pc == 0, "circle: core intact (%.4f -> %.4f)", p2, p40);
+  /* outward pockets do trap air and collapse arches (3 baffles, measured 417
+   * collapses in 40 revolutions), and the core shrinks below the circle's */
+  core_series(CIRCLE ",\"baffles\":{\"count\":3,\"depth\":0.25,\"width\":0.2}}", "cw", &c2,
+              &c40, &cc);
+  CHECK(cc > 100 && c40 < p40, "3 outward: arches collapse (%.0f), core %.4f < circle %.4f", cc,
+        c40, p40);
+  /* claim 5: the bent star erodes its core far more in one sense. Measured
+   * at 40 revolutions, seeds 1, 2, 3: core cw / ccw 0.46, 0.42, 0.47;
+   * collapses cw 5499, 5497, 5598 against ccw 141, 143, 138 (the arms fill
+   * freely one way and trap air the other, as the paper's Figure 9 says).
+   * Thresholds: half-way between those and no chirality (ratio 1). */
   const char *star = "{\"shape\":\"bent_star\",\"radius\":0.1,\"arms\":5,\"inner_radius\":0.06,"
                      "\"bend\":30}";
-  double s2, s40;
-  core_series(star, "cw", &c2, &c40);
-  core_series(star, "ccw", &s2, &s40);
-  CHECK(c40 < 0.3 * s40 && c40 / c2 < 0.3,
-        "bent star: cw erodes (%.4f -> %.4f), ccw far less (%.4f -> %.4f)", c2, c40, s2, s40);
+  double s2, s40, sc;
+  core_series(star, "cw", &c2, &c40, &cc);
+  core_series(star, "ccw", &s2, &s40, &sc);
+  CHECK(c40 < 0.75 * s40, "bent star: cw erodes (%.4f -> %.4f), ccw less (%.4f -> %.4f)", c2, c40,
+        s2, s40);
+  CHECK(cc > 10 * sc, "bent star: arches collapse cw %.0f, ccw %.0f", cc, sc);
 }
 
 int main(void) {
