@@ -26,6 +26,7 @@ static const bench_case k_cases[] = {
     {"circle", B "}", "cw"},
     {"out3", B ",\"baffles\":{\"count\":3,\"depth\":0.25,\"width\":0.2}}", "cw"},
     {"out4", B ",\"baffles\":{\"count\":4,\"depth\":0.25,\"width\":0.2}}", "cw"},
+    {"out4_45", B ",\"baffles\":{\"count\":4,\"depth\":0.25,\"width\":0.2,\"angles\":[45,135,225,315]}}", "cw"},
     {"out5", B ",\"baffles\":{\"count\":5,\"depth\":0.25,\"width\":0.2}}", "cw"},
     {"out6", B ",\"baffles\":{\"count\":6,\"depth\":0.25,\"width\":0.2}}", "cw"},
     {"in4", B ",\"baffles\":{\"count\":4,\"depth\":0.25,\"width\":0.1,\"direction\":\"in\"}}", "cw"},
@@ -135,6 +136,7 @@ int main(int argc, char **argv) {
     if (plot_init(&pl, 900, 560, 0, revs, 0, 1.2)) return 1;
     plot_axes(&pl, revs / 10, 0.1, "revolutions", "core / circle's core");
     static const uint8_t col[NCASE][3] = {{0, 0, 0},      {220, 30, 30}, {30, 90, 220},
+                                          {100, 170, 255},
                                           {240, 140, 0},  {0, 160, 160}, {130, 60, 200},
                                           {170, 130, 90}, {200, 0, 140}, {90, 160, 30},
                                           {120, 120, 120}};
