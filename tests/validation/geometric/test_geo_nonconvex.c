@@ -134,7 +134,7 @@ static void test_kernel(void) {
   gsl_rng *rng = gsl_rng_alloc(gsl_rng_taus2);
   gsl_rng_set(rng, 7);
   double area = (double)g.occupied / (double)g.inside * cfg.shape.area;
-  long bad_mass = 0, bad_pairs = 0, max_voids = 0;
+  long bad_mass = 0, bad_pairs = 0, max_voids = 0, inner_voids = 0;
   double phi = M_PI / 2;
   for (int k = 0; k < 300; k++) {
     phi += (8 + gsl_ran_flat(rng, -2, 2)) * M_PI / 180;
@@ -148,6 +148,14 @@ static void test_kernel(void) {
       occ += g.cell[i] >= 0;
       one += g.cell[i] == 1;
       voids += g.cell[i] == GEO_VOID;
+      /* a void lies in a pocket (beyond the circle, 2 cells for its
+       * staircase): before dents settled, a collapse's dent under a grain's
+       * corner sealed next to the core (~2600 cells in 40 revolutions of 4
+       * pockets turned by 45 deg) */
+      if (g.cell[i] == GEO_VOID) {
+        double x = g.x0 + (double)(i % g.nx) * g.h, y = g.y0 + (double)(i / g.nx) * g.h;
+        inner_voids += hypot(x, y) < 0.1 - 2 * g.h;
+      }
     }
     bad_mass += occ != g.occupied || one != g.count1 || voids != g.void_cells;
     long p2, u2;
@@ -157,6 +165,8 @@ static void test_kernel(void) {
   }
   CHECK(bad_mass == 0, "mass (and species, voids) conserved exactly: %ld bad steps", bad_mass);
   CHECK(bad_pairs == 0, "interface counters exact: %ld bad steps", bad_pairs);
+  CHECK(inner_voids == 0, "voids only in the pockets: %ld void cells inside the circle",
+        inner_voids);
   CHECK(g.voids_formed > 0 && g.arches_collapsed > 0,
         "voids form and arches collapse in 3 outward baffles (%ld cells sealed, %ld collapses)",
         g.voids_formed, g.arches_collapsed);
