@@ -102,7 +102,9 @@ static void estimate_cfg(const geo_config *cfg, tm_estimate *e) {
   double bl_cells = fmin(cfg->bl_depth / cell, N);
   double per = wedge + (8 + 2 * bl_cells) * chord + 50;
   /* non-convex: the level search, the trapped-air flood and the collapses
-   * cost 3-5x a convex avalanche (tests/bench/README.md) */
+   * cost 1.8-2.4x a convex avalanche with the same cells in instructions
+   * (tests/bench/nonconvex/cost.sh); 5 stays an upper bound in time, where
+   * the floods and line walks miss the cache */
   if (cfg->shape.nonconvex) per *= 5;
   double grid_cells = (w / cell + 2) * (h / cell + 2);
   e->elements = inside;
