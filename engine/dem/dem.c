@@ -1042,6 +1042,10 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
 
 static tm_status save(const void *p, unsigned char **data, size_t *len) {
   const dem_state *st = p;
+  /* The shared observer's running state for core and interface_angle
+   * (first-sample neighbours, tracer) is not saved yet: such a run takes
+   * no checkpoint and starts over after a restart, which stays correct. */
+  if (st->c.out_core || st->c.out_iface) return TM_EINVAL;
   tm_ckw w = {0};
 #define DEM_PUT(f) TM_CKW(&w, st->f);
   DEM_CKPT_FIELDS(DEM_PUT)
