@@ -152,6 +152,21 @@ void geo_grid_free(geo_grid *g);
  * the species. Returns TM_EINVAL with a message if the layout yields one
  * species only. */
 tm_status geo_grid_fill(geo_grid *g, const geo_config *cfg, tm_errors *errs);
+/* The same two in units bounded by work (init bounded by work, #12): alloc
+ * sets the grid up empty; build_rows classifies rows [j0, j1) (all rows
+ * once, in order; then inside > 0 or the grid is unusable); fill_unit
+ * advances the fill by about `budget` cells visited, f zeroed at first,
+ * f->done at the end. The bed is the same as geo_grid_fill's. */
+typedef struct {
+  int stage, pos;
+  long M, cur, k1, pairs, unlike;
+  double c, s, cc;
+  bool done;
+} geo_fill;
+tm_status geo_grid_alloc(geo_grid *g, const tm_shape *s, int cells);
+void geo_grid_build_rows(geo_grid *g, const tm_shape *s, int j0, int j1);
+tm_status geo_grid_fill_unit(geo_grid *g, const geo_config *cfg, geo_fill *f, double budget,
+                             tm_errors *errs);
 /* Recounts pairs/unlike over the whole bed (initialisation and tests). */
 void geo_grid_count(const geo_grid *g, long *pairs, long *unlike);
 /* The interface measure I = unlike / (2 p (1-p) pairs). */

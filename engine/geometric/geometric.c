@@ -47,7 +47,16 @@ typedef struct {
   long n_core, cap_core;
   double *void_x, *void_n, *void_a_x, *void_a;
   long n_void, cap_void, n_void_a, cap_void_a;
+  /* The set-up runs in the first steps, in units of GEO_SETUP_CELLS cells, so
+   * a cancel is seen within a unit at any grid size: SETUP_GRID classifies
+   * rows from build_row, SETUP_FILL fills the bed, then READY. */
+  int setup, build_row;
+  geo_fill fill;
 } geo_state;
+
+enum { SETUP_GRID, SETUP_FILL, SETUP_READY };
+/* About 0.1-0.3 s of one core (a point-in-shape test or a fill visit each). */
+#define GEO_SETUP_CELLS 8e6
 
 static int push2(double **a, double **b, long *n, long *cap, double x, double y) {
   if (*n == *cap) {
@@ -222,20 +231,38 @@ static tm_status geo_init(const cJSON *scene, void **state, tm_errors *errs) {
   if (!s) return TM_ENOMEM;
   tm_status st = geo_config_parse(scene, &s->cfg, errs);
   if (st != TM_OK) return st;
-  st = geo_grid_build(&s->g, &s->cfg.shape, s->cfg.cells);
-  if (st == TM_EINVAL)
-    return tm_errors_add(errs, "/resolution/cells",
-                         "no grid cell lies inside the container; raise the resolution");
+  /* the grid's memory now (so a refusal comes at init); its cells in steps */
+  st = geo_grid_alloc(&s->g, &s->cfg.shape, s->cfg.cells);
   if (st != TM_OK) return st;
   if (s->cfg.want_core) {
     s->g.touched = calloc((size_t)s->g.nx * s->g.ny, 1);
     if (!s->g.touched) return TM_ENOMEM;
   }
-  st = geo_grid_fill(&s->g, &s->cfg, errs);
-  if (st != TM_OK) return st;
   s->rng = gsl_rng_alloc(gsl_rng_taus2);
   if (!s->rng) return TM_ENOMEM;
   gsl_rng_set(s->rng, s->cfg.seed);
+  s->setup = SETUP_GRID;
+  return TM_OK;
+}
+
+/* One unit of the set-up (budget in cells; INFINITY: all of it). */
+static tm_status geo_setup(geo_state *s, double budget, tm_errors *errs) {
+  if (s->setup == SETUP_GRID) {
+    int per = s->g.nx > 0 ? s->g.nx : 1;
+    int rows = budget >= (double)s->g.ny * per ? s->g.ny : (int)(budget / per) + 1;
+    int j1 = s->g.ny - s->build_row > rows ? s->build_row + rows : s->g.ny;
+    geo_grid_build_rows(&s->g, &s->cfg.shape, s->build_row, j1);
+    s->build_row = j1;
+    if (j1 < s->g.ny) return TM_OK;
+    if (s->g.inside <= 0)
+      return tm_errors_add(errs, "/resolution/cells",
+                           "no grid cell lies inside the container; raise the resolution");
+    s->setup = SETUP_FILL;
+    return TM_OK;
+  }
+  tm_status st = geo_grid_fill_unit(&s->g, &s->cfg, &s->fill, budget, errs);
+  if (st != TM_OK || !s->fill.done) return st;
+  s->setup = SETUP_READY;
   s->total_deg = s->cfg.revolutions * 360.0;
   s->area_bed = (double)s->g.occupied / (double)s->g.inside * s->cfg.shape.area;
   s->phi_old = s->g.phi;
@@ -247,6 +274,13 @@ static tm_status geo_init(const cJSON *scene, void **state, tm_errors *errs) {
   if (st != TM_OK) return st;
   s->next_rev = 1;
   return TM_OK;
+}
+
+/* The whole set-up at once (a restore needs the grid it overwrites). */
+static tm_status geo_setup_all(geo_state *s, tm_errors *errs) {
+  tm_status st = TM_OK;
+  while (st == TM_OK && s->setup != SETUP_READY) st = geo_setup(s, INFINITY, errs);
+  return st;
 }
 
 static double draw_delta(geo_state *s) {
@@ -303,6 +337,10 @@ static tm_status record_until(geo_state *s, double upto) {
 
 static tm_status geo_step(void *state, double *progress, bool *done, tm_errors *errs) {
   geo_state *s = state;
+  if (s->setup != SETUP_READY) {
+    *progress = 0;
+    return geo_setup(s, GEO_SETUP_CELLS, errs);
+  }
   double d = draw_delta(s);
   /* Everything due while the bed rests before this avalanche: snapshots and
    * per-revolution values strictly before the avalanche's angle. */
@@ -618,6 +656,9 @@ static cJSON *geo_describe(void) {
  * counters and records, the grid's cells and surface, the snapshots taken. */
 static tm_status geo_save(const void *state, unsigned char **data, size_t *len) {
   const geo_state *s = state;
+  /* during the set-up there is nothing a restore could not rebuild: no
+   * checkpoint (the driver skips it) */
+  if (s->setup != SETUP_READY) return TM_ENOMEM;
   const geo_grid *g = &s->g;
   tm_ckw b = {0};
   size_t rs = gsl_rng_size(s->rng), ncell = (size_t)g->nx * (size_t)g->ny;
@@ -697,6 +738,10 @@ static bool geo_get_pair(tm_ckr *r, double **x, double **y, long *cap, long n) {
 static tm_status geo_restore(void *state, const unsigned char *data, size_t len) {
   geo_state *s = state;
   geo_grid *g = &s->g;
+  tm_errors e = {0};
+  tm_status su = geo_setup_all(s, &e); /* the grid the bytes overwrite */
+  tm_errors_free(&e);
+  if (su != TM_OK) return TM_EINVAL;
   tm_ckr r = {data, len, 0, false};
   size_t rs = 0, ncell = 0;
   TM_CKR(&r, rs);

@@ -118,7 +118,7 @@ long geo_grid_bed_cells(double mass_fraction, long inside) {
   return M > inside ? inside : M;
 }
 
-tm_status geo_grid_build(geo_grid *g, const tm_shape *s, int cells) {
+tm_status geo_grid_alloc(geo_grid *g, const tm_shape *s, int cells) {
   memset(g, 0, sizeof *g);
   grid_dims(g, s, cells);
   g->nc = s->nonconvex;
@@ -136,7 +136,12 @@ tm_status geo_grid_build(geo_grid *g, const tm_shape *s, int cells) {
     col_hi[i] = -1;
   }
   g->inside = 0;
-  for (int j = 0; j < g->ny; j++) {
+  return TM_OK;
+}
+
+void geo_grid_build_rows(geo_grid *g, const tm_shape *s, int j0, int j1) {
+  int32_t *col_lo = g->row_lo + g->ny, *col_hi = g->row_hi + g->ny;
+  for (int j = j0; j < j1; j++) {
     g->row_lo[j] = g->nx;
     g->row_hi[j] = -1;
     for (int i = 0; i < g->nx; i++) {
@@ -153,6 +158,12 @@ tm_status geo_grid_build(geo_grid *g, const tm_shape *s, int cells) {
       }
     }
   }
+}
+
+tm_status geo_grid_build(geo_grid *g, const tm_shape *s, int cells) {
+  tm_status st = geo_grid_alloc(g, s, cells);
+  if (st != TM_OK) return st;
+  geo_grid_build_rows(g, s, 0, g->ny);
   return g->inside > 0 ? TM_OK : TM_EINVAL;
 }
 
@@ -636,90 +647,157 @@ void geo_random_map(int8_t *a, long n, gsl_rng *rng) {
   memset(a + k, on > 0 ? 1 : 0, (size_t)(n - k));
 }
 
-tm_status geo_grid_fill(geo_grid *g, const geo_config *cfg, tm_errors *errs) {
-  long M = geo_grid_bed_cells(cfg->mass_fraction, g->inside);
-  if (M < 2) /* refused by geo_config_parse; kept for direct callers */
-    return tm_errors_add(errs, "/resolution/cells",
-                         "the fill holds fewer than 2 cells at %d cells across; "
-                         "raise the resolution or the fill", cfg->cells);
-  g->occupied = M;
-  g->phi = M_PI / 2;
-  double c = cos(g->phi), s = sin(g->phi);
-  if (g->nc) {
-    /* non-convex: the M lowest cells, pockets below the line filled */
-    tm_status st = geo_nc_fill(g, M);
-    if (st != TM_OK) return st;
-  } else if (M == g->inside) {
-    /* Full: every inside cell is occupied; no avalanche ever moves one. */
-    for (long k = 0; k < (long)g->nx * g->ny; k++)
-      if (g->cell[k] == GEO_FREE) g->cell[k] = 0;
-    g->t_key = INFINITY;
-    g->t_idx = INT32_MAX;
-  } else {
-    /* Start from the cells below the continuous fill line, then rebalance to
-     * exactly M by rank (the same exchange an avalanche does). */
-    double cm = tm_shape_cut_for_area(&cfg->shape, g->phi,
-                                      (double)M / (double)g->inside * cfg->shape.area);
-    double cc = (cm - c * g->x0 - s * g->y0) / g->h;
-    long cur = 0;
-    for (int j = 0; j < g->ny; j++)
-      for (int i = g->row_lo[j]; i <= g->row_hi[j]; i++) {
-        int32_t id = IDX(g, i, j);
-        if (g->cell[id] == GEO_FREE && c * i + s * j <= cc) {
-          g->cell[id] = 0;
-          cur++;
+/* The fill in stages, each a pass over rows (or columns) that can stop after
+ * a budget of cells and resume where it stopped: the same cells in the same
+ * order as one pass, so the bed is the same however it is cut. */
+enum { F_START, F_FULL, F_BELOW, F_REBALANCE, F_LAYOUT, F_COUNT, F_DONE };
+
+tm_status geo_grid_fill_unit(geo_grid *g, const geo_config *cfg, geo_fill *f, double budget,
+                             tm_errors *errs) {
+  double work = 0;
+  while (f->stage != F_DONE && work < budget) {
+    switch (f->stage) {
+    case F_START: {
+      f->M = geo_grid_bed_cells(cfg->mass_fraction, g->inside);
+      if (f->M < 2) /* refused by geo_config_parse; kept for direct callers */
+        return tm_errors_add(errs, "/resolution/cells",
+                             "the fill holds fewer than 2 cells at %d cells across; "
+                             "raise the resolution or the fill", cfg->cells);
+      g->occupied = f->M;
+      g->phi = M_PI / 2;
+      f->c = cos(g->phi);
+      f->s = sin(g->phi);
+      f->pos = 0;
+      if (g->nc) {
+        /* non-convex: the M lowest cells, pockets below the line filled */
+        tm_status st = geo_nc_fill(g, f->M);
+        if (st != TM_OK) return st;
+        work += (double)g->nx * g->ny;
+        f->stage = F_LAYOUT;
+      } else if (f->M == g->inside) {
+        f->stage = F_FULL;
+      } else {
+        /* Start from the cells below the continuous fill line, then
+         * rebalance to exactly M by rank (the same exchange an avalanche
+         * does). */
+        double cm = tm_shape_cut_for_area(&cfg->shape, g->phi,
+                                          (double)f->M / (double)g->inside * cfg->shape.area);
+        f->cc = (cm - f->c * g->x0 - f->s * g->y0) / g->h;
+        f->cur = 0;
+        f->stage = F_BELOW;
+      }
+      break;
+    }
+    case F_FULL: {
+      /* Full: every inside cell is occupied; no avalanche ever moves one. */
+      for (; f->pos < g->ny && work < budget; f->pos++, work += g->nx) {
+        int8_t *row = g->cell + (size_t)f->pos * (size_t)g->nx;
+        for (int i = 0; i < g->nx; i++)
+          if (row[i] == GEO_FREE) row[i] = 0;
+      }
+      if (f->pos == g->ny) {
+        g->t_key = INFINITY;
+        g->t_idx = INT32_MAX;
+        f->stage = F_LAYOUT;
+        f->pos = 0;
+      }
+      break;
+    }
+    case F_BELOW:
+      for (; f->pos < g->ny && work < budget; f->pos++) {
+        int j = f->pos;
+        for (int i = g->row_lo[j]; i <= g->row_hi[j]; i++) {
+          int32_t id = IDX(g, i, j);
+          if (g->cell[id] == GEO_FREE && f->c * i + f->s * j <= f->cc) {
+            g->cell[id] = 0;
+            f->cur++;
+          }
+        }
+        work += g->row_hi[j] - g->row_lo[j] + 2;
+      }
+      if (f->pos == g->ny) f->stage = F_REBALANCE;
+      break;
+    case F_REBALANCE: {
+      long nd = 0;
+      double tk;
+      int32_t ti;
+      tm_status st = rebalance(g, f->c, f->s, f->cc, g->phi, f->cc, f->cur, 0, &nd, &tk, &ti);
+      if (st != TM_OK) return st;
+      for (long r = 0; r < g->n_up_run; r++)
+        memset(g->cell + g->up_run[r].id, GEO_FREE, (size_t)g->up_run[r].n);
+      for (long k = 0; k < g->n_up1; k++) g->cell[g->up[k]] = GEO_FREE;
+      for (long r = 0; r < g->n_down_run; r++)
+        memset(g->cell + g->down_run[r].id, 0, (size_t)g->down_run[r].n);
+      for (long k = 0; k < g->n_down1; k++) g->cell[g->down[k]] = 0;
+      g->t_key = tk;
+      g->t_idx = ti;
+      work += (double)(g->nx + g->ny) * 16;
+      f->stage = F_LAYOUT;
+      f->pos = 0;
+      break;
+    }
+    case F_LAYOUT: {
+      g->co = f->c;
+      g->so = f->s;
+      /* Species layout (species 0 red, 1 blue; paper Figure 3: red right):
+       * side by side by columns, top-bottom and region by rows. */
+      long half = f->M / 2;
+      bool by_column = cfg->layout == GEO_LAYOUT_SIDE;
+      int lines = by_column ? g->nx : g->ny, len = by_column ? g->ny : g->nx;
+      double per = cfg->layout == GEO_LAYOUT_REGION ? (double)len * (cfg->n_region + 1) : len;
+      for (; f->pos < lines && work < budget; f->pos++, work += per)
+        for (int q = 0; q < len; q++) {
+          int32_t id = by_column ? IDX(g, f->pos, q) : IDX(g, q, f->pos);
+          if (g->cell[id] < 0) continue;
+          if (cfg->layout != GEO_LAYOUT_REGION) {
+            g->cell[id] = (int8_t)(f->k1 < half ? 1 : 0);
+            f->k1 += f->k1 < half;
+          } else {
+            tm_vec2 p = {g->x0 + q * g->h, g->y0 + f->pos * g->h};
+            int in = geo_point_in_polygon(cfg->region, cfg->n_region, p);
+            g->cell[id] = (int8_t)in;
+            f->k1 += in;
+          }
+        }
+      if (f->pos < lines) break;
+      if (cfg->layout == GEO_LAYOUT_REGION && (f->k1 == 0 || f->k1 == f->M))
+        return tm_errors_add(errs, "/initial/region",
+                             "the region holds %s of the material; give a polygon "
+                             "(container frame, metres from the centroid) that "
+                             "covers part of the bed",
+                             f->k1 == 0 ? "none" : "all");
+      g->count1 = f->k1;
+      f->stage = F_COUNT;
+      f->pos = 1;
+      f->pairs = f->unlike = 0;
+      break;
+    }
+    case F_COUNT:
+      for (; f->pos < g->ny - 1 && work < budget; f->pos++, work += g->nx) {
+        int j = f->pos;
+        for (int i = 1; i < g->nx - 1; i++) {
+          int8_t a = g->cell[IDX(g, i, j)];
+          if (a < 0) continue;
+          int8_t r = g->cell[IDX(g, i + 1, j)], t = g->cell[IDX(g, i, j + 1)];
+          if (r >= 0) f->pairs++, f->unlike += r != a;
+          if (t >= 0) f->pairs++, f->unlike += t != a;
         }
       }
-    long nd = 0;
-    double tk;
-    int32_t ti;
-    tm_status st = rebalance(g, c, s, cc, g->phi, cc, cur, 0, &nd, &tk, &ti);
-    if (st != TM_OK) return st;
-    for (long r = 0; r < g->n_up_run; r++)
-      memset(g->cell + g->up_run[r].id, GEO_FREE, (size_t)g->up_run[r].n);
-    for (long k = 0; k < g->n_up1; k++) g->cell[g->up[k]] = GEO_FREE;
-    for (long r = 0; r < g->n_down_run; r++)
-      memset(g->cell + g->down_run[r].id, 0, (size_t)g->down_run[r].n);
-    for (long k = 0; k < g->n_down1; k++) g->cell[g->down[k]] = 0;
-    g->t_key = tk;
-    g->t_idx = ti;
+      if (f->pos >= g->ny - 1) {
+        g->pairs = f->pairs;
+        g->unlike = f->unlike;
+        f->stage = F_DONE;
+      }
+      break;
+    }
   }
-  g->co = c;
-  g->so = s;
-  /* Species layout (species 0 red, 1 blue; paper Figure 3: red right). */
-  long half = M / 2, k1 = 0;
-  if (cfg->layout == GEO_LAYOUT_SIDE) {
-    for (int i = 0; i < g->nx; i++)
-      for (int j = 0; j < g->ny; j++) {
-        int32_t id = IDX(g, i, j);
-        if (g->cell[id] >= 0) g->cell[id] = (int8_t)(k1 < half ? 1 : 0), k1 += k1 < half;
-      }
-  } else if (cfg->layout == GEO_LAYOUT_TOP) {
-    for (int j = 0; j < g->ny; j++)
-      for (int i = 0; i < g->nx; i++) {
-        int32_t id = IDX(g, i, j);
-        if (g->cell[id] >= 0) g->cell[id] = (int8_t)(k1 < half ? 1 : 0), k1 += k1 < half;
-      }
-  } else {
-    for (int j = 0; j < g->ny; j++)
-      for (int i = 0; i < g->nx; i++) {
-        int32_t id = IDX(g, i, j);
-        if (g->cell[id] < 0) continue;
-        tm_vec2 p = {g->x0 + i * g->h, g->y0 + j * g->h};
-        int in = geo_point_in_polygon(cfg->region, cfg->n_region, p);
-        g->cell[id] = (int8_t)in;
-        k1 += in;
-      }
-    if (k1 == 0 || k1 == M)
-      return tm_errors_add(errs, "/initial/region",
-                           "the region holds %s of the material; give a polygon "
-                           "(container frame, metres from the centroid) that "
-                           "covers part of the bed",
-                           k1 == 0 ? "none" : "all");
-  }
-  g->count1 = k1;
-  geo_grid_count(g, &g->pairs, &g->unlike);
+  f->done = f->stage == F_DONE;
   return TM_OK;
+}
+
+tm_status geo_grid_fill(geo_grid *g, const geo_config *cfg, tm_errors *errs) {
+  geo_fill f = {0};
+  return geo_grid_fill_unit(g, cfg, &f, INFINITY, errs);
 }
 
 void geo_grid_count(const geo_grid *g, long *pairs, long *unlike) {

@@ -2,7 +2,8 @@
  * of each engine whose step is bounded by work (geometric: one avalanche;
  * drum3d: at most D3_STEP_MOVES particle moves) runs in the real daemon, is
  * cancelled by DELETE once it reports progress (its init is done), and must
- * be dismissed, and its worker free, within 1 s. The dem engine's step bound is issue #9's
+ * be dismissed, and its worker free, within 1 s; a geometric job at the
+ * largest grid is cancelled during its set-up. The dem engine's step bound is issue #9's
  * (helper dem-core); add its scene here when that lands. */
 #include <stdio.h>
 #include <stdlib.h>
@@ -12,19 +13,26 @@
 
 static const struct {
   const char *engine, *scene;
+  int in_setup; /* cancelled while it sets up (progress still 0), not mid-run */
 } LARGE[] = {
   /* 1.3e7 cells, hours of avalanches (the estimate limit allows it). */
   { "geometric", "{\"engine\":\"geometric\",\"label\":\"cancel-large geometric\","
                  "\"container\":{\"shape\":\"circle\",\"radius\":0.1},\"fill\":{\"level\":0.5},"
                  "\"rotation\":{\"revolutions\":2000},\"resolution\":{\"cells\":4096},"
-                 "\"outputs\":[\"interface\"],\"seed\":1}" },
+                 "\"outputs\":[\"interface\"],\"seed\":1}", 0 },
+  /* 1.96e8 cells (max-elements 2e8): the set-up alone (grid, fill, layout)
+   * was 4.2 s of CPU in one unit; now units of GEO_SETUP_CELLS cells. */
+  { "geometric", "{\"engine\":\"geometric\",\"label\":\"cancel-large geometric set-up\","
+                 "\"container\":{\"shape\":\"circle\",\"radius\":0.1},\"fill\":{\"level\":0.5},"
+                 "\"rotation\":{\"revolutions\":500},\"resolution\":{\"cells\":14000},"
+                 "\"outputs\":[\"interface\"],\"seed\":1}", 1 },
   /* 5e6 particles: a batch of 64 avalanches was 3e8 particle moves, about
    * 3 s of one core, in one step before the bound. */
   { "drum3d", "{\"engine\":\"drum3d\",\"label\":\"cancel-large drum3d\","
               "\"container\":{\"shape\":\"cylinder\",\"radius\":0.05,\"length\":0.2},"
               "\"fill\":{\"level\":0.4},\"rotation\":{\"revolutions\":40},"
               "\"resolution\":{\"particles\":5000000,\"slices\":16},\"outputs\":[\"centroid\"],"
-              "\"seed\":1}" },
+              "\"seed\":1}", 0 },
 };
 
 static int is(const cJSON *j, const char *state) {
@@ -38,6 +46,10 @@ int main(int argc, char **argv) {
   if (th_daemon_init(&d, argv[1]) != 0) return 1;
   th_daemon_arg(&d, "--workers");
   th_daemon_arg(&d, "1");
+  /* in-process jobs: the engine's own checks between steps are what stop
+   * it (a worker process would simply be killed) */
+  th_daemon_arg(&d, "--isolation");
+  th_daemon_arg(&d, "thread");
   if (!TH_CHECK(th_daemon_start(&d) == 0, "daemon starts")) goto out;
   for (size_t k = 0; k < sizeof LARGE / sizeof LARGE[0]; k++) {
     const char *eng = LARGE[k].engine;
@@ -55,12 +67,13 @@ int main(int argc, char **argv) {
       running = is(j, "running");
       cJSON_Delete(j);
       if (!running && th_now() - t0 > 5) break;
-      if (running && pr > 0) break;
+      if (running && (pr > 0 || LARGE[k].in_setup)) break;
       th_sleep_ms(50);
     }
-    if (!TH_CHECK(running && pr > 0, "%s: large job running with progress (progress %g)", eng, pr))
+    if (!TH_CHECK(running && (pr > 0 || LARGE[k].in_setup),
+                  "%s: large job running with progress (progress %g)", eng, pr))
       continue;
-    th_sleep_ms(300); /* mid-step, not at its start */
+    th_sleep_ms(300); /* mid-step (or mid-set-up), not at its start */
     snprintf(path, sizeof path, "/jobs/%s", id);
     th_resp r;
     double tc = th_now();
