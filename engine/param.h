@@ -26,6 +26,13 @@ typedef struct {
   const char *unit;           /* SI unit or "deg", "" for none */
 } tm_param;
 
+/* Rows, for an engine's table: a number (bounds open or closed, SI unit), an
+ * integer in [lo, hi], a choice among NULL-terminated names. */
+#define TM_PARAM_NUM_ROW(ptr, def, lo, lo_open, hi, hi_open, unit)            \
+  {ptr, TM_PARAM_NUM, def, lo, hi, lo_open, hi_open, NULL, NULL, unit}
+#define TM_PARAM_INT_ROW(ptr, def, lo, hi) {ptr, TM_PARAM_INT, def, lo, hi, 0, 0, NULL, NULL, ""}
+#define TM_PARAM_ENUM_ROW(ptr, names, def) {ptr, TM_PARAM_ENUM, NAN, 0, 0, 0, 0, names, def, ""}
+
 /* The number at p->pointer, p->def when absent (or `derived` when p->def is
  * NAN); out of bounds or the wrong type adds an error naming the bounds. */
 double tm_param_num(const cJSON *scene, const tm_param *p, double derived, tm_errors *errs);

@@ -17,6 +17,13 @@ static void add_time_ms(cJSON *o, const char *key, int64_t ms) {
   cJSON_AddStringToObject(o, key, t);
 }
 
+static void add_str_or_null(cJSON *o, const char *key, const char *v) {
+  if (v)
+    cJSON_AddStringToObject(o, key, v);
+  else
+    cJSON_AddNullToObject(o, key);
+}
+
 static void add_link(cJSON *links, const char *rel, const char *fmt, const char *id) {
   cJSON *l = links ? cJSON_CreateObject() : NULL;
   if (!l) return;
@@ -38,19 +45,13 @@ cJSON *srv_status_info(const char *id, const char *engine, const char *label,
   cJSON_AddStringToObject(o, "id", id);
   cJSON_AddStringToObject(o, "status", state);
   cJSON_AddStringToObject(o, "engine", engine);
-  if (label)
-    cJSON_AddStringToObject(o, "label", label);
-  else
-    cJSON_AddNullToObject(o, "label");
+  add_str_or_null(o, "label", label);
   cJSON_AddNumberToObject(o, "progress", round(progress * 10) / 10);
   add_time_ms(o, "created", created_ms);
   add_time_ms(o, "started", started_ms);
   add_time_ms(o, "finished", finished_ms);
   cJSON_AddNumberToObject(o, "attempts", attempts);
-  if (message)
-    cJSON_AddStringToObject(o, "message", message);
-  else
-    cJSON_AddNullToObject(o, "message");
+  add_str_or_null(o, "message", message);
   cJSON *links = cJSON_AddArrayToObject(o, "links");
   add_link(links, "self", "/jobs/%s", id);
   add_link(links, "results", "/jobs/%s/results", id);

@@ -30,10 +30,9 @@ enum {
   P_THETA_S, P_SPREAD, P_STEP, P_DIFF, P_LAYOUT, P_PARTICLES, P_SLICES,
   P_BINS, P_PIXELS, P_COUNT
 };
-#define NUM(ptr, def, lo, lo_open, hi, hi_open, unit)                          \
-  {ptr, TM_PARAM_NUM, def, lo, hi, lo_open, hi_open, NULL, NULL, unit}
-#define INT(ptr, def, lo, hi) {ptr, TM_PARAM_INT, def, lo, hi, 0, 0, NULL, NULL, ""}
-#define ENUM(ptr, names, def) {ptr, TM_PARAM_ENUM, NAN, 0, 0, 0, 0, names, def, ""}
+#define NUM TM_PARAM_NUM_ROW
+#define INT TM_PARAM_INT_ROW
+#define ENUM TM_PARAM_ENUM_ROW
 const tm_param d3_params[P_COUNT] = {
     [P_SHAPE] = ENUM("/container/shape", shapes, "cylinder"),
     [P_RADIUS] = NUM("/container/radius", 0.1, 0, true, 100, false, "m"),

@@ -24,10 +24,9 @@ static const char *const layouts[] = {"side_by_side", "top_bottom", "region", NU
  * A NAN default is derived by the reader (inner_radius half the radius,
  * pixels the cells) or means "absent" (sides, baffle count, mass_fraction,
  * rpm, delta, particle_diameter). */
-#define NUM(ptr, def, lo, lo_open, hi, hi_open, unit)                          \
-  {ptr, TM_PARAM_NUM, def, lo, hi, lo_open, hi_open, NULL, NULL, unit}
-#define INT(ptr, def, lo, hi) {ptr, TM_PARAM_INT, def, lo, hi, 0, 0, NULL, NULL, ""}
-#define ENUM(ptr, names, def) {ptr, TM_PARAM_ENUM, NAN, 0, 0, 0, 0, names, def, ""}
+#define NUM TM_PARAM_NUM_ROW
+#define INT TM_PARAM_INT_ROW
+#define ENUM TM_PARAM_ENUM_ROW
 const tm_param geo_params[GEO_P_COUNT] = {
     [GEO_P_SHAPE] = ENUM("/container/shape", geo_shape_names, "circle"),
     [GEO_P_RADIUS] = NUM("/container/radius", 0.1, 0, true, 1e4, false, "m"),
