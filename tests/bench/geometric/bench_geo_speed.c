@@ -1,6 +1,7 @@
 /* Speed of the geometric engine's avalanche on one core: wedge cells moved per
  * second at N cells across (default 2048), timing only the avalanche loop in thread CPU seconds
- * (the grid is built and filled before the clock starts), for a circle at
+ * (the grid is built and filled before the clock starts: init and the set-up steps, which
+ * report progress 0, and the first avalanche, which is left out of the counts), for a circle at
  * fill levels 0.25 and 0.5 and a triangle at 0.15. Also shows that the cost
  * of an avalanche follows the wedge, not the bed: the time per avalanche at a
  * fixed wedge size (delta scaled so the wedge area stays put) as the grid grows.
@@ -36,17 +37,22 @@ static double run(const char *text, double *moved, double *aval, double *init_s)
     for (size_t i = 0; i < e.count; i++) printf("error %s: %s\n", e.items[i].pointer, e.items[i].detail);
     exit(1);
   }
-  double t1 = now();
-  double p;
+  /* the set-up steps (progress 0) and the first avalanche */
+  double p = 0;
   bool done = false;
+  while (!done && p == 0 && tm_engine_geometric.step(st, &p, &done, &e) == TM_OK) {
+  }
+  double t1 = now();
   while (!done && tm_engine_geometric.step(st, &p, &done, &e) == TM_OK) {
   }
   double t2 = now();
   tm_result r;
   tm_result_init(&r);
   tm_engine_geometric.finish(st, &r, &e);
-  *moved = tm_json_at(r.doc, "/cost/wedge_cells_moved")->valuedouble;
-  *aval = tm_json_at(r.doc, "/cost/steps")->valuedouble;
+  /* the loop's share: all avalanches but the first (taken as average) */
+  double all = tm_json_at(r.doc, "/cost/steps")->valuedouble;
+  *aval = all - 1;
+  *moved = tm_json_at(r.doc, "/cost/wedge_cells_moved")->valuedouble * (all - 1) / all;
   *init_s = t1 - t0;
   tm_result_free(&r);
   tm_engine_geometric.destroy(st);
