@@ -42,11 +42,12 @@ static tm_status sy_init(const cJSON *s, void **st, tm_errors *e) {
   v[1] = tm_json_num(s, "/species/0/friction", NAN, NULL);
   return TM_OK;
 }
-static int sy_step(void *st, double *p, tm_errors *e) {
+static tm_status sy_step(void *st, double *p, bool *done, tm_errors *e) {
   (void)st;
   (void)e;
   *p = 1;
-  return TM_STEP_DONE;
+  *done = true;
+  return TM_OK;
 }
 static tm_status sy_finish(void *st, tm_result *r, tm_errors *e) {
   (void)e;
