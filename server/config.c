@@ -56,6 +56,20 @@ static const opt_def options[] = {
      "seconds between checkpoints of a running job, resumed after a restart (0 = off)"},
     {"integrity-timeout", OPT_DOUBLE, F(integrity_timeout), 0, 86400,
      "time bound of the start-up quick_check, s (0 = skip it)"},
+    {"executor", OPT_STR, F(executor), 0, 0,
+     "where jobs run: local (the worker threads) or slurm (sbatch on a cluster)"},
+    {"slurm-partition", OPT_STR, F(slurm_partition), 0, 0, "sbatch --partition (slurm executor)"},
+    {"slurm-account", OPT_STR, F(slurm_account), 0, 0, "sbatch --account (slurm executor)"},
+    {"slurm-sbatch-args", OPT_STR, F(slurm_sbatch_args), 0, 0,
+     "extra sbatch arguments, split at blanks (--qos=high --constraint=avx2)"},
+    {"slurm-shared-dir", OPT_STR, F(slurm_shared_dir), 0, 0,
+     "directory the daemon and the nodes share, same path on both (default: DB dir/slurm)"},
+    {"slurm-tumbler", OPT_STR, F(slurm_tumbler), 0, 0,
+     "path of tumbler on the nodes (default: this binary's path)"},
+    {"slurm-poll-interval", OPT_DOUBLE, F(slurm_poll_interval), 0.05, 3600,
+     "seconds between squeue polls"},
+    {"slurm-time-factor", OPT_DOUBLE, F(slurm_time_factor), 0.1, 1000,
+     "sbatch --time = the engine's estimate x this, + 1 minute"},
     {"config", OPT_STR, F(config), 0, 0, "key = value file with these names"},
 };
 #undef F
@@ -88,6 +102,9 @@ static void defaults(srv_config *c) {
   c->integrity_timeout = 10;
   snprintf(c->isolation, sizeof c->isolation, "process");
   c->checkpoint_interval = 60;
+  snprintf(c->executor, sizeof c->executor, "local");
+  c->slurm_poll_interval = 1;
+  c->slurm_time_factor = 3;
 }
 
 static const opt_def *find(const char *name, size_t len) {
@@ -260,6 +277,10 @@ int srv_config_load(srv_config *c, int argc, char **argv, char *err,
   }
   if (strcmp(c->isolation, "process") != 0 && strcmp(c->isolation, "thread") != 0) {
     snprintf(err, errlen, "--isolation: expected process or thread");
+    return -1;
+  }
+  if (strcmp(c->executor, "local") != 0 && strcmp(c->executor, "slurm") != 0) {
+    snprintf(err, errlen, "--executor: expected local or slurm");
     return -1;
   }
   if (strcmp(c->synchronous, "normal") != 0 && strcmp(c->synchronous, "full") != 0) {

@@ -30,6 +30,12 @@ typedef struct {
   char isolation[8];      /* process (a worker process per job) | thread */
   double checkpoint_interval; /* seconds between checkpoints of a job; 0 = off */
   double integrity_timeout; /* bound on the start-up quick_check, s; 0 = skip */
+  char executor[8];       /* local | slurm (executor.h) */
+  char slurm_partition[128], slurm_account[128];
+  char slurm_sbatch_args[1024];
+  char slurm_shared_dir[1024]; /* "" = the db's directory + /slurm */
+  char slurm_tumbler[1024];    /* "" = this binary */
+  double slurm_poll_interval, slurm_time_factor;
   char config[1024];      /* the file read, if any */
 } srv_config;
 

@@ -281,6 +281,49 @@ static void *worker_main(void *arg) {
   return NULL;
 }
 
+/* The dispatcher of a non-local executor: takes one job, or a run of
+ * children of one parent (queued together by children.c, so they go as one
+ * batch: a Slurm job array), and hands them over. */
+#define DISPATCH_BATCH 1000
+
+static void *dispatch_main(void *arg) {
+  srv_jobs *j = ((worker *)arg)->owner;
+  srv_executor *x = j->cfg.executor;
+  int64_t *batch = malloc(DISPATCH_BATCH * sizeof *batch);
+  pthread_setname_np(pthread_self(), "tm-dispatch");
+  pthread_mutex_lock(&j->mu);
+  while (batch) {
+    while (!j->draining && j->len == 0) pthread_cond_wait(&j->work_cv, &j->mu);
+    if (j->draining) break;
+    if (j->qkey[j->head] != j->queue[j->head]) {
+      /* A child: let its siblings, enqueued one by one, join it. */
+      pthread_mutex_unlock(&j->mu);
+      struct timespec ts = {0, 30 * 1000000L};
+      nanosleep(&ts, NULL);
+      pthread_mutex_lock(&j->mu);
+      if (j->draining || j->len == 0) continue;
+    }
+    int64_t key = j->qkey[j->head];
+    size_t n = 0;
+    do {
+      batch[n++] = j->queue[j->head++];
+      j->len--;
+    } while (j->len > 0 && n < DISPATCH_BATCH && key != batch[0] && j->qkey[j->head] == key);
+    if (j->len == 0) j->head = 0;
+    j->busy++;
+    pthread_mutex_unlock(&j->mu);
+    x->ops->submit(x, batch, n);
+    pthread_mutex_lock(&j->mu);
+    j->busy--;
+    pthread_cond_broadcast(&j->idle_cv);
+  }
+  pthread_mutex_unlock(&j->mu);
+  free(batch);
+  return NULL;
+}
+
+srv_executor *srv_jobs_executor(srv_jobs *j) { return j->cfg.executor; }
+
 srv_jobs *srv_jobs_create(const srv_jobs_config *cfg) {
   srv_jobs *j = calloc(1, sizeof *j);
   if (!j) return NULL;
@@ -296,9 +339,18 @@ srv_jobs *srv_jobs_create(const srv_jobs_config *cfg) {
     free(j);
     return NULL;
   }
-  for (int i = 0; i < cfg->workers; i++) {
+  if (cfg->executor && cfg->executor->ops->start(cfg->executor, j) != 0) {
+    srv_children_destroy(j->children);
+    free(j->w);
+    free(j);
+    return NULL;
+  }
+  int n_threads = cfg->executor ? 1 : cfg->workers;
+  for (int i = 0; i < n_threads; i++) {
     j->w[i].owner = j;
-    if (pthread_create(&j->w[i].thread, NULL, worker_main, &j->w[i]) != 0) break;
+    if (pthread_create(&j->w[i].thread, NULL, cfg->executor ? dispatch_main : worker_main,
+                       &j->w[i]) != 0)
+      break;
     j->n_started++;
   }
   if (j->n_started == 0) {
@@ -382,6 +434,7 @@ void srv_jobs_cancel(srv_jobs *j, int64_t seq) {
   for (int i = 0; i < j->n_started; i++)
     if (j->w[i].seq == seq) atomic_store(&j->w[i].cancel, CANCEL_USER);
   pthread_mutex_unlock(&j->mu);
+  if (j->cfg.executor) j->cfg.executor->ops->cancel(j->cfg.executor, seq);
 }
 
 int srv_jobs_queue_depth(srv_jobs *j) {
@@ -427,6 +480,7 @@ void srv_jobs_drain(srv_jobs *j, double grace) {
   pthread_mutex_unlock(&j->mu);
   for (int i = 0; i < j->n_started; i++) pthread_join(j->w[i].thread, NULL);
   j->n_started = 0;
+  if (j->cfg.executor) j->cfg.executor->ops->stop(j->cfg.executor);
 }
 
 void srv_jobs_hurry(srv_jobs *j) {

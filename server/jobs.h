@@ -9,6 +9,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "executor.h"
 #include "store.h"
 #include "tumbler/engine.h"
 
@@ -27,6 +28,9 @@ typedef struct {
   long max_attempts; /* starts of a job whose worker process died, at most */
   double checkpoint_interval; /* seconds between a job's checkpoints; 0 = off */
   tm_limits limits;
+  /* NULL: the jobs run on the worker threads above (the local pool). Else
+   * one dispatcher thread hands them to this executor (executor.h). */
+  srv_executor *executor;
 } srv_jobs_config;
 
 /* Starts the workers. NULL on failure. */
@@ -55,6 +59,8 @@ void srv_jobs_drain(srv_jobs *j, double grace);
 void srv_jobs_hurry(srv_jobs *j);
 /* The studies in progress (children.h), owned by the pool. */
 struct srv_children *srv_jobs_children(srv_jobs *j);
+/* The executor jobs are handed to, NULL for the local pool. */
+srv_executor *srv_jobs_executor(srv_jobs *j);
 /* Frees (after srv_jobs_drain). NULL ok. */
 void srv_jobs_destroy(srv_jobs *j);
 

@@ -129,6 +129,9 @@ void srv_route_health(srv_req *rq, srv_resp *rs) {
   cJSON_AddNumberToObject(o, "queue_depth", srv_jobs_queue_depth(app->jobs));
   cJSON_AddNumberToObject(o, "busy_workers", srv_jobs_busy(app->jobs));
   cJSON_AddNumberToObject(o, "workers", srv_jobs_workers(app->jobs));
+  srv_executor *x = srv_jobs_executor(app->jobs);
+  cJSON_AddStringToObject(o, "executor", x ? x->ops->name : "local");
+  if (x) x->ops->health(x, o);
   if (fault)
     srv_resp_problem_doc(rs, o);
   else
@@ -155,6 +158,11 @@ void srv_route_metrics(srv_req *rq, srv_resp *rs) {
   srv_buf_printf(&b, "# HELP tumbler_event_watchers Open /jobs/{id}/events streams.\n"
                      "# TYPE tumbler_event_watchers gauge\ntumbler_event_watchers %d\n",
                  srv_sse_watchers());
+  srv_executor *x = srv_jobs_executor(app->jobs);
+  srv_buf_printf(&b, "# HELP tumbler_executor Where jobs run (the label).\n"
+                     "# TYPE tumbler_executor gauge\ntumbler_executor{executor=\"%s\"} 1\n",
+                 x ? x->ops->name : "local");
+  if (x) x->ops->metrics(x, &b);
   srv_metrics_render(&b);
   if (b.failed || !b.p) {
     srv_buf_free(&b);

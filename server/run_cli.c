@@ -1,4 +1,4 @@
-/* `tumbler run SCENE.json|- [--threads N] [--artifacts DIR]`: runs a scene
+/* `tumbler run SCENE.json|- [--threads N] [--artifacts DIR] [--progress FILE]`: runs a scene
  * without the daemon through the same pipeline as a worker, prints the result
  * document (as GET /jobs/{id}/results gives it, series inline, "job": null).
  * Exit 0 on success, 2 with a problem+json document on stderr for a malformed
@@ -23,7 +23,7 @@
 static int usage(const char *msg) {
   if (msg) fprintf(stderr, "tumbler run: %s\n", msg);
   fprintf(stderr, "usage: tumbler run SCENE.json|- [--threads N] [--artifacts DIR]"
-                  " [--checkpoint FILE [--checkpoint-every S]]\n");
+                  " [--checkpoint FILE [--checkpoint-every S]] [--progress FILE]\n");
   return 2;
 }
 
@@ -43,6 +43,26 @@ static void ckpt_write(void *user, const void *data, size_t len) {
   ok &= fflush(f) == 0 && fsync(fileno(f)) == 0;
   ok &= fclose(f) == 0;
   if (ok) rename(tmp, ckpt_path);
+}
+
+/* --progress FILE: the run's fraction done (0..1, one number), rewritten at
+ * most twice a second through a rename, for a scheduler-side reader (the
+ * daemon's Slurm executor polls it). */
+static const char *progress_path;
+static double progress_last = -1;
+
+static void progress_write(void *user, double fraction) {
+  (void)user;
+  double t = srv_mono();
+  if (t - progress_last < 0.5 && fraction < 1) return;
+  progress_last = t;
+  char tmp[1100];
+  snprintf(tmp, sizeof tmp, "%s.part", progress_path);
+  FILE *f = fopen(tmp, "w");
+  if (!f) return;
+  bool ok = fprintf(f, "%.6f\n", fraction) > 0;
+  ok &= fclose(f) == 0;
+  if (ok) rename(tmp, progress_path);
 }
 
 static unsigned char *ckpt_read(const char *path, size_t *len) {
@@ -124,6 +144,8 @@ int srv_run_main(int argc, char **argv) {
       art_dir = a + 12;
     } else if (strcmp(a, "--checkpoint") == 0 && i + 1 < argc) {
       ckpt_path = argv[++i];
+    } else if (strcmp(a, "--progress") == 0 && i + 1 < argc) {
+      progress_path = argv[++i];
     } else if (strcmp(a, "--checkpoint-every") == 0 && i + 1 < argc) {
       if (!srv_parse_double(argv[++i], &ckpt_every) || ckpt_every <= 0 || ckpt_every > 1e6)
         return usage("--checkpoint-every: expected seconds > 0");
@@ -169,6 +191,7 @@ int srv_run_main(int argc, char **argv) {
     return 1;
   }
   tm_run_opts opts = {.threads = (int)threads, .limits = limits};
+  if (progress_path) opts.progress = progress_write;
   unsigned char *resume = NULL;
   long resumed = 0;
   if (ckpt_path) {

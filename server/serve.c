@@ -17,6 +17,7 @@
 #include "config.h"
 #include "http.h"
 #include "jobs.h"
+#include "slurm.h"
 #include "store.h"
 
 typedef struct {
@@ -94,6 +95,42 @@ static void host_of(const char *listen, char *out, size_t cap) {
   out[n] = 0;
 }
 
+/* The Slurm executor from the configuration (serve --executor slurm). */
+static srv_executor *make_slurm(const srv_config *cfg, srv_store *store, const tm_limits *limits) {
+  char shared[1100], self[1024], err[1400];
+  if (cfg->slurm_shared_dir[0]) {
+    snprintf(shared, sizeof shared, "%s", cfg->slurm_shared_dir);
+  } else {
+    /* Beside the database: right on one machine, and a hint for a cluster. */
+    char db[1024], *real;
+    snprintf(db, sizeof db, "%s", cfg->db);
+    char *slash = strrchr(db, '/');
+    if (slash) *slash = 0;
+    real = realpath(slash ? db : ".", NULL);
+    snprintf(shared, sizeof shared, "%s/slurm", real ? real : ".");
+    free(real);
+  }
+  ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
+  self[n > 0 ? n : 0] = 0;
+  srv_slurm_config sc = {.store = store,
+                         .partition = cfg->slurm_partition,
+                         .account = cfg->slurm_account,
+                         .sbatch_args = cfg->slurm_sbatch_args,
+                         .shared_dir = shared,
+                         .tumbler = cfg->slurm_tumbler[0] ? cfg->slurm_tumbler : self,
+                         .poll_interval = cfg->slurm_poll_interval,
+                         .time_factor = cfg->slurm_time_factor,
+                         .threads_per_job = (int)cfg->threads_per_job,
+                         .checkpoint_interval = cfg->checkpoint_interval,
+                         .limits = *limits};
+  srv_executor *x = srv_slurm_create(&sc, err, sizeof err);
+  if (!x) fprintf(stderr, "tumbler serve: --executor slurm: %s\n", err);
+  else
+    fprintf(stderr, "tumbler serve: executor slurm: shared dir %s, nodes run %s%s%s\n", shared,
+            sc.tumbler, cfg->slurm_partition[0] ? ", partition " : "", cfg->slurm_partition);
+  return x;
+}
+
 static int is_loopback(const char *host) {
   return strncmp(host, "127.", 4) == 0 || strcmp(host, "[::1]") == 0 ||
          strcmp(host, "localhost") == 0;
@@ -140,6 +177,7 @@ int srv_serve_main(int argc, char **argv) {
   void *http = NULL;
   srv_jobs *jobs = NULL;
   srv_store *store = NULL;
+  srv_executor *executor = NULL;
   int64_t *seqs = NULL;
   size_t n_seqs = 0;
   /* Listen before opening the store: a second daemon whose port is taken
@@ -159,7 +197,10 @@ int srv_serve_main(int argc, char **argv) {
     goto out;
   }
   app.store = store;
-  if (srv_store_fail_poison(store, cfg.max_attempts) < 0 ||
+  bool slurm = strcmp(cfg.executor, "slurm") == 0;
+  /* On Slurm, attempts are the cluster's starts (requeues), not crashes of
+   * this process: no poison rule; the jobs there are re-attached. */
+  if ((!slurm && srv_store_fail_poison(store, cfg.max_attempts) < 0) ||
       srv_store_recover(store, &seqs, &n_seqs) != 0) {
     fprintf(stderr, "tumbler serve: crash recovery failed\n");
     goto out;
@@ -174,6 +215,7 @@ int srv_serve_main(int argc, char **argv) {
                         .max_attempts = cfg.max_attempts,
                         .checkpoint_interval = cfg.checkpoint_interval,
                         .limits = app.limits};
+  if (slurm && !(executor = jc.executor = make_slurm(&cfg, store, &app.limits))) goto out;
   jobs = srv_jobs_create(&jc);
   if (!jobs) {
     fprintf(stderr, "tumbler serve: cannot start the workers\n");
@@ -219,6 +261,7 @@ int srv_serve_main(int argc, char **argv) {
 out:
   srv_http_stop(http);
   srv_jobs_destroy(jobs);
+  if (executor) executor->ops->destroy(executor);
   srv_store_close(store);
   if (listen_fd >= 0) close(listen_fd);
   free(seqs);

@@ -32,6 +32,7 @@
 #include <unistd.h>
 #include <time.h>
 
+#include "store_ext.h"
 #include "metrics.h"
 #include "tumbler/embedded.h"
 #include "util.h"
@@ -1796,4 +1797,24 @@ long srv_store_dismiss_children(srv_store *s, int64_t parent, bool all,
   *seqs = a.seqs;
   *n = k;
   return a.count;
+}
+
+/* ---- hooks for the extension modules (store_ext.h) --------------------------- */
+
+int srv_store_ext_write(srv_store *s, srv_store_write_fn fn, void *arg) {
+  return write_sync(s, fn, arg);
+}
+
+sqlite3_stmt *srv_store_ext_wstmt(srv_store *s, const char *sql) { return prep(s->w, sql); }
+
+int srv_store_ext_changes(srv_store *s) { return sqlite3_changes(s->w->db); }
+
+sqlite3_stmt *srv_store_ext_rstmt(srv_store *s, const char *sql) {
+  conn *c = reader(s);
+  return c ? prep(c, sql) : NULL;
+}
+
+int srv_store_ext_finish(srv_store *s, int64_t seq, const srv_job_output *out) {
+  seq_arg a = {.seq = seq, .out = out};
+  return op_finish(s, &a);
 }
