@@ -48,6 +48,9 @@ TUMBLER_BUILD_PACKAGES=(build-essential cmake pkg-config libmicrohttpd-dev libcj
   libsqlite3-dev libgsl-dev libpng-dev libcurl4-openssl-dev
   librsvg2-dev fonts-dejavu-core)
 
+# What tests/slurm needs: a single-node Slurm started by the test itself.
+TUMBLER_SLURM_PACKAGES=(slurm-wlm munge)
+
 # build_tumbler [TARGET...]: configure ./build (RelWithDebInfo, tests on) and build
 # the targets (all when none is given) with every core.
 build_tumbler() {

@@ -9,6 +9,8 @@ cd "$(dirname "$0")/.."
 . deploy/lib.sh
 
 need_packages "${TUMBLER_BUILD_PACKAGES[@]}"
+# tests/slurm: slurmctld, slurmd and munged, started by the test (as root)
+need_packages "${TUMBLER_SLURM_PACKAGES[@]}"
 need_commands node:nodejs npm:npm wrk:wrk
 # tests/browser: Debian's chromium, driven headless by playwright-core
 need_commands chromium:chromium

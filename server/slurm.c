@@ -830,6 +830,14 @@ static void slurm_submit(srv_executor *base, const int64_t *seqs, size_t n) {
   }
   char job_id[32];
   snprintf(job_id, sizeof job_id, "%ld", id);
+  /* Fault injection (tests/slurm): die as a crash would, after sbatch and
+   * before the record, to prove that the next start finds the job. */
+  const char *die = getenv("TUMBLER_TEST_SLURM_DIE_AFTER_SBATCH");
+  if (die && strcmp(die, "1") == 0) {
+    fprintf(stderr, "slurm: TUMBLER_TEST_SLURM_DIE_AFTER_SBATCH: dying after Slurm job %s\n",
+            job_id);
+    _exit(137);
+  }
   if (srv_slurm_record(x->cfg.store, tag, job_id, array) != 0)
     fprintf(stderr, "slurm: Slurm job %s submitted but not recorded; the next start finds it"
             " by its name %s\n", job_id, tag);
