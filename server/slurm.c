@@ -581,7 +581,11 @@ static void poll_round(slurm_x *x) {
     }
     if (running && strcmp(e->state, "RUNNING") == 0) {
       o->progress = progress_of(x, r->id);
-      if (!isnan(o->progress)) changed = true;
+      /* Half a percent is the resolution worth a write. */
+      if (!isnan(o->progress) && (fabs(o->progress - r->progress) >= 0.5 || o->job_state))
+        changed = true;
+      else if (!o->job_state)
+        o->progress = NAN;
     }
     if (changed) n_obs++;
   }

@@ -122,7 +122,7 @@ int srv_slurm_unintend(srv_store *s, const char *tag, const char *message) {
 
 #define ROW_COLS                                                                       \
   "s.seq, j.id, s.tag, coalesce(s.array_index, -1), s.slurm_id, s.slurm_state, s.restarts," \
-  " j.state"
+  " j.state, j.progress"
 
 static void row_read(sqlite3_stmt *st, srv_slurm_row *r) {
   r->seq = sqlite3_column_int64(st, 0);
@@ -133,6 +133,7 @@ static void row_read(sqlite3_stmt *st, srv_slurm_row *r) {
   col_copy(st, 5, r->slurm_state, sizeof r->slurm_state);
   r->restarts = sqlite3_column_int(st, 6);
   col_copy(st, 7, r->job_state, sizeof r->job_state);
+  r->progress = sqlite3_column_double(st, 8);
 }
 
 srv_slurm_row *srv_slurm_active(srv_store *s, size_t *n) {

@@ -19,6 +19,7 @@ typedef struct {
   char slurm_state[24];
   int restarts;
   char job_state[16];    /* jobs.state */
+  double progress;       /* jobs.progress */
 } srv_slurm_row;
 
 /* Writes the intent rows of one sbatch (tag; array_index i for seqs[i] when

@@ -328,6 +328,15 @@ int main(int argc, char **argv) {
     TH_CHECK(th_str(j, "status") && !strcmp(th_str(j, "status"), "running"), "long job runs on Slurm");
     cJSON_Delete(j);
     slurm_job_of(id, sid, sizeof sid, NULL);
+    /* Progress comes from the node (tumbler run --progress). */
+    double p = 0, t1 = th_now();
+    while (p <= 0 && th_now() - t1 < 10) {
+      j = th_job(&d, id);
+      p = th_num(j, "progress", 0);
+      cJSON_Delete(j);
+      th_sleep_ms(100);
+    }
+    TH_CHECK(p > 0 && p < 100, "a running Slurm job reports progress (%g %%)", p);
     char path[96];
     snprintf(path, sizeof path, "/jobs/%s", id);
     th_resp r;
@@ -423,6 +432,14 @@ int main(int argc, char **argv) {
     wait_ok(&d, l1, 60, "kill: job 1 after the restart");
     wait_ok(&d, l2, 60, "kill: job 2 after the restart");
     wait_ok(&d, b, 60, "kill: job 3 after the restart");
+    th_resp r;
+    th_get(&d, "/health", &r);
+    cJSON *h = th_json(&r);
+    th_resp_free(&r);
+    TH_CHECK(th_num(cJSON_GetObjectItemCaseSensitive(h, "slurm"), "reattached", 0) >= 1,
+             "kill: the restart re-attached to the jobs on the cluster (%g)",
+             th_num(cJSON_GetObjectItemCaseSensitive(h, "slurm"), "reattached", 0));
+    cJSON_Delete(h);
     const char *ids[3] = {l1, l2, b};
     for (int i = 0; i < 3; i++) {
       char sid[48];
