@@ -231,12 +231,19 @@ int main(int argc, char **argv) {
   /* ---- the same through Slurm ---- */
   th_daemon d;
   if (th_daemon_init(&d, argv[1]) != 0) return 1;
-  static char shared[400];
-  snprintf(shared, sizeof shared, "--slurm-shared-dir=%s/shared", d.dir);
-  th_daemon_arg(&d, "--executor");
-  th_daemon_arg(&d, "slurm");
-  th_daemon_arg(&d, shared);
-  th_daemon_arg(&d, "--slurm-poll-interval=0.2");
+  /* The executor's keys from a config file, as a site would set them. */
+  static char conf[400];
+  {
+    char text[1200];
+    snprintf(text, sizeof text,
+             "executor = slurm\nslurm-partition = debug\nslurm-shared-dir = %s/shared\n"
+             "slurm-sbatch-args = --nice=0 --kill-on-invalid-dep=yes\n"
+             "slurm-poll-interval = 0.2\nslurm-tumbler = %s\n",
+             d.dir, argv[1]);
+    th_write_file(&d, "slurm.conf", text, conf, sizeof conf);
+  }
+  th_daemon_arg(&d, "--config");
+  th_daemon_arg(&d, conf);
   if (!TH_CHECK(th_daemon_start(&d) == 0, "daemon with --executor slurm starts")) goto out;
   th_note("slurm daemon up");
 
@@ -309,6 +316,8 @@ int main(int argc, char **argv) {
     double lag = th_num(sl, "import_lag_mean_s", -1);
     TH_CHECK(lag >= 0 && lag < 10, "/health: import lag %g s", lag);
     TH_CHECK(th_str(sl, "controller") && !strcmp(th_str(sl, "controller"), "ok"), "/health: controller ok");
+    TH_CHECK(th_str(sl, "partition") && !strcmp(th_str(sl, "partition"), "debug"),
+             "/health: partition from the config file");
     cJSON_Delete(h);
     th_get(&d, "/metrics", &r);
     TH_CHECK(r.body && strstr(r.body, "tumbler_executor{executor=\"slurm\"} 1") &&
