@@ -492,6 +492,24 @@ int main(int argc, char **argv) {
     TH_CHECK(n == expected_slurm, "%d Slurm jobs for %d submissions", n, expected_slurm);
   }
   th_daemon_stop(&d);
+
+  /* A submission Slurm refuses (no such partition): the job fails with
+   * sbatch's reason, nothing is left on the cluster. */
+  {
+    th_daemon_arg(&d, "--slurm-partition=nosuchpartition");
+    if (!TH_CHECK(th_daemon_start(&d) == 0, "daemon with a bad partition starts")) goto out;
+    char id[32];
+    TH_CHECK(th_submit(&d, th_scene_small("slurm-refused", 9), id, sizeof id) == 201, "refused: accepted");
+    cJSON *j = th_wait_job(&d, id, "successful,failed,dismissed", 30);
+    const char *m = th_str(j, "message");
+    TH_CHECK(th_str(j, "status") && !strcmp(th_str(j, "status"), "failed") && m &&
+                 strstr(m, "sbatch") && strstr(m, "partition"),
+             "refused: failed with sbatch's reason (%s: %s)", th_str(j, "status"), m ? m : "");
+    cJSON_Delete(j);
+    int n = squeue(q, MAXQ);
+    TH_CHECK(n == expected_slurm, "refused: no Slurm job for it (%d)", n);
+    th_daemon_stop(&d);
+  }
 out:
   if (th_failures) th_daemon_dump_log(&d);
   th_daemon_cleanup(&d);

@@ -99,6 +99,27 @@ static int bench(const char *bin, bool slurm, int n, int s, int m, figures *f) {
   return rc;
 }
 
+/* Slurm on its own, for reference: k sbatch calls of a no-op (seconds per
+ * call) and an array of s no-op tasks until all ended (seconds). */
+static void slurm_alone(int k, int s, double *per_sbatch, double *array_s) {
+  char cmd[512];
+  double t0 = th_now();
+  for (int i = 0; i < k; i++)
+    if (system("sbatch --parsable -o /dev/null --mem=10M --time=1 --job-name=ref-one --wrap true"
+               " >/dev/null") != 0)
+      fprintf(stderr, "sbatch failed\n");
+  *per_sbatch = (th_now() - t0) / k;
+  /* Let those end before the array starts. */
+  while (system("test -z \"$(squeue -h -n ref-one -t PD,R,CG -o %i | head -1)\"") != 0) th_sleep_ms(100);
+  snprintf(cmd, sizeof cmd,
+           "sbatch --parsable -o /dev/null --mem=10M --time=1 --job-name=ref-array"
+           " --array=0-%d --wrap true >/dev/null", s - 1);
+  t0 = th_now();
+  if (system(cmd) != 0) fprintf(stderr, "sbatch --array failed\n");
+  while (system("test -z \"$(squeue -h -n ref-array -t PD,R,CG -o %i | head -1)\"") != 0) th_sleep_ms(100);
+  *array_s = th_now() - t0;
+}
+
 int main(int argc, char **argv) {
   if (argc < 2) return 2;
   int n = argc > 2 ? atoi(argv[2]) : 100;
@@ -107,6 +128,8 @@ int main(int argc, char **argv) {
   figures loc = {0}, sl = {0};
   if (bench(argv[1], false, n, s, m, &loc) != 0) fprintf(stderr, "local: errors\n");
   if (bench(argv[1], true, n, s, m, &sl) != 0) fprintf(stderr, "slurm: errors\n");
+  double per_sbatch = 0, noop_array = 0;
+  slurm_alone(20, s, &per_sbatch, &noop_array);
   printf("\n%d single jobs, a sweep of %d points, %d sequential jobs; small geometric scene\n",
          n, s, m);
   printf("| figure | local | slurm | slurm / local |\n|---|---:|---:|---:|\n");
@@ -122,6 +145,12 @@ int main(int argc, char **argv) {
          loc.done_s / sl.done_s);
   printf("| sweep of %d points done, s | %.2f | %.2f | %.2f |\n", s, loc.sweep_s, sl.sweep_s,
          sl.sweep_s / loc.sweep_s);
+  printf("| Slurm alone: one sbatch of a no-op, s | | %.3f | |\n", per_sbatch);
+  printf("| Slurm alone: array of %d no-op tasks done, s | | %.2f | |\n", s, noop_array);
+  printf("| tumbler's cost per sweep point over Slurm's own, s | | %.3f | |\n",
+         (sl.sweep_s - noop_array) / s);
+  printf("| tumbler's cost per single job handed over, over one sbatch, s | | %.3f | |\n",
+         sl.handover_s / n - per_sbatch);
   printf("| sbatch calls in all (%d + %d singles, 1 sweep) | | %.0f | |\n", m, n, sl.sbatch_calls);
   return 0;
 }
