@@ -70,6 +70,8 @@ static const opt_def options[] = {
      "seconds between squeue polls"},
     {"slurm-time-factor", OPT_DOUBLE, F(slurm_time_factor), 0.1, 1000,
      "sbatch --time = the engine's estimate x this, + 1 minute"},
+    {"slurm-pack", OPT_LONG, F(slurm_pack), 1, 1000,
+     "sweep points / study children run one after the other by one array task"},
     {"config", OPT_STR, F(config), 0, 0, "key = value file with these names"},
 };
 #undef F
@@ -105,6 +107,7 @@ static void defaults(srv_config *c) {
   snprintf(c->executor, sizeof c->executor, "local");
   c->slurm_poll_interval = 1;
   c->slurm_time_factor = 3;
+  c->slurm_pack = 1;
 }
 
 static const opt_def *find(const char *name, size_t len) {

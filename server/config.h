@@ -36,6 +36,7 @@ typedef struct {
   char slurm_shared_dir[1024]; /* "" = the db's directory + /slurm */
   char slurm_tumbler[1024];    /* "" = this binary */
   double slurm_poll_interval, slurm_time_factor;
+  long slurm_pack;             /* sweep points / study children per array task */
   char config[1024];      /* the file read, if any */
 } srv_config;
 

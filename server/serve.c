@@ -122,6 +122,7 @@ static srv_executor *make_slurm(const srv_config *cfg, srv_store *store, const t
                          .time_factor = cfg->slurm_time_factor,
                          .threads_per_job = (int)cfg->threads_per_job,
                          .checkpoint_interval = cfg->checkpoint_interval,
+                         .pack = (int)cfg->slurm_pack,
                          .limits = *limits};
   srv_executor *x = srv_slurm_create(&sc, err, sizeof err);
   if (!x) fprintf(stderr, "tumbler serve: --executor slurm: %s\n", err);

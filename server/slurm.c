@@ -241,27 +241,38 @@ static void rm_rf(const char *path) {
  * Written by the daemon so that nodes need nothing but `tumbler`. */
 static const char script_text[] =
     "#!/bin/bash\n"
-    "# Written by tumbler serve (server/slurm.c): runs one job of a batch list\n"
-    "# with `tumbler run`, the same pipeline as the daemon's own workers.\n"
-    "list=$1 shared=$2 tumbler=$3 threads=$4 ckpt=$5\n"
-    "i=$(( ${SLURM_ARRAY_TASK_ID:-0} + 1 ))\n"
-    "id=$(sed -n \"${i}p\" \"$list\")\n"
-    "[ -n \"$id\" ] || { echo \"tumbler: no line $i in $list\" >&2; exit 3; }\n"
-    "cd \"$shared/jobs/$id\" || exit 3\n"
-    "rm -f exit\n"
-    "echo \"${SLURM_JOB_ID:-0} ${SLURM_RESTART_COUNT:-0}\" > slurm-id\n"
+    "# Written by tumbler serve (server/slurm.c): runs the jobs of one array\n"
+    "# task (PACK lines of the batch list; one for a single job) with\n"
+    "# `tumbler run`, the same pipeline as the daemon's own workers.\n"
+    "list=$1 shared=$2 tumbler=$3 threads=$4 ckpt=$5 pack=${6:-1}\n"
     "export OMP_NUM_THREADS=${SLURM_CPUS_PER_TASK:-$threads}\n"
-    "ck=()\n"
-    "[ \"$ckpt\" != 0 ] && ck=(--checkpoint checkpoint --checkpoint-every \"$ckpt\")\n"
-    "rm -rf artifacts.part\n"
-    "\"$tumbler\" run --threads \"$threads\" \"${ck[@]}\" --progress progress \\\n"
-    "  --artifacts artifacts.part scene.json > result.part 2> stderr\n"
-    "rc=$?\n"
-    "if [ $rc -eq 0 ]; then\n"
-    "  rm -rf artifacts && mv artifacts.part artifacts && mv result.part result.json || rc=4\n"
-    "fi\n"
-    "echo $rc > exit.part && mv exit.part exit\n"
-    "exit $rc\n";
+    "run_one() {\n"
+    "  rm -f exit\n"
+    "  echo \"${SLURM_JOB_ID:-0} ${SLURM_RESTART_COUNT:-0}\" > slurm-id\n"
+    "  local ck=()\n"
+    "  [ \"$ckpt\" != 0 ] && ck=(--checkpoint checkpoint --checkpoint-every \"$ckpt\")\n"
+    "  rm -rf artifacts.part\n"
+    "  \"$tumbler\" run --threads \"$threads\" \"${ck[@]}\" --progress progress \\\n"
+    "    --artifacts artifacts.part scene.json > result.part 2> stderr\n"
+    "  local rc=$?\n"
+    "  if [ $rc -eq 0 ]; then\n"
+    "    rm -rf artifacts && mv artifacts.part artifacts && mv result.part result.json || rc=4\n"
+    "  fi\n"
+    "  echo $rc > exit.part && mv exit.part exit\n"
+    "  return $rc\n"
+    "}\n"
+    "first=$(( ${SLURM_ARRAY_TASK_ID:-0} * pack + 1 ))\n"
+    "status=0\n"
+    "for i in $(seq \"$first\" $(( first + pack - 1 ))); do\n"
+    "  id=$(sed -n \"${i}p\" \"$list\")\n"
+    "  [ -n \"$id\" ] || break\n"
+    "  # Gone: imported after an earlier attempt of this task. Exit 0: done\n"
+    "  # by it, not imported yet. Either way not again.\n"
+    "  [ -d \"$shared/jobs/$id\" ] || continue\n"
+    "  [ \"$(cat \"$shared/jobs/$id/exit\" 2>/dev/null)\" = 0 ] && continue\n"
+    "  (cd \"$shared/jobs/$id\" && run_one) || status=$?\n"
+    "done\n"
+    "exit $status\n";
 
 /* ---- Slurm states -------------------------------------------------------------------- */
 
@@ -579,6 +590,22 @@ static void poll_round(slurm_x *x) {
       fprintf(stderr, "slurm: job %s (Slurm %s) requeued (%s, restarts %d)\n", r->id,
               r->slurm_id, e->reason, e->restarts);
     }
+    int64_t when = 0;
+    int rc_file = running ? exit_status(x, r->id, &when) : -1;
+    if (rc_file >= 0) {
+      /* Its run is over (a packed task goes on with the next line, or
+       * Slurm has yet to see the script end): no need to wait. */
+      if (rc_file == 0) {
+        import_job(x, r, when);
+      } else {
+        char detail[600], msg[900];
+        stderr_detail(x, r->id, detail, sizeof detail);
+        snprintf(msg, sizeof msg, "Slurm job %s: tumbler run exited %d%s%s", r->slurm_id,
+                 rc_file, detail[0] ? ": " : "", detail);
+        fail_job(x, r, msg, when);
+      }
+      continue;
+    }
     if (running && strcmp(e->state, "RUNNING") == 0) {
       o->progress = progress_of(x, r->id);
       /* Half a percent is the resolution worth a write. */
@@ -772,20 +799,25 @@ static void slurm_submit(srv_executor *base, const int64_t *seqs, size_t n) {
     goto out; /* the jobs stay accepted in the store: the next start retries */
   }
   srv_buf_free(&list);
-  long intended = srv_slurm_intend(x->cfg.store, todo, m, tag, array, ok);
+  /* An array task runs `pack` consecutive lines of the list. */
+  int pack = array ? x->cfg.pack : 0;
+  size_t tasks = array ? (m + (size_t)pack - 1) / (size_t)pack : 1;
+  long intended = srv_slurm_intend(x->cfg.store, todo, m, tag, pack, ok);
   if (intended <= 0) goto out; /* dismissed meanwhile, or the store refused */
-  if (intended < (long)m) array = true; /* list lines stay aligned with indexes */
 
   long minutes, mib;
+  /* A task runs up to `pack` jobs one after the other. */
+  if (pack > 1) worst.seconds *= (double)((size_t)pack < m ? (size_t)pack : m);
   limits_of(x, &worst, &minutes, &mib);
   char a_name[128], a_out[1300], a_time[32], a_mem[32], a_cpus[32], a_part[300], a_acct[300],
-      a_array[48], a_threads[16], a_ckpt[32];
+      a_array[48], a_threads[16], a_ckpt[32], a_pack[16];
   snprintf(a_name, sizeof a_name, "--job-name=%s", tag);
   snprintf(a_out, sizeof a_out, "--output=%s/logs/%s_%s.out", x->shared, tag, array ? "%a" : "0");
   snprintf(a_time, sizeof a_time, "--time=%ld", minutes);
   snprintf(a_mem, sizeof a_mem, "--mem=%ldM", mib);
   snprintf(a_cpus, sizeof a_cpus, "--cpus-per-task=%d", x->cfg.threads_per_job);
-  snprintf(a_array, sizeof a_array, "--array=0-%zu", m - 1);
+  snprintf(a_array, sizeof a_array, "--array=0-%zu", tasks - 1);
+  snprintf(a_pack, sizeof a_pack, "%d", pack > 0 ? pack : 1);
   snprintf(a_threads, sizeof a_threads, "%d", x->cfg.threads_per_job);
   snprintf(a_ckpt, sizeof a_ckpt, "%g", x->cfg.checkpoint_interval);
   char *argv[MAX_ARGS * 2] = {"sbatch", "--parsable", a_name, "--comment=tumbler",
@@ -808,6 +840,7 @@ static void slurm_submit(srv_executor *base, const int64_t *seqs, size_t n) {
   argv[k++] = x->tumbler;
   argv[k++] = a_threads;
   argv[k++] = a_ckpt;
+  argv[k++] = a_pack;
   argv[k] = NULL;
   char out[4096], err[2048];
   int rc = -1;
@@ -988,6 +1021,7 @@ srv_executor *srv_slurm_create(const srv_slurm_config *cfg, char *err, size_t er
   if (x->cfg.poll_interval <= 0) x->cfg.poll_interval = 1;
   if (x->cfg.time_factor <= 0) x->cfg.time_factor = 3;
   if (x->cfg.threads_per_job < 1) x->cfg.threads_per_job = 1;
+  if (x->cfg.pack < 1) x->cfg.pack = 1;
   snprintf(x->shared, sizeof x->shared, "%s", cfg->shared_dir);
   snprintf(x->tumbler, sizeof x->tumbler, "%s", cfg->tumbler);
   snprintf(x->script, sizeof x->script, "%s/tumbler-job.sh", x->shared);

@@ -22,6 +22,7 @@ typedef struct {
   double time_factor;              /* --time = estimate.seconds * this (+1 min) */
   int threads_per_job;             /* --cpus-per-task and `run --threads` */
   double checkpoint_interval;      /* `run --checkpoint-every`; 0 = none */
+  int pack;                        /* jobs of a batch run by one array task */
   tm_limits limits;
 } srv_slurm_config;
 

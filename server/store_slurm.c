@@ -35,7 +35,7 @@ typedef struct {
   const int64_t *seqs;
   size_t n;
   const char *tag;
-  bool array;
+  int pack;
   bool *ok;
   long count;
 } intend_arg;
@@ -51,8 +51,8 @@ static int op_intend(srv_store *s, void *p) {
     if (!st) return -1;
     sqlite3_bind_int64(st, 1, a->seqs[i]);
     sqlite3_bind_text(st, 2, a->tag, -1, SQLITE_STATIC);
-    if (a->array)
-      sqlite3_bind_int64(st, 3, (sqlite3_int64)i);
+    if (a->pack > 0)
+      sqlite3_bind_int64(st, 3, (sqlite3_int64)(i / (size_t)a->pack));
     else
       sqlite3_bind_null(st, 3);
     sqlite3_bind_int64(st, 4, now);
@@ -65,9 +65,9 @@ static int op_intend(srv_store *s, void *p) {
   return 0;
 }
 
-long srv_slurm_intend(srv_store *s, const int64_t *seqs, size_t n, const char *tag, bool array,
+long srv_slurm_intend(srv_store *s, const int64_t *seqs, size_t n, const char *tag, int pack,
                       bool *ok) {
-  intend_arg a = {.seqs = seqs, .n = n, .tag = tag, .array = array, .ok = ok};
+  intend_arg a = {.seqs = seqs, .n = n, .tag = tag, .pack = pack, .ok = ok};
   return srv_store_ext_write(s, op_intend, &a) == 0 ? a.count : -1;
 }
 

@@ -14,7 +14,7 @@ typedef struct {
   int64_t seq;
   char id[32];           /* the public job id */
   char tag[64];          /* sbatch --job-name */
-  int array_index;       /* -1 for a single job */
+  int array_index;       /* its array task, -1 for a single job */
   char slurm_id[48];     /* "" while only intended */
   char slurm_state[24];
   int restarts;
@@ -22,10 +22,11 @@ typedef struct {
   double progress;       /* jobs.progress */
 } srv_slurm_row;
 
-/* Writes the intent rows of one sbatch (tag; array_index i for seqs[i] when
- * `array`, else NULL) for those of seqs that are still accepted; ok[i] says
- * which. Returns how many, -1 on error. */
-long srv_slurm_intend(srv_store *s, const int64_t *seqs, size_t n, const char *tag, bool array,
+/* Writes the intent rows of one sbatch (tag) for those of seqs that are
+ * still accepted; ok[i] says which. seqs[i] runs in array task i / pack, or
+ * as a single job (array_index NULL) when pack is 0. Returns how many, -1
+ * on error. */
+long srv_slurm_intend(srv_store *s, const int64_t *seqs, size_t n, const char *tag, int pack,
                       bool *ok);
 /* The submission went through: slurm_id = job_id (array: "job_id_INDEX") for
  * every row of tag, in one transaction. 0 or -1. */

@@ -238,7 +238,7 @@ int main(int argc, char **argv) {
     snprintf(text, sizeof text,
              "executor = slurm\nslurm-partition = debug\nslurm-shared-dir = %s/shared\n"
              "slurm-sbatch-args = --nice=0 --kill-on-invalid-dep=yes\n"
-             "slurm-poll-interval = 0.2\nslurm-tumbler = %s\n",
+             "slurm-poll-interval = 0.2\nslurm-tumbler = %s\nslurm-pack = 2\n",
              d.dir, argv[1]);
     th_write_file(&d, "slurm.conf", text, conf, sizeof conf);
   }
@@ -250,7 +250,7 @@ int main(int argc, char **argv) {
   char a[32], s[32];
   TH_CHECK(th_submit(&d, scene_a, a, sizeof a) == 201, "slurm: job accepted");
   TH_CHECK(th_submit(&d, SWEEP, s, sizeof s) == 201, "slurm: sweep accepted");
-  expected_slurm += 1 + SWEEP_N;
+  expected_slurm += 1 + (SWEEP_N + 1) / 2;
   if (wait_ok(&d, a, 60, "slurm job")) {
     cJSON *arts = NULL;
     char *got = result_text(&d, a, &arts);
@@ -299,8 +299,9 @@ int main(int argc, char **argv) {
         if (u && !array_id[0]) snprintf(array_id, sizeof array_id, "%.*s", (int)(u - q[i].id), q[i].id);
         if (u && strncmp(q[i].id, array_id, strlen(array_id)) == 0) tasks++;
       }
-    TH_CHECK(array_id[0] && tasks == SWEEP_N, "the sweep's points ran as one job array (%s, %d tasks)",
-             array_id, tasks);
+    /* slurm-pack = 2: two points a task. */
+    TH_CHECK(array_id[0] && tasks == (SWEEP_N + 1) / 2,
+             "the sweep's points ran as one job array, 2 a task (%s, %d tasks)", array_id, tasks);
   }
 
   /* /health and /metrics: executor, jobs in Slurm by state, import lag. */
