@@ -523,6 +523,16 @@ static double progress_of(const slurm_x *x, const char *id) {
   return 100.0 * (f < 0 ? 0 : f > 1 ? 1 : f);
 }
 
+/* True when another job that is still wanted runs in r's Slurm task. */
+static bool task_shared(const srv_slurm_row *rows, size_t n, const srv_slurm_row *r) {
+  if (r->array_index < 0) return false;
+  for (size_t i = 0; i < n; i++)
+    if (&rows[i] != r && strcmp(rows[i].slurm_id, r->slurm_id) == 0 &&
+        (strcmp(rows[i].job_state, "accepted") == 0 || strcmp(rows[i].job_state, "running") == 0))
+      return true;
+  return false;
+}
+
 static void poll_round(slurm_x *x) {
   size_t n = 0, nq = 0;
   srv_slurm_row *rows = srv_slurm_active(x->cfg.store, &n);
@@ -547,8 +557,10 @@ static void poll_round(slurm_x *x) {
     const sq_entry *e = q ? find_entry(q, nq, r->slurm_id) : NULL;
     if (strcmp(r->job_state, "dismissed") == 0 || strcmp(r->job_state, "successful") == 0 ||
         strcmp(r->job_state, "failed") == 0) {
-      /* Dismissed over HTTP (or ended elsewhere): stop it on the cluster. */
-      if (!e || state_is(e->state, st_pending) || state_is(e->state, st_running))
+      /* Dismissed over HTTP (or ended elsewhere): stop it on the cluster,
+       * unless its array task also runs other jobs still wanted (pack). */
+      if ((!e || state_is(e->state, st_pending) || state_is(e->state, st_running)) &&
+          !task_shared(rows, n, r))
         cancel[n_cancel++] = r->slurm_id;
       srv_slurm_forget(x->cfg.store, r->seq);
       continue;

@@ -7,7 +7,8 @@
  *   sweep       one sweep of S points (Slurm: one job array).
  * The overhead per job is the latency of Slurm minus that of the local pool.
  * Usage (inside tests/slurm/cluster.sh, see run.sh):
- *   bench_slurm TUMBLER [N=100] [S=50] [M=10] */
+ *   bench_slurm TUMBLER [N=100] [S=50] [M=10] [PACK=10]
+ * (the sweep runs a second time with PACK points an array task). */
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -40,7 +41,7 @@ static int done(th_daemon *d, const char *id) {
   return ok;
 }
 
-static int bench(const char *bin, bool slurm, int n, int s, int m, figures *f) {
+static int bench(const char *bin, bool slurm, int n, int s, int m, int pack, figures *f) {
   th_daemon d;
   if (th_daemon_init(&d, bin) != 0) return -1;
   static char shared[400];
@@ -52,6 +53,9 @@ static int bench(const char *bin, bool slurm, int n, int s, int m, figures *f) {
     th_daemon_arg(&d, "--executor=slurm");
     th_daemon_arg(&d, shared);
     th_daemon_arg(&d, "--slurm-poll-interval=0.2");
+    static char pk[32];
+    snprintf(pk, sizeof pk, "--slurm-pack=%d", pack);
+    th_daemon_arg(&d, pk);
   }
   if (th_daemon_start(&d) != 0) return -1;
   int rc = 0;
@@ -125,9 +129,12 @@ int main(int argc, char **argv) {
   int n = argc > 2 ? atoi(argv[2]) : 100;
   int s = argc > 3 ? atoi(argv[3]) : 50;
   int m = argc > 4 ? atoi(argv[4]) : 10;
-  figures loc = {0}, sl = {0};
-  if (bench(argv[1], false, n, s, m, &loc) != 0) fprintf(stderr, "local: errors\n");
-  if (bench(argv[1], true, n, s, m, &sl) != 0) fprintf(stderr, "slurm: errors\n");
+  int pack = argc > 5 ? atoi(argv[5]) : 10;
+  figures loc = {0}, sl = {0}, sp = {0};
+  if (bench(argv[1], false, n, s, m, 1, &loc) != 0) fprintf(stderr, "local: errors\n");
+  if (bench(argv[1], true, n, s, m, 1, &sl) != 0) fprintf(stderr, "slurm: errors\n");
+  /* The sweep again with `pack` points an array task. */
+  if (bench(argv[1], true, 0, s, 0, pack, &sp) != 0) fprintf(stderr, "slurm pack: errors\n");
   double per_sbatch = 0, noop_array = 0;
   slurm_alone(20, s, &per_sbatch, &noop_array);
   printf("\n%d single jobs, a sweep of %d points, %d sequential jobs; small geometric scene\n",
@@ -145,6 +152,8 @@ int main(int argc, char **argv) {
          loc.done_s / sl.done_s);
   printf("| sweep of %d points done, s | %.2f | %.2f | %.2f |\n", s, loc.sweep_s, sl.sweep_s,
          sl.sweep_s / loc.sweep_s);
+  printf("| sweep of %d points, slurm-pack %d (%d tasks), s | %.2f | %.2f | %.2f |\n", s, pack,
+         (s + pack - 1) / pack, loc.sweep_s, sp.sweep_s, sp.sweep_s / loc.sweep_s);
   printf("| Slurm alone: one sbatch of a no-op, s | | %.3f | |\n", per_sbatch);
   printf("| Slurm alone: array of %d no-op tasks done, s | | %.2f | |\n", s, noop_array);
   printf("| tumbler's cost per sweep point over Slurm's own, s | | %.3f | |\n",

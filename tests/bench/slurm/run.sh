@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Starts the private single-node Slurm of tests/slurm/cluster.sh and runs
-# bench_slurm against it: bash tests/bench/slurm/run.sh [N] [SWEEP] [M]
+# bench_slurm against it: bash tests/bench/slurm/run.sh [N] [SWEEP] [M] [PACK]
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 [ -x build/tests/bench/slurm/bench_slurm ] || {
