@@ -65,6 +65,7 @@ typedef struct {
   long by_state[6]; /* pending, running, completing, requeued, other, intended */
   char last_error[256];
   double last_poll; /* monotonic */
+  char inflight[64]; /* tag of the sbatch the dispatcher is making, "" if none */
   unsigned long sbatch_calls, sbatch_jobs, sbatch_failures, imports, failures, cancels,
       reattached, found_after_crash, requeues;
   double lag_sum, lag_max, lag_last;
@@ -551,8 +552,18 @@ static void poll_round(slurm_x *x) {
   for (size_t i = 0; obs && cancel && i < n; i++) {
     srv_slurm_row *r = &rows[i];
     if (!r->slurm_id[0]) {
-      by[5]++;
-      continue; /* sbatch in flight (or a crash before it: the dispatcher decides) */
+      /* sbatch in flight, or a crash before its record: the dispatcher
+       * decides when the job comes back from the queue. A job that ended
+       * meanwhile (dismissed) has nothing left to decide. */
+      pthread_mutex_lock(&x->mu);
+      bool inflight = strcmp(x->inflight, r->tag) == 0;
+      pthread_mutex_unlock(&x->mu);
+      if (!inflight && strcmp(r->job_state, "accepted") != 0 &&
+          strcmp(r->job_state, "running") != 0)
+        srv_slurm_forget(x->cfg.store, r->seq);
+      else
+        by[5]++;
+      continue;
     }
     const sq_entry *e = q ? find_entry(q, nq, r->slurm_id) : NULL;
     if (strcmp(r->job_state, "dismissed") == 0 || strcmp(r->job_state, "successful") == 0 ||
@@ -563,6 +574,11 @@ static void poll_round(slurm_x *x) {
           !task_shared(rows, n, r))
         cancel[n_cancel++] = r->slurm_id;
       srv_slurm_forget(x->cfg.store, r->seq);
+      if (strcmp(r->job_state, "dismissed") == 0) {
+        char p[1200];
+        job_path(x, r->id, NULL, p, sizeof p);
+        rm_rf(p);
+      }
       continue;
     }
     if (!q) continue; /* squeue failed: nothing is known this round */
@@ -814,6 +830,9 @@ static void slurm_submit(srv_executor *base, const int64_t *seqs, size_t n) {
   /* An array task runs `pack` consecutive lines of the list. */
   int pack = array ? x->cfg.pack : 0;
   size_t tasks = array ? (m + (size_t)pack - 1) / (size_t)pack : 1;
+  pthread_mutex_lock(&x->mu);
+  snprintf(x->inflight, sizeof x->inflight, "%s", tag);
+  pthread_mutex_unlock(&x->mu);
   long intended = srv_slurm_intend(x->cfg.store, todo, m, tag, pack, ok);
   if (intended <= 0) goto out; /* dismissed meanwhile, or the store refused */
 
@@ -894,6 +913,9 @@ static void slurm_submit(srv_executor *base, const int64_t *seqs, size_t n) {
   x->sbatch_jobs += (unsigned long)intended;
   pthread_mutex_unlock(&x->mu);
 out:
+  pthread_mutex_lock(&x->mu);
+  x->inflight[0] = 0;
+  pthread_mutex_unlock(&x->mu);
   free(todo);
   free(ids);
   free(ok);
