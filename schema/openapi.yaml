@@ -872,3 +872,32 @@ components:
         queue_depth: {type: integer, minimum: 0}
         busy_workers: {type: integer, minimum: 0}
         workers: {type: integer, minimum: 1}
+        executor: {type: string, enum: [local, slurm], description: "where jobs run (serve --executor)"}
+        slurm:
+          type: object
+          description: "with --executor slurm: the cluster as the daemon last saw it"
+          properties:
+            partition: {type: string}
+            shared_dir: {type: string}
+            jobs:
+              type: object
+              description: "this daemon's jobs on the cluster, by Slurm state"
+              properties:
+                pending: {type: integer, minimum: 0}
+                running: {type: integer, minimum: 0}
+                completing: {type: integer, minimum: 0}
+                requeued: {type: integer, minimum: 0}
+                other: {type: integer, minimum: 0}
+                submitting: {type: integer, minimum: 0}
+            sbatch_calls: {type: integer, minimum: 0}
+            submitted: {type: integer, minimum: 0, description: "jobs handed to Slurm (array tasks' jobs one each)"}
+            imported: {type: integer, minimum: 0}
+            failed: {type: integer, minimum: 0}
+            requeues_seen: {type: integer, minimum: 0}
+            reattached: {type: integer, minimum: 0, description: "jobs found on the cluster at a restart"}
+            found_after_restart: {type: integer, minimum: 0, description: "submissions found by name after a death between sbatch and its record"}
+            import_lag_last_s: {type: number, minimum: 0}
+            import_lag_mean_s: {type: number, minimum: 0}
+            import_lag_max_s: {type: number, minimum: 0}
+            last_poll_age_s: {type: number}
+            controller: {type: string, description: "ok, or why squeue failed"}
