@@ -50,7 +50,7 @@ free_port() {
 ctld_port=$(free_port)
 slurmd_port=$(free_port)
 [ "$slurmd_port" = "$ctld_port" ] && slurmd_port=$((ctld_port + 1))
-host=$(hostname -s)
+host=$(uname -n); host=${host%%.*}
 cat >"$tmp/slurm.conf" <<CONF
 ClusterName=tumblertest
 SlurmctldHost=$host(127.0.0.1)
