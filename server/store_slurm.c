@@ -1,5 +1,6 @@
 /* SQL of the Slurm executor (see store_slurm.h), run through the store's
- * writer and per-thread readers (store_ext.h). */
+ * writer (each write a savepoint of a group commit) and per-thread readers
+ * (store_impl.h). */
 #include "store_slurm.h"
 
 #include <math.h>
@@ -8,8 +9,14 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "store_ext.h"
+#include "store_impl.h"
 #include "util.h"
+
+/* A cached statement on the calling thread's read-only connection. */
+static sqlite3_stmt *reader_stmt(srv_store *s, const char *sql) {
+  conn *c = store_reader(s);
+  return c ? store_prep(c, sql) : NULL;
+}
 
 static int step_done(sqlite3_stmt *st) {
   int rc = sqlite3_step(st);
@@ -45,8 +52,8 @@ static int op_intend(srv_store *s, void *p) {
   int64_t now = srv_now_ms();
   for (size_t i = 0; i < a->n; i++) {
     a->ok[i] = false;
-    sqlite3_stmt *st = srv_store_ext_wstmt(
-        s, "INSERT OR REPLACE INTO slurm_jobs (seq, tag, array_index, intent_ms)"
+    sqlite3_stmt *st = store_prep(
+        s->w, "INSERT OR REPLACE INTO slurm_jobs (seq, tag, array_index, intent_ms)"
            " SELECT seq, ?2, ?3, ?4 FROM jobs WHERE seq = ?1 AND state = 'accepted'");
     if (!st) return -1;
     sqlite3_bind_int64(st, 1, a->seqs[i]);
@@ -57,7 +64,7 @@ static int op_intend(srv_store *s, void *p) {
       sqlite3_bind_null(st, 3);
     sqlite3_bind_int64(st, 4, now);
     if (step_done(st) != 0) return -1;
-    if (srv_store_ext_changes(s)) {
+    if (sqlite3_changes(s->w->db)) {
       a->ok[i] = true;
       a->count++;
     }
@@ -68,7 +75,7 @@ static int op_intend(srv_store *s, void *p) {
 long srv_slurm_intend(srv_store *s, const int64_t *seqs, size_t n, const char *tag, int pack,
                       bool *ok) {
   intend_arg a = {.seqs = seqs, .n = n, .tag = tag, .pack = pack, .ok = ok};
-  return srv_store_ext_write(s, op_intend, &a) == 0 ? a.count : -1;
+  return store_write_sync(s, op_intend, &a) == 0 ? a.count : -1;
 }
 
 typedef struct {
@@ -78,8 +85,8 @@ typedef struct {
 
 static int op_record(srv_store *s, void *p) {
   record_arg *a = p;
-  sqlite3_stmt *st = srv_store_ext_wstmt(
-      s, "UPDATE slurm_jobs SET slurm_id = CASE WHEN array_index IS NULL THEN ?2"
+  sqlite3_stmt *st = store_prep(
+      s->w, "UPDATE slurm_jobs SET slurm_id = CASE WHEN array_index IS NULL THEN ?2"
          " ELSE ?2 || '_' || array_index END, submitted_ms = ?3, slurm_state = 'PENDING'"
          " WHERE tag = ?1 AND done = 0");
   if (!st) return -1;
@@ -91,14 +98,14 @@ static int op_record(srv_store *s, void *p) {
 
 int srv_slurm_record(srv_store *s, const char *tag, const char *job_id, bool array) {
   record_arg a = {.tag = tag, .job_id = job_id, .array = array};
-  return srv_store_ext_write(s, op_record, &a);
+  return store_write_sync(s, op_record, &a);
 }
 
 static int op_unintend(srv_store *s, void *p) {
   record_arg *a = p;
   if (a->message) {
-    sqlite3_stmt *st = srv_store_ext_wstmt(
-        s, "UPDATE jobs SET state = 'failed', finished_ms = ?2, message = ?3 WHERE seq IN"
+    sqlite3_stmt *st = store_prep(
+        s->w, "UPDATE jobs SET state = 'failed', finished_ms = ?2, message = ?3 WHERE seq IN"
            " (SELECT seq FROM slurm_jobs WHERE tag = ?1 AND done = 0)"
            " AND state IN ('accepted', 'running')");
     if (!st) return -1;
@@ -107,7 +114,7 @@ static int op_unintend(srv_store *s, void *p) {
     sqlite3_bind_text(st, 3, a->message, -1, SQLITE_STATIC);
     if (step_done(st) != 0) return -1;
   }
-  sqlite3_stmt *st = srv_store_ext_wstmt(s, "DELETE FROM slurm_jobs WHERE tag = ?1 AND done = 0");
+  sqlite3_stmt *st = store_prep(s->w, "DELETE FROM slurm_jobs WHERE tag = ?1 AND done = 0");
   if (!st) return -1;
   sqlite3_bind_text(st, 1, a->tag, -1, SQLITE_STATIC);
   return step_done(st);
@@ -115,7 +122,7 @@ static int op_unintend(srv_store *s, void *p) {
 
 int srv_slurm_unintend(srv_store *s, const char *tag, const char *message) {
   record_arg a = {.tag = tag, .message = message};
-  return srv_store_ext_write(s, op_unintend, &a);
+  return store_write_sync(s, op_unintend, &a);
 }
 
 /* ---- reads ------------------------------------------------------------------- */
@@ -138,7 +145,7 @@ static void row_read(sqlite3_stmt *st, srv_slurm_row *r) {
 
 srv_slurm_row *srv_slurm_active(srv_store *s, size_t *n) {
   *n = 0;
-  sqlite3_stmt *st = srv_store_ext_rstmt(
+  sqlite3_stmt *st = reader_stmt(
       s, "SELECT " ROW_COLS " FROM slurm_jobs s JOIN jobs j ON j.seq = s.seq"
          " WHERE s.done = 0 ORDER BY s.seq");
   if (!st) return NULL;
@@ -158,7 +165,7 @@ srv_slurm_row *srv_slurm_active(srv_store *s, size_t *n) {
 }
 
 bool srv_slurm_get(srv_store *s, int64_t seq, srv_slurm_row *r) {
-  sqlite3_stmt *st = srv_store_ext_rstmt(
+  sqlite3_stmt *st = reader_stmt(
       s, "SELECT " ROW_COLS " FROM slurm_jobs s JOIN jobs j ON j.seq = s.seq"
          " WHERE s.seq = ?1 AND s.done = 0");
   if (!st) return false;
@@ -181,8 +188,8 @@ static int op_observe(srv_store *s, void *p) {
   int64_t now = srv_now_ms();
   for (size_t i = 0; i < a->n; i++) {
     const srv_slurm_obs *o = &a->obs[i];
-    sqlite3_stmt *st = srv_store_ext_wstmt(
-        s, "UPDATE slurm_jobs SET slurm_state = ?2, reason = ?3, restarts = ?4"
+    sqlite3_stmt *st = store_prep(
+        s->w, "UPDATE slurm_jobs SET slurm_state = ?2, reason = ?3, restarts = ?4"
            " WHERE seq = ?1 AND done = 0");
     if (!st) return -1;
     sqlite3_bind_int64(st, 1, o->seq);
@@ -192,8 +199,8 @@ static int op_observe(srv_store *s, void *p) {
     if (step_done(st) != 0) return -1;
     if (o->job_state && strcmp(o->job_state, "running") == 0) {
       /* Started (again): attempts counts Slurm's starts of it. */
-      st = srv_store_ext_wstmt(
-          s, "UPDATE jobs SET state = 'running', started_ms = ?2, progress = 0,"
+      st = store_prep(
+          s->w, "UPDATE jobs SET state = 'running', started_ms = ?2, progress = 0,"
              " attempts = ?3, message = NULL WHERE seq = ?1 AND state = 'accepted'");
       if (!st) return -1;
       sqlite3_bind_int64(st, 1, o->seq);
@@ -201,8 +208,8 @@ static int op_observe(srv_store *s, void *p) {
       sqlite3_bind_int(st, 3, o->restarts + 1);
       if (step_done(st) != 0) return -1;
     } else if (o->job_state && strcmp(o->job_state, "accepted") == 0) {
-      st = srv_store_ext_wstmt(
-          s, "UPDATE jobs SET state = 'accepted', progress = 0, message = ?2"
+      st = store_prep(
+          s->w, "UPDATE jobs SET state = 'accepted', progress = 0, message = ?2"
              " WHERE seq = ?1 AND state = 'running'");
       if (!st) return -1;
       sqlite3_bind_int64(st, 1, o->seq);
@@ -210,8 +217,8 @@ static int op_observe(srv_store *s, void *p) {
       if (step_done(st) != 0) return -1;
     }
     if (!isnan(o->progress)) {
-      st = srv_store_ext_wstmt(
-          s, "UPDATE jobs SET progress = ?2 WHERE seq = ?1 AND state = 'running'");
+      st = store_prep(
+          s->w, "UPDATE jobs SET progress = ?2 WHERE seq = ?1 AND state = 'running'");
       if (!st) return -1;
       sqlite3_bind_int64(st, 1, o->seq);
       sqlite3_bind_double(st, 2, o->progress);
@@ -224,7 +231,7 @@ static int op_observe(srv_store *s, void *p) {
 int srv_slurm_observe(srv_store *s, const srv_slurm_obs *obs, size_t n) {
   if (!n) return 0;
   observe_arg a = {.obs = obs, .n = n};
-  return srv_store_ext_write(s, op_observe, &a);
+  return store_write_sync(s, op_observe, &a);
 }
 
 typedef struct {
@@ -235,8 +242,8 @@ typedef struct {
 } end_arg;
 
 static int row_done(srv_store *s, int64_t seq, int64_t ended_ms) {
-  sqlite3_stmt *st = srv_store_ext_wstmt(
-      s, "UPDATE slurm_jobs SET done = 1, ended_ms = ?2, imported_ms = ?3 WHERE seq = ?1");
+  sqlite3_stmt *st = store_prep(
+      s->w, "UPDATE slurm_jobs SET done = 1, ended_ms = ?2, imported_ms = ?3 WHERE seq = ?1");
   if (!st) return -1;
   sqlite3_bind_int64(st, 1, seq);
   if (ended_ms > 0)
@@ -250,14 +257,14 @@ static int row_done(srv_store *s, int64_t seq, int64_t ended_ms) {
 static int op_import(srv_store *s, void *p) {
   end_arg *a = p;
   /* A job that ran between two polls was never seen running. */
-  sqlite3_stmt *st = srv_store_ext_wstmt(
-      s, "UPDATE jobs SET state = 'running', started_ms = coalesce(started_ms, ?2),"
+  sqlite3_stmt *st = store_prep(
+      s->w, "UPDATE jobs SET state = 'running', started_ms = coalesce(started_ms, ?2),"
          " attempts = max(attempts, 1) WHERE seq = ?1 AND state = 'accepted'");
   if (!st) return -1;
   sqlite3_bind_int64(st, 1, a->seq);
   sqlite3_bind_int64(st, 2, srv_now_ms());
   if (step_done(st) != 0) return -1;
-  int rc = srv_store_ext_finish(s, a->seq, a->out);
+  int rc = store_op_finish(s, a->seq, a->out);
   if (rc < 0) return -1;
   a->changed = rc == 0;
   return row_done(s, a->seq, a->ended_ms);
@@ -265,14 +272,14 @@ static int op_import(srv_store *s, void *p) {
 
 int srv_slurm_import(srv_store *s, int64_t seq, const srv_job_output *out, int64_t ended_ms) {
   end_arg a = {.seq = seq, .out = out, .ended_ms = ended_ms};
-  int rc = srv_store_ext_write(s, op_import, &a);
+  int rc = store_write_sync(s, op_import, &a);
   return rc != 0 ? -1 : a.changed ? 0 : 1;
 }
 
 static int op_fail(srv_store *s, void *p) {
   end_arg *a = p;
-  sqlite3_stmt *st = srv_store_ext_wstmt(
-      s, "UPDATE jobs SET state = 'failed', finished_ms = ?2, message = ?3,"
+  sqlite3_stmt *st = store_prep(
+      s->w, "UPDATE jobs SET state = 'failed', finished_ms = ?2, message = ?3,"
          " started_ms = coalesce(started_ms, ?2)"
          " WHERE seq = ?1 AND state IN ('accepted', 'running')");
   if (!st) return -1;
@@ -280,14 +287,14 @@ static int op_fail(srv_store *s, void *p) {
   sqlite3_bind_int64(st, 2, srv_now_ms());
   sqlite3_bind_text(st, 3, a->message, -1, SQLITE_STATIC);
   if (step_done(st) != 0) return -1;
-  a->changed = srv_store_ext_changes(s);
+  a->changed = sqlite3_changes(s->w->db);
   return row_done(s, a->seq, a->ended_ms);
 }
 
 int srv_slurm_fail(srv_store *s, int64_t seq, const char *message, int64_t ended_ms) {
   end_arg a = {.seq = seq, .message = message ? message : "failed on the cluster",
                .ended_ms = ended_ms};
-  int rc = srv_store_ext_write(s, op_fail, &a);
+  int rc = store_write_sync(s, op_fail, &a);
   return rc != 0 ? -1 : a.changed ? 0 : 1;
 }
 
@@ -298,11 +305,11 @@ static int op_forget(srv_store *s, void *p) {
 
 int srv_slurm_forget(srv_store *s, int64_t seq) {
   end_arg a = {.seq = seq};
-  return srv_store_ext_write(s, op_forget, &a);
+  return store_write_sync(s, op_forget, &a);
 }
 
 bool srv_slurm_job_id(srv_store *s, int64_t seq, char id[32]) {
-  sqlite3_stmt *st = srv_store_ext_rstmt(s, "SELECT id FROM jobs WHERE seq = ?1");
+  sqlite3_stmt *st = reader_stmt(s, "SELECT id FROM jobs WHERE seq = ?1");
   if (!st) return false;
   sqlite3_bind_int64(st, 1, seq);
   bool found = sqlite3_step(st) == SQLITE_ROW;

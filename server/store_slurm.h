@@ -1,5 +1,5 @@
 /* The Slurm executor's rows (table slurm_jobs, migration 0005) and the job
- * state changes it makes, on the store's writer and readers (store_ext.h).
+ * state changes it makes, on the store's writer and readers (store_impl.h).
  * Every write below is one transaction (a savepoint of a group commit). */
 #ifndef SRV_STORE_SLURM_H
 #define SRV_STORE_SLURM_H
