@@ -236,7 +236,8 @@ int main(int argc, char **argv) {
   {
     char text[1200];
     snprintf(text, sizeof text,
-             "executor = slurm\nslurm-partition = debug\nslurm-shared-dir = %s/shared\n"
+             "executor = slurm\nslurm-partition = debug\nslurm-account = plant42\n"
+             "slurm-shared-dir = %s/shared\n"
              "slurm-sbatch-args = --nice=0 --kill-on-invalid-dep=yes\n"
              "slurm-poll-interval = 0.2\nslurm-tumbler = %s\nslurm-pack = 2\n",
              d.dir, argv[1]);
@@ -276,6 +277,14 @@ int main(int argc, char **argv) {
     int c = 0;
     slurm_job_of(a, sid, sizeof sid, &c);
     TH_CHECK(c == 1 && strchr(sid, '_') == NULL, "the job is one Slurm job (%d, %s)", c, sid);
+    /* The config file's keys reached sbatch. */
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "scontrol -o show job %s", sid);
+    char *info = sh(cmd);
+    TH_CHECK(strstr(info, "Partition=debug") && strstr(info, "Account=plant42") &&
+                 strstr(info, "Nice=0") && strstr(info, "Requeue=1"),
+             "sbatch got partition, account, the extra args and --requeue (%.300s)", info);
+    free(info);
   }
   if (wait_ok(&d, s, 90, "slurm sweep")) {
     char *got = sweep_text(&d, s);
