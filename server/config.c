@@ -94,7 +94,7 @@ static const opt_def options[] = {
     {"slurm-tumbler", OPT_STR, F(slurm_tumbler), 0, 0,
      "path of tumbler on the nodes (none: this binary's path)", .def = NULL},
     {"slurm-poll-interval", OPT_DOUBLE, F(slurm_poll_interval), 0.05, 3600,
-     "seconds between squeue polls", .def = "1"},
+     "seconds between squeue polls (one squeue for all jobs)", .def = "5"},
     {"slurm-time-factor", OPT_DOUBLE, F(slurm_time_factor), 0.1, 1000,
      "sbatch --time = the engine's estimate x this, + 1 minute", .def = "3"},
     {"slurm-pack", OPT_LONG, F(slurm_pack), 1, 1000,
