@@ -19,9 +19,11 @@ pids=()
 cleanup() {
   # The test's jobs first, so no slurmstepd outlives the cluster.
   [ -f "$tmp/slurm.conf" ] && SLURM_CONF=$tmp/slurm.conf timeout 5 scancel --me >/dev/null 2>&1
-  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null; done
-  [ -f "$tmp/munge/pid" ] && kill -TERM "$(cat "$tmp/munge/pid")" 2>/dev/null
-  for p in "${pids[@]}"; do
+  # slurmd, slurmctld, then munged (they talk through it to the end).
+  local i p
+  for ((i = ${#pids[@]} - 1; i >= 0; i--)); do
+    p=${pids[i]}
+    kill -TERM "$p" 2>/dev/null
     for _ in $(seq 1 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
     kill -KILL "$p" 2>/dev/null
   done
@@ -35,15 +37,26 @@ chmod 700 "$tmp/munge"
 # A fresh key for this cluster only.
 dd if=/dev/urandom of="$tmp/munge/munge.key" bs=1024 count=1 status=none
 chmod 400 "$tmp/munge/munge.key"
-munged --key-file="$tmp/munge/munge.key" --socket="$tmp/munge/sock" \
+# In the foreground (as a child of this script), so that a ctest timeout's
+# kill of the process group takes it down too.
+munged -F --key-file="$tmp/munge/munge.key" --socket="$tmp/munge/sock" \
   --pid-file="$tmp/munge/pid" --log-file="$tmp/munge/log" --seed-file="$tmp/munge/seed" \
-  --force 2>"$tmp/log/munged.err" || skip "munged does not start: $(tail -3 "$tmp/log/munged.err")"
+  --force 2>"$tmp/log/munged.err" &
+pids+=($!)
+for _ in $(seq 1 50); do [ -S "$tmp/munge/sock" ] && break; sleep 0.1; done
+[ -S "$tmp/munge/sock" ] || skip "munged does not start: $(tail -3 "$tmp/log/munged.err")"
 
+# A port below the ephemeral range (32768 up, where outgoing connections
+# take theirs) that no socket of any state holds.
 free_port() {
-  local p
-  for _ in $(seq 1 50); do
-    p=$((20000 + RANDOM % 30000))
-    (exec 3<>/dev/tcp/127.0.0.1/$p) 2>/dev/null || { echo "$p"; return; }
+  local p hex
+  for _ in $(seq 1 100); do
+    p=$((10000 + RANDOM % 22000))
+    hex=$(printf ':%04X ' "$p")
+    grep -qi -- "$hex" /proc/net/tcp /proc/net/tcp6 2>/dev/null && continue
+    (exec 3<>/dev/tcp/127.0.0.1/$p) 2>/dev/null && continue
+    echo "$p"
+    return
   done
   echo 0
 }
@@ -91,8 +104,11 @@ pids+=($!)
 slurmd -D -f "$SLURM_CONF" -N "$host" >"$tmp/log/slurmd.out" 2>&1 &
 pids+=($!)
 up=0
-for _ in $(seq 1 100); do
-  state=$(sinfo -h -N -o %t 2>/dev/null | head -1)
+deadline=$((SECONDS + 30))
+while [ $SECONDS -lt $deadline ]; do
+  kill -0 "${pids[1]}" 2>/dev/null || break # slurmctld died (its log says why)
+  kill -0 "${pids[2]}" 2>/dev/null || break
+  state=$(timeout 5 sinfo -h -N -o %t 2>/dev/null | head -1)
   [ "$state" = idle ] && { up=1; break; }
   sleep 0.2
 done
@@ -102,8 +118,8 @@ if [ $up -ne 1 ]; then
   skip "the single-node cluster did not come up (node state '${state:-none}')"
 fi
 # One job through it, or it is not a cluster.
-probe=$(sbatch --parsable --wait -o "$tmp/probe.out" --mem=10M --time=1 --job-name=probe \
-  --wrap 'echo ok' 2>&1)
+probe=$(timeout 60 sbatch --parsable --wait -o "$tmp/probe.out" --mem=10M --time=1 \
+  --job-name=probe --wrap 'echo ok' 2>&1)
 grep -q ok "$tmp/probe.out" 2>/dev/null ||
   skip "sbatch --wrap 'echo ok' did not run on the cluster: $probe $(tail -5 "$tmp/log/slurmd.log")"
 echo "cluster: slurmctld :$ctld_port, slurmd :$slurmd_port, node $host, 2 CPUs ($tmp)" >&2

@@ -132,10 +132,11 @@ static char *sweep_text(th_daemon *d, const char *id) {
   th_resp_free(&r);
   if (!doc) return strdup("(no result)");
   cJSON *o = cJSON_CreateObject();
-  cJSON_AddItemToObject(o, "sweep",
-                        cJSON_Duplicate(cJSON_GetObjectItemCaseSensitive(doc, "sweep"), 1));
-  cJSON_AddItemToObject(o, "summary",
-                        cJSON_Duplicate(cJSON_GetObjectItemCaseSensitive(doc, "summary"), 1));
+  const char *keys[] = {"sweep", "study", "summary"};
+  for (int i = 0; i < 3; i++) {
+    const cJSON *v = cJSON_GetObjectItemCaseSensitive(doc, keys[i]);
+    if (v) cJSON_AddItemToObject(o, keys[i], cJSON_Duplicate(v, 1));
+  }
   strip_timing(o);
   char *t = cJSON_PrintUnformatted(o);
   cJSON_Delete(o);
@@ -196,6 +197,14 @@ static int attempts_of(th_daemon *d, const char *id) {
   "\"initial\":{\"layout\":\"side_by_side\"},\"outputs\":[\"efficiency\"],\"seed\":5,"       \
   "\"sweep\":{\"parameter\":\"fill.level\",\"from\":0.1,\"to\":0.5,\"step\":0.1}}"
 #define SWEEP_N 5
+/* A study whose later children depend on earlier results (grid, then
+ * golden section): its batches go to Slurm as they come. */
+#define OPTIMUM                                                                             \
+  "{\"study\":\"optimum\",\"label\":\"slurm-optimum\",\"scene\":{\"engine\":\"geometric\","   \
+  "\"container\":{\"shape\":\"regular_polygon\",\"sides\":3,\"radius\":0.1},"              \
+  "\"material\":{\"dynamic_angle\":60,\"static_angle\":52},\"rotation\":{\"revolutions\":10}," \
+  "\"resolution\":{\"cells\":48},\"outputs\":[\"efficiency\"]},"                            \
+  "\"grid\":4,\"replicates\":1,\"tolerance\":0.05}"
 
 static char scene_a[2048];
 
@@ -217,11 +226,17 @@ int main(int argc, char **argv) {
   char la[32], ls[32];
   TH_CHECK(th_submit(&loc, scene_a, la, sizeof la) == 201, "local: job accepted");
   TH_CHECK(th_submit(&loc, SWEEP, ls, sizeof ls) == 201, "local: sweep accepted");
+  char lo[32];
+  TH_CHECK(th_submit(&loc, OPTIMUM, lo, sizeof lo) == 201, "local: optimum study accepted");
   wait_ok(&loc, la, 60, "local job");
   wait_ok(&loc, ls, 60, "local sweep");
   cJSON *local_arts = NULL;
   char *local_a = result_text(&loc, la, &local_arts);
   char *local_sweep = sweep_text(&loc, ls);
+  wait_ok(&loc, lo, 60, "local optimum");
+  char *local_opt = sweep_text(&loc, lo);
+  char lo_ch[16][32];
+  int n_lo = children(&loc, lo, lo_ch, 16);
   char lch[SWEEP_N][32];
   int nlch = children(&loc, ls, lch, SWEEP_N);
   char *local_child[SWEEP_N] = {0};
@@ -311,6 +326,32 @@ int main(int argc, char **argv) {
     /* slurm-pack = 2: two points a task. */
     TH_CHECK(array_id[0] && tasks == (SWEEP_N + 1) / 2,
              "the sweep's points ran as one job array, 2 a task (%s, %d tasks)", array_id, tasks);
+  }
+
+  /* A study's children, batch after batch, through Slurm. */
+  {
+    char o[32];
+    int before = squeue(q, MAXQ);
+    TH_CHECK(th_submit(&d, OPTIMUM, o, sizeof o) == 201, "slurm: optimum study accepted");
+    if (wait_ok(&d, o, 90, "slurm optimum")) {
+      char *got = sweep_text(&d, o);
+      TH_CHECK(strcmp(got, local_opt) == 0, "slurm optimum == local optimum\n  slurm %.300s\n  local %.300s",
+               got, local_opt);
+      free(got);
+      char ch[16][32];
+      int n = children(&d, o, ch, 16);
+      TH_CHECK(n == n_lo && n > 4, "optimum: %d children (local %d)", n, n_lo);
+      /* The first batch (the grid of 4) is one array of 2 tasks (pack 2),
+       * each later point a job of its own. */
+      int nq = squeue(q, MAXQ), first_batch = 0;
+      for (int i = 0; i < nq; i++)
+        if (n > 0 && strstr(q[i].name, ch[0]) && strchr(q[i].id, '_')) first_batch++;
+      TH_CHECK(first_batch == 2, "optimum: its grid went as one array of 2 tasks (%d)", first_batch);
+      /* Later batches are one or two points: a single job or one task. */
+      int made = nq - before;
+      TH_CHECK(made >= (n + 1) / 2 && made <= n - 2, "optimum: %d Slurm jobs for %d children", made, n);
+      expected_slurm += made;
+    }
   }
 
   /* /health and /metrics: executor, jobs in Slurm by state, import lag. */
@@ -526,6 +567,7 @@ out:
   th_daemon_cleanup(&loc);
   free(local_a);
   free(local_sweep);
+  free(local_opt);
   cJSON_Delete(local_arts);
   for (int i = 0; i < SWEEP_N; i++) free(local_child[i]);
   return th_finish("slurm");
