@@ -9,5 +9,5 @@ add_test(NAME slurm_executor
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster.sh $<TARGET_FILE:test_slurm> ${TUMBLER_BIN})
 set_tests_properties(slurm_executor PROPERTIES
   LABELS slurm TIMEOUT 180 SKIP_RETURN_CODE 77 RESOURCE_LOCK tumbler_long_jobs
-  # Long jobs of ~3 s (th_scene_long): long enough to cancel, requeue and kill.
-  ENVIRONMENT "TUMBLER_TEST_LONG_REVS=2500")
+  # Long jobs of ~2 s (th_scene_long): long enough to cancel, requeue and kill.
+  ENVIRONMENT "TUMBLER_TEST_LONG_REVS=1500")
