@@ -707,11 +707,13 @@ static int find_tag(const char *tag, char *job_id, size_t cap) {
   return 0;
 }
 
-/* A job left with only an intent by a daemon that died during sbatch:
- * true if it was submitted after all (the id is then recorded). */
-static bool resolve_intent(slurm_x *x, const srv_slurm_row *r) {
+/* A job left with only an intent (a daemon that died during sbatch, or an
+ * sbatch whose answer was lost): 1 if it was submitted after all (the id is
+ * then recorded), 0 if the cluster has no such job, -1 when that cannot be
+ * told now (squeue failing): submitting again could make it twice. */
+static int resolve_intent(slurm_x *x, const srv_slurm_row *r) {
   char job_id[64];
-  if (find_tag(r->tag, job_id, sizeof job_id) != 0) return false;
+  if (find_tag(r->tag, job_id, sizeof job_id) != 0) return -1;
   if (!job_id[0]) {
     /* Ended and aged out of Slurm's memory? Its attempt left slurm-id. */
     char p[1200];
@@ -722,14 +724,14 @@ static bool resolve_intent(slurm_x *x, const srv_slurm_row *r) {
     /* (An array task's file names its own id, not the array's: such a job
      * is submitted again, which only repeats finished work.) */
   }
-  if (!job_id[0] || strcmp(job_id, "0") == 0) return false;
-  if (srv_slurm_record(x->cfg.store, r->tag, job_id, r->array_index >= 0) != 0) return false;
+  if (!job_id[0] || strcmp(job_id, "0") == 0) return 0;
+  if (srv_slurm_record(x->cfg.store, r->tag, job_id, r->array_index >= 0) != 0) return -1;
   pthread_mutex_lock(&x->mu);
   x->found_after_crash++;
   pthread_mutex_unlock(&x->mu);
   fprintf(stderr, "slurm: job %s was submitted before the restart as Slurm job %s\n", r->id,
           job_id);
-  return true;
+  return 1;
 }
 
 /* Starts a job on the daemon itself: a study (its children come back
@@ -774,9 +776,11 @@ static void limits_of(const slurm_x *x, const tm_estimate *est, long *minutes, l
 static void slurm_submit(srv_executor *base, const int64_t *seqs, size_t n) {
   slurm_x *x = (slurm_x *)base;
   int64_t *todo = calloc(n, sizeof *todo);
+  int64_t *defer = calloc(n, sizeof *defer); /* back to the queue after a pause */
+  size_t n_defer = 0;
   char (*ids)[32] = calloc(n, sizeof *ids);
   bool *ok = calloc(n, sizeof *ok);
-  if (!todo || !ids || !ok) goto out;
+  if (!todo || !ids || !ok || !defer) goto out;
   size_t m = 0;
   tm_estimate worst = {0};
   for (size_t i = 0; i < n; i++) {
@@ -789,7 +793,12 @@ static void slurm_submit(srv_executor *base, const int64_t *seqs, size_t n) {
         pthread_mutex_unlock(&x->mu);
         continue;
       }
-      if (resolve_intent(x, &r)) continue;
+      int found = resolve_intent(x, &r);
+      if (found == 1) continue;
+      if (found < 0) {
+        defer[n_defer++] = seqs[i];
+        continue;
+      }
     }
     tm_estimate est = {0};
     if (take_locally(x, seqs[i], &est)) continue;
@@ -887,6 +896,16 @@ static void slurm_submit(srv_executor *base, const int64_t *seqs, size_t n) {
     sleep(1 + attempt);
   }
   long id = rc == 0 ? atol(out) : 0;
+  if (id <= 0 && rc != 0 && (strstr(err, "contact") || strstr(err, "timed out") ||
+                             strstr(err, "Socket"))) {
+    /* The controller is away. The intent rows stay: the job may have been
+     * taken before the answer was lost, which the next try asks squeue. */
+    fprintf(stderr, "slurm: sbatch failed (%s); the jobs stay accepted and are tried again\n",
+            err);
+    for (size_t i = 0; i < m; i++)
+      if (ok[i]) defer[n_defer++] = todo[i];
+    goto out;
+  }
   if (id <= 0) {
     char msg[2300];
     snprintf(msg, sizeof msg, "sbatch refused the job: %s", err[0] ? err : "no job id");
@@ -916,6 +935,11 @@ out:
   pthread_mutex_lock(&x->mu);
   x->inflight[0] = 0;
   pthread_mutex_unlock(&x->mu);
+  if (n_defer) {
+    sleep(5); /* the dispatcher waits with them: the cluster is away anyway */
+    for (size_t i = 0; i < n_defer; i++) srv_jobs_enqueue(x->jobs, defer[i], false);
+  }
+  free(defer);
   free(todo);
   free(ids);
   free(ok);
