@@ -235,9 +235,13 @@ int srv_serve_main(int argc, char **argv) {
   }
   printf("listening on http://%s:%d\n", host, port);
   fflush(stdout);
-  fprintf(stderr, "tumbler serve: db %s, %ld worker(s) x %ld thread(s), max-queue %ld%s\n",
-          cfg.db, cfg.workers, cfg.threads_per_job, cfg.max_queue,
-          app.n_tokens ? ", bearer auth on" : "");
+  if (slurm)
+    fprintf(stderr, "tumbler serve: db %s, jobs to Slurm x %ld thread(s), max-queue %ld%s\n",
+            cfg.db, cfg.threads_per_job, cfg.max_queue, app.n_tokens ? ", bearer auth on" : "");
+  else
+    fprintf(stderr, "tumbler serve: db %s, %ld worker(s) x %ld thread(s), max-queue %ld%s\n",
+            cfg.db, cfg.workers, cfg.threads_per_job, cfg.max_queue,
+            app.n_tokens ? ", bearer auth on" : "");
 
   int sig = 0;
   sigwait(&sigs, &sig);
