@@ -299,6 +299,12 @@ int main(int argc, char **argv) {
     TH_CHECK(strstr(info, "Partition=debug") && strstr(info, "Account=plant42") &&
                  strstr(info, "Nice=0") && strstr(info, "Requeue=1"),
              "sbatch got partition, account, the extra args and --requeue (%.300s)", info);
+    /* --time and --mem from the estimate: a 0.05 s scene gets the floor
+     * (1 min + the estimate x 3, rounded up) and 128 MiB + 1.5 x its bytes. */
+    const char *ml = strstr(info, "MinMemoryNode=");
+    long mem = ml ? atol(ml + 14) : 0;
+    TH_CHECK(strstr(info, "TimeLimit=00:02:00") && mem >= 128 && mem < 1024,
+             "sbatch --time 2 min and --mem %ld MiB from the estimate", mem);
     free(info);
   }
   if (wait_ok(&d, s, 90, "slurm sweep")) {
