@@ -448,12 +448,24 @@ int main(int argc, char **argv) {
     TH_CHECK(th_submit(&d, th_scene_long("slurm-requeue", 3), id, sizeof id) == 201, "long job 3 accepted");
     expected_slurm++;
     cJSON_Delete(th_wait_job(&d, id, "running,successful,failed", 30));
-    th_sleep_ms(500);
     slurm_job_of(id, sid, sizeof sid, NULL);
+    /* Requeue once Slurm has it RUNNING and tumbler run has begun (not
+     * while the step is still being set up). */
+    double tr = th_now();
+    while (th_now() - tr < 20) {
+      const sq_line *l = slurm_line(sid);
+      cJSON *jj = th_job(&d, id);
+      double p = th_num(jj, "progress", 0);
+      cJSON_Delete(jj);
+      if (l && !strcmp(l->state, "RUNNING") && p > 0) break;
+      th_sleep_ms(50);
+    }
     /* Slurm holds a requeued job back (BeginTime, ~2 min): the operator's
      * StartTime=now lets it run again at once. */
-    snprintf(cmd, sizeof cmd, "scontrol requeue %s", sid);
-    free(sh(cmd));
+    snprintf(cmd, sizeof cmd, "scontrol requeue %s 2>&1 && echo requeue-ok", sid);
+    char *said = sh(cmd);
+    TH_CHECK(strstr(said, "requeue-ok") != NULL, "scontrol requeue %s: %s", sid, said);
+    free(said);
     bool saw_accepted = false, released = false;
     double t0 = th_now();
     cJSON *j = NULL;
