@@ -476,8 +476,16 @@ int main(int argc, char **argv) {
       if (st && !strcmp(st, "accepted")) saw_accepted = true;
       if (st && (!strcmp(st, "successful") || !strcmp(st, "failed"))) break;
       const sq_line *l = released ? NULL : slurm_line(sid);
-      if (l && !strcmp(l->state, "PENDING")) {
-        /* (Only once the old run is gone does the update hold.) */
+      bool old_gone = false;
+      if (l && !strcmp(l->state, "PENDING") && th_now() - t0 > 3) {
+        /* Only once the old run is over (KillWait = 2 s, no COMPLETING
+         * flag left) does the update hold without undoing the requeue. */
+        snprintf(cmd, sizeof cmd, "scontrol -o show job %s", sid);
+        char *info = sh(cmd);
+        old_gone = strstr(info, "JobState=PENDING") && !strstr(info, "COMPLETING");
+        free(info);
+      }
+      if (old_gone) {
         snprintf(cmd, sizeof cmd, "scontrol update JobId=%s StartTime=now", sid);
         free(sh(cmd));
         released = true;
