@@ -51,6 +51,8 @@ TUMBLER_BUILD_PACKAGES=(build-essential cmake pkg-config libmicrohttpd-dev libcj
 # The HTTP fuzz ctest (tests/ci_fuzz): clang with the libFuzzer runtime and
 # clang's OpenMP (Debian 12 names).
 TUMBLER_FUZZ_PACKAGES=(clang libclang-rt-14-dev libomp-dev)
+# What tests/slurm needs: a single-node Slurm started by the test itself.
+TUMBLER_SLURM_PACKAGES=(slurm-wlm munge)
 
 # build_tumbler [TARGET...]: configure ./build (RelWithDebInfo, tests on) and build
 # the targets (all when none is given) with every core.

@@ -29,6 +29,7 @@ typedef struct {
 static const char *const sched_choices[] = {"batch", "idle", "other", NULL};
 static const char *const sync_choices[] = {"normal", "full", NULL};
 static const char *const isolation_choices[] = {"process", "thread", NULL};
+static const char *const executor_choices[] = {"local", "slurm", NULL};
 
 #define F(field) offsetof(srv_config, field), sizeof(((srv_config *)0)->field)
 static const opt_def options[] = {
@@ -78,6 +79,26 @@ static const opt_def options[] = {
      .def = "60"},
     {"integrity-timeout", OPT_DOUBLE, F(integrity_timeout), 0, 86400,
      "time bound of the start-up quick_check, s (0 = skip it)", .def = "10"},
+    {"executor", OPT_STR, F(executor), 0, 0,
+     "where jobs run: local (the worker threads) or slurm (sbatch on a cluster)",
+     .def = "local", .choices = executor_choices},
+    {"slurm-partition", OPT_STR, F(slurm_partition), 0, 0, "sbatch --partition (slurm executor)",
+     .def = NULL},
+    {"slurm-account", OPT_STR, F(slurm_account), 0, 0, "sbatch --account (slurm executor)",
+     .def = NULL},
+    {"slurm-sbatch-args", OPT_STR, F(slurm_sbatch_args), 0, 0,
+     "extra sbatch arguments, split at blanks (--qos=high --constraint=avx2)", .def = NULL},
+    {"slurm-shared-dir", OPT_STR, F(slurm_shared_dir), 0, 0,
+     "directory the daemon and the nodes share, same path on both (none: DB dir/slurm)",
+     .def = NULL},
+    {"slurm-tumbler", OPT_STR, F(slurm_tumbler), 0, 0,
+     "path of tumbler on the nodes (none: this binary's path)", .def = NULL},
+    {"slurm-poll-interval", OPT_DOUBLE, F(slurm_poll_interval), 0.05, 3600,
+     "seconds between squeue polls (one squeue for all jobs)", .def = "5"},
+    {"slurm-time-factor", OPT_DOUBLE, F(slurm_time_factor), 0.1, 1000,
+     "sbatch --time = the engine's estimate x this, + 1 minute", .def = "3"},
+    {"slurm-pack", OPT_LONG, F(slurm_pack), 1, 1000,
+     "sweep points / study children run one after the other by one array task", .def = "1"},
     {"config", OPT_STR, F(config), 0, 0, "key = value file with these names", .def = NULL},
 };
 #undef F
