@@ -11,6 +11,7 @@
 
 #include "../ckpt_buf.h"
 #include "dem_internal.h"
+#include "param.h"
 #include "tumbler/dem_observe.h"
 #include "tumbler/json.h"
 
@@ -25,9 +26,106 @@ static const char *const METHODS[] = {"pour", "lattice", NULL};
 static const char *const DAMPINGS[] = {"calibrated", "paper", NULL};
 static const char *const RDISTS[] = {"uniform", "normal", NULL};
 static const char *const ENDS[] = {"rotating", "fixed", NULL};
+static const char *const BDIRS[] = {"out", "in", NULL};
 static const char *const OUTPUTS[] = {"lacey",          "segregation", "repose_angle",
                                       "kinetic_energy", "snapshots",   "vtk",
                                       "core",           "interface_angle", NULL};
+
+/* Every scalar field the reader reads, written once (engine/param.h): the
+ * reader below reads through these rows and tests/conformance/test_params.c
+ * checks each against schema/engines/dem.schema.json (the hybrid engine reads
+ * the same rows). A NAN default is derived by the reader (length, skin,
+ * impact_speed, inner_radius, wall_friction) or is a placeholder for a field
+ * given in one of two forms (radius or radius_distribution, count or
+ * mass_fraction, fill level or mass_fraction). Not rows: /dem/dt ("auto" or
+ * seconds), the lists (vertices, baffle angles, snapshot times, outputs),
+ * names, and /seed (the driver's). */
+enum {
+  P_SHAPE, P_RADIUS, P_SIDES, P_LENGTH, P_ENDS, P_INNER, P_ARMS, P_BEND, P_B_COUNT,
+  P_B_DEPTH, P_B_WIDTH, P_B_DIR, P_LEVEL, P_FILL_MASS, P_METHOD, P_DIRECTION, P_RPM,
+  P_REVS, P_GRAVITY, P_DT_FRACTION, P_CONTACT_STEPS, P_SKIN, P_DAMPING, P_IMPACT,
+  P_SETTLE_TIME, P_SETTLE_SPEED, P_SERIES, P_PIXELS, P_S_RADIUS, P_S_KIND, P_S_MIN,
+  P_S_MAX, P_S_MEAN, P_S_STD, P_S_DENSITY, P_S_YOUNGS, P_S_POISSON, P_S_FRICTION,
+  P_S_WALL_FRICTION, P_S_RESTITUTION, P_S_KD, P_S_COUNT, P_S_MASS, P_COUNT
+};
+#define NUM TM_PARAM_NUM_ROW
+#define INT TM_PARAM_INT_ROW
+#define ENUM TM_PARAM_ENUM_ROW
+#define NUM_IF TM_PARAM_NUM_ROW_IF
+#define INT_IF TM_PARAM_INT_ROW_IF
+#define ENUM_IF TM_PARAM_ENUM_ROW_IF
+#define STAR "{\"container\": {\"shape\": \"bent_star\"}}"
+#define BAFFLES "{\"container\": {\"baffles\": {\"count\": 1}}}"
+#define UNIFORM "{\"species\": [{\"radius_distribution\": {\"kind\": \"uniform\"}, \"mass_fraction\": 1}]}"
+#define NORMAL "{\"species\": [{\"radius_distribution\": {\"kind\": \"normal\"}, \"mass_fraction\": 1}]}"
+static const tm_param dem_params[P_COUNT] = {
+    [P_SHAPE] = ENUM("/container/shape", SHAPES, "cylinder"),
+    [P_RADIUS] = NUM("/container/radius", 0.05, 0, true, 100, false, "m"),
+    [P_SIDES] = INT("/container/sides", 6, 3, 12),
+    [P_LENGTH] = NUM("/container/length", NAN, 0, true, 100, false, "m"),
+    [P_ENDS] = ENUM("/container/end_walls", ENDS, "rotating"),
+    [P_INNER] = NUM_IF("/container/inner_radius", NAN, 0, true, 100, false, "m", STAR),
+    [P_ARMS] = INT_IF("/container/arms", 5, 3, 12, STAR),
+    [P_BEND] = NUM_IF("/container/bend", 0, -180, false, 180, false, "deg", STAR),
+    [P_B_COUNT] = INT_IF("/container/baffles/count", NAN, 1, TM_BAFFLES_MAX, BAFFLES),
+    [P_B_DEPTH] = NUM_IF("/container/baffles/depth", 0.2, 0, true, 1, false, "", BAFFLES),
+    [P_B_WIDTH] = NUM_IF("/container/baffles/width", 0.15, 0, true, 1, false, "", BAFFLES),
+    [P_B_DIR] = ENUM_IF("/container/baffles/direction", BDIRS, "out", BAFFLES),
+    [P_LEVEL] = NUM("/fill/level", NAN, 0, true, 0.9, false, ""),
+    [P_FILL_MASS] = NUM("/fill/mass_fraction", NAN, 0, true, 0.9, false, ""),
+    [P_METHOD] = ENUM("/fill/method", METHODS, "lattice"),
+    [P_DIRECTION] = ENUM("/rotation/direction", DIRS, "cw"),
+    [P_RPM] = NUM("/rotation/rpm", 10, 0, true, 1000, false, "1/min"),
+    [P_REVS] = NUM("/rotation/revolutions", 1, 0, true, 1e4, false, ""),
+    [P_GRAVITY] = NUM("/gravity", 9.81, 0, false, 1000, false, "m/s^2"),
+    [P_DT_FRACTION] = NUM("/dem/dt_fraction", 0.2, 0, true, 0.5, false, ""),
+    [P_CONTACT_STEPS] = NUM("/dem/contact_steps", 32, 4, false, 1e4, false, ""),
+    [P_SKIN] = NUM("/dem/skin", NAN, 0, true, INFINITY, false, "m"),
+    [P_DAMPING] = ENUM("/dem/damping_model", DAMPINGS, "calibrated"),
+    [P_IMPACT] = NUM("/dem/impact_speed", NAN, 0, true, 1000, false, "m/s"),
+    [P_SETTLE_TIME] = NUM("/dem/settle/max_time", 1.0, 0, false, 1000, false, "s"),
+    [P_SETTLE_SPEED] = NUM("/dem/settle/speed", 0.02, 0, true, 100, false, "m/s"),
+    [P_SERIES] = INT("/dem/series_points", 50, 1, 10000),
+    [P_PIXELS] = INT("/snapshots/pixels", 400, 16, 4096),
+    [P_S_RADIUS] = NUM("/species/*/radius", NAN, 0, true, 1, false, "m"),
+    [P_S_KIND] = ENUM_IF("/species/*/radius_distribution/kind", RDISTS, NULL, UNIFORM),
+    [P_S_MIN] = NUM_IF("/species/*/radius_distribution/min", NAN, 0, true, 1, false, "m", UNIFORM),
+    [P_S_MAX] = NUM_IF("/species/*/radius_distribution/max", NAN, 0, true, 1, false, "m", UNIFORM),
+    [P_S_MEAN] = NUM_IF("/species/*/radius_distribution/mean", NAN, 0, true, 1, false, "m", NORMAL),
+    [P_S_STD] = NUM_IF("/species/*/radius_distribution/std", NAN, 0, false, 1, false, "m", NORMAL),
+    [P_S_DENSITY] = NUM("/species/*/density", 2500, 0, true, 1e5, false, "kg/m^3"),
+    [P_S_YOUNGS] = NUM("/species/*/youngs_modulus", 1e7, 1e3, false, 1e13, false, "Pa"),
+    [P_S_POISSON] = NUM("/species/*/poisson", 0.3, 0, false, 0.5, true, ""),
+    [P_S_FRICTION] = NUM("/species/*/friction", 0.5, 0, false, 10, false, ""),
+    [P_S_WALL_FRICTION] = NUM("/species/*/wall_friction", NAN, 0, false, 10, false, ""),
+    [P_S_RESTITUTION] = NUM("/species/*/restitution", 0.5, 0.01, false, 1, false, ""),
+    [P_S_KD] = NUM_IF("/species/*/damping_kd", NAN, 0, false, 1e12, false, "kg/(m s)",
+                      "{\"dem\": {\"damping_model\": \"paper\"}}"),
+    [P_S_COUNT] = INT("/species/*/count", NAN, 0, 100000000),
+    [P_S_MASS] = NUM("/species/*/mass_fraction", NAN, 0, true, 1, false, ""),
+};
+#undef NUM
+#undef INT
+#undef ENUM
+#undef NUM_IF
+#undef INT_IF
+#undef ENUM_IF
+#undef STAR
+#undef BAFFLES
+#undef UNIFORM
+#undef NORMAL
+const tm_param_set dem_param_set = {"dem", dem_params, P_COUNT, NULL,
+                                    "{\"species\": [{\"radius\": 0.001, \"mass_fraction\": 1}]}"};
+
+static double num(const cJSON *sc, int id, double derived, tm_errors *errs) {
+  return tm_param_num(sc, &dem_params[id], derived, errs);
+}
+static double num_k(const cJSON *sc, int id, int k, double derived, tm_errors *errs) {
+  return tm_param_num_at(sc, &dem_params[id], k, derived, INFINITY, errs);
+}
+static int choice(const cJSON *sc, int id, tm_errors *errs) {
+  return tm_param_enum(sc, &dem_params[id], errs);
+}
 
 static double mass_of(double r, double rho) {
   return rho * (4.0 / 3.0) * M_PI * r * r * r;
@@ -227,20 +325,18 @@ static void read_generated(const cJSON *scene, int shape, tm_dem_scene *c, tm_er
   int n = -1, bad = -1;
   double R = c->radius;
   if (shape == DEM_SHAPE_STAR) {
-    double inner = tm_json_num_range(scene, "/container/inner_radius", 0.5 * R, 0, true, 100,
-                                     false, errs);
-    long arms = tm_json_int_range(scene, "/container/arms", 5, 3, 12, errs);
-    double bend = tm_json_num_range(scene, "/container/bend", 0, -180, false, 180, false, errs);
+    double inner = num(scene, P_INNER, 0.5 * R, errs);
+    long arms = (long)num(scene, P_ARMS, NAN, errs);
+    double bend = num(scene, P_BEND, NAN, errs);
     n = tm_bent_star_outline((int)arms, R, inner, bend, v, DEM_OUTLINE_MAX, &why);
     if (n < 0) tm_errors_add(errs, "/container/bend", "%s", why);
   } else {
     tm_baffles b;
     memset(&b, 0, sizeof b);
-    b.count = (int)tm_json_int_range(scene, "/container/baffles/count", 1, 1, TM_BAFFLES_MAX, errs);
-    b.depth = R * tm_json_num_range(scene, "/container/baffles/depth", 0.2, 0, true, 1, false, errs);
-    b.width = R * tm_json_num_range(scene, "/container/baffles/width", 0.15, 0, true, 1, false, errs);
-    static const char *const bdir[] = {"out", "in", NULL};
-    b.inward = tm_json_enum(scene, "/container/baffles/direction", "out", bdir, errs) == 1;
+    b.count = (int)num(scene, P_B_COUNT, 1, errs);
+    b.depth = R * num(scene, P_B_DEPTH, NAN, errs);
+    b.width = R * num(scene, P_B_WIDTH, NAN, errs);
+    b.inward = choice(scene, P_B_DIR, errs) == 1;
     const cJSON *an = tm_json_at(scene, "/container/baffles/angles");
     if (cJSON_IsArray(an) && cJSON_GetArraySize(an) == b.count) {
       for (int k = 0; k < b.count; k++) b.angles_deg[k] = cJSON_GetArrayItem(an, k)->valuedouble;
@@ -302,22 +398,22 @@ static void read_species(const cJSON *scene, tm_dem_scene *c, tm_errors *errs) {
                     "give exactly one of radius (m) or radius_distribution "
                     "{kind uniform|normal, min, max | mean, std}");
     s->dist = TM_DEM_RADIUS_FIXED;
-    s->radius = tm_json_num_range(scene, F("radius"), 1e-3, 0, true, 1, false, errs);
+    s->radius = num_k(scene, P_S_RADIUS, k, 1e-3, errs); /* 1e-3: a placeholder */
     s->rmin = s->rmax = s->radius;
     if (has_d) {
-      int kind = tm_json_enum(scene, F("radius_distribution/kind"), "uniform", RDISTS, errs);
+      int kind = tm_param_enum_at(scene, &dem_params[P_S_KIND], k, "uniform", errs);
       if (kind == 0) {
         s->dist = TM_DEM_RADIUS_UNIFORM;
-        s->rmin = tm_json_num_range(scene, F("radius_distribution/min"), 0.9e-3, 0, true, 1, false, errs);
-        s->rmax = tm_json_num_range(scene, F("radius_distribution/max"), 1.1e-3, 0, true, 1, false, errs);
+        s->rmin = num_k(scene, P_S_MIN, k, 0.9e-3, errs);
+        s->rmax = num_k(scene, P_S_MAX, k, 1.1e-3, errs);
         if (!(s->rmax > s->rmin))
           tm_errors_add(errs, F("radius_distribution/max"),
                         "must be larger than radius_distribution/min (%g m)", s->rmin);
         s->radius = 0.5 * (s->rmin + s->rmax);
       } else if (kind == 1) {
         s->dist = TM_DEM_RADIUS_NORMAL;
-        s->radius = tm_json_num_range(scene, F("radius_distribution/mean"), 1e-3, 0, true, 1, false, errs);
-        s->rstd = tm_json_num_range(scene, F("radius_distribution/std"), 0.1e-3, 0, false, 1, false, errs);
+        s->radius = num_k(scene, P_S_MEAN, k, 1e-3, errs);
+        s->rstd = num_k(scene, P_S_STD, k, 0.1e-3, errs);
         if (s->rstd > 0.25 * s->radius)
           tm_errors_add(errs, F("radius_distribution/std"),
                         "must be at most a quarter of the mean (%g m): the "
@@ -328,20 +424,20 @@ static void read_species(const cJSON *scene, tm_dem_scene *c, tm_errors *errs) {
       }
     }
     tm_dem_material *m = &s->mat;
-    m->density = tm_json_num_range(scene, F("density"), 2500, 0, true, 1e5, false, errs);
-    m->youngs = tm_json_num_range(scene, F("youngs_modulus"), 1e7, 1e3, false, 1e13, false, errs);
-    m->poisson = tm_json_num_range(scene, F("poisson"), 0.3, 0, false, 0.5, true, errs);
-    m->friction = tm_json_num_range(scene, F("friction"), 0.5, 0, false, 10, false, errs);
-    m->wall_friction = tm_json_num_range(scene, F("wall_friction"), m->friction, 0, false, 10, false, errs);
-    m->restitution = tm_json_num_range(scene, F("restitution"), 0.5, 0.01, false, 1, false, errs);
+    m->density = num_k(scene, P_S_DENSITY, k, NAN, errs);
+    m->youngs = num_k(scene, P_S_YOUNGS, k, NAN, errs);
+    m->poisson = num_k(scene, P_S_POISSON, k, NAN, errs);
+    m->friction = num_k(scene, P_S_FRICTION, k, NAN, errs);
+    m->wall_friction = num_k(scene, P_S_WALL_FRICTION, k, m->friction, errs);
+    m->restitution = num_k(scene, P_S_RESTITUTION, k, NAN, errs);
     s->has_kd = tm_json_has(scene, F("damping_kd"));
-    m->kd = tm_json_num_range(scene, F("damping_kd"), 0, 0, false, 1e12, false, errs);
+    m->kd = num_k(scene, P_S_KD, k, 0, errs);
     int has_c = tm_json_has(scene, F("count")), has_m = tm_json_has(scene, F("mass_fraction"));
     if (has_c == has_m)
       tm_errors_add(errs, has_c ? F("mass_fraction") : F("count"),
                     "give exactly one of count (particles) or mass_fraction (of the bed mass)");
-    s->count = tm_json_int_range(scene, F("count"), 0, 0, 100000000, errs);
-    s->mass_fraction = tm_json_num_range(scene, F("mass_fraction"), 0, 0, true, 1, false, errs);
+    s->count = (long)num_k(scene, P_S_COUNT, k, 0, errs);
+    s->mass_fraction = num_k(scene, P_S_MASS, k, 0, errs);
     n_count += has_c;
     n_mass += has_m;
     mass_sum += s->mass_fraction;
@@ -375,12 +471,12 @@ tm_status tm_dem_scene_read_ex(const cJSON *scene, tm_dem_scene *c, tm_errors *e
   }
   double dmax = 2 * c->rmax_all;
 
-  c->shape = tm_json_enum(scene, "/container/shape", "cylinder", SHAPES, errs);
-  c->radius = tm_json_num_range(scene, "/container/radius", 0.05, 0, true, 100, false, errs);
-  c->sides = (int)tm_json_int_range(scene, "/container/sides", 6, 3, 12, errs);
+  c->shape = choice(scene, P_SHAPE, errs);
+  c->radius = num(scene, P_RADIUS, NAN, errs);
+  c->sides = (int)num(scene, P_SIDES, NAN, errs);
   double ldef = c->shape == TM_DEM_SLAB ? 4 * dmax : 0.02;
-  c->length = tm_json_num_range(scene, "/container/length", ldef, 0, true, 100, false, errs);
-  c->end_walls_rotate = tm_json_enum(scene, "/container/end_walls", "rotating", ENDS, errs) != 1;
+  c->length = num(scene, P_LENGTH, ldef, errs);
+  c->end_walls_rotate = choice(scene, P_ENDS, errs) != 1;
   if (c->shape == DEM_SHAPE_STAR || tm_json_has(scene, "/container/baffles")) {
     if (c->shape == TM_DEM_OUTLINE)
       tm_errors_add(errs, "/container/baffles",
@@ -411,7 +507,7 @@ tm_status tm_dem_scene_read_ex(const cJSON *scene, tm_dem_scene *c, tm_errors *e
   int has_level = tm_json_has(scene, "/fill/level"), has_mf = tm_json_has(scene, "/fill/mass_fraction");
   if (has_level && has_mf)
     tm_errors_add(errs, "/fill", "give exactly one of level or mass_fraction");
-  c->lattice = tm_json_enum(scene, "/fill/method", "lattice", METHODS, errs) == 1;
+  c->lattice = choice(scene, P_METHOD, errs) == 1;
   if (c->by_count) {
     if (has_level || has_mf)
       tm_errors_add(errs, has_level ? "/fill/level" : "/fill/mass_fraction",
@@ -421,16 +517,16 @@ tm_status tm_dem_scene_read_ex(const cJSON *scene, tm_dem_scene *c, tm_errors *e
     c->fill_kind = TM_DEM_FILL_NONE;
   } else if (has_mf) {
     c->fill_kind = TM_DEM_FILL_MASS;
-    c->fill_value = tm_json_num_range(scene, "/fill/mass_fraction", 0.3, 0, true, 0.9, false, errs);
+    c->fill_value = num(scene, P_FILL_MASS, 0.3, errs);
   } else {
     c->fill_kind = TM_DEM_FILL_LEVEL;
-    c->fill_value = tm_json_num_range(scene, "/fill/level", 0.3, 0, true, 0.9, false, errs);
+    c->fill_value = num(scene, P_LEVEL, 0.3, errs);
   }
 
-  c->ccw = tm_json_enum(scene, "/rotation/direction", "cw", DIRS, errs) == 1;
-  c->rpm = tm_json_num_range(scene, "/rotation/rpm", 10, 0, true, 1000, false, errs);
-  c->revolutions = tm_json_num_range(scene, "/rotation/revolutions", 1, 0, true, 1e4, false, errs);
-  c->gravity = tm_json_num_range(scene, "/gravity", 9.81, 0, false, 1000, false, errs);
+  c->ccw = choice(scene, P_DIRECTION, errs) == 1;
+  c->rpm = num(scene, P_RPM, NAN, errs);
+  c->revolutions = num(scene, P_REVS, NAN, errs);
+  c->gravity = num(scene, P_GRAVITY, NAN, errs);
 
   const cJSON *dt = tm_json_at(scene, "/dem/dt");
   c->dt_auto = 1;
@@ -444,19 +540,20 @@ tm_status tm_dem_scene_read_ex(const cJSON *scene, tm_dem_scene *c, tm_errors *e
       tm_errors_add(errs, "/dem/dt", "must be \"auto\" or a time step in seconds (> 0)");
     }
   }
-  c->dt_fraction = tm_json_num_range(scene, "/dem/dt_fraction", 0.2, 0, true, 0.5, false, errs);
-  c->contact_steps = tm_json_num_range(scene, "/dem/contact_steps", 32, 4, false, 1e4, false, errs);
-  c->skin = tm_json_num_range(scene, "/dem/skin", 0.5 * c->rmin_all, 0, true, dmax, false, errs);
-  c->damping = tm_json_enum(scene, "/dem/damping_model", "calibrated", DAMPINGS, errs) == 1
+  c->dt_fraction = num(scene, P_DT_FRACTION, NAN, errs);
+  c->contact_steps = num(scene, P_CONTACT_STEPS, NAN, errs);
+  /* at most the largest diameter (a bound from the species, not the schema's) */
+  c->skin = tm_param_num_at(scene, &dem_params[P_SKIN], -1, 0.5 * c->rmin_all, dmax, errs);
+  c->damping = choice(scene, P_DAMPING, errs) == 1
                    ? TM_DEM_DAMP_PAPER
                    : TM_DEM_DAMP_CALIBRATED;
   double omega = 2 * M_PI * c->rpm / 60;
   double vdef = sqrt(2 * c->gravity * 2 * c->radius) + omega * c->radius;
   if (vdef < 0.05) vdef = 0.05;
-  c->impact_speed = tm_json_num_range(scene, "/dem/impact_speed", vdef, 0, true, 1000, false, errs);
-  c->settle_max_time = tm_json_num_range(scene, "/dem/settle/max_time", 1.0, 0, false, 1000, false, errs);
-  c->settle_speed = tm_json_num_range(scene, "/dem/settle/speed", 0.02, 0, true, 100, false, errs);
-  c->series_points = (int)tm_json_int_range(scene, "/dem/series_points", 50, 1, 10000, errs);
+  c->impact_speed = num(scene, P_IMPACT, vdef, errs);
+  c->settle_max_time = num(scene, P_SETTLE_TIME, NAN, errs);
+  c->settle_speed = num(scene, P_SETTLE_SPEED, NAN, errs);
+  c->series_points = (int)num(scene, P_SERIES, NAN, errs);
   if (c->damping == TM_DEM_DAMP_CALIBRATED)
     for (int k = 0; k < c->nspecies; k++)
       if (c->sp[k].has_kd) {
@@ -502,7 +599,7 @@ tm_status tm_dem_scene_read_ex(const cJSON *scene, tm_dem_scene *c, tm_errors *e
     c->out_ke = c->out_repose = 1;
     c->out_lacey = c->out_seg = c->nspecies >= 2;
   }
-  c->pixels = (int)tm_json_int_range(scene, "/snapshots/pixels", 400, 16, 4096, errs);
+  c->pixels = (int)num(scene, P_PIXELS, NAN, errs);
   const cJSON *sr = tm_json_at(scene, "/snapshots/revolutions");
   if (cJSON_IsArray(sr)) {
     int k = 0;

@@ -60,6 +60,7 @@ const tm_param d3_params[P_COUNT] = {
     [P_PIXELS] = INT("/snapshots/pixels", 256, 16, 4096),
 };
 const int d3_param_count = P_COUNT;
+const tm_param_set d3_param_set = {"drum3d", d3_params, P_COUNT, NULL, NULL};
 #undef NUM
 #undef INT
 #undef ENUM

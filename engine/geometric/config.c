@@ -54,6 +54,7 @@ const tm_param geo_params[GEO_P_COUNT] = {
     [GEO_P_PIXELS] = INT("/snapshots/pixels", NAN, 16, 4096),
 };
 const int geo_param_count = GEO_P_COUNT;
+const tm_param_set geo_param_set = {"geometric", geo_params, GEO_P_COUNT, NULL, NULL};
 #undef NUM
 #undef INT
 #undef ENUM

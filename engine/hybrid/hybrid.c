@@ -24,11 +24,13 @@
 #include "tumbler/engine.h"
 #include "tumbler/hybrid.h"
 #include "tumbler/json.h"
+#include "param.h"
 
 /* ---- configuration -------------------------------------------------------- */
 
 static const char *const LAYOUTS[] = {"mixed", "side_by_side", "layered", NULL};
 enum { LAYOUT_MIXED = 0, LAYOUT_SIDE = 1, LAYOUT_LAYERED = 2 };
+
 
 /* Default boundary layer (diameters): the paper's back-calculated 6
  * (MODEL.md section 1; its hybrid used 5-10); tests/bench/hybrid/bl.sh is
@@ -56,6 +58,24 @@ typedef struct {
   double dv;                  /* number-mean particle diameter */
 } hy_cfg;
 
+/* The scalar fields of the hybrid's own blocks, written once (engine/param.h);
+ * the dem fields are the dem engine's rows (its set's base). A NAN default is
+ * derived by the reader (the avalanche times) or a placeholder (the angles:
+ * both or neither, then calibrated). */
+enum { P_DYN, P_STAT, P_BL, P_KE, P_TMIN, P_TMAX, P_MAX_TURN, P_LAYOUT, P_COUNT };
+static const tm_param hy_params[P_COUNT] = {
+    [P_DYN] = TM_PARAM_NUM_ROW("/material/dynamic_angle", NAN, 0, true, 90, true, "deg"),
+    [P_STAT] = TM_PARAM_NUM_ROW("/material/static_angle", NAN, 0, false, 90, true, "deg"),
+    [P_BL] = TM_PARAM_NUM_ROW("/hybrid/boundary_layer", HY_BL_DEFAULT, 0, false, 1000, false, ""),
+    [P_KE] = TM_PARAM_NUM_ROW("/hybrid/ke_threshold", 1e-2, 0, true, 1, false, ""),
+    [P_TMIN] = TM_PARAM_NUM_ROW("/hybrid/min_avalanche_time", NAN, 0, false, 1000, false, "s"),
+    [P_TMAX] = TM_PARAM_NUM_ROW("/hybrid/max_avalanche_time", NAN, 0, true, 1000, false, "s"),
+    [P_MAX_TURN] = TM_PARAM_NUM_ROW("/hybrid/calibration/max_turn", 60, 1, false, 360, false, "deg"),
+    [P_LAYOUT] = TM_PARAM_ENUM_ROW("/initial/layout", LAYOUTS, "mixed"),
+};
+const tm_param_set hy_param_set = {"hybrid", hy_params, P_COUNT, "dem",
+                                   "{\"species\": [{\"radius\": 0.001, \"mass_fraction\": 1}]}"};
+
 static int same_species(const tm_dem_species_cfg *a, const tm_dem_species_cfg *b) {
   return a->dist == b->dist && a->radius == b->radius && a->rmin == b->rmin &&
          a->rmax == b->rmax && a->rstd == b->rstd && a->mat.density == b->mat.density &&
@@ -76,15 +96,15 @@ static tm_status hy_cfg_read(const cJSON *scene, hy_cfg *c, tm_errors *errs) {
                   "give both material angles (degrees), or neither to calibrate "
                   "them from a short full-DEM tilt test of the same bed");
   c->has_angles = hd && hs;
-  double ad = tm_json_num_range(scene, "/material/dynamic_angle", 30, 0, true, 90, true, errs);
-  double as = tm_json_num_range(scene, "/material/static_angle", 25, 0, false, 90, true, errs);
+  double ad = tm_param_num(scene, &hy_params[P_DYN], 30, errs);
+  double as = tm_param_num(scene, &hy_params[P_STAT], 25, errs);
   if (c->has_angles && !(as < ad))
     tm_errors_add(errs, "/material/static_angle",
                   "is %g; must be below dynamic_angle (%g degrees)", as, ad);
   c->theta_d = ad * M_PI / 180;
   c->theta_s = as * M_PI / 180;
-  c->bl = tm_json_num_range(scene, "/hybrid/boundary_layer", HY_BL_DEFAULT, 0, false, 1000, false, errs);
-  c->ke_eps = tm_json_num_range(scene, "/hybrid/ke_threshold", 1e-2, 0, true, 1, false, errs);
+  c->bl = tm_param_num(scene, &hy_params[P_BL], NAN, errs);
+  c->ke_eps = tm_param_num(scene, &hy_params[P_KE], NAN, errs);
   /* the diameter unit: the number mean (the paper counts particles) */
   double sn = 0, snd = 0;
   for (int k = 0; k < c->d.nspecies; k++) {
@@ -96,13 +116,13 @@ static tm_status hy_cfg_read(const cJSON *scene, hy_cfg *c, tm_errors *errs) {
   double g = c->d.gravity > 0 ? c->d.gravity : 9.81;
   double tmin_def = 4 * sqrt(c->dv / g), tmax_def = 20 * sqrt(2 * c->d.radius / g);
   if (tmax_def < 2 * tmin_def) tmax_def = 2 * tmin_def;
-  c->t_min = tm_json_num_range(scene, "/hybrid/min_avalanche_time", tmin_def, 0, false, 1000, false, errs);
-  c->t_max = tm_json_num_range(scene, "/hybrid/max_avalanche_time", tmax_def, 0, true, 1000, false, errs);
+  c->t_min = tm_param_num(scene, &hy_params[P_TMIN], tmin_def, errs);
+  c->t_max = tm_param_num(scene, &hy_params[P_TMAX], tmax_def, errs);
   if (c->t_max < c->t_min)
     tm_errors_add(errs, "/hybrid/max_avalanche_time",
                   "is %g s; must be at least min_avalanche_time (%g s)", c->t_max, c->t_min);
-  c->max_tilt = tm_json_num_range(scene, "/hybrid/calibration/max_turn", 60, 1, false, 360, false, errs) * M_PI / 180;
-  c->layout = tm_json_enum(scene, "/initial/layout", "mixed", LAYOUTS, errs);
+  c->max_tilt = tm_param_num(scene, &hy_params[P_MAX_TURN], NAN, errs) * M_PI / 180;
+  c->layout = tm_param_enum(scene, &hy_params[P_LAYOUT], errs);
   if (c->layout > 0) {
     if (c->d.nspecies < 2)
       tm_errors_add(errs, "/initial/layout", "\"%s\" needs at least two species", LAYOUTS[c->layout]);
