@@ -39,7 +39,8 @@ const tm_param d3_params[P_COUNT] = {
     [P_LENGTH] = NUM("/container/length", NAN, 0, true, 1000, false, "m"),
     [P_END_RADIUS] = NUM("/container/end_radius", 0, 0, false, INFINITY, false, "m"),
     [P_ANGLE] = NUM("/container/angle", 75, 10, false, 170, false, "deg"),
-    [P_SIDES] = INT("/container/sides", NAN, 3, 12),
+    [P_SIDES] = TM_PARAM_INT_ROW_IF("/container/sides", NAN, 3, 12, /* read for a prism only */
+                                    "{\"container\": {\"shape\": \"regular_polygon\"}}"),
     [P_LEVEL] = NUM("/fill/level", 0.25, 0, true, 1, false, ""),
     [P_MASS] = NUM("/fill/mass_fraction", NAN, 0, true, 1, false, ""),
     [P_DIRECTION] = ENUM("/rotation/direction", dirs, "cw"),

@@ -27,13 +27,16 @@ static const char *const layouts[] = {"side_by_side", "top_bottom", "region", NU
 #define NUM TM_PARAM_NUM_ROW
 #define INT TM_PARAM_INT_ROW
 #define ENUM TM_PARAM_ENUM_ROW
+/* read only for these shapes (param.h's `when`) */
+#define POLY "{\"container\": {\"shape\": \"regular_polygon\"}}"
+#define STAR "{\"container\": {\"shape\": \"bent_star\"}}"
 const tm_param geo_params[GEO_P_COUNT] = {
     [GEO_P_SHAPE] = ENUM("/container/shape", geo_shape_names, "circle"),
     [GEO_P_RADIUS] = NUM("/container/radius", 0.1, 0, true, 1e4, false, "m"),
-    [GEO_P_SIDES] = INT("/container/sides", NAN, 3, 12),
-    [GEO_P_INNER] = NUM("/container/inner_radius", NAN, 0, true, 1e4, false, "m"),
-    [GEO_P_ARMS] = INT("/container/arms", 5, 3, 12),
-    [GEO_P_BEND] = NUM("/container/bend", 0, -180, false, 180, false, "deg"),
+    [GEO_P_SIDES] = TM_PARAM_INT_ROW_IF("/container/sides", NAN, 3, 12, POLY),
+    [GEO_P_INNER] = TM_PARAM_NUM_ROW_IF("/container/inner_radius", NAN, 0, true, 1e4, false, "m", STAR),
+    [GEO_P_ARMS] = TM_PARAM_INT_ROW_IF("/container/arms", 5, 3, 12, STAR),
+    [GEO_P_BEND] = TM_PARAM_NUM_ROW_IF("/container/bend", 0, -180, false, 180, false, "deg", STAR),
     [GEO_P_B_COUNT] = INT("/container/baffles/count", NAN, 1, TM_BAFFLES_MAX),
     [GEO_P_B_DEPTH] = NUM("/container/baffles/depth", 0.2, 0, true, 1, false, ""),
     [GEO_P_B_WIDTH] = NUM("/container/baffles/width", 0.15, 0, true, 1, false, ""),
@@ -53,6 +56,8 @@ const tm_param geo_params[GEO_P_COUNT] = {
     [GEO_P_CELLS] = INT("/resolution/cells", 256, 4, 65536),
     [GEO_P_PIXELS] = INT("/snapshots/pixels", NAN, 16, 4096),
 };
+#undef POLY
+#undef STAR
 const int geo_param_count = GEO_P_COUNT;
 const tm_param_set geo_param_set = {"geometric", geo_params, GEO_P_COUNT, NULL, NULL};
 #undef NUM
