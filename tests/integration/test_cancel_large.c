@@ -3,8 +3,9 @@
  * drum3d: at most D3_STEP_MOVES particle moves) runs in the real daemon, is
  * cancelled by DELETE once it reports progress (its init is done), and must
  * be dismissed, and its worker free, within 1 s; a geometric job at the
- * largest grid is cancelled during its set-up. The dem engine's step bound is issue #9's
- * (helper dem-core); add its scene here when that lands. */
+ * largest grid is cancelled during its set-up. dem: at most
+ * 2e6 particle-steps per step (engine/dem). The hybrid's large case is in
+ * test_hybrid.c. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -33,6 +34,15 @@ static const struct {
               "\"fill\":{\"level\":0.4},\"rotation\":{\"revolutions\":40},"
               "\"resolution\":{\"particles\":5000000,\"slices\":16},\"outputs\":[\"centroid\"],"
               "\"seed\":1}", 0 },
+  /* 2e5 particles: a dem step is at most DEM_UNIT_PARTICLE_STEPS (2e6),
+   * about 10 of its time steps here, not thousands. */
+  { "dem", "{\"engine\":\"dem\",\"label\":\"cancel-large dem\","
+           "\"species\":[{\"name\":\"glass\",\"radius\":0.001,\"density\":2500,"
+           "\"youngs_modulus\":1e7,\"count\":200000}],"
+           "\"container\":{\"shape\":\"cylinder\",\"radius\":0.1,\"length\":0.1,"
+           "\"end_walls\":\"fixed\"},\"fill\":{\"method\":\"lattice\"},"
+           "\"rotation\":{\"rpm\":10,\"revolutions\":0.02},\"dem\":{\"settle\":{\"max_time\":0.1}},"
+           "\"outputs\":[\"kinetic_energy\"],\"seed\":1}", 0 },
 };
 
 static int is(const cJSON *j, const char *state) {
