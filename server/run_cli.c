@@ -68,34 +68,15 @@ static void progress_write(void *user, double fraction) {
 static unsigned char *ckpt_read(const char *path, size_t *len) {
   FILE *f = fopen(path, "rb");
   if (!f) return NULL;
-  srv_buf b = {.limit = (size_t)1 << 32};
-  char chunk[65536];
-  size_t n;
-  while ((n = fread(chunk, 1, sizeof chunk, f)) > 0)
-    if (!srv_buf_add(&b, chunk, n)) break;
+  char *p = srv_read_stream(f, (size_t)1 << 32, len);
   fclose(f);
-  if (b.failed) {
-    srv_buf_free(&b);
+  if (p && *len == 0) { /* an empty file holds no checkpoint */
+    free(p);
     return NULL;
   }
-  *len = b.len;
-  return (unsigned char *)b.p;
+  return (unsigned char *)p;
 }
 
-static char *read_all(FILE *f, size_t *len) {
-  srv_buf b = {.limit = MAX_SCENE_BYTES};
-  char chunk[65536];
-  size_t n;
-  while ((n = fread(chunk, 1, sizeof chunk, f)) > 0)
-    if (!srv_buf_add(&b, chunk, n)) break;
-  if (b.failed || ferror(f)) {
-    srv_buf_free(&b);
-    return NULL;
-  }
-  if (!b.p) srv_buf_add(&b, "", 0);
-  *len = b.len;
-  return b.p;
-}
 
 static void print_problem(cJSON *p) {
   char *t = cJSON_Print(p);
@@ -169,7 +150,7 @@ int srv_run_main(int argc, char **argv) {
     return 2;
   }
   size_t len = 0;
-  char *text = read_all(f, &len);
+  char *text = srv_read_stream(f, MAX_SCENE_BYTES, &len);
   if (f != stdin) fclose(f);
   if (!text) {
     fprintf(stderr, "tumbler run: cannot read %s (or larger than %u bytes)\n", path,

@@ -198,19 +198,9 @@ static int write_file(const char *path, const char *data, size_t len, mode_t mod
 static char *read_file(const char *path, size_t *len) {
   FILE *f = fopen(path, "rb");
   if (!f) return NULL;
-  srv_buf b = {.limit = (size_t)1 << 31};
-  char chunk[65536];
-  size_t n;
-  while ((n = fread(chunk, 1, sizeof chunk, f)) > 0)
-    if (!srv_buf_add(&b, chunk, n)) break;
+  char *p = srv_read_stream(f, (size_t)1 << 31, len);
   fclose(f);
-  if (b.failed) {
-    srv_buf_free(&b);
-    return NULL;
-  }
-  if (!b.p) srv_buf_add(&b, "", 0);
-  if (len) *len = b.len;
-  return b.p;
+  return p;
 }
 
 static void job_path(const slurm_x *x, const char *id, const char *name, char *out, size_t cap) {

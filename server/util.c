@@ -90,6 +90,21 @@ bool srv_parse_rfc3339(const char *s, int64_t *ms) {
   return true;
 }
 
+char *srv_read_stream(FILE *f, size_t limit, size_t *len) {
+  srv_buf b = {.limit = limit};
+  char chunk[65536];
+  size_t n;
+  while ((n = fread(chunk, 1, sizeof chunk, f)) > 0)
+    if (!srv_buf_add(&b, chunk, n)) break;
+  if (!b.p) srv_buf_add(&b, "", 0);
+  if (b.failed || ferror(f)) {
+    srv_buf_free(&b);
+    return NULL;
+  }
+  if (len) *len = b.len;
+  return b.p;
+}
+
 bool srv_buf_add(srv_buf *b, const void *data, size_t n) {
   if (b->failed) return false;
   size_t limit = b->limit ? b->limit : SRV_BUF_MAX;

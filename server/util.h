@@ -5,6 +5,7 @@
 #define SRV_UTIL_H
 
 #include <stdbool.h>
+#include <stdio.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -30,6 +31,9 @@ bool srv_buf_add(srv_buf *b, const void *data, size_t n);
 bool srv_buf_printf(srv_buf *b, const char *fmt, ...)
     __attribute__((format(printf, 2, 3)));
 void srv_buf_free(srv_buf *b);
+/* All of stream f (malloc'd, NUL-terminated; *len without the NUL, len may be
+ * NULL), or NULL on a read error, out of memory or more than `limit` bytes. */
+char *srv_read_stream(FILE *f, size_t limit, size_t *len);
 
 /* Hex digest (32 chars + NUL) of two independent 64-bit FNV-1a variants: a
  * fingerprint for "same body", not a cryptographic hash. */
