@@ -15,6 +15,13 @@
 
 #define DEM_CKPT_MAGIC 0x444d434bu /* "KCMD" */
 
+/* The per-particle arrays and their bytes per particle, in the order they
+ * are written; save and restore both walk this one list. */
+#define DEM_CKPT_ARRAYS(X)                                                    \
+  X(xr, 32) X(vm, 32) X(wi, 32) X(ft, 64) X(mass, 8) X(species, 4) X(tag, 4) \
+  X(frozen, 1) X(wslot, 2 * TM_DEM_WALL_SLOTS) X(whist, 24 * TM_DEM_WALL_SLOTS) \
+  X(x0, 24) X(mark, 4)
+
 tm_status dem_ckpt_save_system(const tm_dem_system *s, tm_ckw *w) {
   if (s->nfrozen > 0 || s->na != s->n) return TM_EINVAL;
   uint32_t magic = DEM_CKPT_MAGIC;
@@ -39,18 +46,9 @@ tm_status dem_ckpt_save_system(const tm_dem_system *s, tm_ckw *w) {
   TM_CKW(w, s->omega_last);
   TM_CKW(w, s->turn_left);
   size_t c = (size_t)n;
-  tm_ckw_put(w, s->xr, 32 * c);
-  tm_ckw_put(w, s->vm, 32 * c);
-  tm_ckw_put(w, s->wi, 32 * c);
-  tm_ckw_put(w, s->ft, 64 * c);
-  tm_ckw_put(w, s->mass, 8 * c);
-  tm_ckw_put(w, s->species, 4 * c);
-  tm_ckw_put(w, s->tag, 4 * c);
-  tm_ckw_put(w, s->frozen, c);
-  tm_ckw_put(w, s->wslot, 2 * TM_DEM_WALL_SLOTS * c);
-  tm_ckw_put(w, s->whist, 24 * TM_DEM_WALL_SLOTS * c);
-  tm_ckw_put(w, s->x0, 24 * c);
-  tm_ckw_put(w, s->mark, 4 * c);
+#define DEM_PUT_ARRAY(f, per) tm_ckw_put(w, s->f, (size_t)(per) * c);
+  DEM_CKPT_ARRAYS(DEM_PUT_ARRAY)
+#undef DEM_PUT_ARRAY
   tm_ckw_put(w, s->nb_start, 4 * (c + 1));
   if (npairs > 0) {
     tm_ckw_put(w, s->nb_j, 4 * (size_t)npairs);
@@ -138,18 +136,9 @@ tm_status dem_ckpt_restore_system(tm_dem_system *s, tm_ckr *r) {
     s->bytes += 28 * (want - s->nb_cap);
     s->nb_cap = want;
   }
-  tm_ckr_get(r, s->xr, 32 * c);
-  tm_ckr_get(r, s->vm, 32 * c);
-  tm_ckr_get(r, s->wi, 32 * c);
-  tm_ckr_get(r, s->ft, 64 * c);
-  tm_ckr_get(r, s->mass, 8 * c);
-  tm_ckr_get(r, s->species, 4 * c);
-  tm_ckr_get(r, s->tag, 4 * c);
-  tm_ckr_get(r, s->frozen, c);
-  tm_ckr_get(r, s->wslot, 2 * TM_DEM_WALL_SLOTS * c);
-  tm_ckr_get(r, s->whist, 24 * TM_DEM_WALL_SLOTS * c);
-  tm_ckr_get(r, s->x0, 24 * c);
-  tm_ckr_get(r, s->mark, 4 * c);
+#define DEM_GET_ARRAY(f, per) tm_ckr_get(r, s->f, (size_t)(per) * c);
+  DEM_CKPT_ARRAYS(DEM_GET_ARRAY)
+#undef DEM_GET_ARRAY
   tm_ckr_get(r, s->nb_start, 4 * (c + 1));
   if (npairs > 0) {
     tm_ckr_get(r, s->nb_j, 4 * (size_t)npairs);
