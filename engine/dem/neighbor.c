@@ -121,6 +121,7 @@ void tm_dem_destroy(tm_dem_system *s) {
 int tm_dem_add(tm_dem_system *s, double x, double y, double z, double radius,
                double density, int species) {
   if (s->n >= s->cap || radius <= 0 || density <= 0) return -1;
+  dem_sync(s); /* a pending lazy turn of the passive ones must not reach this one */
   int i = s->n++;
   double m = density * (4.0 / 3.0) * M_PI * radius * radius * radius;
   double *p = s->xr + 4 * i;

@@ -11,6 +11,7 @@
  * turning container falls below a threshold, and they rejoin the bulk.
  * Without material angles, a short full-DEM tilt test calibrates them. Every
  * call of step() is a bounded unit of work (cancellation between them). */
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -197,6 +198,14 @@ typedef struct {
   double obs_every;    /* radians between observation points */
   int obs_next, obs_due, snap_due[TM_DEM_MAX_SNAP], snap_done[TM_DEM_MAX_SNAP];
   tm_dem_observer *obs; /* the series and snapshots (shared with dem) */
+  /* the guard: bulk particles (not in the running system) binned in the
+   * container frame, so that a mobile particle that works its way through the
+   * shell meets them as frozen neighbours instead of empty space */
+  int32_t *bg_head, *bg_next;
+  int bg_n;            /* cells per side */
+  double bg_lo, bg_inv, bg_gap; /* grid origin, 1/cell size, join distance beyond contact */
+  long guard_steps;    /* steps the next chunk may run before the guard looks again */
+  long joins, joins_aval;
   /* cost */
   long steps_total;
   double psteps_total, psteps_settle, psteps_rot;
@@ -225,12 +234,144 @@ static double measure_incl(const hy_state *st) {
                                     st->sense);
 }
 
+/* ---- the guard -----------------------------------------------------------
+ * The shell is a few particles thick, and a small particle can work its way
+ * through it (between large frozen ones, along the flat end walls of a slab).
+ * Beyond the shell the bulk is not in the DEM system, so such a particle would
+ * fall through empty space and come to rest inside bulk particles; the next
+ * avalanche that holds both blows up (3:1 Figure 18 bed, f = 0.4, avalanche
+ * 11). The guard bins the bulk in the container frame at the start of each
+ * avalanche and, between chunks of steps, enters as frozen every bulk
+ * particle within contact + skin + gap of a mobile one, the chunk kept short
+ * enough that no mobile particle moves by more than the gap relative to the
+ * container. */
+
+static void guard_free(hy_state *st) {
+  free(st->bg_head);
+  free(st->bg_next);
+  st->bg_head = st->bg_next = NULL;
+}
+
+static int guard_cell(const hy_state *st, double v) {
+  int q = (int)((v - st->bg_lo) * st->bg_inv);
+  return q < 0 ? 0 : q >= st->bg_n ? st->bg_n - 1 : q;
+}
+
+/* Bins the bulk (cls BULK) in the container frame; none: no guard. */
+static tm_status guard_build(hy_state *st) {
+  guard_free(st);
+  const hy_cfg *c = &st->c;
+  st->bg_gap = c->d.rmax_all + c->d.skin;
+  st->guard_steps = LONG_MAX;
+  st->joins_aval = 0;
+  double half = 0;
+  int nb = 0;
+  for (int i = 0; i < st->n; i++)
+    if (st->cls[i] == TM_HYBRID_BULK) {
+      nb++;
+      half = fmax(half, fmax(fabs(st->xr[4 * i]), fabs(st->xr[4 * i + 1])));
+    }
+  if (nb == 0) return TM_OK;
+  double cell = 3 * c->d.rmax_all + 2 * c->d.skin;
+  half += cell;
+  int m = (int)ceil(2 * half / cell);
+  if ((double)m * m > 2.0 * nb + 4096) m = (int)sqrt(2.0 * nb + 4096);
+  if (m < 1) m = 1;
+  st->bg_n = m;
+  st->bg_lo = -half;
+  st->bg_inv = m / (2 * half);
+  st->bg_head = malloc(sizeof(int32_t) * (size_t)m * (size_t)m);
+  st->bg_next = malloc(sizeof(int32_t) * (size_t)st->n);
+  if (!st->bg_head || !st->bg_next) {
+    guard_free(st);
+    return TM_ENOMEM;
+  }
+  memset(st->bg_head, 0xff, sizeof(int32_t) * (size_t)m * (size_t)m);
+  for (int i = 0; i < st->n; i++) {
+    if (st->cls[i] != TM_HYBRID_BULK) continue;
+    int q = guard_cell(st, st->xr[4 * i + 1]) * m + guard_cell(st, st->xr[4 * i]);
+    st->bg_next[i] = st->bg_head[q];
+    st->bg_head[q] = i;
+  }
+  return TM_OK;
+}
+
+/* Enters bulk particle j into the running system, frozen, at its place in the
+ * turning container. */
+static tm_status guard_join(hy_state *st, int j, double ca, double sa) {
+  const hy_cfg *c = &st->c;
+  tm_dem_system *s = st->s;
+  if (tm_dem_count(s) >= tm_dem_capacity(s)) return TM_EUNSTABLE;
+  const double *p = st->xr + 4 * j;
+  double x = rot_x(ca, sa, p), y = rot_y(ca, sa, p), w = st->m.omega;
+  int k = tm_dem_add(s, x, y, p[2], p[3], c->d.sp[st->sp[j]].mat.density, st->sp[j]);
+  if (k < 0) return TM_EINTERNAL;
+  st->bed_of[k] = j;
+  tm_dem_set_velocity(s, k, -w * y, w * x, 0);
+  tm_dem_set_spin(s, k, 0, 0, w);
+  tm_dem_set_frozen(s, k, 1);
+  st->cls[j] = TM_HYBRID_SHELL;
+  st->joins++;
+  st->joins_aval++;
+  return TM_OK;
+}
+
+/* Joins the bulk particles a mobile one may reach within the next chunk and
+ * sets how many steps that chunk may have. */
+static tm_status guard_check(hy_state *st, tm_errors *errs) {
+  if (!st->bg_head) return TM_OK;
+  const hy_cfg *c = &st->c;
+  tm_dem_system *s = st->s;
+  const double *X = tm_dem_positions(s), *V = tm_dem_velocities(s);
+  const uint8_t *F = tm_dem_frozen_flags(s);
+  double ca = cos(st->m.angle), sa = sin(st->m.angle), w = st->m.omega;
+  double vmax = 0, rb = c->d.rmax_all + c->d.skin + st->bg_gap;
+  for (int k = 0, n0 = tm_dem_count(s); k < n0; k++) {
+    if (F[k]) continue;
+    const double *p = X + 4 * k, *v = V + 4 * k;
+    double vx = v[0] + w * p[1], vy = v[1] - w * p[0]; /* relative to the container */
+    double sp = sqrt(vx * vx + vy * vy + v[2] * v[2]);
+    if (sp > vmax) vmax = sp;
+    double x = ca * p[0] + sa * p[1], y = -sa * p[0] + ca * p[1]; /* container frame */
+    double reach = p[3] + rb;
+    int x0 = guard_cell(st, x - reach), x1 = guard_cell(st, x + reach);
+    int y0 = guard_cell(st, y - reach), y1 = guard_cell(st, y + reach);
+    for (int b = y0; b <= y1; b++)
+      for (int a = x0; a <= x1; a++)
+        for (int j = st->bg_head[b * st->bg_n + a]; j >= 0; j = st->bg_next[j]) {
+          if (st->cls[j] != TM_HYBRID_BULK) continue; /* joined already */
+          const double *q = st->xr + 4 * j;
+          double dx = q[0] - x, dy = q[1] - y, dz = q[2] - p[2];
+          double rc = p[3] + q[3] + c->d.skin + st->bg_gap;
+          if (dx * dx + dy * dy + dz * dz >= rc * rc) continue;
+          tm_status r = guard_join(st, j, ca, sa);
+          if (r == TM_EUNSTABLE) {
+            tm_errors_add(errs, "/hybrid/boundary_layer",
+                          "more than %d bulk particles were reached by flowing ones in one "
+                          "avalanche (the frozen shell does not hold them): raise "
+                          "hybrid.boundary_layer",
+                          tm_dem_capacity(s) - st->n_mob - st->n_shell);
+            return TM_EUNSTABLE;
+          }
+          if (r != TM_OK) return r;
+          X = tm_dem_positions(s); /* same arrays; re-read after the add */
+        }
+  }
+  double dt = st->m.dt;
+  st->guard_steps = vmax > 0 ? (long)fmax(1, floor(st->bg_gap / (vmax * dt))) : LONG_MAX;
+  return TM_OK;
+}
+
 /* Builds the DEM system of the particles with cls >= TM_HYBRID_SHELL (shell
- * frozen) at container angle theta, moving with the container. */
+ * frozen) at container angle theta, moving with the container; room for the
+ * guard's joins (at most the bulk, at least 256, up to the system's size). */
 static tm_status build_system(hy_state *st, const double *src, int count) {
   const hy_cfg *c = &st->c;
   tm_dem_destroy(st->s);
-  st->s = tm_dem_create(count > 0 ? count : 1, 0);
+  int bulk = st->n - count, extra = count > 256 ? count : 256;
+  if (extra > bulk) extra = bulk;
+  if (st->phase != PH_AVAL) extra = 0;
+  st->s = tm_dem_create(count + extra > 0 ? count + extra : 1, 0);
   if (!st->s) return TM_ENOMEM;
   double ca = cos(st->theta), sa = sin(st->theta);
   double w = st->omega;
@@ -288,6 +429,11 @@ static tm_status run_dem(hy_state *st, long budget, long check, int (*done)(hy_s
   *finished = 0;
   while (left > 0) {
     long n = check < left ? check : left;
+    if (st->phase == PH_AVAL && st->bg_head) {
+      tm_status g = guard_check(st, errs);
+      if (g != TM_OK) return g;
+      if (st->guard_steps < n) n = st->guard_steps;
+    }
     if (st->m.omega != 0) {
       double rem = st->alpha_end - st->sense * st->m.angle;
       long to_end = (long)ceil(rem / (fabs(st->m.omega) * st->m.dt) - 1e-9);
@@ -471,6 +617,7 @@ static void destroy(void *p) {
   free(st->cls);
   free(st->bed_of);
   free(st->lab);
+  guard_free(st);
   tm_dem_observer_destroy(st->obs);
   free(st);
 }
@@ -632,6 +779,8 @@ static tm_status aval_start(hy_state *st) {
   st->aval_rev = revs_now(st);
   if (st->n_mob == 0) return TM_OK;
   st->phase = PH_AVAL;
+  tm_status r = guard_build(st);
+  if (r != TM_OK) return r;
   return build_system(st, st->xr, st->n_mob + st->n_shell);
 }
 
@@ -668,6 +817,12 @@ static void aval_end(hy_state *st) {
             "(%.3f s), peak ke %.3g J/kg, surface %.2f -> %.2f deg\n",
             st->avalanches, st->aval_rev, st->n_mob, st->n_shell, st->n, st->run_steps,
             st->run_time, st->ke_peak, st->beta_before * 180 / M_PI, st->beta_last * 180 / M_PI);
+  if (hy_trace() && st->joins_aval)
+    fprintf(stderr, "hybrid:   the guard entered %ld bulk particles (frozen)\n", st->joins_aval);
+  /* joined bulk particles never moved in the container frame: back to bulk */
+  for (int i = 0; i < st->n; i++)
+    if (st->cls[i] == TM_HYBRID_SHELL) st->cls[i] = TM_HYBRID_BULK;
+  guard_free(st);
   tm_dem_destroy(st->s);
   st->s = NULL;
   st->phase = PH_TURN;
@@ -924,6 +1079,7 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
   if (st->wedge_n) tm_json_set_num(h, "wedge_angle_mean_deg", st->wedge_sum / st->wedge_n);
   tm_json_set_num(h, "avalanches_cut_at_max_time", (double)st->cut);
   tm_json_set_num(h, "turns_clamped", (double)st->clamped);
+  tm_json_set_num(h, "guard_joins", (double)st->joins);
   tm_json_set_num(h, "boundary_layer_diameters", hc->bl);
   tm_json_set_num(h, "boundary_layer_m", hc->bl * hc->dv);
   tm_json_set_num(h, "mean_diameter_m", hc->dv);
