@@ -9,7 +9,7 @@
 static int usage(FILE *f) {
   fprintf(f,
           "usage: tumbler serve [--listen ADDR:PORT] [--db PATH] [--workers N] ... (--help)\n"
-          "       tumbler run SCENE.json|- [--threads N] [--artifacts DIR]\n"
+          "       tumbler run SCENE.json|- [--threads N] [--artifacts DIR] [--max-seconds S] ...\n"
           "       tumbler backup --db FILE OUT\n"
           "       tumbler --version\n");
   return f == stderr ? 2 : 0;

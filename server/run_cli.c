@@ -1,4 +1,5 @@
-/* `tumbler run SCENE.json|- [--threads N] [--artifacts DIR] [--progress FILE]`: runs a scene
+/* `tumbler run SCENE.json|- [--threads N] [--artifacts DIR] [--progress FILE]
+ * [--max-seconds S]`: runs a scene
  * without the daemon through the same pipeline as a worker, prints the result
  * document (as GET /jobs/{id}/results gives it, series inline, "job": null).
  * Exit 0 on success, 2 with a problem+json document on stderr for a malformed
@@ -23,7 +24,8 @@
 static int usage(const char *msg) {
   if (msg) fprintf(stderr, "tumbler run: %s\n", msg);
   fprintf(stderr, "usage: tumbler run SCENE.json|- [--threads N] [--artifacts DIR]"
-                  " [--checkpoint FILE [--checkpoint-every S]] [--progress FILE]\n");
+                  " [--checkpoint FILE [--checkpoint-every S]] [--progress FILE]"
+                  " [--max-seconds S]\n");
   return 2;
 }
 
@@ -111,6 +113,7 @@ int srv_run_main(int argc, char **argv) {
   const char *path = NULL, *art_dir = NULL;
   long threads = 0;
   double ckpt_every = 60;
+  double max_seconds = -1; /* < 0: the safe default of tm_limits_default() */
   for (int i = 0; i < argc; i++) {
     const char *a = argv[i];
     if (strcmp(a, "--threads") == 0 && i + 1 < argc) {
@@ -130,6 +133,11 @@ int srv_run_main(int argc, char **argv) {
     } else if (strcmp(a, "--checkpoint-every") == 0 && i + 1 < argc) {
       if (!srv_parse_double(argv[++i], &ckpt_every) || ckpt_every <= 0 || ckpt_every > 1e6)
         return usage("--checkpoint-every: expected seconds > 0");
+    } else if (strcmp(a, "--max-seconds") == 0 && i + 1 < argc) {
+      /* the estimate's limit (the daemon's max-seconds): a long run the
+       * user means to make, such as the hybrid's 75,000-particle revolution */
+      if (!srv_parse_double(argv[++i], &max_seconds) || max_seconds < 0 || max_seconds > 1e9)
+        return usage("--max-seconds: expected seconds in 0..1e9 (0 = no limit)");
     } else if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
       usage(NULL);
       return 0;
@@ -158,6 +166,7 @@ int srv_run_main(int argc, char **argv) {
     return 2;
   }
   tm_limits limits = tm_limits_default();
+  if (max_seconds >= 0) limits.max_seconds = max_seconds;
   cJSON *problem = NULL;
   cJSON *scene = srv_scene_load(text, len, &limits, NULL, &problem);
   free(text);

@@ -283,6 +283,39 @@ static void dem_not_fitting_daemon(th_daemon *d) {
   }
 }
 
+/* `tumbler run --max-seconds S` sets the estimate's limit as the daemon's
+ * max-seconds does: a tiny one refuses a small scene with 422 naming the
+ * limit it was given, a huge one runs it, a negative one is a usage error. */
+static void run_max_seconds(const char *bin, th_daemon *d) {
+  const char *scene =
+      "{\"engine\":\"geometric\",\"container\":{\"shape\":\"circle\",\"radius\":0.1},"
+      "\"fill\":{\"level\":0.5},\"rotation\":{\"revolutions\":1},"
+      "\"material\":{\"dynamic_angle\":35,\"static_angle\":30},\"resolution\":{\"cells\":40}}";
+  char path[512];
+  th_write_file(d, "max-seconds.json", scene, path, sizeof path);
+  char *err = NULL, *out = NULL;
+  const char *tiny[] = {"run", "--max-seconds", "1e-9", path, NULL};
+  int rc = th_run_cli(bin, tiny, NULL, NULL, &err);
+  cJSON *p = cJSON_Parse(err ? err : "");
+  TH_CHECK(rc == 2 && th_num(p, "status", 0) == 422,
+           "--max-seconds 1e-9: refused with 422 (exit %d)", rc);
+  TH_CHECK(th_str(p, "detail") && strstr(th_str(p, "detail"), "max_seconds = 1e-09"),
+           "the refusal names the limit given (%s)", th_str(p, "detail"));
+  cJSON_Delete(p);
+  free(err);
+  err = NULL;
+  const char *huge[] = {"run", "--max-seconds", "1e9", path, NULL};
+  rc = th_run_cli(bin, huge, NULL, &out, NULL);
+  cJSON *r = cJSON_Parse(out ? out : "");
+  TH_CHECK(rc == 0 && cJSON_GetObjectItem(r, "summary"), "--max-seconds 1e9: runs (exit %d)", rc);
+  cJSON_Delete(r);
+  free(out);
+  const char *neg[] = {"run", "--max-seconds", "-1", path, NULL};
+  rc = th_run_cli(bin, neg, NULL, NULL, &err);
+  TH_CHECK(rc == 2 && err && strstr(err, "--max-seconds"), "--max-seconds -1: usage error (exit %d)", rc);
+  free(err);
+}
+
 int main(int argc, char **argv) {
   if (argc < 3) return 2;
   th_daemon d;
@@ -305,6 +338,7 @@ int main(int argc, char **argv) {
   thread_independent_summary(d.bin, &d);
   dem_not_fitting(d.bin, &d);
   dem_not_fitting_daemon(&d);
+  run_max_seconds(d.bin, &d);
   TH_CHECK(th_daemon_stop(&d) == 0, "SIGTERM: exit 0");
 out:
   if (th_failures) th_daemon_dump_log(&d);
