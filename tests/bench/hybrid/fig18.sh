@@ -5,7 +5,9 @@
 # (Froude number w^2 R / g = 4.5e-5: avalanching). Soft spheres (Y = 1 MPa)
 # so that full DEM is affordable. SEEDS seeds each; segregation and Lacey
 # index against revolutions as PNGs in tests/bench/figures, final values as
-# a table (mean and spread over seeds).
+# a table (mean and spread over seeds, at the end and over the last fifth of
+# the run; tests/bench/hybrid/fig18_table.py). Runs already done are kept
+# (RERUN=1 redoes them); dem runs checkpoint and resume.
 # Usage: tests/bench/hybrid/fig18.sh [REVOLUTIONS] [SEEDS] [FILLS] [THREADS]
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
@@ -37,7 +39,12 @@ if eng == "dem":
     s.pop("hybrid", None)
 print(json.dumps(s))
 PY
-      $BIN run "$OUT/$eng-f$f-s$seed.json" --threads "$THREADS" --artifacts "$OUT/art-$eng-f$f-s$seed" > "$OUT/$eng-f$f-s$seed.out"
+      # dem runs checkpoint every 2 min: a run cut short resumes where it was
+      ck=()
+      [ "$eng" = dem ] && ck=(--checkpoint "$OUT/$eng-f$f-s$seed.ckpt" --checkpoint-every 120)
+      [ -s "$OUT/$eng-f$f-s$seed.out" ] && [ "${RERUN:-0}" = 0 ] && continue   # done before
+      $BIN run "$OUT/$eng-f$f-s$seed.json" --threads "$THREADS" --artifacts "$OUT/art-$eng-f$f-s$seed" \
+        --max-seconds 0 "${ck[@]}" > "$OUT/$eng-f$f-s$seed.out"
     done
   done
   files=$(ls "$OUT"/*-f$f-s*.out)
@@ -46,20 +53,5 @@ PY
   $PLOT tests/bench/figures/hybrid-fig18-R$RADIUS-f$f-lacey.png lacey 0 1.2 \
     "f = $f: Lacey index, full dem (red) vs hybrid (blue)" $files
 done
-python3 - "$OUT" "$FILLS" <<'PY'
-import json, sys, glob, statistics as st
-o, fills = sys.argv[1], sys.argv[2].split()
-print("fill engine  n  segregation_final (mean, sd)  lacey_final (mean, sd)  particles  rotation wall s  rotation work")
-for f in fills:
-    for eng in ("dem", "hybrid"):
-        rs = [json.load(open(p)) for p in sorted(glob.glob("%s/%s-f%s-s*.out" % (o, eng, f)))]
-        if not rs: continue
-        seg = [r["summary"].get("segregation_final") for r in rs]
-        lac = [r["summary"].get("lacey_final") for r in rs]
-        sd = lambda v: st.stdev(v) if len(v) > 1 else 0
-        c = [r["cost"] for r in rs]
-        work = [x.get("rotation_particle_steps", x.get("rotation_steps", 0) * x["particles"]) for x in c]
-        print("%4s %-6s %2d  %.3f %.3f  %.3f %.3f  %d  %.0f  %.3g" % (f, eng, len(rs), st.mean(seg), sd(seg),
-              st.mean(lac), sd(lac), c[0]["particles"], st.mean([x["rotation_seconds"] for x in c]), st.mean(work)))
-PY
+python3 tests/bench/hybrid/fig18_table.py "$OUT" $FILLS
 echo "load: $(uptime)"
