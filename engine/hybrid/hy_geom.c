@@ -2,12 +2,37 @@
  * of a particle bed, the surfaces of given inclination that keep the bed's
  * area, and the wedge / boundary layer / shell / bulk split. */
 #include <math.h>
+#include <stdbool.h>
 #include <stdlib.h>
 
 #include "tumbler/hybrid.h"
 
-double tm_hybrid_surface_fit(int n, const double *xr, double theta, int sense,
-                             double col_width, tm_hybrid_line *line) {
+/* room for the clip of a polygon of TM_POLY_MAX vertices by two half planes
+ * (each crossing of a non-convex outline adds a vertex) */
+#define HY_CLIP_MAX (4 * TM_POLY_MAX + 8)
+
+/* Least squares over the columns b0..b1 of tops that are still in use. */
+static int fit_tops(const double *top, const uint8_t *use, int b0, int b1, double xmin, double w,
+                    double *slope, double *icpt) {
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  int k = 0;
+  for (int b = b0; b < b1; b++) {
+    if (!isfinite(top[b]) || (use && !use[b])) continue;
+    double x = xmin + (b + 0.5) * w, y = top[b];
+    sx += x, sy += y, sxx += x * x, sxy += x * y;
+    k++;
+  }
+  if (k < 3) return 0;
+  double den = k * sxx - sx * sx;
+  if (!(den > 0)) return 0;
+  *slope = (k * sxy - sx * sy) / den, *icpt = (sy - *slope * sx) / k;
+  return k;
+}
+
+/* The column-top fit; reject > 0 drops, one at a time, the column farthest
+ * from the line while it lies more than reject away (at most half of them). */
+static double surface_fit(int n, const double *xr, double theta, int sense, double col_width,
+                          double reject, tm_hybrid_line *line) {
   if (n < 3 || !(col_width > 0)) return NAN;
   double ca = cos(theta), sa = sin(theta);
   double xmin = INFINITY, xmax = -INFINITY;
@@ -21,7 +46,12 @@ double tm_hybrid_surface_fit(int n, const double *xr, double theta, int sense,
   if (nb > 1000000) nb = 1000000;
   double w = (xmax - xmin) / nb;
   double *top = malloc(sizeof(double) * (size_t)nb);
-  if (!top) return NAN;
+  uint8_t *use = reject > 0 ? malloc((size_t)nb) : NULL;
+  if (!top || (reject > 0 && !use)) {
+    free(top);
+    free(use);
+    return NAN;
+  }
   for (int b = 0; b < nb; b++) top[b] = -INFINITY;
   for (int i = 0; i < n; i++) {
     const double *p = xr + 4 * i;
@@ -33,19 +63,31 @@ double tm_hybrid_surface_fit(int n, const double *xr, double theta, int sense,
   }
   /* the ends meet the wall, where the surface bends: fit the middle */
   int b0 = (int)(0.2 * nb), b1 = (int)ceil(0.8 * nb);
-  double sx = 0, sy = 0, sxx = 0, sxy = 0;
-  int k = 0;
-  for (int b = b0; b < b1; b++) {
-    if (!isfinite(top[b])) continue;
-    double x = xmin + (b + 0.5) * w, y = top[b];
-    sx += x, sy += y, sxx += x * x, sxy += x * y;
-    k++;
+  double slope = 0, icpt = 0;
+  int k = fit_tops(top, NULL, b0, b1, xmin, w, &slope, &icpt);
+  if (k && use) {
+    /* a non-convex outline: a pocket carried above the surface or a column
+     * under an overhang is not the free surface */
+    int k0 = k;
+    for (int b = 0; b < nb; b++) use[b] = 1;
+    while (k > 3 && 2 * (k - 1) >= k0) {
+      int worst = -1;
+      double dmax = reject;
+      for (int b = b0; b < b1; b++) {
+        if (!isfinite(top[b]) || !use[b]) continue;
+        double d = fabs(top[b] - icpt - slope * (xmin + (b + 0.5) * w));
+        if (d > dmax) dmax = d, worst = b;
+      }
+      if (worst < 0) break;
+      use[worst] = 0;
+      int k1 = fit_tops(top, use, b0, b1, xmin, w, &slope, &icpt);
+      if (!k1) break;
+      k = k1;
+    }
   }
   free(top);
-  if (k < 3) return NAN;
-  double den = k * sxx - sx * sx;
-  if (!(den > 0)) return NAN;
-  double slope = (k * sxy - sx * sy) / den, icpt = (sy - slope * sx) / k;
+  free(use);
+  if (!k) return NAN;
   if (line) {
     /* y = icpt + slope x in the lab frame: normal (-slope, 1)/|.| */
     double h = hypot(slope, 1.0);
@@ -53,6 +95,27 @@ double tm_hybrid_surface_fit(int n, const double *xr, double theta, int sense,
     line->c = icpt / h;
   }
   return sense * atan(slope);
+}
+
+double tm_hybrid_surface_fit(int n, const double *xr, double theta, int sense,
+                             double col_width, tm_hybrid_line *line) {
+  return surface_fit(n, xr, theta, sense, col_width, 0, line);
+}
+
+double tm_hybrid_surface_fit_robust(int n, const double *xr, double theta, int sense,
+                                    double col_width, double reject, tm_hybrid_line *line) {
+  return surface_fit(n, xr, theta, sense, col_width, reject > 0 ? reject : 0, line);
+}
+
+bool tm_hybrid_shape_reflex(const tm_shape *s) {
+  if (s->kind != TM_SHAPE_POLYGON) return false;
+  for (int i = 0; i < s->n; i++) {
+    tm_vec2 a = s->v[(i + s->n - 1) % s->n], b = s->v[i], c = s->v[(i + 1) % s->n];
+    /* counter-clockwise: a right turn is a reflex corner (collinear is not) */
+    double z = (b.x - a.x) * (c.y - b.y) - (b.y - a.y) * (c.x - b.x);
+    if (z < -1e-12 * s->radius * s->radius) return true;
+  }
+  return false;
 }
 
 tm_hybrid_line tm_hybrid_surface_line(const tm_shape *s, double theta, int sense,
@@ -100,7 +163,9 @@ int tm_hybrid_classify(int n, const double *xr, const tm_hybrid_line *ld,
 double tm_hybrid_mobile_area(const tm_shape *s, const tm_hybrid_line *ld,
                              const tm_hybrid_line *ls, double depth) {
   enum { NC = 240 };
-  tm_vec2 a[TM_POLY_MAX + 8], b[TM_POLY_MAX + 8];
+  /* a half-plane clip of a non-convex outline adds a vertex per crossing:
+   * two clips of n vertices stay below 4n */
+  tm_vec2 a[HY_CLIP_MAX], b[HY_CLIP_MAX];
   int n;
   if (s->kind == TM_SHAPE_CIRCLE) {
     n = NC;
@@ -146,7 +211,7 @@ double tm_hybrid_surface_centroid(const tm_shape *s, double area, int n,
   if (!(sv > 0)) return NAN;
   /* measured direction of the centroid, container frame */
   double psi = atan2(sy / sv, sx / sv);
-  tm_vec2 poly[TM_POLY_MAX + 8], out[TM_POLY_MAX + 8];
+  tm_vec2 poly[HY_CLIP_MAX], out[HY_CLIP_MAX];
   int np = shape_poly(s, poly);
   /* the ideal region's centroid turns with the inclination: find the one
    * that points where the particles' does (relative angle in (-pi, pi]) */

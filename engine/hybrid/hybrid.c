@@ -90,6 +90,9 @@ static tm_status hy_cfg_read(const cJSON *scene, hy_cfg *c, tm_errors *errs) {
   memset(c, 0, sizeof *c);
   tm_status st = tm_dem_scene_read(scene, &c->d, errs);
   if (c->d.nspecies == 0) return TM_EINVAL;
+  /* a polygon, baffled or star outline: the measures below take their
+   * non-convex path (dem's reader leaves the flag unset) */
+  c->d.cross.nonconvex = tm_hybrid_shape_reflex(&c->d.cross);
   int hd = tm_json_has(scene, "/material/dynamic_angle"), hs = tm_json_has(scene, "/material/static_angle");
   if (hd != hs)
     tm_errors_add(errs, hd ? "/material/static_angle" : "/material/dynamic_angle",
@@ -220,7 +223,16 @@ static double col_width(const hy_cfg *c) {
   return w > 2 * c->d.rmax_all ? w : 2 * c->d.rmax_all;
 }
 
+/* Non-convex outlines: the free surface from the column tops, outliers
+ * dropped (a pocket's contents carried above the surface, or a void under
+ * the surface, move the bed's centroid by degrees where a straight cut of
+ * the outline has them full). */
+static double nc_reject(const hy_cfg *c) { return 1.5 * col_width(c); }
+
 static double measure_incl(const hy_state *st) {
+  if (st->c.d.cross.nonconvex)
+    return tm_hybrid_surface_fit_robust(st->n, st->xr, st->theta, st->sense, col_width(&st->c),
+                                        nc_reject(&st->c), NULL);
   return tm_hybrid_surface_centroid(&st->c.d.cross, st->area, st->n, st->xr, st->theta,
                                     st->sense);
 }
@@ -382,6 +394,10 @@ static cJSON *describe(void) {
   cJSON_AddItemToArray(s, cJSON_CreateString("cylinder"));
   cJSON_AddItemToArray(s, cJSON_CreateString("regular_polygon"));
   cJSON_AddItemToArray(s, cJSON_CreateString("slab"));
+  /* non-convex: dem's outlines (and baffles on the three above) */
+  cJSON_AddItemToArray(s, cJSON_CreateString("polygon"));
+  cJSON_AddItemToArray(s, cJSON_CreateString("bent_star"));
+  cJSON_AddBoolToObject(d, "baffles", 1);
   cJSON_AddStringToObject(d, "method",
                           "geometry turns the bed as a solid body and finds the avalanching "
                           "wedge; DEM (the dem engine's kernels) runs only the wedge plus a "
@@ -592,7 +608,11 @@ static double *system_bed(const hy_state *st) {
 static double system_incl(const hy_state *st) {
   double *b = system_bed(st);
   if (!b) return NAN;
-  double r = tm_hybrid_surface_centroid(&st->c.d.cross, st->area, st->n, b, st->m.angle, st->sense);
+  double r = st->c.d.cross.nonconvex
+                 ? tm_hybrid_surface_fit_robust(st->n, b, st->m.angle, st->sense,
+                                                col_width(&st->c), nc_reject(&st->c), NULL)
+                 : tm_hybrid_surface_centroid(&st->c.d.cross, st->area, st->n, b, st->m.angle,
+                                              st->sense);
   free(b);
   return r;
 }
@@ -627,6 +647,17 @@ static tm_status aval_start(hy_state *st) {
   st->beta_before = measure_incl(st);
   tm_hybrid_line ld = tm_hybrid_surface_line(sh, st->theta, st->sense, c->theta_d, st->area);
   tm_hybrid_line ls = tm_hybrid_surface_line(sh, st->theta, st->sense, c->theta_s, st->area);
+  tm_hybrid_line lf;
+  if (sh->nonconvex && isfinite(tm_hybrid_surface_fit_robust(st->n, st->xr, st->theta, st->sense,
+                                                             col_width(c), nc_reject(c), &lf))) {
+    /* the measured surface (half a diameter below the tops) and the static
+     * one that keeps the outline's area below it: pockets that hold more or
+     * less than a straight cut says do not shift the split */
+    lf.c -= 0.5 * c->dv;
+    ld = lf;
+    ls = tm_hybrid_surface_line(sh, st->theta, st->sense, c->theta_s,
+                                tm_shape_area_below(sh, lf.phi, lf.c));
+  }
   double depth = c->bl * c->dv, reach = 2.5 * c->d.rmax_all + c->d.skin;
   st->n_mob = tm_hybrid_classify(st->n, st->xr, &ld, &ls, depth, reach, st->cls, &st->n_shell);
   st->aval_rev = revs_now(st);
@@ -854,7 +885,9 @@ static double obs_ke(void *p) { return ke_rigid(p); }
 /* The free surface fitted through the column tops in the container frame. */
 static double obs_repose(void *p) {
   hy_state *st = p;
-  double b = tm_hybrid_surface_fit(st->n, st->xr, st->theta, st->sense, col_width(&st->c), NULL);
+  double b = st->c.d.cross.nonconvex ? measure_incl(st)
+                                      : tm_hybrid_surface_fit(st->n, st->xr, st->theta, st->sense,
+                                                              col_width(&st->c), NULL);
   return fabs(b) * 180 / M_PI;
 }
 

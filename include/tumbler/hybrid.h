@@ -15,6 +15,7 @@
 #ifndef TUMBLER_HYBRID_H
 #define TUMBLER_HYBRID_H
 
+#include <stdbool.h>
 #include <stdint.h>
 
 #include "tumbler/geometry.h"
@@ -35,6 +36,20 @@ typedef struct {
  * columns). */
 double tm_hybrid_surface_fit(int n, const double *xr, double theta, int sense,
                              double col_width, tm_hybrid_line *line);
+
+/* As tm_hybrid_surface_fit, for a non-convex cross-section (pockets, baffles,
+ * stars): after the first fit, the column farthest from the line is dropped
+ * while it lies more than `reject` (m) above or below it, at most half of the
+ * columns, and the line refitted. A pocket carried above the surface by the
+ * turning wall, or a column whose top is under an overhang, is then not
+ * taken for the free surface. reject <= 0 gives tm_hybrid_surface_fit.
+ * Allocates two arrays of columns. */
+double tm_hybrid_surface_fit_robust(int n, const double *xr, double theta, int sense,
+                                    double col_width, double reject, tm_hybrid_line *line);
+
+/* Does the cross-section have a reflex corner (the dem reader's outlines do
+ * not set tm_shape.nonconvex)? Circles and convex polygons: false. */
+bool tm_hybrid_shape_reflex(const tm_shape *s);
 
 /* The inclination (rad, sense of rotation) of the bed's free surface from
  * the bed's centroid: the straight surface that keeps `area` of the

@@ -2,7 +2,7 @@
 # constructions with known answers (synthetic beds below a known surface,
 # polygon areas against Monte Carlo counts), and the engine through
 # tm_scene_check + tm_run on a few hundred particles (seconds).
-set(hybrid_validation_tests geometry engine)
+set(hybrid_validation_tests geometry engine nonconvex)
 foreach(t ${hybrid_validation_tests})
   add_executable(hybrid_${t} ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.c)
   target_link_libraries(hybrid_${t} PRIVATE tumbler_lib)
