@@ -1,0 +1,124 @@
+#!/usr/bin/env bash
+# The hybrid in non-convex containers (issue #10's DEM bench, issue #9's
+# "the hybrid accepts non-convex profiles"): core fraction against
+# revolutions in a quasi-2-D slab drum (R = 2 cm, 1.5 mm spheres, one layer
+# of 3.2 mm) with 3 and 4 outward baffles and a bent star turned both ways,
+# next to the plain circle, at a settled fill near 0.6; plus a short stretch
+# of full dem on 3 outward baffles as a check of the hybrid, and the
+# geometric engine (bench_geo_nonconvex, same containers) at the same
+# revolutions. The containers are those of bench_geo_nonconvex scaled to
+# R = 2 cm (baffles 0.25 R deep, 0.2 R wide; star: 5 arms, inner radius
+# 0.6 R, bend 30 degrees). Counts are set so the settled fill is 0.58-0.61
+# (the reader's count for a mass fraction assumes a 3-D packing, which a
+# one-layer slab does not reach). tests/bench/README.md, "hybrid in
+# non-convex containers".
+# Usage: tests/bench/hybrid_nc/run.sh [REVOLUTIONS=4] [SEEDS=1] [DEM_REVS=0.25]
+#   BIN (default build/tumbler), CASES (default "circle out3 out4 star_cw star_ccw")
+set -euo pipefail
+cd "$(dirname "$0")/../../.."
+REVS=${1:-4}
+SEEDS=${2:-1}
+DEM_REVS=${3:-0.25}
+BIN=${BIN:-build/tumbler}
+CASES=${CASES:-circle out3 out4 star_cw star_ccw}
+OUT=build/bench-hybrid-nc
+mkdir -p "$OUT"
+echo "load: $(uptime)"
+scene() { # CASE REVS SEED ENGINE
+  python3 - "$@" <<'PY'
+import json, sys
+case, revs, seed, engine = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+R = 0.02
+cont = {"shape": "slab", "radius": R, "length": 0.0032}
+count = {"circle": 650, "out3": 690, "out4": 690}.get(case, 375)
+d = "cw"
+if case in ("out3", "out4"):
+    cont["baffles"] = {"count": int(case[3]), "depth": 0.25, "width": 0.2}
+if case.startswith("star"):
+    cont = {"shape": "bent_star", "radius": R, "length": 0.0032, "arms": 5,
+            "inner_radius": 0.6 * R, "bend": 30}
+    d = "cw" if case == "star_cw" else "ccw"
+s = {"engine": engine,
+     "species": [{"name": "a", "radius": 0.00075, "density": 2500, "youngs_modulus": 1e6,
+                  "restitution": 0.5, "friction": 0.5, "count": count}],
+     "container": cont, "rotation": {"rpm": 1, "revolutions": revs, "direction": d},
+     "dem": {"settle": {"max_time": 0.3}, "series_points": max(20, int(20 * revs))},
+     "outputs": ["core", "repose_angle", "snapshots"],
+     "snapshots": {"revolutions": [0, revs]}, "seed": seed}
+if engine == "hybrid":
+    s["material"] = {"dynamic_angle": 29, "static_angle": 24}
+print(json.dumps(s))
+PY
+}
+for seed in $(seq 1 "$SEEDS"); do
+  for c in $CASES; do
+    f="$OUT/hybrid-$c-s$seed"
+    scene "$c" "$REVS" "$seed" hybrid > "$f.json"
+    /usr/bin/time -f "%U %S" -o "$f.time" nice -n 10 "$BIN" run "$f.json" --threads 1 \
+      --artifacts "$f.art" > "$f.out" 2> "$f.err"
+    echo "$c seed $seed: done ($(cat "$f.time") CPU s)"
+  done
+done
+if [ "$DEM_REVS" != 0 ]; then
+  f="$OUT/dem-out3-s1"
+  scene out3 "$DEM_REVS" 1 dem > "$f.json"
+  /usr/bin/time -f "%U %S" -o "$f.time" nice -n 10 "$BIN" run "$f.json" --threads 1 \
+    --artifacts "$f.art" > "$f.out" 2> "$f.err"
+  echo "dem out3: done ($(cat "$f.time") CPU s)"
+fi
+echo "load: $(uptime)"
+GEO=build/tests/bench/geometric/bench_geo_nonconvex
+if [ -x "$GEO" ]; then
+  echo "geometric (bench_geo_nonconvex 160 $REVS, this build):"
+  NC_NOCOST=1 nice -n 10 "$GEO" 160 "$REVS" | tee "$OUT/geo.txt"
+fi
+python3 - "$OUT" "$REVS" "$SEEDS" "$DEM_REVS" "$CASES" <<'PY'
+import json, sys, os, statistics as stt
+o, revs, seeds, drevs, cases = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4]), sys.argv[5].split()
+def load(p):
+    return json.load(open(p)) if os.path.exists(p) and os.path.getsize(p) else None
+def at(r, x):
+    # core share at revolution x (last point at or before x)
+    v = None
+    for px, py in r["series"]["core"]["points"]:
+        if px <= x + 1e-9: v = py
+    return v
+def cpu(p):
+    return sum(map(float, open(p).read().split()))
+rows = {}
+print("\n%-9s %6s %6s %5s %7s %7s %7s %7s %6s %7s %6s %7s" % ("case", "parts", "fill", "seed", "core@1", "core@N/2", "core@N", "vs_circ", "late", "avals/r", "dem_fr", "CPU s"))
+for c in cases:
+    for s in range(1, seeds + 1):
+        r = load(f"{o}/hybrid-{c}-s{s}.out")
+        if not r: print(c, s, "missing"); continue
+        rows.setdefault(c, []).append(r)
+for c in cases:
+    for s, r in enumerate(rows.get(c, []), 1):
+        circ = rows.get("circle", [None] * s)[s - 1] if "circle" in rows else None
+        cn = at(r, revs); cc = at(circ, revs) if circ else None
+        h = r["summary"]["hybrid"]
+        print("%-9s %6d %6.3f %5d %7.3f %7.3f %7.3f %7s %6.3f %7.1f %6.3f %7.0f" % (
+            c, r["cost"]["particles"], r["fill"]["mass_fraction"], s, at(r, 1), at(r, revs / 2), cn,
+            "%.3f" % (cn / cc) if cc else "-", cn / at(r, revs / 2) if at(r, revs / 2) else float("nan"),
+            h["avalanches"] / revs, h["dem_fraction_mean"], cpu(f"{o}/hybrid-{c}-s{s}.time")))
+d = load(f"{o}/dem-out3-s1.out")
+if d:
+    hy = rows["out3"][0]
+    print("\nfull dem check, 3 outward, seed 1, %g revolution:" % drevs)
+    print("%-8s %8s %8s %8s %10s %8s" % ("engine", "core@1/2", "core@end", "repose", "particle-steps", "CPU s"))
+    for name, r, t in (("dem", d, f"{o}/dem-out3-s1.time"), ("hybrid", hy, f"{o}/hybrid-out3-s1.time")):
+        rep = [p[1] for p in r["series"]["repose_angle"]["points"] if p[0] > 0.1 and p[0] <= drevs + 1e-9]
+        ps = r["cost"].get("dem_particle_steps") or r["cost"].get("particle_steps") or r["cost"]["particles"] * r["cost"]["steps"]
+        print("%-8s %8.3f %8.3f %8.1f %10.3g %8.0f" % (name, at(r, drevs / 2), at(r, drevs),
+              stt.mean(rep) if rep else float("nan"), ps, cpu(t) if name == "dem" else float("nan")))
+PY
+PLOT=build/tests/bench/hybrid_nc/bench_hybrid_nc_plot
+if [ -x "$PLOT" ]; then
+  args=()
+  for seed in $(seq 1 "$SEEDS"); do
+    for c in $CASES; do args+=("hybrid $c=$OUT/hybrid-$c-s$seed.out"); done
+  done
+  [ -s "$OUT/dem-out3-s1.out" ] && args+=("full dem out3=$OUT/dem-out3-s1.out")
+  "$PLOT" "$OUT/hybrid-nc-core.png" core 0 1 "hybrid, slab R = 2 cm, f ~ 0.6: core share" "${args[@]}"
+  echo "figure: $OUT/hybrid-nc-core.png"
+fi
