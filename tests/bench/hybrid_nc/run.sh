@@ -1,36 +1,44 @@
 #!/usr/bin/env bash
 # The hybrid in non-convex containers (issue #10's DEM bench, issue #9's
 # "the hybrid accepts non-convex profiles"): core fraction against
-# revolutions in a quasi-2-D slab drum (R = 2 cm, 1.5 mm spheres, one layer
-# of 3.2 mm) with 3 and 4 outward baffles and a bent star turned both ways,
-# next to the plain circle, at a settled fill near 0.6; plus a short stretch
+# revolutions in a quasi-2-D slab drum (RADIUS, default 2.5 cm; 1.5 mm
+# spheres, one layer of 3.2 mm) with 3 and 4 outward baffles and a bent star
+# turned both ways, next to the plain circle, at a settled fill FILL
+# (default 0.75: at 0.6 the circle's core is gone within 0.6 revolution at
+# R = 2 cm, see the README); plus a short stretch
 # of full dem on 3 outward baffles as a check of the hybrid, and the
 # geometric engine (bench_geo_nonconvex, same containers) at the same
 # revolutions. The containers are those of bench_geo_nonconvex scaled to
-# R = 2 cm (baffles 0.25 R deep, 0.2 R wide; star: 5 arms, inner radius
-# 0.6 R, bend 30 degrees). Counts are set so the settled fill is 0.58-0.61
-# (the reader's count for a mass fraction assumes a 3-D packing, which a
-# one-layer slab does not reach). tests/bench/README.md, "hybrid in
-# non-convex containers".
-# Usage: tests/bench/hybrid_nc/run.sh [REVOLUTIONS=4] [SEEDS=1] [DEM_REVS=0.25]
+# RADIUS (baffles 0.25 R deep, 0.2 R wide; star: 5 arms, inner radius
+# 0.6 R, bend 30 degrees). Particle counts, not a mass fraction: the
+# reader's count for a mass fraction assumes a 3-D packing, which a one-layer
+# slab does not reach (asked 0.6, settled 0.36); per case count = k FILL
+# (RADIUS / 2 cm)^2 with k from settled R = 2 cm beds (circle 650 -> 0.598,
+# 3 out 690 -> 0.605, 4 out 690 -> 0.585; the star from R = 2.5 cm, 759 ->
+# 0.810, k = 597, not linear in the fill: arms below the surface); the settled
+# fill is reported. tests/bench/README.md, "hybrid in non-convex containers".
+# Usage: tests/bench/hybrid_nc/run.sh [REVOLUTIONS=2] [SEEDS=1] [DEM_REVS=0.1]
 #   BIN (default build/tumbler), CASES (default "circle out3 out4 star_cw star_ccw")
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
-REVS=${1:-4}
+REVS=${1:-2}
 SEEDS=${2:-1}
-DEM_REVS=${3:-0.25}
+DEM_REVS=${3:-0.1}
+RADIUS=${RADIUS:-0.025}
+FILL=${FILL:-0.75}
 BIN=${BIN:-build/tumbler}
 CASES=${CASES:-circle out3 out4 star_cw star_ccw}
-OUT=build/bench-hybrid-nc
+OUT=build/bench-hybrid-nc/R$RADIUS-f$FILL
 mkdir -p "$OUT"
 echo "load: $(uptime)"
 scene() { # CASE REVS SEED ENGINE
-  python3 - "$@" <<'PY'
+  python3 - "$@" "$RADIUS" "$FILL" <<'PY'
 import json, sys
 case, revs, seed, engine = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
-R = 0.02
+R, fill = float(sys.argv[5]), float(sys.argv[6])
 cont = {"shape": "slab", "radius": R, "length": 0.0032}
-count = {"circle": 650, "out3": 690, "out4": 690}.get(case, 375)
+k = {"circle": 650 / 0.598, "out3": 690 / 0.605, "out4": 690 / 0.585}.get(case, 597)
+count = int(round(k * fill * (R / 0.02) ** 2))
 d = "cw"
 if case in ("out3", "out4"):
     cont["baffles"] = {"count": int(case[3]), "depth": 0.25, "width": 0.2}
@@ -71,6 +79,7 @@ GEO=build/tests/bench/geometric/bench_geo_nonconvex
 if [ -x "$GEO" ]; then
   echo "geometric (bench_geo_nonconvex 160 $REVS, this build):"
   NC_NOCOST=1 nice -n 10 "$GEO" 160 "$REVS" | tee "$OUT/geo.txt"
+  echo "(bench_geo_nonconvex fixes mass fraction 0.6)"
 fi
 python3 - "$OUT" "$REVS" "$SEEDS" "$DEM_REVS" "$CASES" <<'PY'
 import json, sys, os, statistics as stt
@@ -119,6 +128,6 @@ if [ -x "$PLOT" ]; then
     for c in $CASES; do args+=("hybrid $c=$OUT/hybrid-$c-s$seed.out"); done
   done
   [ -s "$OUT/dem-out3-s1.out" ] && args+=("full dem out3=$OUT/dem-out3-s1.out")
-  "$PLOT" "$OUT/hybrid-nc-core.png" core 0 1 "hybrid, slab R = 2 cm, f ~ 0.6: core share" "${args[@]}"
+  "$PLOT" "$OUT/hybrid-nc-core.png" core 0 1 "hybrid, slab R = $RADIUS m, f ~ $FILL: core share" "${args[@]}"
   echo "figure: $OUT/hybrid-nc-core.png"
 fi
