@@ -183,6 +183,19 @@ int main(void) {
   free(xr);
   free(cls);
 
+  /* describe() lists the non-convex containers it takes */
+  const tm_engine_ops *ops = tm_engine_find("hybrid");
+  cJSON *d = ops && ops->describe ? ops->describe() : NULL;
+  const cJSON *cs = cJSON_GetObjectItem(d, "containers"), *it;
+  int has_poly = 0, has_star = 0;
+  cJSON_ArrayForEach(it, cs) {
+    has_poly |= cJSON_IsString(it) && !strcmp(it->valuestring, "polygon");
+    has_star |= cJSON_IsString(it) && !strcmp(it->valuestring, "bent_star");
+  }
+  CHECK(has_poly && has_star && cJSON_IsTrue(cJSON_GetObjectItem(d, "baffles")),
+        "describe: containers polygon %d, bent_star %d, baffles", has_poly, has_star);
+  cJSON_Delete(d);
+
   /* A short hybrid run in a baffled slab: 3 outward baffles (3 diameters wide
    * and deep), R/d = 10, one layer; the pockets hold particles and no particle leaves the outline. */
   const char *scene =
