@@ -59,3 +59,10 @@ for c in cases:
     f = lambda x, y: "%.3f" % (x / y) if y else "-"
     print("%-9s %6.3f %4.1f+-%-3.1f %7.3f %9s %9.3f %9s %9.3f %9s" % (c, h["fill"]["mass_fraction"], m["delta"], m["delta_spread"], a, f(a, hc), b, f(b, gc), d, f(d, glc)))
 PY
+PLOT=build/tests/bench/hybrid_nc/bench_hybrid_nc_plot
+if [ -x "$PLOT" ]; then
+  args=()
+  for c in $CASES; do args+=("geometric $c=$OUT/geo-$c-$LONG.out"); done
+  "$PLOT" "$OUT/geo-nc-core.png" core 0 0.3 "geometric, the hybrid's fill and wedge angles: core share" "${args[@]}"
+  echo "figure: $OUT/geo-nc-core.png"
+fi

@@ -18,7 +18,8 @@
 # 0.810, k = 597, not linear in the fill: arms below the surface); the settled
 # fill is reported. tests/bench/README.md, "hybrid in non-convex containers".
 # Usage: tests/bench/hybrid_nc/run.sh [REVOLUTIONS=2] [SEEDS=1] [DEM_REVS=0.1]
-#   BIN (default build/tumbler), CASES (default "circle out3 out4 star_cw star_ccw")
+#   BIN (default build/tumbler), CASES (default "circle out3 out4 star_cw star_ccw"),
+#   HYBRID=0 keeps the hybrid results already there (runs only the dem check)
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 REVS=${1:-2}
@@ -60,6 +61,7 @@ PY
 }
 for seed in $(seq 1 "$SEEDS"); do
   for c in $CASES; do
+    [ "${HYBRID:-1}" = 0 ] && continue
     f="$OUT/hybrid-$c-s$seed"
     scene "$c" "$REVS" "$seed" hybrid > "$f.json"
     /usr/bin/time -f "%U %S" -o "$f.time" nice -n 10 "$BIN" run "$f.json" --threads 1 \
@@ -95,30 +97,36 @@ def at(r, x):
 def cpu(p):
     return sum(map(float, open(p).read().split()))
 rows = {}
-print("\n%-9s %6s %6s %5s %7s %7s %7s %7s %6s %7s %6s %7s" % ("case", "parts", "fill", "seed", "core@1", "core@N/2", "core@N", "vs_circ", "late", "avals/r", "dem_fr", "CPU s"))
 for c in cases:
     for s in range(1, seeds + 1):
         r = load(f"{o}/hybrid-{c}-s{s}.out")
         if not r: print(c, s, "missing"); continue
         rows.setdefault(c, []).append(r)
+def first_below(r, v):
+    # first revolution at which the core share is below v (linear between points)
+    pts = r["series"]["core"]["points"]
+    for (x0, y0), (x1, y1) in zip(pts, pts[1:]):
+        if y1 < v <= y0:
+            return x0 + (x1 - x0) * (y0 - v) / (y0 - y1) if y0 > y1 else x1
+    return float("nan")
+print("\n%-9s %6s %6s %5s %6s %6s %6s %6s %6s %7s %7s %7s %6s %6s" % ("case", "parts", "fill", "seed", "c@0.2", "c@0.4", "c@0.6", "c@1", "c@N", "t50", "t10", "avals/r", "dem_fr", "CPU s"))
 for c in cases:
     for s, r in enumerate(rows.get(c, []), 1):
-        circ = rows.get("circle", [None] * s)[s - 1] if "circle" in rows else None
-        cn = at(r, revs); cc = at(circ, revs) if circ else None
         h = r["summary"]["hybrid"]
-        print("%-9s %6d %6.3f %5d %7.3f %7.3f %7.3f %7s %6.3f %7.1f %6.3f %7.0f" % (
-            c, r["cost"]["particles"], r["fill"]["mass_fraction"], s, at(r, 1), at(r, revs / 2), cn,
-            "%.3f" % (cn / cc) if cc else "-", cn / at(r, revs / 2) if at(r, revs / 2) else float("nan"),
+        print("%-9s %6d %6.3f %5d %6.3f %6.3f %6.3f %6.3f %6.3f %7.3f %7.3f %7.1f %6.3f %6.0f" % (
+            c, r["cost"]["particles"], r["fill"]["mass_fraction"], s, at(r, 0.2), at(r, 0.4), at(r, 0.6),
+            at(r, 1), at(r, revs), first_below(r, 0.5), first_below(r, 0.1),
             h["avalanches"] / revs, h["dem_fraction_mean"], cpu(f"{o}/hybrid-{c}-s{s}.time")))
+print("t50, t10: revolution at which the core share first falls below 0.5, 0.1")
 d = load(f"{o}/dem-out3-s1.out")
 if d:
     hy = rows["out3"][0]
     print("\nfull dem check, 3 outward, seed 1, %g revolution:" % drevs)
-    print("%-8s %8s %8s %8s %10s %8s" % ("engine", "core@1/2", "core@end", "repose", "particle-steps", "CPU s"))
+    print("%-8s %8s %8s %8s %8s %14s %8s" % ("engine", "core@1/4", "core@1/2", "core@end", "repose", "particle-steps", "CPU s"))
     for name, r, t in (("dem", d, f"{o}/dem-out3-s1.time"), ("hybrid", hy, f"{o}/hybrid-out3-s1.time")):
         rep = [p[1] for p in r["series"]["repose_angle"]["points"] if p[0] > 0.1 and p[0] <= drevs + 1e-9]
         ps = r["cost"].get("dem_particle_steps") or r["cost"].get("particle_steps") or r["cost"]["particles"] * r["cost"]["steps"]
-        print("%-8s %8.3f %8.3f %8.1f %10.3g %8.0f" % (name, at(r, drevs / 2), at(r, drevs),
+        print("%-8s %8.3f %8.3f %8.3f %8.1f %14.3g %8.0f" % (name, at(r, drevs / 4), at(r, drevs / 2), at(r, drevs),
               stt.mean(rep) if rep else float("nan"), ps, cpu(t) if name == "dem" else float("nan")))
 PY
 PLOT=build/tests/bench/hybrid_nc/bench_hybrid_nc_plot
@@ -128,6 +136,6 @@ if [ -x "$PLOT" ]; then
     for c in $CASES; do args+=("hybrid $c=$OUT/hybrid-$c-s$seed.out"); done
   done
   [ -s "$OUT/dem-out3-s1.out" ] && args+=("full dem out3=$OUT/dem-out3-s1.out")
-  "$PLOT" "$OUT/hybrid-nc-core.png" core 0 1 "hybrid, slab R = $RADIUS m, f ~ $FILL: core share" "${args[@]}"
+  "$PLOT" "$OUT/hybrid-nc-core.png" core 0 1 "hybrid, slab R = $RADIUS m, fill $FILL: core share" "${args[@]}"
   echo "figure: $OUT/hybrid-nc-core.png"
 fi
