@@ -69,7 +69,8 @@ int main(int argc, char **argv) {
   }
   plot pl;
   if (plot_init(&pl, 720, 460, 0, xmax > 0 ? xmax : 1, y0, y1)) return 1;
-  plot_axes(&pl, xmax > 2 ? 1 : xmax > 1 ? 0.5 : 0.05, (y1 - y0) / 5, "revolutions", series);
+  plot_axes(&pl, xmax > 10 ? 5 : xmax > 2 ? 1 : xmax > 1 ? 0.5 : 0.05, (y1 - y0) / 5, "revolutions",
+            series);
   const uint8_t black[3] = {0, 0, 0};
   plot_text(&pl, pl.left + 150, 8, argv[5], black, 1); /* right of the y label */
   int nl = 0;

@@ -63,6 +63,6 @@ PLOT=build/tests/bench/hybrid_nc/bench_hybrid_nc_plot
 if [ -x "$PLOT" ]; then
   args=()
   for c in $CASES; do args+=("geometric $c=$OUT/geo-$c-$LONG.out"); done
-  "$PLOT" "$OUT/geo-nc-core.png" core 0 0.3 "geometric, the hybrid's fill and wedge angles: core share" "${args[@]}"
+  "$PLOT" "$OUT/geo-nc-core.png" core 0 0.5 "geometric, fill and wedge angles of the hybrid runs: core share" "${args[@]}"
   echo "figure: $OUT/geo-nc-core.png"
 fi

@@ -19,7 +19,8 @@
 # fill is reported. tests/bench/README.md, "hybrid in non-convex containers".
 # Usage: tests/bench/hybrid_nc/run.sh [REVOLUTIONS=2] [SEEDS=1] [DEM_REVS=0.1]
 #   BIN (default build/tumbler), CASES (default "circle out3 out4 star_cw star_ccw"),
-#   HYBRID=0 keeps the hybrid results already there (runs only the dem check)
+#   HYBRID=0, DEM=0 keep the hybrid / dem results already there, GEOBENCH=0 skips
+#   bench_geo_nonconvex (summary only)
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 REVS=${1:-2}
@@ -69,7 +70,7 @@ for seed in $(seq 1 "$SEEDS"); do
     echo "$c seed $seed: done ($(cat "$f.time") CPU s)"
   done
 done
-if [ "$DEM_REVS" != 0 ]; then
+if [ "$DEM_REVS" != 0 ] && [ "${DEM:-1}" != 0 ]; then
   f="$OUT/dem-out3-s1"
   scene out3 "$DEM_REVS" 1 dem > "$f.json"
   /usr/bin/time -f "%U %S" -o "$f.time" nice -n 10 "$BIN" run "$f.json" --threads 1 \
@@ -78,7 +79,7 @@ if [ "$DEM_REVS" != 0 ]; then
 fi
 echo "load: $(uptime)"
 GEO=build/tests/bench/geometric/bench_geo_nonconvex
-if [ -x "$GEO" ]; then
+if [ -x "$GEO" ] && [ "${GEOBENCH:-1}" != 0 ]; then
   echo "geometric (bench_geo_nonconvex 160 $REVS, this build):"
   NC_NOCOST=1 nice -n 10 "$GEO" 160 "$REVS" | tee "$OUT/geo.txt"
   echo "(bench_geo_nonconvex fixes mass fraction 0.6)"
@@ -122,12 +123,14 @@ d = load(f"{o}/dem-out3-s1.out")
 if d:
     hy = rows["out3"][0]
     print("\nfull dem check, 3 outward, seed 1, %g revolution:" % drevs)
-    print("%-8s %8s %8s %8s %8s %14s %8s" % ("engine", "core@1/4", "core@1/2", "core@end", "repose", "particle-steps", "CPU s"))
-    for name, r, t in (("dem", d, f"{o}/dem-out3-s1.time"), ("hybrid", hy, f"{o}/hybrid-out3-s1.time")):
-        rep = [p[1] for p in r["series"]["repose_angle"]["points"] if p[0] > 0.1 and p[0] <= drevs + 1e-9]
-        ps = r["cost"].get("dem_particle_steps") or r["cost"].get("particle_steps") or r["cost"]["particles"] * r["cost"]["steps"]
-        print("%-8s %8.3f %8.3f %8.3f %8.1f %14.3g %8.0f" % (name, at(r, drevs / 4), at(r, drevs / 2), at(r, drevs),
-              stt.mean(rep) if rep else float("nan"), ps, cpu(t) if name == "dem" else float("nan")))
+    print("%-8s %8s %8s %8s %8s %8s" % ("engine", "core@1/4", "core@1/2", "core@end", "repose", "CPU s"))
+    for name, r in (("dem", d), ("hybrid", hy)):
+        # the mean surface angle over the second half of the stretch
+        rep = [p[1] for p in r["series"]["repose_angle"]["points"] if drevs / 2 < p[0] <= drevs + 1e-9]
+        print("%-8s %8.3f %8.3f %8.3f %8.1f %8s" % (name, at(r, drevs / 4), at(r, drevs / 2), at(r, drevs),
+              stt.mean(rep) if rep else float("nan"), "%.0f" % cpu(f"{o}/dem-out3-s1.time") if name == "dem" else "-"))
+    print("dem core:", [(round(x, 3), round(y, 3)) for x, y in d["series"]["core"]["points"]])
+    print("dem surface angle:", [(round(x, 3), round(y, 1)) for x, y in d["series"]["repose_angle"]["points"]])
 PY
 PLOT=build/tests/bench/hybrid_nc/bench_hybrid_nc_plot
 if [ -x "$PLOT" ]; then
