@@ -721,3 +721,96 @@ int tm_bent_star_outline(int arms, double radius, double inner_radius, double be
   }
   return m;
 }
+
+/* ---- pools below a line (added by drum3d's V-blender; additive) ----------
+ * The part of a simple polygon below a line falls apart into pools where the
+ * outline rises above the line between them. Its boundary alternates between
+ * chains of the outline (below the line) and pieces of the line; along the
+ * line the inside pieces are the consecutive pairs of crossings sorted in the
+ * direction u = (-n.y, n.x), each running from an exit (outline leaving the
+ * material) to an entry, because the material lies on the left of the
+ * counter-clockwise boundary. Following chain -> line piece -> chain gives
+ * each pool as one closed loop. */
+
+typedef struct {
+  tm_vec2 p;
+  double t;  /* position along u */
+  int edge;  /* edge i -> i+1 that crosses */
+  int entry; /* 1: the outline goes below the line here, 0: it leaves */
+} pool_cross;
+
+int tm_polygon_pools(const tm_vec2 *v, int n, tm_vec2 nrm, double c,
+                     double *areas, int cap) {
+  if (n < 3 || n > TM_POLY_MAX) return -1;
+  pool_cross x[TM_POLY_MAX];
+  int order[TM_POLY_MAX], partner[TM_POLY_MAX], next_exit[TM_POLY_MAX];
+  bool seen[TM_POLY_MAX];
+  int nx = 0, below = 0;
+  double scale = 0;
+  for (int i = 0; i < n; i++) scale = fmax(scale, fmax(fabs(v[i].x), fabs(v[i].y)));
+  tm_vec2 u = {-nrm.y, nrm.x};
+  for (int i = 0; i < n; i++) {
+    const tm_vec2 p = v[i], q = v[(i + 1) % n];
+    /* A point on the line counts as above: a pool that touches another at a
+     * single point is then split from it there. */
+    double dp = nrm.x * p.x + nrm.y * p.y - c, dq = nrm.x * q.x + nrm.y * q.y - c;
+    below += dp < 0;
+    if ((dp < 0) == (dq < 0)) continue;
+    double f = dp / (dp - dq);
+    tm_vec2 r = {p.x + f * (q.x - p.x), p.y + f * (q.y - p.y)};
+    x[nx] = (pool_cross){r, u.x * r.x + u.y * r.y, i, dq < 0};
+    nx++;
+  }
+  if (nx == 0) {
+    if (below == 0) return 0;
+    if (cap > 0 && areas) areas[0] = fabs(tm_polygon_area(v, n, NULL));
+    return 1;
+  }
+  /* Sort the crossings along the line (insertion sort: n is small). */
+  for (int i = 0; i < nx; i++) order[i] = i;
+  for (int i = 1; i < nx; i++)
+    for (int j = i; j > 0 && x[order[j - 1]].t > x[order[j]].t; j--) {
+      int k = order[j];
+      order[j] = order[j - 1];
+      order[j - 1] = k;
+    }
+  for (int k = 0; k + 1 < nx; k += 2) {
+    int a = order[k], b = order[k + 1];
+    if (x[a].entry || !x[b].entry) return -1; /* degenerate: a touch point */
+    partner[a] = b;
+  }
+  /* Each entry's chain ends at the next crossing along the outline (an exit). */
+  for (int k = 0; k < nx; k++) next_exit[k] = (k + 1) % nx;
+  int pools = 0;
+  double tiny = 1e-14 * scale * scale;
+  memset(seen, 0, sizeof seen);
+  for (int e0 = 0; e0 < nx; e0++) {
+    if (!x[e0].entry || seen[e0]) continue;
+    double a2 = 0;
+    int e = e0;
+    do {
+      seen[e] = true;
+      int xo = next_exit[e];
+      if (x[xo].entry) return -1;
+      /* Chain: entry point, vertices edge(e)+1 .. edge(xo), exit point. */
+      tm_vec2 prev = x[e].p;
+      for (int i = (x[e].edge + 1) % n;; i = (i + 1) % n) {
+        a2 += prev.x * v[i].y - v[i].x * prev.y;
+        prev = v[i];
+        if (i == x[xo].edge) break;
+      }
+      a2 += prev.x * x[xo].p.y - x[xo].p.x * prev.y;
+      /* Line piece from the exit to its partner entry. */
+      int en = partner[xo];
+      a2 += x[xo].p.x * x[en].p.y - x[en].p.x * x[xo].p.y;
+      e = en;
+    } while (e != e0 && !seen[e]);
+    if (e != e0) return -1;
+    double a = 0.5 * a2;
+    if (a > tiny) {
+      if (areas && pools < cap) areas[pools] = a;
+      pools++;
+    }
+  }
+  return pools;
+}

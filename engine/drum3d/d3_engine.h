@@ -125,6 +125,17 @@ typedef struct {
   double *iface_last; /* ns, last per-slice interface */
   tm_result *snaps;   /* artifacts are kept here until finish */
   double rmax;        /* radius of the container about its axis, m */
+  /* V-blender only (NULL otherwise): each leg of a slice holds its own pile
+   * while the surface misses the junction (index 2s + k, leg k). */
+  double *vm;          /* 2ns: pile areas, m^2 (vm[2s] + vm[2s+1] = a_bed[s]) */
+  double *vc;          /* 2ns: pile surface offsets */
+  double *vtmp;        /* 4ns scratch (planning) */
+  uint8_t *vsplit;     /* ns: 1 while the slice holds two separate piles */
+  tm_vec2 *vjoin;      /* 2ns: ends of the junction segment of each slice */
+  d3_vee_plan *ev_vee; /* batch x ns: the V-blender's event plans */
+  /* rotational avalanches per slice with a bed; of those, with two separate
+   * non-empty piles after it, and with a spill; wobbles with a pool per leg */
+  long vee_slice_events, vee_split_events, vee_spills, vee_leg_wobbles;
 } d3_state;
 
 /* Outputs (d3_output.c). */

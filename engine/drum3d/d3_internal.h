@@ -116,6 +116,58 @@ void d3_kernel_wobble(const d3_wobble *w, size_t i0, size_t i1, double *x,
                       double *y, double *z, const uint8_t *sp, gsl_rng *r,
                       d3_acc *acc);
 
+/* ---- V-blender legs (issue #10) ------------------------------------------
+ * A V-blender slice is two convex legs (part 0 at x >= 0, part 1 at x <= 0)
+ * that touch along the junction segment on x = 0. Below a surface that
+ * misses that segment the bed is two pools, one per leg (the section is
+ * non-convex exactly there; tm_polygon_pools on its outline counts them). */
+
+/* Region and sampling restricted to part k of the section. */
+void d3_region_build_part(d3_region *g, const d3_section *s, int k, tm_vec2 n1,
+                          double c1, tm_vec2 n2, double c2);
+bool d3_region_sample_part(const d3_region *g, const d3_section *s, int k,
+                           gsl_rng *r, tm_vec2 *out);
+/* Area of part k below {n(phi).p <= c}, and the c holding `area` of it
+ * (container frame). */
+double d3_part_area_below(const d3_section *s, int k, double phi, double c);
+double d3_part_cut(const d3_section *s, int k, double phi, double area);
+/* The junction segment's two ends (container frame); false unless the
+ * section is a V of two legs. */
+bool d3_section_join(const d3_section *s, tm_vec2 j[2]);
+
+static inline int d3_leg_of(double x) { return x >= 0 ? 0 : 1; }
+
+/* One slice's plan of a V-blender event, per leg k. */
+typedef struct {
+  double c[2];       /* rotational: the legs' new surface offsets; wobbling:
+                        a particle above c[k] leaves (INFINITY: none) */
+  double w[2];       /* rotational: area leaving leg k (Metropolis weight);
+                        wobbling: cumulative gained area (see d3_vee_event) */
+  d3_region gain[2]; /* where particles land in leg k */
+  int across;        /* rotational: the avalanche flows over the junction, so
+                        a particle lands in either leg (by gained area) */
+  int split, spill;  /* rotational: the slice holds two piles after it; a
+                        pile spilled over the junction into the other leg */
+} d3_vee_plan;
+
+typedef struct {
+  int ns;
+  double dz, L, sigma;
+  tm_vec2 n;  /* new surface normal (rotational) or the surface normal */
+  int wobble; /* 0 rotational; 1 wobbling, one pool: w cumulative over
+                 (slice, leg) in the order 2s + k; 2 wobbling, one pool per
+                 leg: w[k] cumulative over the slices of leg k */
+  const d3_vee_plan *plan; /* ns */
+  const d3_section *sec;   /* ns */
+} d3_vee_event;
+
+/* A V-blender event for particles [i0, i1): as d3_kernel_avalanche and
+ * d3_kernel_wobble, with a surface per leg; a particle keeps its leg unless
+ * the plan lets it flow over the junction. */
+void d3_kernel_vee(const d3_vee_event *e, size_t i0, size_t i1, double *x,
+                   double *y, double *z, const uint8_t *sp, gsl_rng *r,
+                   d3_acc *acc);
+
 static inline int d3_slice_of(double z, double dz, int ns) {
   int s = (int)(z / dz);
   return s < 0 ? 0 : s >= ns ? ns - 1 : s;

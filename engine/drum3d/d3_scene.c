@@ -185,10 +185,6 @@ tm_status d3_cfg_read(const cJSON *sc, d3_cfg *c, tm_errors *errs) {
                   c->theta_s, c->theta_d);
   double delta_deg = c->theta_d - c->theta_s;
   c->wobble_amplitude = num(sc, P_WOB_AMP, delta_deg > 0 ? delta_deg : 8, errs) * M_PI / 180;
-  if (tm_json_has(sc, "/rotation/wobble") && c->shape == D3_VEE)
-    tm_errors_add(errs, "/rotation/wobble",
-                  "wobbling is modelled for axisymmetric containers only "
-                  "(cylinder, double_cone, sphere)");
   c->delta_spread = num(sc, P_SPREAD, NAN, errs);
   bool hs = tm_json_has(sc, "/material/axial_step"),
        hd = tm_json_has(sc, "/material/axial_diffusivity");

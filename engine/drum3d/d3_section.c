@@ -152,20 +152,12 @@ bool d3_section_contains(const d3_section *s, tm_vec2 p) {
   return false;
 }
 
+static double parts_area_in_convex(const d3_section *s, int k0, int k1,
+                                   const tm_vec2 *poly, int n);
+
 double d3_section_area_in_convex(const d3_section *s, const tm_vec2 *poly,
                                  int n) {
-  tm_vec2 q[TM_POLY_MAX];
-  if (n > TM_POLY_MAX)
-    return 0;
-  double a = 0;
-  for (int i = 0; i < s->np; i++) {
-    for (int k = 0; k < n; k++) {
-      q[k].x = poly[k].x - s->part[i].off.x;
-      q[k].y = poly[k].y - s->part[i].off.y;
-    }
-    a += tm_shape_area_in_convex(&s->part[i].shape, q, n);
-  }
-  return a;
+  return parts_area_in_convex(s, 0, s->np, poly, n);
 }
 
 /* A square around the section, large enough to stand for the whole plane. */
@@ -194,8 +186,27 @@ static int band_polygon(const d3_section *s, tm_vec2 n1, double c1, tm_vec2 n2,
   return m >= 3 ? m : 0;
 }
 
-void d3_region_build(d3_region *g, const d3_section *s, tm_vec2 n1, double c1,
-                     tm_vec2 n2, double c2) {
+/* Area of parts [k0, k1) of the section inside a convex polygon (summed in
+ * part order, as d3_section_area_in_convex does). */
+static double parts_area_in_convex(const d3_section *s, int k0, int k1,
+                                   const tm_vec2 *poly, int n) {
+  tm_vec2 q[TM_POLY_MAX];
+  if (n > TM_POLY_MAX)
+    return 0;
+  double a = 0;
+  for (int i = k0; i < k1; i++) {
+    for (int k = 0; k < n; k++) {
+      q[k].x = poly[k].x - s->part[i].off.x;
+      q[k].y = poly[k].y - s->part[i].off.y;
+    }
+    a += tm_shape_area_in_convex(&s->part[i].shape, q, n);
+  }
+  return a;
+}
+
+/* The region of d3_region_build restricted to parts [k0, k1). */
+static void region_build(d3_region *g, const d3_section *s, int k0, int k1,
+                         tm_vec2 n1, double c1, tm_vec2 n2, double c2) {
   memset(g, 0, sizeof *g);
   g->n1 = n1;
   g->c1 = c1;
@@ -207,7 +218,7 @@ void d3_region_build(d3_region *g, const d3_section *s, tm_vec2 n1, double c1,
   int m = band_polygon(s, n1, c1, n2, c2, band);
   if (m < 3)
     return;
-  g->area = d3_section_area_in_convex(s, band, m);
+  g->area = parts_area_in_convex(s, k0, k1, band, m);
   if (!(g->area > 0)) {
     g->area = 0;
     return;
@@ -216,7 +227,7 @@ void d3_region_build(d3_region *g, const d3_section *s, tm_vec2 n1, double c1,
    * circle by its circumscribed 32-gon, a polygon by itself). */
   g->u0 = g->v0 = INFINITY;
   g->u1 = g->v1 = -INFINITY;
-  for (int i = 0; i < s->np; i++) {
+  for (int i = k0; i < k1; i++) {
     const d3_part *p = &s->part[i];
     tm_vec2 outer[TM_POLY_MAX + 2], tmp[TM_POLY_MAX + 16];
     int no;
@@ -252,8 +263,19 @@ void d3_region_build(d3_region *g, const d3_section *s, tm_vec2 n1, double c1,
     g->area = 0;
 }
 
-bool d3_region_sample(const d3_region *g, const d3_section *s, gsl_rng *r,
-                      tm_vec2 *out) {
+void d3_region_build(d3_region *g, const d3_section *s, tm_vec2 n1, double c1,
+                     tm_vec2 n2, double c2) {
+  region_build(g, s, 0, s->np, n1, c1, n2, c2);
+}
+
+void d3_region_build_part(d3_region *g, const d3_section *s, int k, tm_vec2 n1,
+                          double c1, tm_vec2 n2, double c2) {
+  region_build(g, s, k, k + 1, n1, c1, n2, c2);
+}
+
+/* Uniform point of the region within parts [k0, k1), by rejection. */
+static bool region_sample(const d3_region *g, const d3_section *s, int k0,
+                          int k1, gsl_rng *r, tm_vec2 *out) {
   if (!(g->area > 0))
     return false;
   for (int tries = 0; tries < 20000; tries++) {
@@ -264,10 +286,54 @@ bool d3_region_sample(const d3_region *g, const d3_section *s, gsl_rng *r,
       continue;
     if (!(g->n2.x * p.x + g->n2.y * p.y > g->c2))
       continue;
-    if (!d3_section_contains(s, p))
+    bool in = false;
+    for (int i = k0; i < k1 && !in; i++)
+      in = tm_shape_contains(&s->part[i].shape, (tm_vec2){p.x - s->part[i].off.x,
+                                                          p.y - s->part[i].off.y});
+    if (!in)
       continue;
     *out = p;
     return true;
   }
   return false;
+}
+
+bool d3_region_sample(const d3_region *g, const d3_section *s, gsl_rng *r,
+                      tm_vec2 *out) {
+  return region_sample(g, s, 0, s->np, r, out);
+}
+
+bool d3_region_sample_part(const d3_region *g, const d3_section *s, int k,
+                           gsl_rng *r, tm_vec2 *out) {
+  return region_sample(g, s, k, k + 1, r, out);
+}
+
+/* ---- V-blender legs ------------------------------------------------------ */
+
+double d3_part_area_below(const d3_section *s, int k, double phi, double c) {
+  const d3_part *p = &s->part[k];
+  return tm_shape_area_below(&p->shape, phi,
+                             c - (cos(phi) * p->off.x + sin(phi) * p->off.y));
+}
+
+double d3_part_cut(const d3_section *s, int k, double phi, double area) {
+  const d3_part *p = &s->part[k];
+  return tm_shape_cut_for_area(&p->shape, phi, area) +
+         cos(phi) * p->off.x + sin(phi) * p->off.y;
+}
+
+bool d3_section_join(const d3_section *s, tm_vec2 j[2]) {
+  if (s->np != 2)
+    return false;
+  /* The vertices of leg 0 on the symmetry plane x = 0 (d3_section_vee clips
+   * each arm there), in the container frame. */
+  const d3_part *p = &s->part[0];
+  double eps = 1e-9 * (s->xmax - s->xmin + s->ymax - s->ymin);
+  int m = 0;
+  for (int i = 0; i < p->shape.n && m < 2; i++) {
+    tm_vec2 q = {p->shape.v[i].x + p->off.x, p->shape.v[i].y + p->off.y};
+    if (fabs(q.x) <= eps)
+      j[m++] = (tm_vec2){0, q.y};
+  }
+  return m == 2;
 }

@@ -64,6 +64,8 @@ static bool build_sections(d3_state *st) {
       return false;
     st->same_prev[s] =
         s > 0 && memcmp(&st->sec[s], &st->sec[s - 1], sizeof st->sec[s]) == 0;
+    if (st->vjoin && !d3_section_join(&st->sec[s], st->vjoin + 2 * s))
+      return false;
   }
   st->rmax = 0;
   for (int s = 0; s < st->ns; s++) {
@@ -75,6 +77,8 @@ static bool build_sections(d3_state *st) {
   }
   return true;
 }
+
+static void vee_fill(d3_state *st);
 
 /* Bed areas below the horizontal plane y = h in every slice (at rest). */
 static double fill_plane(d3_state *st, double h, double *a) {
@@ -127,6 +131,8 @@ static void set_fill(d3_state *st) {
     st->a_bed[s] = st->a_ref[s];
     st->c[s] = d3_section_cut(&st->sec[s], M_PI / 2, st->a_ref[s]);
   }
+  if (st->vm)
+    vee_fill(st);
 }
 
 /* ---- wedges -----------------------------------------------------------------
@@ -160,6 +166,226 @@ static double wedges(d3_state *st, double phi2, double *c_new, double *w,
     asum += st->a_bed[s];
   }
   return asum > 0 ? wsum / asum : 0;
+}
+
+/* ---- V-blender: a pile per leg --------------------------------------------
+ * The pool rule (issue #10). Along the surface normal n the junction segment
+ * of a slice has a lowest point s_min; a surface above it joins the legs into
+ * one pool with one surface (the first-order model), a surface below it
+ * leaves each leg its own pile, each with its own surface at the same angle.
+ * While separate, a pile keeps its area through an avalanche; a pile that
+ * would rise above s_min spills the excess over the junction into the other
+ * leg; and when the two together reach s_min they merge. Each slice's area is
+ * kept exactly in every case: the second leg's area is the total less the
+ * first's. */
+
+static double vee_smin(const d3_state *st, int s, tm_vec2 n) {
+  const tm_vec2 *j = &st->vjoin[2 * s];
+  return fmin(n.x * j[0].x + n.y * j[0].y, n.x * j[1].x + n.y * j[1].y);
+}
+
+/* Piles of slice s at normal angle phi holding `total` with leg areas m_in
+ * before the turn: writes the new leg areas m and offsets c; returns bit 0
+ * set if the legs hold separate piles, bit 1 if a pile spilled. */
+static int vee_pools(const d3_state *st, int s, double phi, double total,
+                     const double m_in[2], double m[2], double c[2]) {
+  const d3_section *q = &st->sec[s];
+  double smin = vee_smin(st, s, (tm_vec2){cos(phi), sin(phi)});
+  double a0 = d3_part_area_below(q, 0, phi, smin),
+         a1 = d3_part_area_below(q, 1, phi, smin);
+  int f = 0;
+  if (total >= a0 + a1) {
+    double cc = d3_section_cut(q, phi, total);
+    c[0] = c[1] = cc;
+    m[0] = fmin(d3_part_area_below(q, 0, phi, cc), total);
+    m[1] = total - m[0];
+    return f;
+  }
+  f = 1;
+  m[0] = fmin(fmax(m_in[0], 0), total);
+  m[1] = total - m[0];
+  if (m[0] > a0) {
+    m[0] = a0;
+    m[1] = total - a0;
+    f |= 2;
+  } else if (m[1] > a1) {
+    m[1] = a1;
+    m[0] = total - a1;
+    f |= 2;
+  }
+  for (int k = 0; k < 2; k++)
+    c[k] = d3_part_cut(q, k, phi, m[k]);
+  return f;
+}
+
+/* The legs' areas, offsets and separation at rest under the fill plane. */
+static void vee_fill(d3_state *st) {
+  for (int s = 0; s < st->ns; s++) {
+    double m_in[2] = {d3_part_area_below(&st->sec[s], 0, M_PI / 2, st->c[s]), 0};
+    int f = vee_pools(st, s, M_PI / 2, st->a_bed[s], m_in, st->vm + 2 * s,
+                      st->vc + 2 * s);
+    st->vsplit[s] = f & 1;
+  }
+}
+
+/* Plans a rotational avalanche of the V-blender from st->phi to phi2 into
+ * pl (ns), the new leg areas and offsets into st->vtmp (2ns each); commits
+ * nothing. Returns the wedge fraction of the bed. */
+static double vee_plan_rotational(d3_state *st, double phi2, d3_vee_plan *pl) {
+  const int ns = st->ns;
+  tm_vec2 n1 = {cos(st->phi), sin(st->phi)}, n2 = {cos(phi2), sin(phi2)};
+  double *mn = st->vtmp, *cn = st->vtmp + 2 * ns, wsum = 0, asum = 0;
+  for (int s = 0; s < ns; s++) {
+    d3_vee_plan *q = &pl[s];
+    const d3_section *sec = &st->sec[s];
+    const double *c = st->vc + 2 * s;
+    memset(q, 0, sizeof *q);
+    if (!(st->a_bed[s] > 0)) {
+      for (int k = 0; k < 2; k++) {
+        mn[2 * s + k] = 0;
+        q->c[k] = cn[2 * s + k] = d3_part_cut(sec, k, phi2, 0);
+      }
+      q->split = st->vsplit[s];
+      continue;
+    }
+    int f = vee_pools(st, s, phi2, st->a_bed[s], st->vm + 2 * s, mn + 2 * s,
+                      cn + 2 * s);
+    q->split = f & 1;
+    q->spill = (f & 2) != 0;
+    /* Flow over the junction whenever the legs are one pool before or after,
+     * or a pile spills: then the map is the slice's, as in one pool. */
+    q->across = !st->vsplit[s] || !q->split || q->spill;
+    for (int k = 0; k < 2; k++) {
+      d3_region up;
+      q->c[k] = cn[2 * s + k];
+      d3_region_build_part(&up, sec, k, n1, c[k], n2, q->c[k]);
+      q->w[k] = up.area;
+      d3_region_build_part(&q->gain[k], sec, k, n2, q->c[k], n1, c[k]);
+      wsum += q->w[k];
+    }
+    asum += st->a_bed[s];
+  }
+  return asum > 0 ? wsum / asum : 0;
+}
+
+static void vee_commit_rotational(d3_state *st, const d3_vee_plan *pl) {
+  const int ns = st->ns;
+  memcpy(st->vm, st->vtmp, 2 * (size_t)ns * sizeof *st->vm);
+  memcpy(st->vc, st->vtmp + 2 * ns, 2 * (size_t)ns * sizeof *st->vc);
+  for (int s = 0; s < ns; s++) {
+    st->vsplit[s] = (uint8_t)pl[s].split;
+    st->c[s] = fmax(st->vc[2 * s], st->vc[2 * s + 1]);
+    st->w_sum[s] += pl[s].w[0] + pl[s].w[1];
+    if (st->a_bed[s] > 0) {
+      st->vee_slice_events++;
+      st->vee_split_events += pl[s].split && st->vm[2 * s] > 0 && st->vm[2 * s + 1] > 0;
+      st->vee_spills += pl[s].spill;
+    }
+  }
+}
+
+/* The offset h of a tilted surface c_ref[s] + zoff(s) tilt + h whose bed
+ * (leg k, or the whole section when k < 0) holds vol. */
+static double vee_tilt_level(const d3_state *st, int k, const double *cref,
+                             double tilt, double vol) {
+  double span = 4 * st->rmax + fabs(tilt) * st->L, lo = -span, hi = span;
+  for (int it = 0; it < 200 && hi - lo > 1e-14 * span; it++) {
+    double h = 0.5 * (lo + hi), v = 0;
+    for (int s = 0; s < st->ns; s++) {
+      if (!(st->a_ref[s] > 0))
+        continue;
+      double c = cref[s] + ((s + 0.5) * st->dz - 0.5 * st->L) * tilt + h;
+      v += k < 0 ? d3_section_area_below(&st->sec[s], st->phi, c)
+                 : d3_part_area_below(&st->sec[s], k, st->phi, c);
+    }
+    if (v < vol)
+      lo = h;
+    else
+      hi = h;
+  }
+  return 0.5 * (lo + hi);
+}
+
+/* Plans wobbling avalanche k of the V-blender to the axial slope tilt. The
+ * bed is one 3-D pool if any slice joins its legs: then the tilted surface is
+ * the whole section's, as for the other containers. Otherwise each leg's pile
+ * is its own pool along its arm: it tilts about its share of the untilted
+ * fill and keeps its volume, and no particle changes leg. */
+static void vee_plan_wobble(d3_state *st, int k, double tilt) {
+  const int ns = st->ns;
+  d3_vee_plan *pl = st->ev_vee + (size_t)k * ns;
+  tm_vec2 n = {cos(st->phi), sin(st->phi)};
+  double *tg = st->vtmp, *cref = st->vtmp + 2 * ns;
+  bool one = false;
+  double vol = 0;
+  for (int s = 0; s < ns; s++) {
+    one = one || (st->a_ref[s] > 0 && !st->vsplit[s]);
+    vol += st->a_bed[s];
+  }
+  if (one) {
+    for (int s = 0; s < ns; s++)
+      cref[s] = d3_section_cut(&st->sec[s], st->phi, st->a_ref[s]);
+    double h = vee_tilt_level(st, -1, cref, tilt, vol);
+    for (int s = 0; s < ns; s++)
+      tg[2 * s] = tg[2 * s + 1] =
+          cref[s] + ((s + 0.5) * st->dz - 0.5 * st->L) * tilt + h;
+  } else {
+    for (int g = 0; g < 2; g++) {
+      double vg = 0;
+      for (int s = 0; s < ns; s++)
+        vg += st->vm[2 * s + g];
+      double *cr = cref + (size_t)g * ns;
+      for (int s = 0; s < ns; s++)
+        cr[s] = st->a_ref[s] > 0
+                    ? d3_part_cut(&st->sec[s], g, st->phi,
+                                  vol > 0 ? st->a_ref[s] * vg / vol : 0)
+                    : 0;
+      double h = vee_tilt_level(st, g, cr, tilt, vg);
+      for (int s = 0; s < ns; s++)
+        tg[2 * s + g] = cr[s] + ((s + 0.5) * st->dz - 0.5 * st->L) * tilt + h;
+    }
+  }
+  double cum = 0, cumk[2] = {0, 0};
+  for (int s = 0; s < ns; s++) {
+    d3_vee_plan *q = &pl[s];
+    memset(q, 0, sizeof *q);
+    for (int g = 0; g < 2; g++) {
+      double cold = st->vc[2 * s + g];
+      q->c[g] = INFINITY;
+      if (st->a_ref[s] > 0) {
+        double t = tg[2 * s + g];
+        if (t > cold)
+          d3_region_build_part(&q->gain[g], &st->sec[s], g, n, t, n, cold);
+        if (t < cold)
+          q->c[g] = t;
+      }
+      cum += q->gain[g].area;
+      cumk[g] += q->gain[g].area;
+      q->w[g] = one ? cum : cumk[g];
+    }
+  }
+  for (int s = 0; s < ns; s++) {
+    if (!(st->a_ref[s] > 0))
+      continue;
+    const d3_section *sec = &st->sec[s];
+    double *m = st->vm + 2 * s, *c = st->vc + 2 * s;
+    c[0] = tg[2 * s];
+    c[1] = tg[2 * s + 1];
+    if (one) {
+      st->a_bed[s] = d3_section_area_below(sec, st->phi, c[0]);
+      m[0] = fmin(d3_part_area_below(sec, 0, st->phi, c[0]), st->a_bed[s]);
+      m[1] = st->a_bed[s] - m[0];
+      st->vsplit[s] = !(c[0] > vee_smin(st, s, n));
+    } else {
+      m[0] = d3_part_area_below(sec, 0, st->phi, c[0]);
+      m[1] = d3_part_area_below(sec, 1, st->phi, c[1]);
+      st->a_bed[s] = m[0] + m[1];
+    }
+    st->c[s] = fmax(c[0], c[1]);
+  }
+  st->ev_kind[k] = one ? 1 : 2;
+  st->vee_leg_wobbles += !one;
+  st->ev_n[k] = n;
 }
 
 static double draw_delta(d3_state *st) {
@@ -435,6 +661,12 @@ static void destroy(void *p) {
   free(st->rec_v);
   free(st->rec_f);
   free(st->iface_last);
+  free(st->vm);
+  free(st->vc);
+  free(st->vtmp);
+  free(st->vsplit);
+  free(st->vjoin);
+  free(st->ev_vee);
   cJSON_Delete(st->profiles);
   cJSON_Delete(st->iface);
   if (st->snaps) {
@@ -476,6 +708,10 @@ static tm_status estimate(const cJSON *scene, tm_estimate *e) {
   e->bytes =
       n * (c.axial ? 25.0 : 17.0) + (n / D3_BLOCK + 2) * 5200.0 +
       c.slices * (double)(sizeof(d3_section) + sizeof(d3_region) + 64) +
+      /* V-blender: the legs' piles and a plan per slice and event */
+      (c.shape == D3_VEE ? c.slices * (80.0 + fmin(64, fmax(1, 53000 / c.slices)) *
+                                                  sizeof(d3_vee_plan))
+                         : 0) +
       fmin(events, 262144.0) * 24.0 +
       (c.want[D3_OUT_INTERFACE] ? n * 12.0 : 0) +
       /* snapshots: one raw image at a time, and the PNGs kept until
@@ -531,6 +767,16 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
       !st->reg || !st->tmp_a || !st->tmp_b || !st->w_sum || !st->ev_kind ||
       !st->ev_n || !st->ev_t || !st->ev_c || !st->ev_w || !st->ev_reg)
     return TM_ENOMEM;
+  if (c->shape == D3_VEE) {
+    st->vm = calloc(2 * ns, sizeof(double));
+    st->vc = calloc(2 * ns, sizeof(double));
+    st->vtmp = calloc(4 * ns, sizeof(double));
+    st->vsplit = calloc(ns, 1);
+    st->vjoin = calloc(2 * ns, sizeof *st->vjoin);
+    st->ev_vee = calloc(nbs, sizeof *st->ev_vee);
+    if (!st->vm || !st->vc || !st->vtmp || !st->vsplit || !st->vjoin || !st->ev_vee)
+      return TM_ENOMEM;
+  }
   if (!build_sections(st)) {
     tm_errors_add(errs, "/container",
                   "the container's cross-sections are "
@@ -569,7 +815,9 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   /* Wedge fraction of one avalanche at the initial fill: gives the axial step
    * from a requested diffusivity, D = p sigma^2 omega / (2 delta). */
   st->wedge_p0 =
-      wedges(st, st->phi + st->sgn * st->delta, st->ev_c, st->ev_w, st->ev_reg);
+      st->vm ? vee_plan_rotational(st, st->phi + st->sgn * st->delta, st->ev_vee)
+             : wedges(st, st->phi + st->sgn * st->delta, st->ev_c, st->ev_w,
+                      st->ev_reg);
   if (c->has_diffusivity) {
     if (!(st->wedge_p0 > 0)) {
       tm_errors_add(errs, "/fill",
@@ -615,11 +863,17 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
 static void plan_rotational(d3_state *st, int k) {
   double phi2 = st->phi + st->sgn * st->next_delta;
   size_t o = (size_t)k * st->ns;
-  double p = wedges(st, phi2, st->ev_c + o, st->ev_w + o, st->ev_reg + o);
+  double p;
+  if (st->vm) {
+    p = vee_plan_rotational(st, phi2, st->ev_vee + o);
+    vee_commit_rotational(st, st->ev_vee + o);
+  } else {
+    p = wedges(st, phi2, st->ev_c + o, st->ev_w + o, st->ev_reg + o);
+  }
   st->ev_kind[k] = 0;
   st->ev_n[k] = (tm_vec2){cos(phi2), sin(phi2)};
   st->phi = phi2;
-  for (int s = 0; s < st->ns; s++) {
+  for (int s = 0; s < st->ns && !st->vm; s++) {
     st->c[s] = st->ev_c[o + s];
     st->w_sum[s] += st->ev_w[o + s];
   }
@@ -657,6 +911,12 @@ static void plan_wobble(d3_state *st, int k) {
     st->wob_sign = -st->wob_sign;
   }
   double tilt = tan(slope);
+  if (st->vm) {
+    vee_plan_wobble(st, k, tilt);
+    st->n_wob++;
+    st->wob_pending--;
+    return;
+  }
   double *cref = st->tmp_a, *target = st->tmp_b;
   double vol = 0;
   for (int s = 0; s < ns; s++) {
@@ -727,7 +987,17 @@ static void apply_blocks(d3_state *st, size_t b0, size_t b1) {
     for (int k = 0; k < m; k++) {
       size_t o = (size_t)k * ns;
       d3_acc *acc = &st->acc[(size_t)b * st->batch + k];
-      if (st->ev_kind[k] == 0) {
+      if (st->vm) {
+        d3_vee_event e = {.ns = ns,
+                          .dz = st->dz,
+                          .L = st->L,
+                          .sigma = st->sigma,
+                          .n = st->ev_n[k],
+                          .wobble = st->ev_kind[k],
+                          .plan = st->ev_vee + o,
+                          .sec = st->sec};
+        d3_kernel_vee(&e, i0, i1, st->x, st->y, st->z, st->sp, st->rng[b], acc);
+      } else if (st->ev_kind[k] == 0) {
         d3_avalanche a = {.ns = ns,
                           .dz = st->dz,
                           .L = st->L,
@@ -908,6 +1178,27 @@ static tm_status finish(void *p, tm_result *res, tm_errors *errs) {
     tm_json_set_num(sum, "axial_diffusivity_expected", d_exp_rev * st->rps);
   tm_json_set_num(sum, "rotational_avalanches", (double)st->n_rot);
   tm_json_set_num(sum, "wobbling_avalanches", (double)st->n_wob);
+  if (st->vm) {
+    /* The V-blender's piles: how often a slice's legs held two separate
+     * piles, both with material (slice-avalanches with a bed), how often one
+     * spilled over the junction, how many slices hold two at the end, and
+     * the wobbles that tilted each leg's pile on its own. */
+    int split = 0, bed = 0;
+    for (int s = 0; s < st->ns; s++)
+      if (st->a_bed[s] > 0) {
+        bed++;
+        split += st->vsplit[s] && st->vm[2 * s] > 0 && st->vm[2 * s + 1] > 0;
+      }
+    cJSON *pl = tm_json_obj(sum, "piles");
+    tm_json_set_num(pl, "two_pile_fraction",
+                    st->vee_slice_events
+                        ? (double)st->vee_split_events / st->vee_slice_events
+                        : 0);
+    tm_json_set_num(pl, "spills", (double)st->vee_spills);
+    tm_json_set_num(pl, "two_pile_slices_final", split);
+    tm_json_set_num(pl, "slices_with_bed", bed);
+    tm_json_set_num(pl, "leg_wobbles", (double)st->vee_leg_wobbles);
+  }
   if (c->axial && st->nrec > 0) {
     tm_json_set_num(sum, "centroid_final", st->rec_c[st->nrec - 1]);
     tm_json_set_num(sum, "axial_variance_final", st->rec_v[st->nrec - 1]);
@@ -1202,6 +1493,15 @@ static tm_status d3_save(const void *p, unsigned char **data, size_t *len) {
   tm_ckw_put(&b, st->c, ns * sizeof *st->c);
   tm_ckw_put(&b, st->w_sum, ns * sizeof *st->w_sum);
   if (st->iface_last) tm_ckw_put(&b, st->iface_last, ns * sizeof *st->iface_last);
+  if (st->vm) {
+    tm_ckw_put(&b, st->vm, 2 * ns * sizeof *st->vm);
+    tm_ckw_put(&b, st->vc, 2 * ns * sizeof *st->vc);
+    tm_ckw_put(&b, st->vsplit, ns);
+    TM_CKW(&b, st->vee_slice_events);
+    TM_CKW(&b, st->vee_split_events);
+    TM_CKW(&b, st->vee_spills);
+    TM_CKW(&b, st->vee_leg_wobbles);
+  }
   tm_ckw_put(&b, st->x, st->n * sizeof *st->x);
   tm_ckw_put(&b, st->y, st->n * sizeof *st->y);
   if (st->z) tm_ckw_put(&b, st->z, st->n * sizeof *st->z);
@@ -1257,6 +1557,15 @@ static tm_status d3_restore(void *p, const unsigned char *data, size_t len) {
   tm_ckr_get(&r, st->c, ns * sizeof *st->c);
   tm_ckr_get(&r, st->w_sum, ns * sizeof *st->w_sum);
   if (st->iface_last) tm_ckr_get(&r, st->iface_last, ns * sizeof *st->iface_last);
+  if (st->vm) {
+    tm_ckr_get(&r, st->vm, 2 * ns * sizeof *st->vm);
+    tm_ckr_get(&r, st->vc, 2 * ns * sizeof *st->vc);
+    tm_ckr_get(&r, st->vsplit, ns);
+    TM_CKR(&r, st->vee_slice_events);
+    TM_CKR(&r, st->vee_split_events);
+    TM_CKR(&r, st->vee_spills);
+    TM_CKR(&r, st->vee_leg_wobbles);
+  }
   tm_ckr_get(&r, st->x, st->n * sizeof *st->x);
   tm_ckr_get(&r, st->y, st->n * sizeof *st->y);
   if (st->z) tm_ckr_get(&r, st->z, st->n * sizeof *st->z);

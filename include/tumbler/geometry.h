@@ -185,4 +185,19 @@ int tm_baffle_outline(int sides, double radius, const tm_baffles *b, tm_vec2 *ou
 int tm_bent_star_outline(int arms, double radius, double inner_radius, double bend_deg,
                          tm_vec2 *out, int cap, const char **why);
 
+/* ---- pools below a line (added by drum3d; additive) ----------------------- */
+
+/* The connected pieces ("pools") of the part of a simple counter-clockwise
+ * polygon v[n] (3 <= n <= TM_POLY_MAX, convex or not) below the line
+ * {p : nrm.p = c}, nrm a unit normal pointing out of the material: a
+ * V-shaped section with its apex up holds one pool in each leg. Writes the
+ * areas of up to `cap` pools to areas (may be NULL; order: the outline's
+ * order of their first crossing) and returns the number of pools of
+ * positive area (0 when nothing lies below). A point of the outline exactly
+ * on the line counts as above it; returns -1 when such touch points make the
+ * crossings inconsistent, or n is out of range. Kernel: no allocation;
+ * thread-safe. */
+int tm_polygon_pools(const tm_vec2 *v, int n, tm_vec2 nrm, double c,
+                     double *areas, int cap);
+
 #endif

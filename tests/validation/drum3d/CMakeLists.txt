@@ -1,8 +1,8 @@
 # drum3d validation: reference numbers, the paper's Figure 7 centroid test,
 # D against the axial step, conservation/determinism/scene errors, and a cheap
-# wobbling check. C programs linked with tumbler_lib that call tm_scene_check
+# wobbling check; the V-blender's two piles and wobbling (test_d3_vee). C programs linked with tumbler_lib that call tm_scene_check
 # and tm_run directly (the CLI's path). Budget: ~2.5 minutes together.
-foreach(t models centroid conservation wobble)
+foreach(t models centroid conservation wobble vee)
   add_executable(test_d3_${t} test_d3_${t}.c)
   target_include_directories(test_d3_${t} PRIVATE ${CMAKE_SOURCE_DIR}/engine
                              ${CMAKE_CURRENT_SOURCE_DIR})

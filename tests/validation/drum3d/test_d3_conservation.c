@@ -209,9 +209,6 @@ int main(void) {
        "/container/length", "sphere with a length"},
       {"{\"engine\":\"drum3d\",\"material\":{\"axial_diffusivity\":1e-4}}",
        "/material/axial_diffusivity", "diffusivity without rpm"},
-      {"{\"engine\":\"drum3d\",\"container\":{\"shape\":\"v_blender\"},"
-       "\"rotation\":{\"wobble\":{\"ratio\":1}}}",
-       "/rotation/wobble", "wobbling V-blender"},
       {"{\"engine\":\"drum3d\",\"initial\":{\"layout\":\"top_bottom\"},"
        "\"outputs\":[\"axial_diffusivity\"]}",
        "/outputs", "diffusivity fit without axial halves"},
