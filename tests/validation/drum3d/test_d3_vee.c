@@ -9,7 +9,8 @@
  * - with the apex down again the legs are one pool under one surface;
  * - wobbling is accepted for the V-blender, moves material along the axis,
  *   keeps every slice's particle count with its piles (also while the legs
- *   are apart), and a V-blender run is byte-identical at 1 and 2 threads. */
+ *   are apart), and a V-blender run is byte-identical at 1 and 2 threads and
+ *   after a checkpoint taken while the legs are apart. */
 #include <gsl/gsl_rng.h>
 
 #include "d3_test.h"
@@ -212,6 +213,75 @@ static double leg_chi2(const d3_state *st) {
   return dof ? chi / dof : INFINITY;
 }
 
+
+/* Finishes a run's state into a result document without `cost`, printed. */
+static char *finish_text(void *p) {
+  tm_result res;
+  tm_errors errs = {0};
+  tm_result_init(&res);
+  char *t = NULL;
+  if (tm_engine_drum3d.finish(p, &res, &errs) == TM_OK) {
+    cJSON_DeleteItemFromObject(res.doc, "cost");
+    t = cJSON_PrintUnformatted(res.doc);
+  }
+  tm_errors_free(&errs);
+  tm_result_free(&res);
+  return t;
+}
+
+/* A checkpoint taken while the legs hold separate piles, restored into a
+ * fresh state, ends in the same document as the run never stopped (the
+ * piles' areas, surfaces and separation are part of the saved state). */
+static void checkpoint_round_trip(void) {
+  const char *text =
+      "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"v_blender\",\"radius\":0.05,"
+      "\"length\":0.25,\"angle\":75},\"fill\":{\"mass_fraction\":0.3},\"rotation\":{"
+      "\"revolutions\":1.5,\"wobble\":{\"ratio\":0.5}},\"material\":{\"axial_step\":0.005},"
+      "\"initial\":{\"layout\":\"axial_halves\"},\"outputs\":[\"centroid\",\"profiles\"],"
+      "\"profiles\":{\"revolutions\":[0.6,1.5]},"
+      "\"resolution\":{\"particles\":20000,\"slices\":8},\"seed\":11}";
+  size_t off = 0;
+  cJSON *scene = tm_scene_parse(text, strlen(text), &off);
+  tm_errors errs = {0};
+  void *a = NULL, *b = NULL, *c = NULL;
+  unsigned char *ck = NULL;
+  size_t len = 0;
+  bool done = false, ok = scene != NULL;
+  double prog = 0;
+  ok = ok && tm_engine_drum3d.init(scene, &a, &errs) == TM_OK;
+  /* Stop where the legs are apart (about 0.6 revolution: a step's batch of
+   * avalanches ends where a profile is due). */
+  while (ok && !done && ((d3_state *)a)->clock < 0.5)
+    ok = tm_engine_drum3d.step(a, &prog, &done, &errs) == TM_OK;
+  int apart = 0;
+  if (ok)
+    for (int s = 0; s < ((d3_state *)a)->ns; s++)
+      apart += ((d3_state *)a)->vsplit[s];
+  ok = ok && tm_engine_drum3d.save(a, &ck, &len) == TM_OK;
+  ok = ok && tm_engine_drum3d.init(scene, &b, &errs) == TM_OK &&
+       tm_engine_drum3d.restore(b, ck, len) == TM_OK;
+  done = false;
+  while (ok && !done)
+    ok = tm_engine_drum3d.step(b, &prog, &done, &errs) == TM_OK;
+  ok = ok && tm_engine_drum3d.init(scene, &c, &errs) == TM_OK;
+  done = false;
+  while (ok && !done)
+    ok = tm_engine_drum3d.step(c, &prog, &done, &errs) == TM_OK;
+  char *tb = ok ? finish_text(b) : NULL, *tc = ok ? finish_text(c) : NULL;
+  CHECK(ok && apart > 0 && tb && tc && strcmp(tb, tc) == 0,
+        "checkpoint at %.3f rev (%d of 8 slices with the legs apart), restored: same document as "
+        "the uninterrupted run (%zu bytes saved)",
+        a ? ((d3_state *)a)->clock : NAN, apart, len);
+  free(tb);
+  free(tc);
+  free(ck);
+  tm_errors_free(&errs);
+  tm_engine_drum3d.destroy(a);
+  tm_engine_drum3d.destroy(b);
+  tm_engine_drum3d.destroy(c);
+  cJSON_Delete(scene);
+}
+
 #define VEE "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"v_blender\",\"radius\":0.05," \
             "\"length\":0.25,\"angle\":75},\"fill\":{\"mass_fraction\":0.5},"
 #define VEE30 "{\"engine\":\"drum3d\",\"container\":{\"shape\":\"v_blender\",\"radius\":0.05," \
@@ -312,6 +382,7 @@ int main(void) {
     CHECK(st->fails == 0, "no placement failures (%ld)", st->fails);
     tm_engine_drum3d.destroy(st);
   }
+  checkpoint_round_trip();
   /* Thread-count invariance for the new kernels (9 blocks of particles). */
   const char *big = VEE "\"rotation\":{\"revolutions\":1,\"wobble\":{\"ratio\":0.5}},"
                         "\"material\":{\"axial_step\":0.005},\"initial\":{\"layout\":\"side_by_side\"},"
