@@ -14,6 +14,22 @@ static inline double reflect(double z, double L) {
   return p > L ? 2 * L - p : p;
 }
 
+/* Puts particle i at p (and znew along the axis), with the block's sums. */
+static inline void land(size_t i, tm_vec2 p, double znew, double *x, double *y,
+                        double *z, const uint8_t *sp, d3_acc *acc) {
+  x[i] = p.x;
+  y[i] = p.y;
+  if (z) {
+    if (sp[i]) {
+      acc->dsum += znew - z[i];
+      acc->dsum2 += znew * znew - z[i] * z[i];
+    }
+    acc->dall += znew - z[i];
+    z[i] = znew;
+  }
+  acc->moves++;
+}
+
 void d3_kernel_avalanche(const d3_avalanche *a, size_t i0, size_t i1, double *x,
                          double *y, double *z, const uint8_t *sp, gsl_rng *r,
                          d3_acc *acc) {
@@ -47,17 +63,7 @@ void d3_kernel_avalanche(const d3_avalanche *a, size_t i0, size_t i1, double *x,
       }
       znew = z[i];
     }
-    x[i] = p.x;
-    y[i] = p.y;
-    if (z) {
-      if (sp[i]) {
-        acc->dsum += znew - z[i];
-        acc->dsum2 += znew * znew - z[i] * z[i];
-      }
-      acc->dall += znew - z[i];
-      z[i] = znew;
-    }
-    acc->moves++;
+    land(i, p, znew, x, y, z, sp, acc);
   }
 }
 
@@ -89,15 +95,7 @@ void d3_kernel_wobble(const d3_wobble *w, size_t i0, size_t i1, double *x,
       continue;
     }
     double znew = (lo + gsl_rng_uniform(r)) * w->dz;
-    x[i] = p.x;
-    y[i] = p.y;
-    if (sp[i]) {
-      acc->dsum += znew - z[i];
-      acc->dsum2 += znew * znew - z[i] * z[i];
-    }
-    acc->dall += znew - z[i];
-    z[i] = znew;
-    acc->moves++;
+    land(i, p, znew, x, y, z, sp, acc);
   }
 }
 
@@ -152,17 +150,7 @@ static void vee_rotational(const d3_vee_event *e, size_t i0, size_t i1,
       }
       znew = z ? z[i] : 0;
     }
-    x[i] = p.x;
-    y[i] = p.y;
-    if (z) {
-      if (sp[i]) {
-        acc->dsum += znew - z[i];
-        acc->dsum2 += znew * znew - z[i] * z[i];
-      }
-      acc->dall += znew - z[i];
-      z[i] = znew;
-    }
-    acc->moves++;
+    land(i, p, znew, x, y, z, sp, acc);
   }
 }
 
@@ -216,15 +204,7 @@ static void vee_wobble(const d3_vee_event *e, size_t i0, size_t i1, double *x,
       continue;
     }
     double znew = (s2 + gsl_rng_uniform(r)) * e->dz;
-    x[i] = p.x;
-    y[i] = p.y;
-    if (sp[i]) {
-      acc->dsum += znew - z[i];
-      acc->dsum2 += znew * znew - z[i] * z[i];
-    }
-    acc->dall += znew - z[i];
-    z[i] = znew;
-    acc->moves++;
+    land(i, p, znew, x, y, z, sp, acc);
   }
 }
 

@@ -285,8 +285,9 @@ static void vee_commit_rotational(d3_state *st, const d3_vee_plan *pl) {
 }
 
 /* The offset h of a tilted surface c_ref[s] + zoff(s) tilt + h whose bed
- * (leg k, or the whole section when k < 0) holds vol. */
-static double vee_tilt_level(const d3_state *st, int k, const double *cref,
+ * (leg k of a V-blender, or the whole section when k < 0) holds vol, by
+ * bisection (every wobble). */
+static double tilt_level(const d3_state *st, int k, const double *cref,
                              double tilt, double vol) {
   double span = 4 * st->rmax + fabs(tilt) * st->L, lo = -span, hi = span;
   for (int it = 0; it < 200 && hi - lo > 1e-14 * span; it++) {
@@ -325,7 +326,7 @@ static void vee_plan_wobble(d3_state *st, int k, double tilt) {
   if (one) {
     for (int s = 0; s < ns; s++)
       cref[s] = d3_section_cut(&st->sec[s], st->phi, st->a_ref[s]);
-    double h = vee_tilt_level(st, -1, cref, tilt, vol);
+    double h = tilt_level(st, -1, cref, tilt, vol);
     for (int s = 0; s < ns; s++)
       tg[2 * s] = tg[2 * s + 1] =
           cref[s] + ((s + 0.5) * st->dz - 0.5 * st->L) * tilt + h;
@@ -340,7 +341,7 @@ static void vee_plan_wobble(d3_state *st, int k, double tilt) {
                     ? d3_part_cut(&st->sec[s], g, st->phi,
                                   vol > 0 ? st->a_ref[s] * vg / vol : 0)
                     : 0;
-      double h = vee_tilt_level(st, g, cr, tilt, vg);
+      double h = tilt_level(st, g, cr, tilt, vg);
       for (int s = 0; s < ns; s++)
         tg[2 * s + g] = cr[s] + ((s + 0.5) * st->dz - 0.5 * st->L) * tilt + h;
     }
@@ -923,21 +924,7 @@ static void plan_wobble(d3_state *st, int k) {
     cref[s] = d3_section_cut(&st->sec[s], st->phi, st->a_ref[s]);
     vol += st->a_bed[s];
   }
-  double span = 4 * st->rmax + fabs(tilt) * st->L;
-  double lo = -span, hi = span;
-  for (int it = 0; it < 200 && hi - lo > 1e-14 * span; it++) {
-    double h = 0.5 * (lo + hi), v = 0;
-    for (int s = 0; s < ns; s++)
-      if (st->a_ref[s] > 0)
-        v += d3_section_area_below(
-            &st->sec[s], st->phi,
-            cref[s] + ((s + 0.5) * st->dz - 0.5 * st->L) * tilt + h);
-    if (v < vol)
-      lo = h;
-    else
-      hi = h;
-  }
-  double h = 0.5 * (lo + hi);
+  double h = tilt_level(st, -1, cref, tilt, vol);
   tm_vec2 n = {cos(st->phi), sin(st->phi)};
   double cum = 0, *c_to = st->ev_c + o, *cdf = st->ev_w + o;
   d3_region *gain = st->ev_reg + o;
