@@ -114,6 +114,10 @@ static inline int vee_land_leg(const d3_vee_plan *q, int k, gsl_rng *r) {
   return gsl_rng_uniform(r) * (g0 + g1) < g0 ? 0 : 1;
 }
 
+static inline double vee_weight(const d3_vee_plan *q, int k) {
+  return q->across ? q->w[0] + q->w[1] : q->w[k];
+}
+
 static void vee_rotational(const d3_vee_event *e, size_t i0, size_t i1,
                            double *x, double *y, double *z, const uint8_t *sp,
                            gsl_rng *r, d3_acc *acc) {
@@ -123,8 +127,7 @@ static void vee_rotational(const d3_vee_event *e, size_t i0, size_t i1,
     const d3_vee_plan *q = &e->plan[s];
     if (!(nx * x[i] + ny * y[i] > q->c[k]))
       continue;
-    double ws = q->w[k];
-    if (!(ws > 0))
+    if (!(q->w[k] > 0))
       continue;
     int s2 = s;
     double znew = z ? z[i] : 0;
@@ -132,9 +135,11 @@ static void vee_rotational(const d3_vee_event *e, size_t i0, size_t i1,
       double zt =
           reflect(z[i] + e->sigma * gsl_ran_gaussian_ziggurat(r, 1.0), e->L);
       int st = d3_slice_of(zt, e->dz, e->ns);
-      /* Metropolis on the leg's wedge areas: an axial step stays in its arm,
-       * and each leg keeps its fill along the axis. */
-      double wt = e->plan[st].w[k];
+      /* Metropolis on the wedge areas of the particle's pool: the slice's
+       * where the avalanche flows over the junction (as in one pool), else
+       * its own leg's (an axial step stays in its arm, and each leg keeps
+       * its fill along the axis). */
+      double ws = vee_weight(q, k), wt = vee_weight(&e->plan[st], k);
       if (wt >= ws || gsl_rng_uniform(r) * ws < wt) {
         znew = zt;
         s2 = st;
