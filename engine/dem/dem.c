@@ -46,7 +46,7 @@ enum {
   P_REVS, P_GRAVITY, P_DT_FRACTION, P_CONTACT_STEPS, P_SKIN, P_DAMPING, P_IMPACT,
   P_SETTLE_TIME, P_SETTLE_SPEED, P_SERIES, P_PIXELS, P_S_RADIUS, P_S_KIND, P_S_MIN,
   P_S_MAX, P_S_MEAN, P_S_STD, P_S_DENSITY, P_S_YOUNGS, P_S_POISSON, P_S_FRICTION,
-  P_S_WALL_FRICTION, P_S_RESTITUTION, P_S_KD, P_S_COUNT, P_S_MASS, P_COUNT
+  P_S_WALL_FRICTION, P_S_RESTITUTION, P_S_KD, P_S_COUNT, P_S_MASS, P_LAYOUT, P_COUNT
 };
 #define NUM TM_PARAM_NUM_ROW
 #define INT TM_PARAM_INT_ROW
@@ -103,6 +103,7 @@ static const tm_param dem_params[P_COUNT] = {
                       "{\"dem\": {\"damping_model\": \"paper\"}}"),
     [P_S_COUNT] = INT("/species/*/count", NAN, 0, 100000000),
     [P_S_MASS] = NUM("/species/*/mass_fraction", NAN, 0, true, 1, false, ""),
+    [P_LAYOUT] = ENUM("/initial/layout", dem_layouts, "mixed"),
 };
 #undef NUM
 #undef INT
@@ -572,6 +573,9 @@ tm_status tm_dem_scene_read_ex(const cJSON *scene, tm_dem_scene *c, tm_errors *e
                     "or for none (kd is then set from restitution at dem.impact_speed)");
   }
 
+  c->layout = choice(scene, P_LAYOUT, errs);
+  dem_layout_check(c, errs);
+
   /* outputs */
   c->seed = tm_json_int_range(scene, "/seed", 1, 0, 4294967295L, errs);
   /* dem's outputs first, then the caller's own (accepted, not read here) */
@@ -921,6 +925,28 @@ static tm_status run_steps(dem_state *st, long n, tm_errors *errs) {
   return TM_OK;
 }
 
+/* initial.layout on the settled bed: the shared recolouring on the bed in
+ * id order (as the hybrid keeps it), written back to the system's slots. */
+static tm_status apply_layout(dem_state *st) {
+  tm_dem_system *s = st->s;
+  dem_sync(s);
+  size_t n = (size_t)(s->n > 0 ? s->n : 1);
+  double *xr = malloc(sizeof(double) * 4 * n);
+  int32_t *sp = malloc(sizeof(int32_t) * n);
+  tm_status r = xr && sp ? TM_OK : TM_ENOMEM;
+  if (r == TM_OK) {
+    for (int k = 0; k < s->n; k++) {
+      memcpy(xr + 4 * (size_t)s->tag[k], s->xr + 4 * (size_t)k, 4 * sizeof(double));
+      sp[s->tag[k]] = s->species[k];
+    }
+    r = tm_dem_scene_layout(&st->c, s->n, xr, sp);
+    for (int k = 0; r == TM_OK && k < s->n; k++) s->species[k] = sp[s->tag[k]];
+  }
+  free(xr);
+  free(sp);
+  return r;
+}
+
 static tm_status step(void *p, double *progress, bool *done, tm_errors *errs) {
   dem_state *st = p;
   const tm_dem_scene *c = &st->c;
@@ -938,6 +964,10 @@ static tm_status step(void *p, double *progress, bool *done, tm_errors *errs) {
     }
     st->settle_steps = st->settle.steps;
     if (st->settle.done) {
+      if (c->layout != TM_DEM_LAYOUT_MIXED) {
+        r = apply_layout(st);
+        if (r != TM_OK) return r;
+      }
       st->phase = 1;
       st->m.omega = st->omega;
       st->obs_due = 1;

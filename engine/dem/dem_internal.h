@@ -27,4 +27,9 @@ tm_status dem_ckpt_save_rng(const gsl_rng *g, tm_ckw *w);
 /* Reads a generator state of g's type into buf (cap bytes): its size, or 0. */
 size_t dem_ckpt_read_rng(const gsl_rng *g, tm_ckr *r, void *buf, size_t cap);
 
+/* initial.layout (layout.c): the names by TM_DEM_LAYOUT_*, NULL-ended, and
+ * the reader's check of a chosen layout against the species. */
+extern const char *const dem_layouts[];
+void dem_layout_check(const tm_dem_scene *c, tm_errors *errs);
+
 #endif

@@ -28,8 +28,6 @@
 
 /* ---- configuration -------------------------------------------------------- */
 
-static const char *const LAYOUTS[] = {"mixed", "side_by_side", "layered", NULL};
-enum { LAYOUT_MIXED = 0, LAYOUT_SIDE = 1, LAYOUT_LAYERED = 2 };
 
 
 /* Default boundary layer (diameters): the paper's back-calculated 6
@@ -53,7 +51,6 @@ typedef struct {
   double ke_eps;              /* end: kinetic energy per mass < ke_eps g d */
   double t_min, t_max;        /* avalanche duration bounds, s */
   double max_tilt;            /* calibration: most it turns (rad) */
-  int layout;
   /* derived */
   double dv;                  /* number-mean particle diameter */
 } hy_cfg;
@@ -62,7 +59,7 @@ typedef struct {
  * the dem fields are the dem engine's rows (its set's base). A NAN default is
  * derived by the reader (the avalanche times) or a placeholder (the angles:
  * both or neither, then calibrated). */
-enum { P_DYN, P_STAT, P_BL, P_KE, P_TMIN, P_TMAX, P_MAX_TURN, P_LAYOUT, P_COUNT };
+enum { P_DYN, P_STAT, P_BL, P_KE, P_TMIN, P_TMAX, P_MAX_TURN, P_COUNT };
 static const tm_param hy_params[P_COUNT] = {
     [P_DYN] = TM_PARAM_NUM_ROW("/material/dynamic_angle", NAN, 0, true, 90, true, "deg"),
     [P_STAT] = TM_PARAM_NUM_ROW("/material/static_angle", NAN, 0, false, 90, true, "deg"),
@@ -71,19 +68,9 @@ static const tm_param hy_params[P_COUNT] = {
     [P_TMIN] = TM_PARAM_NUM_ROW("/hybrid/min_avalanche_time", NAN, 0, false, 1000, false, "s"),
     [P_TMAX] = TM_PARAM_NUM_ROW("/hybrid/max_avalanche_time", NAN, 0, true, 1000, false, "s"),
     [P_MAX_TURN] = TM_PARAM_NUM_ROW("/hybrid/calibration/max_turn", 60, 1, false, 360, false, "deg"),
-    [P_LAYOUT] = TM_PARAM_ENUM_ROW("/initial/layout", LAYOUTS, "mixed"),
 };
 const tm_param_set hy_param_set = {"hybrid", hy_params, P_COUNT, "dem",
                                    "{\"species\": [{\"radius\": 0.001, \"mass_fraction\": 1}]}"};
-
-static int same_species(const tm_dem_species_cfg *a, const tm_dem_species_cfg *b) {
-  return a->dist == b->dist && a->radius == b->radius && a->rmin == b->rmin &&
-         a->rmax == b->rmax && a->rstd == b->rstd && a->mat.density == b->mat.density &&
-         a->mat.youngs == b->mat.youngs && a->mat.poisson == b->mat.poisson &&
-         a->mat.friction == b->mat.friction && a->mat.wall_friction == b->mat.wall_friction &&
-         a->mat.restitution == b->mat.restitution && a->mat.kd == b->mat.kd &&
-         a->has_kd == b->has_kd;
-}
 
 static tm_status hy_cfg_read(const cJSON *scene, hy_cfg *c, tm_errors *errs) {
   size_t before = errs->count;
@@ -122,20 +109,7 @@ static tm_status hy_cfg_read(const cJSON *scene, hy_cfg *c, tm_errors *errs) {
     tm_errors_add(errs, "/hybrid/max_avalanche_time",
                   "is %g s; must be at least min_avalanche_time (%g s)", c->t_max, c->t_min);
   c->max_tilt = tm_param_num(scene, &hy_params[P_MAX_TURN], NAN, errs) * M_PI / 180;
-  c->layout = tm_param_enum(scene, &hy_params[P_LAYOUT], errs);
-  if (c->layout > 0) {
-    if (c->d.nspecies < 2)
-      tm_errors_add(errs, "/initial/layout", "\"%s\" needs at least two species", LAYOUTS[c->layout]);
-    for (int k = 1; k < c->d.nspecies; k++)
-      if (!same_species(&c->d.sp[0], &c->d.sp[k])) {
-        tm_errors_add(errs, "/initial/layout",
-                      "\"%s\" recolours the settled bed by position, which keeps "
-                      "its mechanics only when every species is mechanically "
-                      "identical (species %d differs from species 0); use \"mixed\"",
-                      LAYOUTS[c->layout], k);
-        break;
-      }
-  }
+  /* initial.layout is dem's (the reader above checks it) */
   if (st != TM_OK || errs->count > before) return TM_EINVAL;
   return TM_OK;
 }
@@ -511,11 +485,6 @@ static tm_status init(const cJSON *scene, void **out, tm_errors *errs) {
   return TM_OK;
 }
 
-static int cmp_key(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return x < y ? -1 : x > y;
-}
-
 /* After settling: the bed arrays, fill, layout, area and first trigger. */
 static tm_status settle_finish(hy_state *st) {
   const hy_cfg *c = &st->c;
@@ -534,18 +503,9 @@ static tm_status settle_finish(hy_state *st) {
   }
   tm_dem_destroy(st->s);
   st->s = NULL;
-  if (c->layout != LAYOUT_MIXED && st->n > 0) {
-    /* recolour by position: order by x (side by side) or y (layered) */
-    int ax = c->layout == LAYOUT_SIDE ? 0 : 1;
-    double *key = malloc(sizeof(double) * 2 * (size_t)st->n);
-    if (!key) return TM_ENOMEM;
-    for (int i = 0; i < st->n; i++) key[2 * i] = st->xr[4 * i + ax], key[2 * i + 1] = i;
-    qsort(key, (size_t)st->n, 2 * sizeof(double), cmp_key);
-    long k = 0;
-    for (int q = 0; q < c->d.nspecies; q++)
-      for (long j = 0; j < c->d.sp[q].count && k < st->n; j++, k++) st->sp[(int)key[2 * k + 1]] = q;
-    free(key);
-  }
+  /* initial.layout: the dem engine's recolouring of the same settled bed */
+  tm_status lr = tm_dem_scene_layout(&c->d, st->n, st->xr, st->sp);
+  if (lr != TM_OK) return lr;
   tm_hybrid_line l;
   double b = tm_hybrid_surface_fit(st->n, st->xr, 0, st->sense, col_width(c), &l);
   double rv = 0.5 * c->dv;

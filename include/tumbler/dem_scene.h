@@ -19,6 +19,8 @@ enum { TM_DEM_CYLINDER = 0, TM_DEM_POLYGON = 1, TM_DEM_SLAB = 2, TM_DEM_OUTLINE 
 enum { TM_DEM_RADIUS_FIXED = 0, TM_DEM_RADIUS_UNIFORM = 1, TM_DEM_RADIUS_NORMAL = 2 };
 enum { TM_DEM_FILL_NONE = 0, TM_DEM_FILL_LEVEL = 1, TM_DEM_FILL_MASS = 2 };
 #define TM_DEM_MAX_SNAP 64
+/* initial.layout: as filled, or the settled bed recoloured by position */
+enum { TM_DEM_LAYOUT_MIXED = 0, TM_DEM_LAYOUT_SIDE = 1, TM_DEM_LAYOUT_LAYERED = 2 };
 
 typedef struct {
   char name[64];
@@ -60,6 +62,7 @@ typedef struct {
   int pixels;
   int series_points;
   long seed;
+  int layout;                /* TM_DEM_LAYOUT_* (initial.layout) */
   /* derived */
   long n;                    /* total particles */
   double rmax_all, rmin_all;
@@ -118,6 +121,16 @@ typedef struct {
 tm_status tm_dem_scene_settle_step(const tm_dem_scene *c, tm_dem_system *s, tm_dem_model *m,
                                    tm_dem_settle *st, long max_particle_steps, char *why,
                                    size_t why_len);
+
+/* initial.layout, shared by the dem and hybrid engines: with a layout other
+ * than mixed, recolours the settled bed by position, species 0 taking its
+ * count of the lowest x (side_by_side) or y (layered), then species 1, and
+ * so on. xr (4 per particle, container frame) and species are indexed by
+ * particle id (the fill's tag), which also breaks ties of equal coordinates,
+ * so the same bed gets the same colouring whatever order a caller keeps.
+ * Needs mechanically identical species (the reader refuses others), so the
+ * recolouring changes no force. TM_OK, TM_ENOMEM. */
+tm_status tm_dem_scene_layout(const tm_dem_scene *c, int n, const double *xr, int32_t *species);
 
 /* Height of the free surface (m, container frame at angle 0) from the top of
  * the particles in the central columns; NAN when empty. */
