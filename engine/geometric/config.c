@@ -30,6 +30,7 @@ static const char *const layouts[] = {"side_by_side", "top_bottom", "region", NU
 /* read only for these shapes (param.h's `when`) */
 #define POLY "{\"container\": {\"shape\": \"regular_polygon\"}}"
 #define STAR "{\"container\": {\"shape\": \"bent_star\"}}"
+#define LACEY "{\"outputs\": [\"lacey\"]}"
 const tm_param geo_params[GEO_P_COUNT] = {
     [GEO_P_SHAPE] = ENUM("/container/shape", geo_shape_names, "circle"),
     [GEO_P_RADIUS] = NUM("/container/radius", 0.1, 0, true, 1e4, false, "m"),
@@ -55,9 +56,12 @@ const tm_param geo_params[GEO_P_COUNT] = {
     [GEO_P_LAYOUT] = ENUM("/initial/layout", layouts, "side_by_side"),
     [GEO_P_CELLS] = INT("/resolution/cells", 256, 4, 65536),
     [GEO_P_PIXELS] = INT("/snapshots/pixels", NAN, 16, 4096),
+    [GEO_P_LACEY_CELL] = TM_PARAM_NUM_ROW_IF("/lacey/cell", NAN, 0, true, 1e4, false, "m", LACEY),
+    [GEO_P_LACEY_PPC] = TM_PARAM_NUM_ROW_IF("/lacey/particles_per_cell", NAN, 1, false, 1e9, false, "", LACEY),
 };
 #undef POLY
 #undef STAR
+#undef LACEY
 const int geo_param_count = GEO_P_COUNT;
 const tm_param_set geo_param_set = {"geometric", geo_params, GEO_P_COUNT, NULL, NULL};
 #undef NUM
@@ -74,7 +78,7 @@ static int choice(const cJSON *sc, int id, tm_errors *errs) {
 static const char *const k_top[] = {"engine", "label", "seed", "outputs", "sweep",
                                     "container", "fill", "rotation", "material",
                                     "boundary_layer", "initial", "resolution",
-                                    "snapshots", NULL};
+                                    "snapshots", "lacey", NULL};
 static const char *const k_container[] = {"shape", "radius", "sides", "vertices", "baffles",
                                           "arms", "inner_radius", "bend", NULL};
 static const char *const k_baffles[] = {"count", "depth", "width", "direction", "angles", NULL};
@@ -86,8 +90,9 @@ static const char *const k_bl[] = {"depth", "particle_diameter", NULL};
 static const char *const k_initial[] = {"layout", "region", NULL};
 static const char *const k_resolution[] = {"cells", NULL};
 static const char *const k_snapshots[] = {"revolutions", "pixels", NULL};
+static const char *const k_lacey[] = {"cell", "particles_per_cell", NULL};
 const char *const geo_output_names[] = {"interface", "efficiency", "core",
-                                        "snapshots", "wedges", "voids", NULL};
+                                        "snapshots", "wedges", "voids", "lacey", NULL};
 
 /* Refuses members not in `allowed` (a misspelt field must not be ignored). */
 static void check_keys(const cJSON *obj, const char *ptr,
@@ -215,6 +220,7 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
   check_keys(tm_json_at(scene, "/initial"), "/initial", k_initial, errs);
   check_keys(tm_json_at(scene, "/resolution"), "/resolution", k_resolution, errs);
   check_keys(tm_json_at(scene, "/snapshots"), "/snapshots", k_snapshots, errs);
+  check_keys(tm_json_at(scene, "/lacey"), "/lacey", k_lacey, errs);
 
   /* container */
   int shape = choice(scene, GEO_P_SHAPE, errs);
@@ -463,7 +469,7 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
   }
 
   /* outputs (interface and efficiency when none are named) */
-  bool want[6] = {false};
+  bool want[7] = {false};
   if (!tm_json_outputs(scene, geo_output_names, want, errs)) want[0] = want[1] = true;
   cfg->want_interface = want[0];
   cfg->want_efficiency = want[1];
@@ -471,6 +477,23 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
   cfg->want_snapshots = want[3];
   cfg->want_wedges = want[4];
   cfg->want_voids = want[5];
+  cfg->want_lacey = want[6];
+  /* the grid Lacey index: sample cells of 3 particle diameters (dem's
+   * default, tm_dem_lacey_cell) when a diameter is given, else of 8 grid
+   * cells; a full one holds a particle per grid cell unless told */
+  {
+    double h = shape_ok ? fmax(cfg->shape.xmax - cfg->shape.xmin, cfg->shape.ymax - cfg->shape.ymin) /
+                              (cfg->cells > 0 ? cfg->cells : 1)
+                        : NAN;
+    double cdef = cfg->particle_diameter > 0 ? 3 * cfg->particle_diameter : 8 * h;
+    cfg->lacey_cell = num(scene, GEO_P_LACEY_CELL, cdef, errs);
+    cfg->lacey_ppc = num(scene, GEO_P_LACEY_PPC, (cfg->lacey_cell / h) * (cfg->lacey_cell / h), errs);
+    if (shape_ok && cfg->lacey_cell < h)
+      tm_errors_add(errs, "/lacey/cell", "is %g m, below the grid cell (%g m at resolution.cells "
+                    "= %d); raise it or the resolution", cfg->lacey_cell, h, cfg->cells);
+    if (tm_json_has(scene, "/lacey") && !cfg->want_lacey)
+      tm_errors_add(errs, "/lacey", "is only used with \"lacey\" in outputs; add it or remove this");
+  }
 
   /* snapshots */
   cfg->snap_pixels = (int)num(scene, GEO_P_PIXELS, cfg->cells > 4096 ? 4096 : cfg->cells, errs);

@@ -24,6 +24,7 @@ enum {
   GEO_P_B_COUNT, GEO_P_B_DEPTH, GEO_P_B_WIDTH, GEO_P_B_DIR, GEO_P_LEVEL, GEO_P_MASS,
   GEO_P_DIRECTION, GEO_P_REVS, GEO_P_RPM, GEO_P_THETA_D, GEO_P_THETA_S, GEO_P_DELTA,
   GEO_P_SPREAD, GEO_P_BL_DEPTH, GEO_P_BL_DIAM, GEO_P_LAYOUT, GEO_P_CELLS, GEO_P_PIXELS,
+  GEO_P_LACEY_CELL, GEO_P_LACEY_PPC,
   GEO_P_COUNT
 };
 extern const tm_param geo_params[GEO_P_COUNT];
@@ -56,6 +57,9 @@ typedef struct {
   unsigned long seed;
   bool want_interface, want_efficiency, want_core, want_snapshots, want_wedges, want_voids;
   bool baffled;            /* circle or regular polygon carrying baffles */
+  bool want_lacey;         /* output lacey: the grid Lacey index (lacey.c) */
+  double lacey_cell;       /* its sample-cell side, m */
+  double lacey_ppc;        /* particles in a full sample cell (random mixture) */
 } geo_config;
 
 /* Parses and checks a scene (robust to any input). Adds one error per invalid
@@ -171,6 +175,15 @@ tm_status geo_grid_fill_unit(geo_grid *g, const geo_config *cfg, geo_fill *f, do
 void geo_grid_count(const geo_grid *g, long *pairs, long *unlike);
 /* The interface measure I = unlike / (2 p (1-p) pairs). */
 double geo_grid_interface(const geo_grid *g);
+/* Lacey index of the grid (lacey.c), the dem engine's measure
+ * (tm_dem_lacey_index) on cells: square sample cells of side `cell` (m)
+ * tiling the container's bounding box from its lower left corner, each
+ * grid cell a unit of volume, a sample cell weighted by its occupied cells,
+ * cells under a quarter of the fullest one not sampled; the random-mixture
+ * variance p (1 - p) / n with n = ppc times the mean fill of a sampled
+ * cell (ppc: particles a full sample cell holds). NAN with fewer than two
+ * sampled cells or one species missing. */
+double geo_grid_lacey(const geo_grid *g, const tm_shape *shape, double cell, double ppc);
 /* One avalanche: turns the surface normal to phi_new, moves the upper wedge
  * into the lower one by a random permutation (rng), mixes the boundary layer
  * of depth bl (cells) within itself, updates the interface counters

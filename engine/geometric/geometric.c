@@ -47,6 +47,9 @@ typedef struct {
   long n_core, cap_core;
   double *void_x, *void_n, *void_a_x, *void_a;
   long n_void, cap_void, n_void_a, cap_void_a;
+  /* grid Lacey index after every avalanche (lacey output) */
+  double *lac_x, *lac_y;
+  long n_lac, cap_lac;
   /* The set-up runs in the first steps, in units of GEO_SETUP_CELLS cells, so
    * a cancel is seen within a unit at any grid size: SETUP_GRID classifies
    * rows from build_row, SETUP_FILL fills the bed, then READY. */
@@ -122,10 +125,12 @@ static void estimate_cfg(const geo_config *cfg, tm_estimate *e) {
    * it costs ~250 B more */
   e->bytes = grid_cells * (1.0 + (cfg->want_core ? 1 : 0)) + per * 60 +
              (cfg->want_interface ? steps * 270 : steps * 16) + 1e6 +
+             (cfg->want_lacey ? steps * 270 : 0) +
              (cfg->want_snapshots ? 4.0 * cfg->snap_pixels * cfg->snap_pixels : 0);
   /* the fit evaluates the model ~240 times over every avalanche's value */
   e->seconds = steps * per * 10e-9 + grid_cells * 20e-9 + 0.02 +
-               (cfg->want_efficiency ? steps * 240 * 10e-9 : 0);
+               (cfg->want_efficiency ? steps * 240 * 10e-9 : 0) +
+               (cfg->want_lacey ? steps * grid_cells * 3e-9 : 0); /* a grid pass each */
   /* Name the field that drives the cost: the grid unless the avalanche count
    * dominates (tiny delta, many revolutions). */
   if (steps * (8 * chord + 50) > 4 * grid_cells)
@@ -272,6 +277,10 @@ static tm_status geo_setup(geo_state *s, double budget, tm_errors *errs) {
   double I = geo_grid_interface(&s->g);
   if (push2(&s->sx, &s->sy, &s->ns, &s->cap_s, 0, I)) return TM_ENOMEM;
   if (push2(&s->px, &s->py, &s->np, &s->cap_p, 0, I)) return TM_ENOMEM;
+  if (s->cfg.want_lacey &&
+      push2(&s->lac_x, &s->lac_y, &s->n_lac, &s->cap_lac, 0,
+            geo_grid_lacey(&s->g, &s->cfg.shape, s->cfg.lacey_cell, s->cfg.lacey_ppc)))
+    return TM_ENOMEM;
   st = record_bed(s, 0);
   if (st != TM_OK) return st;
   s->next_rev = 1;
@@ -380,7 +389,10 @@ static tm_status geo_step(void *state, double *progress, bool *done, tm_errors *
   s->avalanches++;
   s->delta_sum_deg += d;
   if (push2(&s->sx, &s->sy, &s->ns, &s->cap_s, s->turned_deg / 360.0,
-            geo_grid_interface(&s->g))) {
+            geo_grid_interface(&s->g)) ||
+      (s->cfg.want_lacey &&
+       push2(&s->lac_x, &s->lac_y, &s->n_lac, &s->cap_lac, s->turned_deg / 360.0,
+             geo_grid_lacey(&s->g, &s->cfg.shape, s->cfg.lacey_cell, s->cfg.lacey_ppc)))) {
     tm_errors_add(errs, "", "out of memory while recording the run");
     return TM_ENOMEM;
   }
@@ -558,6 +570,15 @@ static tm_status geo_finish(void *state, tm_result *res, tm_errors *errs) {
     for (long i = 0; i < s->ns; i++) tm_series_add(pts, s->sx[i], s->sy[i]);
     tm_result_mark_output(res, "interface");
   }
+  if (cfg->want_lacey) {
+    cJSON *pts = tm_result_series(res, "lacey", "revolutions", "Lacey index");
+    for (long i = 0; i < s->n_lac; i++) tm_series_add(pts, s->lac_x[i], s->lac_y[i]);
+    if (s->n_lac > 0) tm_json_set_num(sum, "lacey_final", s->lac_y[s->n_lac - 1]);
+    cJSON *l = tm_json_obj(sum, "lacey");
+    tm_json_set_num(l, "cell_m", cfg->lacey_cell);
+    tm_json_set_num(l, "particles_per_cell", cfg->lacey_ppc);
+    tm_result_mark_output(res, "lacey");
+  }
   if (cfg->want_interface || cfg->want_efficiency) {
     cJSON *pts = tm_result_series(res, "interface_per_rev", "revolutions", "interface");
     for (long i = 0; i < s->np; i++) tm_series_add(pts, s->px[i], s->py[i]);
@@ -613,6 +634,8 @@ static void geo_destroy(void *state) {
   free(s->void_n);
   free(s->void_a_x);
   free(s->void_a);
+  free(s->lac_x);
+  free(s->lac_y);
   for (int i = 0; i < GEO_MAX_SNAPSHOTS; i++) free(s->snap_png[i]);
   free(s);
 }
@@ -715,6 +738,11 @@ static tm_status geo_save(const void *state, unsigned char **data, size_t *len) 
     TM_CKW(&b, s->snap_at[i]);
     tm_ckw_put(&b, s->snap_png[i], s->snap_size[i]);
   }
+  if (s->cfg.want_lacey) { /* only then: other runs' bytes stay as they were */
+    TM_CKW(&b, s->n_lac);
+    tm_ckw_put(&b, s->lac_x, (size_t)s->n_lac * sizeof *s->lac_x);
+    tm_ckw_put(&b, s->lac_y, (size_t)s->n_lac * sizeof *s->lac_y);
+  }
   if (b.failed) {
     free(b.p);
     return TM_ENOMEM;
@@ -811,6 +839,12 @@ static tm_status geo_restore(void *state, const unsigned char *data, size_t len)
     s->snap_size[i] = sz;
     s->snap_at[i] = at;
     s->n_snaps_taken = i + 1;
+  }
+  if (s->cfg.want_lacey) {
+    long nl = 0;
+    TM_CKR(&r, nl);
+    if (!geo_get_pair(&r, &s->lac_x, &s->lac_y, &s->cap_lac, nl)) return TM_EINVAL;
+    s->n_lac = nl;
   }
   return r.bad || r.pos != r.len ? TM_EINVAL : TM_OK;
 }

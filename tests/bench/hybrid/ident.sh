@@ -1,56 +1,116 @@
 #!/usr/bin/env bash
-# Identical particles (two mechanically identical species side by side):
-# the hybrid's mixing rate against the geometric engine's on the circle at
-# the same fill and angles (tests/bench/README.md, "hybrid"). The rate is
-# defined the same way for both: the least-squares fit of
+# Identical particles (two mechanically identical 1.5 mm species side by side,
+# quasi-2-D slab drum): hybrid against full dem, Lacey index against
+# revolutions, SEEDS seeds each, and both mixing rates against the geometric
+# engine's at the same fill (tests/bench/README.md, "hybrid", identical
+# particles). The rate is the least-squares fit of
 #   y(n) = y_inf - (y_inf - y0) exp(-k n),  n in revolutions,
-# k per revolution; y is the hybrid's Lacey index (every series point) and
-# the geometric engine's interface (after every avalanche: its own fit,
-# summary.rate_per_rev, the same model). SEEDS hybrid seeds.
+# k per revolution, to every series point, the same for every engine.
+#
+# Seeds: with the default lattice fill a bed of identical spheres is the same
+# bed whatever the seed (the seed only shuffles the species over the sites,
+# and side_by_side recolours them), so runs of different seeds are identical
+# (ctest dem_layout). The runs here use fill.method "pour": the particles
+# start from a jittered loose lattice with random velocities, so the seed
+# changes the packing, and the seed spread is a real run-to-run spread.
+#
+# The geometric engine gets the same measure (its grid Lacey index: sample
+# cells of the DEM's side, 3 diameters, and the DEM's particles per sampled
+# cell for the random-mixture variance) and the angles the hybrid's DEM
+# avalanches showed: dynamic angle = the trigger, delta = the mean measured
+# surface drop per avalanche (and its spread), and a second run with delta =
+# 360 deg / (avalanches per revolution), the turn per avalanche.
+#
 # Usage: tests/bench/hybrid/ident.sh [REVOLUTIONS] [SEEDS] [FILL]
-#   RADIUS (m, default 0.03), RPM (default 1), GEO_REVS (default 3 x REVOLUTIONS)
+#   RADIUS (m, 0.03), RPM (2), DEM_REVS (REVOLUTIONS; 0: no full dem),
+#   GEO_REVS (3 x REVOLUTIONS), STAGES ("hybrid dem geo report"), BIN,
+#   THREADS (full dem, 2; its results do not depend on it)
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
-REVS=${1:-2}
+REVS=${1:-1}
 SEEDS=${2:-2}
 FILL=${3:-0.3}
 RADIUS=${RADIUS:-0.03}
-RPM=${RPM:-1}
+RPM=${RPM:-2}
+DEM_REVS=${DEM_REVS:-$REVS}
 GEO_REVS=${GEO_REVS:-$(python3 -c "print(3 * $REVS)")}
+STAGES=${STAGES:-hybrid dem geo report}
 BIN=${BIN:-build/tumbler}
-OUT=build/bench-hybrid/ident-R$RADIUS-f$FILL
+OUT=build/bench-hybrid/ident-R$RADIUS-f$FILL-rpm$RPM
 mkdir -p "$OUT"
 echo "load: $(uptime)"
-python3 - "$GEO_REVS" "$FILL" "$RADIUS" <<'PY' > "$OUT/geo.json"
+scene() { # engine seed revs
+  python3 - "$1" "$2" "$3" "$FILL" "$RADIUS" "$RPM" <<'PY'
 import json, sys
-h = json.load(open("schema/examples/hybrid-identical-side-by-side.json"))
-s = json.load(open("schema/examples/geometric-circle.json"))
-s["container"] = {"shape": "circle", "radius": float(sys.argv[3])}
-s["fill"] = {"level": float(sys.argv[2])}
-s["rotation"] = {"direction": "ccw", "revolutions": float(sys.argv[1])}
-s["material"] = h["material"]
-s["outputs"] = ["interface", "efficiency"]
-print(json.dumps(s))
-PY
-nice -n 10 $BIN run "$OUT/geo.json" > "$OUT/geo.out"
-for seed in $(seq 1 "$SEEDS"); do
-  python3 - "$REVS" "$FILL" "$RADIUS" "$seed" "$RPM" <<'PY' > "$OUT/hybrid-s$seed.json"
-import json, sys
+eng, seed, revs, fill, radius, rpm = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5]), float(sys.argv[6])
 s = json.load(open("schema/examples/hybrid-identical-side-by-side.json"))
-s["rotation"]["revolutions"] = float(sys.argv[1])
-s["fill"]["level"] = float(sys.argv[2])
-s["container"]["radius"] = float(sys.argv[3])
-s["seed"] = int(sys.argv[4])
-s["rotation"]["rpm"] = float(sys.argv[5])
-s["outputs"] = ["lacey"]
-s["dem"]["series_points"] = 60
+s["engine"] = eng
+s["container"]["radius"] = radius
+s["fill"] = {"level": fill, "method": "pour"}
+s["rotation"] = {"rpm": rpm, "revolutions": revs}
+s["dem"] = {"settle": {"max_time": 0.4}, "series_points": 40}
+s["outputs"] = ["lacey", "repose_angle"]
+s["seed"] = seed
+if eng == "dem": del s["material"]
 print(json.dumps(s))
 PY
-  nice -n 10 $BIN run "$OUT/hybrid-s$seed.json" > "$OUT/hybrid-s$seed.out"
+}
+for seed in $(seq 1 "$SEEDS"); do
+  if [[ " $STAGES " == *" hybrid "* ]]; then
+    scene hybrid "$seed" "$REVS" > "$OUT/hybrid-s$seed.json"
+    nice -n 10 $BIN run "$OUT/hybrid-s$seed.json" --threads 1 > "$OUT/hybrid-s$seed.out"
+    echo "hybrid seed $seed done $(date +%T)"
+  fi
 done
-python3 - "$OUT" "$SEEDS" <<'PY'
+for seed in $(seq 1 "$SEEDS"); do
+  if [[ " $STAGES " == *" dem "* ]] && [ "$DEM_REVS" != 0 ]; then
+    scene dem "$seed" "$DEM_REVS" > "$OUT/dem-s$seed.json"
+    nice -n 10 $BIN run "$OUT/dem-s$seed.json" --threads ${THREADS:-2} > "$OUT/dem-s$seed.out"
+    echo "dem seed $seed done $(date +%T)"
+  fi
+done
+if [[ " $STAGES " == *" geo "* ]]; then
+  # the geometric scenes from the hybrid's measured avalanches and the dem
+  # bed's sample cells
+  python3 - "$OUT" "$GEO_REVS" "$FILL" "$RADIUS" <<'PY'
+import json, sys, glob, math, statistics as st
+o, revs, fill, R = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
+hs = [json.load(open(p)) for p in sorted(glob.glob(o + "/hybrid-s*.out"))]
+ref = sorted(glob.glob(o + "/dem-s*.out")) or sorted(glob.glob(o + "/hybrid-s*.out"))
+d = json.load(open(ref[0]))
+w = [p[1] for h in hs for p in h["series"]["wedge_angle"]["points"]]
+aval_per_rev = st.mean(h["summary"]["hybrid"]["avalanches"] / h["series"]["lacey"]["points"][-1][0] for h in hs)
+dyn = hs[0]["summary"]["hybrid"]["dynamic_angle"]
+dm, ds = st.mean(w), st.stdev(w)
+# the dem Lacey sample: cubes of 3 diameters through the slab's depth; its
+# particles per sampled cell from the settled bed's count and area
+diam = 2 * 0.00075
+cell = 3 * diam
+n = d["cost"]["particles"]
+area = d["fill"]["mass_fraction"] * math.pi * R * R
+ppc = n * cell * cell / area
+base = json.load(open("schema/examples/geometric-circle.json"))
+base["container"] = {"shape": "circle", "radius": R}
+base["fill"] = {"level": fill}
+base["rotation"] = {"direction": "ccw", "revolutions": revs}
+base["outputs"] = ["interface", "lacey"]
+base["lacey"] = {"cell": cell, "particles_per_cell": round(ppc, 3)}
+base["resolution"] = {"cells": 256}
+info = {"wedge_mean": dm, "wedge_sd": ds, "avalanches_per_rev": aval_per_rev, "dynamic": dyn,
+        "cell": cell, "particles_per_cell": ppc}
+for name, delta, spread in (("measured", dm, ds), ("turn", 360 / aval_per_rev, 0.0)):
+    s = json.loads(json.dumps(base))
+    s["material"] = {"dynamic_angle": dyn, "static_angle": dyn - delta, "delta": delta, "delta_spread": spread}
+    json.dump(s, open(f"{o}/geo-{name}.json", "w"))
+json.dump(info, open(o + "/geo-info.json", "w"))
+print("geometric from the hybrid: %s" % json.dumps(info))
+PY
+  for g in measured turn; do nice -n 10 $BIN run "$OUT/geo-$g.json" > "$OUT/geo-$g.out"; done
+fi
+if [[ " $STAGES " == *" report "* ]]; then
+python3 - "$OUT" <<'PY'
 import json, sys, math, glob, statistics as stt
-o, seeds = sys.argv[1], int(sys.argv[2])
+o = sys.argv[1]
 def fit(x, y):
     # y = a + b exp(-k x): linear least squares in (a, b) for each k on a
     # log grid, then golden-section refinement around the best
@@ -70,23 +130,38 @@ def fit(x, y):
         else: lo = m1
     k = 0.5 * (lo + hi); s, a, b = sse(k)
     return k, a, a + b, math.sqrt(s / len(x))
-g = json.load(open(o + "/geo.out"))
-gs = g["summary"]
-pts = g["series"]["interface"]["points"]
-kg, ai, a0, rg = fit([p[0] for p in pts], [p[1] for p in pts])
-print("geometric (circle, f = %s, %d avalanches): rate_per_rev %.3f (its own fit), refit here %.3f (plateau %.3f, rms %.3g)" %
-      (g["fill"]["level"] if "level" in g.get("fill", {}) else "?", gs["avalanches"], gs.get("rate_per_rev", float("nan")), kg, ai, rg))
-ks = []
-for p in sorted(glob.glob(o + "/hybrid-s*.out")):
-    h = json.load(open(p)); pts = h["series"]["lacey"]["points"]
-    k, linf, l0, r = fit([q[0] for q in pts], [q[1] for q in pts])
-    ks.append(k)
-    print("hybrid %s: %d particles, %d avalanches, Lacey %.3f -> %.3f, rate %.3f per rev (plateau %.3f, rms %.3g), rotation cpu %.1f s" %
-          (p.split("/")[-1], h["cost"]["particles"], h["summary"]["hybrid"]["avalanches"], pts[0][1], pts[-1][1], k, linf, r,
-           h["cost"].get("rotation_cpu_seconds", float("nan"))))
-if ks:
-    km = stt.mean(ks)
-    print("hybrid rate mean %.3f (sd %.3f over %d seeds) vs geometric %.3f: ratio %.3f" %
-          (km, stt.stdev(ks) if len(ks) > 1 else float("nan"), len(ks), kg, km / kg if kg else float("nan")))
+rates = {}
+for eng in ("dem", "hybrid"):
+    ks, fin = [], []
+    for p in sorted(glob.glob(o + "/%s-s*.out" % eng)):
+        h = json.load(open(p)); pts = h["series"]["lacey"]["points"]
+        k, linf, l0, r = fit([q[0] for q in pts], [q[1] for q in pts])
+        ks.append(k); fin.append(pts[-1][1])
+        rep = h["series"].get("repose_angle", {}).get("points", [])
+        rep_m = stt.mean(q[1] for q in rep[1:]) if len(rep) > 1 else float("nan")
+        extra = ""
+        if eng == "hybrid":
+            hh = h["summary"]["hybrid"]
+            extra = ", %d avalanches, wedge %.2f deg" % (hh["avalanches"], hh.get("wedge_angle_mean_deg", float("nan")))
+        print("%s %s: %d particles, fill %.3f, Lacey %.3f -> %.3f at %.2f rev, k %.3f/rev (plateau %.3f, rms %.3g), repose mean %.1f deg%s, rotation cpu %.1f s, particle-steps %.3g" %
+              (eng, p.split("/")[-1], h["cost"]["particles"], h["fill"]["level"], pts[0][1], pts[-1][1], pts[-1][0], k, linf, r, rep_m, extra,
+               h["cost"].get("rotation_cpu_seconds", float("nan")), h["cost"].get("dem_particle_steps", h["cost"].get("steps", 0) * h["cost"]["particles"])))
+    if ks:
+        sd = lambda v: stt.stdev(v) if len(v) > 1 else float("nan")
+        rates[eng] = stt.mean(ks)
+        print("%s: final Lacey mean %.3f (spread max-min %.3f, sd %.3f), k mean %.3f (sd %.3f) over %d seeds" %
+              (eng, stt.mean(fin), max(fin) - min(fin), sd(fin), stt.mean(ks), sd(ks), len(ks)))
+for g in ("measured", "turn"):
+    p = o + "/geo-%s.out" % g
+    try: d = json.load(open(p))
+    except Exception: continue
+    m = json.load(open(o + "/geo-%s.json" % g))["material"]
+    for ser in ("lacey", "interface"):
+        pts = d["series"][ser]["points"]
+        k, a, y0, r = fit([q[0] for q in pts], [q[1] for q in pts])
+        print("geometric %-8s delta %.2f +- %.2f deg, %s: %.3f -> %.3f, k %.3f/rev (plateau %.3f, rms %.3g)%s" %
+              (g, m["delta"], m["delta_spread"], ser, pts[0][1], pts[-1][1], k, a, r,
+               "".join(", hybrid/geo %.3f, dem/geo %.3f" % (rates.get("hybrid", float("nan")) / k, rates.get("dem", float("nan")) / k) if ser == "lacey" else "")))
 PY
+fi
 echo "load: $(uptime)"

@@ -2,7 +2,7 @@
 # linked with tumbler_lib that calls the dem kernels (include/tumbler/dem.h) or
 # tm_scene_check + tm_run; references are GSL rk8pd integrations and closed
 # forms. Budget: about 3 minutes for the whole folder on a loaded 2-core machine.
-set(dem_validation_tests impact energy friction extreme segregation engine threads lacey subset walls law fill ckpt layout)
+set(dem_validation_tests impact energy friction extreme segregation engine threads lacey subset walls law fill ckpt layout geo_lacey)
 foreach(t ${dem_validation_tests})
   add_executable(dem_${t} ${CMAKE_CURRENT_SOURCE_DIR}/test_${t}.c)
   target_link_libraries(dem_${t} PRIVATE tumbler_lib)
