@@ -18,13 +18,17 @@
 # cells of the DEM's side, 3 diameters, and the DEM's particles per sampled
 # cell for the random-mixture variance) and the angles the hybrid's DEM
 # avalanches showed: dynamic angle = the trigger, delta = the mean measured
-# surface drop per avalanche (and its spread), and a second run with delta =
-# 360 deg / (avalanches per revolution), the turn per avalanche.
+# surface drop per avalanche that flowed (a drop of a degree or more, and its
+# spread), and a second run with delta = 360 deg / (avalanches that flowed
+# per revolution), the turn per avalanche. In a circle the dynamic angle
+# itself does not matter (the bed only turns), only delta.
 #
 # Usage: tests/bench/hybrid/ident.sh [REVOLUTIONS] [SEEDS] [FILL]
 #   RADIUS (m, 0.03), RPM (2), DEM_REVS (REVOLUTIONS; 0: no full dem),
 #   GEO_REVS (3 x REVOLUTIONS), STAGES ("hybrid dem geo report"), BIN,
-#   THREADS (full dem, 2; its results do not depend on it)
+#   THREADS (full dem, 2; its results do not depend on it),
+#   ANGLES: "material" (the example's 29/24, files hybrid-s*) or "calibrated"
+#   (no material angles: the hybrid's own tilt test, files hybridcal-s*)
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 REVS=${1:-1}
@@ -39,10 +43,14 @@ BIN=${BIN:-build/tumbler}
 OUT=build/bench-hybrid/ident-R$RADIUS-f$FILL-rpm$RPM
 mkdir -p "$OUT"
 echo "load: $(uptime)"
+ANGLES=${ANGLES:-material}
+HY=hybrid
+[ "$ANGLES" = calibrated ] && HY=hybridcal
 scene() { # engine seed revs
-  python3 - "$1" "$2" "$3" "$FILL" "$RADIUS" "$RPM" <<'PY'
+  python3 - "$1" "$2" "$3" "$FILL" "$RADIUS" "$RPM" "$ANGLES" <<'PY'
 import json, sys
 eng, seed, revs, fill, radius, rpm = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5]), float(sys.argv[6])
+angles = sys.argv[7]
 s = json.load(open("schema/examples/hybrid-identical-side-by-side.json"))
 s["engine"] = eng
 s["container"]["radius"] = radius
@@ -51,15 +59,15 @@ s["rotation"] = {"rpm": rpm, "revolutions": revs}
 s["dem"] = {"settle": {"max_time": 0.4}, "series_points": 40}
 s["outputs"] = ["lacey", "repose_angle"]
 s["seed"] = seed
-if eng == "dem": del s["material"]
+if eng == "dem" or angles == "calibrated": del s["material"]
 print(json.dumps(s))
 PY
 }
 for seed in $(seq 1 "$SEEDS"); do
   if [[ " $STAGES " == *" hybrid "* ]]; then
-    scene hybrid "$seed" "$REVS" > "$OUT/hybrid-s$seed.json"
-    nice -n 10 $BIN run "$OUT/hybrid-s$seed.json" --threads 1 > "$OUT/hybrid-s$seed.out"
-    echo "hybrid seed $seed done $(date +%T)"
+    scene hybrid "$seed" "$REVS" > "$OUT/$HY-s$seed.json"
+    nice -n 10 $BIN run "$OUT/$HY-s$seed.json" --threads 1 > "$OUT/$HY-s$seed.out"
+    echo "$HY seed $seed done $(date +%T)"
   fi
 done
 for seed in $(seq 1 "$SEEDS"); do
@@ -72,14 +80,17 @@ done
 if [[ " $STAGES " == *" geo "* ]]; then
   # the geometric scenes from the hybrid's measured avalanches and the dem
   # bed's sample cells
-  python3 - "$OUT" "$GEO_REVS" "$FILL" "$RADIUS" <<'PY'
+  python3 - "$OUT" "$GEO_REVS" "$FILL" "$RADIUS" "$HY" <<'PY'
 import json, sys, glob, math, statistics as st
 o, revs, fill, R = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
-hs = [json.load(open(p)) for p in sorted(glob.glob(o + "/hybrid-s*.out"))]
+hs = [json.load(open(p)) for p in sorted(glob.glob(o + "/" + sys.argv[5] + "-s*.out"))]
 ref = sorted(glob.glob(o + "/dem-s*.out")) or sorted(glob.glob(o + "/hybrid-s*.out"))
 d = json.load(open(ref[0]))
-w = [p[1] for h in hs for p in h["series"]["wedge_angle"]["points"]]
-aval_per_rev = st.mean(h["summary"]["hybrid"]["avalanches"] / h["series"]["lacey"]["points"][-1][0] for h in hs)
+# the avalanches that flowed (a surface drop of a degree or more, the
+# hybrid's own criterion): a triggered wedge that does not move is no
+# avalanche of the geometric model
+w = [p[1] for h in hs for p in h["series"]["wedge_angle"]["points"] if p[1] >= 1.0]
+aval_per_rev = st.mean(sum(1 for p in h["series"]["wedge_angle"]["points"] if p[1] >= 1.0) / h["series"]["lacey"]["points"][-1][0] for h in hs)
 dyn = hs[0]["summary"]["hybrid"]["dynamic_angle"]
 dm, ds = st.mean(w), st.stdev(w)
 # the dem Lacey sample: cubes of 3 diameters through the slab's depth; its
@@ -101,11 +112,11 @@ info = {"wedge_mean": dm, "wedge_sd": ds, "avalanches_per_rev": aval_per_rev, "d
 for name, delta, spread in (("measured", dm, ds), ("turn", 360 / aval_per_rev, 0.0)):
     s = json.loads(json.dumps(base))
     s["material"] = {"dynamic_angle": dyn, "static_angle": dyn - delta, "delta": delta, "delta_spread": spread}
-    json.dump(s, open(f"{o}/geo-{name}.json", "w"))
-json.dump(info, open(o + "/geo-info.json", "w"))
+    json.dump(s, open(f"{o}/geo-{sys.argv[5]}-{name}.json", "w"))
+json.dump(info, open(o + "/geo-" + sys.argv[5] + "-info.json", "w"))
 print("geometric from the hybrid: %s" % json.dumps(info))
 PY
-  for g in measured turn; do nice -n 10 $BIN run "$OUT/geo-$g.json" > "$OUT/geo-$g.out"; done
+  for g in measured turn; do nice -n 10 $BIN run "$OUT/geo-$HY-$g.json" > "$OUT/geo-$HY-$g.out"; done
 fi
 if [[ " $STAGES " == *" report "* ]]; then
 python3 - "$OUT" <<'PY'
@@ -131,7 +142,7 @@ def fit(x, y):
     k = 0.5 * (lo + hi); s, a, b = sse(k)
     return k, a, a + b, math.sqrt(s / len(x))
 rates = {}
-for eng in ("dem", "hybrid"):
+for eng in ("dem", "hybrid", "hybridcal"):
     ks, fin = [], []
     for p in sorted(glob.glob(o + "/%s-s*.out" % eng)):
         h = json.load(open(p)); pts = h["series"]["lacey"]["points"]
@@ -140,7 +151,7 @@ for eng in ("dem", "hybrid"):
         rep = h["series"].get("repose_angle", {}).get("points", [])
         rep_m = stt.mean(q[1] for q in rep[1:]) if len(rep) > 1 else float("nan")
         extra = ""
-        if eng == "hybrid":
+        if eng.startswith("hybrid"):
             hh = h["summary"]["hybrid"]
             extra = ", %d avalanches, wedge %.2f deg" % (hh["avalanches"], hh.get("wedge_angle_mean_deg", float("nan")))
         print("%s %s: %d particles, fill %.3f, Lacey %.3f -> %.3f at %.2f rev, k %.3f/rev (plateau %.3f, rms %.3g), repose mean %.1f deg%s, rotation cpu %.1f s, particle-steps %.3g" %
@@ -151,17 +162,17 @@ for eng in ("dem", "hybrid"):
         rates[eng] = stt.mean(ks)
         print("%s: final Lacey mean %.3f (spread max-min %.3f, sd %.3f), k mean %.3f (sd %.3f) over %d seeds" %
               (eng, stt.mean(fin), max(fin) - min(fin), sd(fin), stt.mean(ks), sd(ks), len(ks)))
-for g in ("measured", "turn"):
-    p = o + "/geo-%s.out" % g
+for hy, g in [(h, g) for h in ("hybrid", "hybridcal") for g in ("measured", "turn")]:
+    p = o + "/geo-%s-%s.out" % (hy, g)
     try: d = json.load(open(p))
     except Exception: continue
-    m = json.load(open(o + "/geo-%s.json" % g))["material"]
+    m = json.load(open(o + "/geo-%s-%s.json" % (hy, g)))["material"]
     for ser in ("lacey", "interface"):
         pts = d["series"][ser]["points"]
         k, a, y0, r = fit([q[0] for q in pts], [q[1] for q in pts])
-        print("geometric %-8s delta %.2f +- %.2f deg, %s: %.3f -> %.3f, k %.3f/rev (plateau %.3f, rms %.3g)%s" %
-              (g, m["delta"], m["delta_spread"], ser, pts[0][1], pts[-1][1], k, a, r,
-               "".join(", hybrid/geo %.3f, dem/geo %.3f" % (rates.get("hybrid", float("nan")) / k, rates.get("dem", float("nan")) / k) if ser == "lacey" else "")))
+        print("geometric (angles of %s) %-8s dynamic %.2f, delta %.2f +- %.2f deg, %s: %.3f -> %.3f, k %.3f/rev (plateau %.3f, rms %.3g)%s" %
+              (hy, g, m["dynamic_angle"], m["delta"], m["delta_spread"], ser, pts[0][1], pts[-1][1], k, a, r,
+               ", %s/geo %.3f, dem/geo %.3f" % (hy, rates.get(hy, float("nan")) / k, rates.get("dem", float("nan")) / k)))
 PY
 fi
 echo "load: $(uptime)"

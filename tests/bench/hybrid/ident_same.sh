@@ -38,7 +38,23 @@ for k, sp in enumerate(d3["species"]): del sp["mass_fraction"]; sp["count"] = 12
 put("dem-identical-counts", d3)
 PY
 python3 tests/bench/layering/examples_compare.py "$NEW" "$OLD" \
-  schema/examples/dem-*.json schema/examples/hybrid-*.json "$T"/*.json
+  schema/examples/dem-*.json schema/examples/hybrid-*.json schema/examples/geometric-*.json "$T"/*.json
+# examples_compare settles every scene for 0.05 s only, which the bidisperse
+# hybrid example does not survive (both builds fail alike): that one again,
+# small but settled as written
+python3 - "$NEW" "$OLD" <<'PY'
+import json, subprocess, sys
+new, old = sys.argv[1], sys.argv[2]
+def strip(x):
+    if isinstance(x, dict):
+        return {k: strip(v) for k, v in x.items() if k != "cost" and "seconds" not in k and "wall" not in k and "cpu" not in k}
+    if isinstance(x, list): return [strip(v) for v in x]
+    return x
+s = json.load(open("schema/examples/hybrid-segregation-slab.json"))
+s["container"]["radius"] = 0.015; s["rotation"]["revolutions"] = 0.2; s["material"] = {"dynamic_angle": 30, "static_angle": 25}
+outs = [json.dumps(strip(json.loads(subprocess.run(["nice", "-n", "10", b, "run", "-"], input=json.dumps(s), capture_output=True, text=True).stdout)), sort_keys=True) for b in (new, old)]
+print(("SAME" if outs[0] == outs[1] else "DIFF"), "hybrid-segregation-slab R 15 mm, 0.2 rev, angles 30/25, as settled:", outs[0][:160])
+PY
 # validate: refused layouts, same pointers and messages
 python3 - "$NEW" "$OLD" <<'PY'
 import json, subprocess, sys, copy
@@ -52,9 +68,12 @@ s = copy.deepcopy(base); s["initial"] = {"layout": 3}; bad.append(s)
 s = copy.deepcopy(base); s["initial"] = {"layout": "side_by_side", "extra": 1}; bad.append(s)
 ok = True
 for i, sc in enumerate(bad):
-    outs = [subprocess.run([b, "run", "-"], input=json.dumps(sc), capture_output=True, text=True).stdout for b in (new, old)]
-    same = outs[0] == outs[1]; ok &= same
-    print(("SAME" if same else "DIFF"), "refused layout", i, outs[0].strip()[:200])
+    outs = []
+    for b in (new, old):
+        p = subprocess.run([b, "run", "-"], input=json.dumps(sc), capture_output=True, text=True)
+        outs.append((p.returncode, p.stdout, p.stderr))
+    same = outs[0] == outs[1] and outs[0][0] != 0; ok &= same
+    print(("SAME" if same else "DIFF"), "refused layout", i, "rc", outs[0][0], json.loads(outs[0][2])["detail"][:160])
 print("VALIDATE ALL SAME" if ok else "VALIDATE SOME DIFFER")
 PY
 echo "load: $(uptime)"
