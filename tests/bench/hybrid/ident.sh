@@ -185,6 +185,24 @@ for eng in ("dem", "hybrid", "hybridcal"):
         rates[eng] = stt.mean(ks); rates1[eng] = stt.mean(k1s)
         print("%s: final Lacey mean %.3f (spread max-min %.3f, sd %.3f), k mean %.3f (sd %.3f), with plateau 1 %.3f (sd %.3f) over %d seeds" %
               (eng, stt.mean(fin), max(fin) - min(fin), sd(fin), stt.mean(ks), sd(ks), stt.mean(k1s), sd(k1s), len(ks)))
+# every run at the revolution all reached (a shorter seed bounds it),
+# linearly interpolated in its series
+def at(pts, x):
+    for (x0, y0), (x1, y1) in zip(pts, pts[1:]):
+        if x0 <= x <= x1: return y0 + (y1 - y0) * (x - x0) / (x1 - x0) if x1 > x0 else y1
+    return pts[-1][1]
+runs = {}
+for eng in ("dem", "hybrid", "hybridcal"):
+    for p in sorted(glob.glob(o + "/%s-s*.out" % eng)):
+        try: pts = json.load(open(p))["series"]["lacey"]["points"]
+        except Exception: continue
+        runs.setdefault(eng, []).append(pts)
+if runs:
+    xc = min(r[-1][0] for v in runs.values() for r in v)
+    for eng, v in runs.items():
+        ys = [at(r, xc) for r in v]
+        print("%s at %.3f rev (all runs reached): Lacey %s, mean %.3f, spread max-min %.3f" %
+              (eng, xc, " ".join("%.3f" % y for y in ys), stt.mean(ys), max(ys) - min(ys)))
 for hy, g in [(h, g) for h in ("hybrid", "hybridcal") for g in ("measured", "turn")]:
     p = o + "/geo-%s-%s.out" % (hy, g)
     try: d = json.load(open(p))
