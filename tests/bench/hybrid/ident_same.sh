@@ -72,8 +72,12 @@ for i, sc in enumerate(bad):
     for b in (new, old):
         p = subprocess.run([b, "run", "-"], input=json.dumps(sc), capture_output=True, text=True)
         outs.append((p.returncode, p.stdout, p.stderr))
-    same = outs[0] == outs[1] and outs[0][0] != 0; ok &= same
-    print(("SAME" if same else "DIFF"), "refused layout", i, "rc", outs[0][0], json.loads(outs[0][2])["detail"][:160])
+    # the same status, pointers and messages; the order of several errors
+    # may differ (the layout check moved into dem's reader, before outputs)
+    errs = [sorted((e["pointer"], e["detail"]) for e in json.loads(o[2])["errors"]) for o in outs]
+    same = outs[0][0] == outs[1][0] != 0 and errs[0] == errs[1]; ok &= same
+    print(("SAME" if same else "DIFF") + (" (order differs)" if same and outs[0] != outs[1] else ""),
+          "refused layout", i, "rc", outs[0][0], json.loads(outs[0][2])["detail"][:160])
 print("VALIDATE ALL SAME" if ok else "VALIDATE SOME DIFFER")
 PY
 echo "load: $(uptime)"
