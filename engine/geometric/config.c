@@ -387,6 +387,7 @@ tm_status geo_config_parse(const cJSON *scene, geo_config *cfg, tm_errors *errs)
                     tm_json_has(scene, "/material/static_angle");
   double dyn = num(scene, GEO_P_THETA_D, NAN, errs);
   double sta = num(scene, GEO_P_THETA_S, NAN, errs);
+  cfg->static_deg = sta;
   if (has_delta && has_angles) {
     tm_errors_add(errs, "/material/delta",
                   "give either delta or the dynamic and static angles, not both");

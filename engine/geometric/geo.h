@@ -44,6 +44,8 @@ typedef struct {
   double rpm;              /* 0 = no time axis */
   double delta_deg;        /* mean avalanche step */
   double delta_spread_deg; /* standard deviation per avalanche (0 = fixed) */
+  double static_deg;       /* static angle of repose (the flow's reach in
+                              non-convex containers) */
   double bl_depth;         /* boundary layer depth in metres (0 = off) */
   double bl_diameters, particle_diameter;
   int layout;
@@ -135,6 +137,9 @@ typedef struct {
                           the last avalanche (dents, opened voids) */
   long n_anom, cap_anom;
   double nc_level;     /* last level's key relative to the centroid (cells) */
+  double nc_theta_s;   /* static angle (rad) and rotation sense (+1 cw, -1 ccw)
+                          for the flow's reach; nc_dir 0: 52 deg, cw */
+  int nc_dir;
   int nc_have_level;
   int32_t *line_occ, *line_air; /* per row, then per column (ny + nx): bed and
                                    free (not void) cells, so a level search

@@ -236,6 +236,8 @@ static tm_status geo_init(const cJSON *scene, void **state, tm_errors *errs) {
   /* the grid's memory now (so a refusal comes at init); its cells in steps */
   st = geo_grid_alloc(&s->g, &s->cfg.shape, s->cfg.cells);
   if (st != TM_OK) return st;
+  s->g.nc_theta_s = s->cfg.static_deg * DEG;
+  s->g.nc_dir = s->cfg.direction;
   if (s->cfg.want_core) {
     s->g.touched = calloc((size_t)s->g.nx * s->g.ny, 1);
     if (!s->g.touched) return TM_ENOMEM;

@@ -8,12 +8,13 @@
  *     container may cut the outline in several separate pools. Bed cells
  *     above it leave (they run down the surface), free cells below it are
  *     to be filled.
- *  2. Voids. A free cell below the level is filled only if its air can reach
- *     the open air (free cells above the level, or cells just emptied)
- *     through free cells none of which is lower than it (keys to 1/4 cell):
- *     the bed rises from below and air that would have to go down to get out
- *     is trapped under an overhang. Trapped cells become VOID, the level is
- *     found again without them (the bed rises), until nothing new is sealed.
+ *  2. Voids. A free cell below the level is filled only if the flow can
+ *     reach it: grains run down the new surface at the static angle theta_s
+ *     and go on down only along paths at least that steep (seal_unreached).
+ *     Where a baffle blocks the flow (a pocket passed over, the part of it
+ *     behind its lip) the cells stay empty under the material that covers
+ *     them: they become VOID, the level is found again without them (the
+ *     bed rises), until nothing new is sealed.
  *  3. Deposit. The leaving cells' contents land on the cells to be filled by
  *     geo_random_map (the wedge's random map; counts are equal by
  *     construction, so mass is conserved exactly).
@@ -39,13 +40,8 @@
 
 #define IDX(g, i, j) ((int32_t)(j) * (g)->nx + (int32_t)(i))
 
-/* Heights are compared in steps of 1/NC_QUANT cells: a path to the open air
- * may dip by less than that. Two cells keep the wall's staircase (a circle on
- * a grid has one-cell steps) from sealing single cells, so voids shallower
- * than about two cells are not resolved. */
-#define NC_QUANT 0.5
 
-enum { R_NONE = 0, R_JOIN = 1, R_LEAVE = 2, R_CLOSED = 3, R_OPEN = 4, R_ANOM = 5 };
+enum { R_NONE = 0, R_JOIN = 1, R_LEAVE = 2, R_FAIL = 3, R_OPEN = 4, R_ANOM = 5 };
 
 static int grow(void **p, long *cap, long need, size_t size) {
   if (need <= *cap) return 0;
@@ -317,109 +313,148 @@ static int find_level(geo_grid *g, double cn, double sn, double cc, long target,
   }
 }
 
-/* ---- trapped air --------------------------------------------------------- */
+/* ---- cells the flow cannot reach ---------------------------------------- */
 
-/* Marks the joining cells whose air cannot reach the open air without going
- * below their own key (quantised to 1/4 cell) as VOID and removes them from
- * nc_join. Returns how many were sealed, or -1 on no memory. The joining
- * cells are taken highest first (a counting sort on the quantised key); a
- * cell opens when it touches open air or an open joining cell, and an
- * opening floods every closed joining cell connected to it (all of them are
- * at or above the current key, so their air now has a way out at this
- * height). A cell still closed when its own height is done is sealed. */
-static long seal_trapped(geo_grid *g, double cn, double sn, long nl, long *nj) {
+/* The grains of an avalanche run down the new surface at the static angle
+ * theta_s and go on down only along paths that descend at least that
+ * steeply (flatter, they stop): a free cell below the level fills only if
+ * such a path leads to it from the flow. Read upwards: from the cell, steps
+ * within 90 deg - theta_s of straight up (against gravity, which in the
+ * container frame is the surface normal n turned by theta_s toward the
+ * upslope side) through cells that are not wall, void or bed that stays,
+ * to the open air above the level or to the leaving material. A pocket
+ * whose mouth faces downslope, or the part of it behind the baffle's lip
+ * upstream, is passed over: the flow is blocked by the baffle and a void
+ * stays under the material that covers the mouth (the paper's Figure 8b).
+ * Steps are the primitive offsets up to 3 cells (directions every 8-18
+ * deg; a step checks the cells it crosses) whose rise is at least half a
+ * cell, so the cells can be taken highest first in half-cell buckets and
+ * every step's end is decided before its start. Marks the unreached cells
+ * VOID and removes them from nc_join; returns how many, -1 on no memory. */
+typedef struct {
+  int dx, dy, nm;
+  int mx[2], my[2]; /* the cells the step crosses */
+} nc_step;
+
+static int reach_steps(double ux, double uy, double cone, nc_step *st) {
+  int n = 0;
+  double al[48], cc = cos(cone) - 1e-9;
+  for (int dx = -3; dx <= 3; dx++)
+    for (int dy = -3; dy <= 3; dy++) {
+      int a = abs(dx), b = abs(dy), g = a, h = b;
+      while (h) {
+        int t = g % h;
+        g = h;
+        h = t;
+      }
+      if (g != 1) continue; /* zero or not primitive */
+      double rise = ux * dx + uy * dy, cosang = rise / sqrt((double)(dx * dx + dy * dy));
+      if (rise < 0.501 || cosang < cc) continue;
+      nc_step s = {dx, dy, 0, {0, 0}, {0, 0}};
+      int m = a > b ? a : b;
+      for (int k = 1; k < m; k++) {
+        s.mx[s.nm] = (int)lround((double)dx * k / m);
+        s.my[s.nm] = (int)lround((double)dy * k / m);
+        s.nm++;
+      }
+      /* best aligned first: most cells find a way on their first step */
+      int q = n++;
+      for (; q > 0 && al[q - 1] < cosang; q--) st[q] = st[q - 1], al[q] = al[q - 1];
+      st[q] = s, al[q] = cosang;
+    }
+  return n;
+}
+
+static long seal_unreached(geo_grid *g, double cn, double sn, long nl, long *nj) {
   long n = *nj;
   if (n == 0) return 0;
   uint8_t *role = g->role;
   const int8_t *cell = g->cell;
+  double ts = g->nc_dir ? g->nc_theta_s : 52 * M_PI / 180;
+  int dir = g->nc_dir ? g->nc_dir : 1;
+  /* up (against gravity): n turned by theta_s toward upslope, -t, where the
+   * downslope tangent t is n turned by -90 deg (cw rotation) or +90 (ccw) */
+  double ux = cos(ts) * cn - sin(ts) * dir * sn, uy = cos(ts) * sn + sin(ts) * dir * cn;
+  nc_step steps[48];
+  int ns = reach_steps(ux, uy, 0.5 * M_PI - ts, steps);
   for (long k = 0; k < nl; k++) role[g->nc_leave[k]] = R_LEAVE;
   for (long k = 0; k < n; k++) role[g->nc_join[k]] = R_JOIN;
-  /* Fast path: a joining cell whose straight-up chain of joining cells (the
-   * 4-neighbour most along n, keys rising >= 0.7 cell a step) ends in open
-   * air is open under the full rule below too. When every joining cell is,
-   * nothing is sealed; otherwise the full rule decides (roles reset). */
+  if (grow((void **)&g->nc_stack, &g->cap_stack, n + 1, sizeof *g->nc_stack)) return -1;
+  /* First pass: follow the best-aligned step from each joining cell through
+   * joining cells; a chain that ends in the air, the flow or a cell already
+   * reached is reached. A chain that is blocked is marked R_FAIL (a later
+   * chain stops there) and only those cells go through the full rule, with
+   * the reached cells as sources: the same answer, at a cost of one step per
+   * cell where nothing is sealed. */
+  int32_t *chain = g->nc_stack;
+  long n_fail = 0;
   {
-    if (grow((void **)&g->nc_stack, &g->cap_stack, n + 1, sizeof *g->nc_stack)) return -1;
-    const int32_t up = fabs(cn) >= fabs(sn) ? (cn > 0 ? 1 : -1) : (sn > 0 ? g->nx : -g->nx);
-    int32_t *chain = g->nc_stack;
-    int unknown = 0;
-    for (long k = 0; k < n && !unknown; k++) {
+    const nc_step *s0 = &steps[0];
+    for (long k = 0; k < n; k++) {
       int32_t x = g->nc_join[k];
       long len = 0;
-      while (role[x] == R_JOIN) chain[len++] = x, x += up;
+      while (role[x] == R_JOIN && ns > 0) {
+        chain[len++] = x;
+        int xi = x % g->nx + s0->dx, xj = x / g->nx + s0->dy, pass = 1;
+        if (xi < 0 || xj < 0 || xi >= g->nx || xj >= g->ny) break;
+        for (int m = 0; m < s0->nm && pass; m++) {
+          int32_t y = x + s0->my[m] * g->nx + s0->mx[m];
+          pass = cell[y] == GEO_FREE || role[y] == R_LEAVE;
+        }
+        if (!pass) break;
+        x = IDX(g, xi, xj);
+      }
       int open = role[x] == R_OPEN || role[x] == R_LEAVE || (cell[x] == GEO_FREE && role[x] == R_NONE);
-      if (!open) unknown = 1;
-      for (long h = 0; h < len; h++) role[chain[h]] = R_OPEN;
+      for (long h = 0; h < len; h++) role[chain[h]] = open ? R_OPEN : R_FAIL;
+      n_fail += open ? 0 : len;
     }
-    for (long k = 0; k < n; k++) role[g->nc_join[k]] = unknown ? R_JOIN : R_NONE;
-    if (!unknown) {
+    if (n_fail == 0) {
+      for (long k = 0; k < n; k++) role[g->nc_join[k]] = R_NONE;
       for (long k = 0; k < nl; k++) role[g->nc_leave[k]] = R_NONE;
       return 0;
     }
   }
-  /* quantised keys and a counting sort, highest first */
-  long qmin = LONG_MAX, qmax = LONG_MIN;
+  /* the blocked cells highest first: half-cell buckets of u.p */
+  if (grow((void **)&g->nc_bucket, &g->cap_bucket, 2 * n_fail + 1, sizeof *g->nc_bucket)) return -1;
+  int32_t *qk = g->nc_bucket, *fail = g->nc_bucket + n_fail;
+  long qmin = LONG_MAX, qmax = LONG_MIN, f = 0;
   for (long k = 0; k < n; k++) {
     int32_t id = g->nc_join[k];
-    long q = (long)floor(NC_QUANT * (cn * (double)(id % g->nx) + sn * (double)(id / g->nx)));
+    if (role[id] != R_FAIL) continue;
+    long q = (long)floor(2.0 * (ux * (double)(id % g->nx) + uy * (double)(id / g->nx)));
+    qk[f] = (int32_t)q;
+    fail[f++] = id;
     qmin = q < qmin ? q : qmin;
     qmax = q > qmax ? q : qmax;
   }
   long nb = qmax - qmin + 1;
-  if (grow((void **)&g->nc_bucket, &g->cap_bucket, nb + 1 + n, sizeof *g->nc_bucket) ||
-      grow((void **)&g->nc_stack, &g->cap_stack, n + 1, sizeof *g->nc_stack))
+  if (grow((void **)&g->nc_bucket, &g->cap_bucket, nb + 1 + 3 * n_fail, sizeof *g->nc_bucket))
     return -1;
-  int32_t *start = g->nc_bucket, *order = g->nc_bucket + nb + 1;
+  qk = g->nc_bucket, fail = g->nc_bucket + n_fail;
+  int32_t *start = g->nc_bucket + 2 * n_fail, *order = g->nc_bucket + 2 * n_fail + nb + 1;
   memset(start, 0, (size_t)(nb + 1) * sizeof *start);
-  for (long k = 0; k < n; k++) {
-    int32_t id = g->nc_join[k];
-    long q = (long)floor(NC_QUANT * (cn * (double)(id % g->nx) + sn * (double)(id / g->nx)));
-    start[qmax - q + 1]++;
-  }
+  for (long k = 0; k < n_fail; k++) start[qmax - qk[k] + 1]++;
   for (long b = 0; b < nb; b++) start[b + 1] += start[b];
-  for (long k = 0; k < n; k++) {
-    int32_t id = g->nc_join[k];
-    long q = (long)floor(NC_QUANT * (cn * (double)(id % g->nx) + sn * (double)(id / g->nx)));
-    order[start[qmax - q]++] = id;
-  }
-  /* start[b] is now the end of bucket b */
-  const int32_t off[4] = {1, -1, g->nx, -g->nx};
-  long sealed = 0, b0 = 0;
-  if (grow((void **)&g->nc_stack, &g->cap_stack, 2 * n + 2, sizeof *g->nc_stack)) return -1;
-  int32_t *stack = g->nc_stack, *sealed_ids = g->nc_stack + n + 1;
-  for (long b = 0; b < nb; b++) {
-    long b1 = start[b];
-    for (long k = b0; k < b1; k++) role[order[k]] = R_CLOSED;
-    for (long k = b0; k < b1; k++) {
-      int32_t c = order[k];
-      if (role[c] != R_CLOSED) continue;
-      int open = 0;
-      for (int q = 0; q < 4 && !open; q++) {
-        int32_t d = c + off[q];
-        open = (cell[d] == GEO_FREE && role[d] == R_NONE) || role[d] == R_LEAVE ||
-               role[d] == R_OPEN;
+  for (long k = 0; k < n_fail; k++) order[start[qmax - qk[k]]++] = fail[k];
+  int32_t *sealed_ids = g->nc_stack;
+  long sealed = 0;
+  for (long k = 0; k < n_fail; k++) {
+    int32_t c = order[k];
+    int ci = c % g->nx, cj = c / g->nx, ok = 0;
+    for (int q = 0; q < ns && !ok; q++) {
+      int ti = ci + steps[q].dx, tj = cj + steps[q].dy;
+      if (ti < 0 || tj < 0 || ti >= g->nx || tj >= g->ny) continue;
+      int32_t d = IDX(g, ti, tj);
+      int src = (cell[d] == GEO_FREE && role[d] == R_NONE) || role[d] == R_LEAVE ||
+                role[d] == R_OPEN;
+      for (int m = 0; m < steps[q].nm && src; m++) {
+        int32_t x = IDX(g, ci + steps[q].mx[m], cj + steps[q].my[m]);
+        src = cell[x] == GEO_FREE || role[x] == R_LEAVE; /* air, joining or flow */
       }
-      if (!open) continue;
-      /* every closed cell connected to it (all at or above this height, sealed
-       * ones included: they are still air while the bed rises here) opens */
-      long top = 0;
-      role[c] = R_OPEN;
-      stack[top++] = c;
-      while (top > 0) {
-        int32_t x = stack[--top];
-        for (int q = 0; q < 4; q++) {
-          int32_t d = x + off[q];
-          if (role[d] == R_CLOSED) {
-            role[d] = R_OPEN;
-            stack[top++] = d;
-          }
-        }
-      }
+      ok = src;
     }
-    /* still closed when its own height is done: its air is trapped */
-    for (long k = b0; k < b1; k++)
-      if (role[order[k]] == R_CLOSED) sealed_ids[sealed++] = order[k];
-    b0 = b1;
+    if (ok) role[c] = R_OPEN;
+    else sealed_ids[sealed++] = c;
   }
   for (long k = 0; k < n; k++) role[g->nc_join[k]] = R_NONE;
   for (long k = 0; k < nl; k++) role[g->nc_leave[k]] = R_NONE;
@@ -664,7 +699,7 @@ tm_status geo_nc_avalanche(geo_grid *g, double phi_new, double c_metres, gsl_rng
   for (int it = 0;; it++) {
     if (find_level(g, cn, sn, cc, g->occupied, local, old_rel, &nl, &nj) < 0) return TM_ENOMEM;
     if (it >= 64) break;
-    long sealed = seal_trapped(g, cn, sn, nl, &nj);
+    long sealed = seal_unreached(g, cn, sn, nl, &nj);
     if (sealed < 0) return TM_ENOMEM;
     g->voids_formed += sealed;
     if (sealed == 0) break;

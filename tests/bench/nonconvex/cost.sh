@@ -1,17 +1,25 @@
 #!/bin/bash
 # The geometric step in a non-convex container against a convex one with the
 # same inside cells (issue 10: at most 3x), counted in instructions (callgrind,
-# only inside the engine's step: --toggle-collect=geo_step), so the ratio does
+# inside the avalanche kernels, see NC_COUNT below), so the ratio does
 # not depend on the machine's load. The convex reference is a plain circle
 # whose resolution gives the same inside cell count (pi/4 res^2), run in the
 # same invocation. Scenes as bench_geo_nonconvex: mass fraction 0.6, delta
 # 8 +- 2 deg, seed 1.
 #   tests/bench/nonconvex/cost.sh [build=build] [cells=160] [revolutions=8]
+# NC_COUNT=avalanche (default) counts only the avalanche kernels
+# (geo_nc_avalanche, geo_grid_avalanche); NC_COUNT=step the whole geo_step as
+# before, which includes the one-off grid build (a polygon outline's
+# point-in-polygon tests were about 14 instructions per cell per avalanche at
+# 8 revolutions, half the count). TUMBLER=path measures another binary.
 set -euo pipefail
 build=${1:-build}
 cells=${2:-160}
 revs=${3:-8}
-bin=$build/tumbler
+bin=${TUMBLER:-$build/tumbler}
+count=${NC_COUNT:-avalanche}
+if [ "$count" = step ]; then toggles=(--toggle-collect=geo_step)
+else toggles=(--toggle-collect=geo_nc_avalanche --toggle-collect=geo_grid_avalanche); fi
 command -v valgrind >/dev/null || { echo "needs valgrind"; exit 1; }
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
@@ -33,13 +41,14 @@ scene() { # container dir cells
 # prints: instructions in geo_step, inside cells, avalanches
 measure() { # name container dir cells
   scene "$2" "$3" "$4" >"$tmp/$1.json"
-  nice -n 10 valgrind --tool=callgrind --toggle-collect=geo_step \
+  nice -n 10 valgrind --tool=callgrind "${toggles[@]}" \
     --callgrind-out-file="$tmp/$1.cg" "$bin" run "$tmp/$1.json" >"$tmp/$1.out" 2>"$tmp/$1.err"
   local ir
   ir=$(grep -E '^summary:|^totals:' "$tmp/$1.cg" | head -1 | awk '{print $2}')
   python3 -c "import json,sys; d=json.load(open('$tmp/$1.out')); print($ir, d['cost']['cells'], d['cost']['steps'])"
 }
 uptime
+echo "binary $bin, counting: $count"
 printf '%-9s %7s %10s %7s %10s %8s\n' case cells instr/av/c res_c circ_i/a/c x_conv
 worst=0
 for c in "${cases[@]}"; do
