@@ -334,6 +334,7 @@ static int find_level(geo_grid *g, double cn, double sn, double cc, long target,
 typedef struct {
   int dx, dy, nm;
   int mx[2], my[2]; /* the cells the step crosses */
+  int32_t lin, lm[2]; /* the same as index offsets */
 } nc_step;
 
 static int reach_steps(double ux, double uy, double cone, nc_step *st) {
@@ -350,7 +351,7 @@ static int reach_steps(double ux, double uy, double cone, nc_step *st) {
       if (g != 1) continue; /* zero or not primitive */
       double rise = ux * dx + uy * dy, cosang = rise / sqrt((double)(dx * dx + dy * dy));
       if (rise < 0.501 || cosang < cc) continue;
-      nc_step s = {dx, dy, 0, {0, 0}, {0, 0}};
+      nc_step s = {dx, dy, 0, {0, 0}, {0, 0}, 0, {0, 0}};
       int m = a > b ? a : b;
       for (int k = 1; k < m; k++) {
         s.mx[s.nm] = (int)lround((double)dx * k / m);
@@ -377,6 +378,13 @@ static long seal_unreached(geo_grid *g, double cn, double sn, long nl, long *nj)
   double ux = cos(ts) * cn - sin(ts) * dir * sn, uy = cos(ts) * sn + sin(ts) * dir * cn;
   nc_step steps[48];
   int ns = reach_steps(ux, uy, 0.5 * M_PI - ts, steps);
+  /* as index offsets: a step's first crossed cell is a neighbour, so from an
+   * inside cell it stops at the grid's outer ring of wall cells before it
+   * could leave the grid (the crossed cells are checked first) */
+  for (int q = 0; q < ns; q++) {
+    steps[q].lin = steps[q].dy * g->nx + steps[q].dx;
+    for (int m = 0; m < steps[q].nm; m++) steps[q].lm[m] = steps[q].my[m] * g->nx + steps[q].mx[m];
+  }
   for (long k = 0; k < nl; k++) role[g->nc_leave[k]] = R_LEAVE;
   for (long k = 0; k < n; k++) role[g->nc_join[k]] = R_JOIN;
   if (grow((void **)&g->nc_stack, &g->cap_stack, n + 1, sizeof *g->nc_stack)) return -1;
@@ -395,14 +403,13 @@ static long seal_unreached(geo_grid *g, double cn, double sn, long nl, long *nj)
       long len = 0;
       while (role[x] == R_JOIN && ns > 0) {
         chain[len++] = x;
-        int xi = x % g->nx + s0->dx, xj = x / g->nx + s0->dy, pass = 1;
-        if (xi < 0 || xj < 0 || xi >= g->nx || xj >= g->ny) break;
+        int pass = 1;
         for (int m = 0; m < s0->nm && pass; m++) {
-          int32_t y = x + s0->my[m] * g->nx + s0->mx[m];
+          int32_t y = x + s0->lm[m];
           pass = cell[y] == GEO_FREE || role[y] == R_LEAVE;
         }
         if (!pass) break;
-        x = IDX(g, xi, xj);
+        x += s0->lin;
       }
       int open = role[x] == R_OPEN || role[x] == R_LEAVE || (cell[x] == GEO_FREE && role[x] == R_NONE);
       for (long h = 0; h < len; h++) role[chain[h]] = open ? R_OPEN : R_FAIL;
@@ -440,18 +447,16 @@ static long seal_unreached(geo_grid *g, double cn, double sn, long nl, long *nj)
   long sealed = 0;
   for (long k = 0; k < n_fail; k++) {
     int32_t c = order[k];
-    int ci = c % g->nx, cj = c / g->nx, ok = 0;
+    int ok = 0;
     for (int q = 0; q < ns && !ok; q++) {
-      int ti = ci + steps[q].dx, tj = cj + steps[q].dy;
-      if (ti < 0 || tj < 0 || ti >= g->nx || tj >= g->ny) continue;
-      int32_t d = IDX(g, ti, tj);
-      int src = (cell[d] == GEO_FREE && role[d] == R_NONE) || role[d] == R_LEAVE ||
-                role[d] == R_OPEN;
+      int src = 1;
       for (int m = 0; m < steps[q].nm && src; m++) {
-        int32_t x = IDX(g, ci + steps[q].mx[m], cj + steps[q].my[m]);
+        int32_t x = c + steps[q].lm[m];
         src = cell[x] == GEO_FREE || role[x] == R_LEAVE; /* air, joining or flow */
       }
-      ok = src;
+      int32_t d = c + steps[q].lin;
+      ok = src && ((cell[d] == GEO_FREE && role[d] == R_NONE) || role[d] == R_LEAVE ||
+                   role[d] == R_OPEN);
     }
     if (ok) role[c] = R_OPEN;
     else sealed_ids[sealed++] = c;
