@@ -110,11 +110,11 @@ static void estimate_cfg(const geo_config *cfg, tm_estimate *e) {
   /* the boundary layer adds a band of its depth along the old surface */
   double bl_cells = fmin(cfg->bl_depth / cell, N);
   double per = wedge + (8 + 2 * bl_cells) * chord + 50;
-  /* non-convex: the level search, the trapped-air flood and the collapses
-   * cost 1.8-2.4x a convex avalanche with the same cells in instructions
-   * (tests/bench/nonconvex/cost.sh); 5 stays an upper bound in time, where
-   * the floods and line walks miss the cache */
-  if (cfg->shape.nonconvex) per *= 5;
+  /* non-convex: the level search, the flow's reach and the collapses cost
+   * 2.0-3.6x a convex avalanche with the same cells in instructions
+   * (tests/bench/nonconvex/cost.sh, session 5): 4x covers them. Before,
+   * a flat 5x stood in for the grid build too, which is priced below. */
+  if (cfg->shape.nonconvex) per *= 4;
   double grid_cells = (w / cell + 2) * (h / cell + 2);
   e->elements = inside;
   e->steps = steps;
@@ -124,7 +124,12 @@ static void estimate_cfg(const geo_config *cfg, tm_estimate *e) {
              (cfg->want_interface ? steps * 270 : steps * 16) + 1e6 +
              (cfg->want_snapshots ? 4.0 * cfg->snap_pixels * cfg->snap_pixels : 0);
   /* the fit evaluates the model ~240 times over every avalanche's value */
-  e->seconds = steps * per * 10e-9 + grid_cells * 20e-9 + 0.02 +
+  /* a non-convex outline's grid build tests every cell against every edge
+   * (69e6 instructions for the 4-baffle circle's 26,000 cells, half of a
+   * 8-revolution run's); 6 ns an edge puts estimate/CPU at 1.5-3.0 for
+   * bench_geo_nonconvex's cases at 160 and 320 cells (the circle's 2.3-3.8) */
+  double build_cell = 20e-9 + (cfg->shape.nonconvex ? 6e-9 * cfg->shape.n : 0);
+  e->seconds = steps * per * 10e-9 + grid_cells * build_cell + 0.02 +
                (cfg->want_efficiency ? steps * 240 * 10e-9 : 0);
   /* Name the field that drives the cost: the grid unless the avalanche count
    * dominates (tiny delta, many revolutions). */

@@ -84,8 +84,9 @@ int main(int argc, char **argv) {
   int reps = getenv("NC_NOCOST") ? 0 : 3;
   /* x_conv: against a plain circle with the same inside cells (its
    * resolution scaled so: pi/4 res^2 cells), measured next to each case */
-  printf("%-9s %8s %8s %8s %8s %8s %9s %7s %10s %10s %7s\n", "case", "core@2", "core@N", "N/2",
-         "late", "vs_circ", "collapses", "cells", "us/av/kc", "circ_same", "x_conv");
+  printf("%-9s %8s %8s %8s %8s %8s %9s %7s %10s %10s %7s %8s %8s %7s\n", "case", "core@2",
+         "core@N", "N/2", "late", "vs_circ", "collapses", "cells", "us/av/kc", "circ_same",
+         "x_conv", "est_s", "cpu_s", "est/cpu");
   for (int k = 0; k < NCASE; k++) {
     double inside = 0, inside_c = 0, per = NAN, per_c = NAN;
     if (reps) {
@@ -121,11 +122,19 @@ int main(int argc, char **argv) {
       np[k]++;
     }
     double coll = tm_json_at(r.doc, "/summary/voids/arches_collapsed")->valuedouble;
+    /* the engine's cost estimate against the run's CPU seconds (issue 10: it
+     * multiplied non-convex scenes by 5) */
+    double cpu = tm_json_at(r.doc, "/cost/cpu_seconds")->valuedouble;
+    tm_estimate est;
+    tm_errors ee = {0};
+    tm_limits lim = tm_limits_default();
+    double est_s = tm_scene_check(sc, &lim, &est, &ee) == TM_OK ? est.seconds : NAN;
+    tm_errors_free(&ee);
     /* late: the core at N over the core at N/2 (steady erosion or not) */
-    printf("%-9s %8.4f %8.4f %8.3f %8.3f %8.3f %9.0f %7.0f %10.3f %10.3f %7.2f\n",
+    printf("%-9s %8.4f %8.4f %8.3f %8.3f %8.3f %9.0f %7.0f %10.3f %10.3f %7.2f %8.3f %8.3f %7.2f\n",
            k_cases[k].name, ys[k][2], ys[k][np[k] - 1], ys[k][np[k] - 1] / ys[k][2],
            ys[k][np[k] - 1] / ys[k][(np[k] - 1) / 2], ys[k][np[k] - 1] / ys[0][np[0] - 1], coll,
-           inside, per, per_c, per / per_c);
+           inside, per, per_c, per / per_c, est_s, cpu, est_s / cpu);
     tm_result_free(&r);
     tm_errors_free(&e);
     cJSON_Delete(sc);

@@ -211,47 +211,30 @@ static void core_series(const char *container, const char *dir, double *c2, doub
 /* What the rule reproduces of the paper's claims (README "Non-convex
  * containers"). The plain circle's core never changes after the first
  * revolution (convex: exact), so every change in a baffled container is the
- * baffles' doing. Measured values are seeds 1, 2, 3 (bench_geo_nonconvex,
- * NC_SEED); each threshold lies half-way between them and "no effect"
- * (ratio 1), so a rule that loses the effect fails. Not asserted, because the
- * rule does not reproduce them (tests/bench/README.md): 6 outward baffles and
- * 4 outward turned by 45 deg erode like odd counts (claim 1), and 3 inward
- * plates erode (claim 2); and no case erodes steadily: erosion stops after
- * 10-20 revolutions. */
+ * baffles' doing. Measured values are seeds 1, 2, 3 at 160 cells and seed 1
+ * at 320 (bench_geo_nonconvex, NC_SEED); each threshold lies half-way
+ * between them and "no effect" (ratio 1), so a rule that loses the effect
+ * fails. Only claim 5 holds on both grids. Claims 1-4 are not asserted: at
+ * 160 cells 3 and 5 outward and 3 non-uniform erode more than 4 outward
+ * (core at 40 revolutions over 4 outward's: 0.82-0.83, 0.53-0.56,
+ * 0.82-0.84), but at 320 cells 3 outward and 3 non-uniform erode less than
+ * 4 outward (1.10, 1.13); 6 outward and 4 outward turned by 45 deg erode like
+ * odd counts, inward plates erode (core at 40 over core at 2: 0.85-0.93),
+ * and no case erodes steadily: erosion stops after 10-20 revolutions
+ * (tests/bench/README.md). */
 static void test_claims(void) {
   double p2, p40, pc, c2, c40, cc;
   core_series(CIRCLE "}", "cw", &p2, &p40, &pc);
   CHECK(p2 > 0.03 && p40 == p2 && pc == 0, "circle: core intact (%.4f -> %.4f)", p2, p40);
-  /* claims 1 and 3: even against odd outward baffles. Core at 40 revolutions,
-   * 3 outward over 4 outward 0.82, 0.82, 0.83; 5 outward over 4 outward
-   * 0.53, 0.55, 0.56 */
-  double e2, e40, ec;
-  core_series(CIRCLE ",\"baffles\":{\"count\":4,\"depth\":0.25,\"width\":0.2}}", "cw", &e2,
-              &e40, &ec);
+  /* voids form and collapse in outward pockets (3 outward: 545 collapses) */
   core_series(CIRCLE ",\"baffles\":{\"count\":3,\"depth\":0.25,\"width\":0.2}}", "cw", &c2,
               &c40, &cc);
-  CHECK(c40 < 0.91 * e40, "3 outward erode more than 4: core %.4f against %.4f", c40, e40);
-  CHECK(cc > 100, "3 outward: arches collapse (%.0f)", cc);
-  core_series(CIRCLE ",\"baffles\":{\"count\":5,\"depth\":0.25,\"width\":0.2}}", "cw", &c2,
-              &c40, &cc);
-  CHECK(c40 < 0.78 * e40, "5 outward erode more than 4: core %.4f against %.4f", c40, e40);
-  /* claim 4: non-uniform outward baffles erode: core over 4 uniform outward
-   * 0.84, 0.84, 0.82 */
-  core_series(CIRCLE ",\"baffles\":{\"count\":3,\"depth\":0.25,\"width\":0.2,"
-                     "\"angles\":[90,180,300]}}",
-              "cw", &c2, &c40, &cc);
-  CHECK(c40 < 0.92 * e40, "3 non-uniform erode more than 4 uniform: core %.4f against %.4f", c40,
-        e40);
-  /* claim 2, for 4 inward plates: the core loses little after revolution 2
-   * (core at 40 over core at 2: 0.93, 0.93, 0.92, against 0.69-0.77 for 3
-   * outward) */
-  core_series(CIRCLE ",\"baffles\":{\"count\":4,\"depth\":0.25,\"width\":0.1,"
-                     "\"direction\":\"in\"}}",
-              "cw", &c2, &c40, &cc);
-  CHECK(c40 > 0.85 * c2, "4 inward: core holds after revolution 2 (%.4f -> %.4f)", c2, c40);
+  CHECK(cc > 100 && c40 < p40, "3 outward: arches collapse (%.0f), core %.4f < circle %.4f", cc,
+        c40, p40);
   /* claim 5: the bent star erodes its core in one sense only. Core at 40
-   * revolutions cw over ccw 0.32, 0.33, 0.32; collapses cw 6885, 6992, 6910
-   * against none ccw, whose core holds (40 over 2: 0.997, 0.997, 1.000): the
+   * revolutions cw over ccw 0.32, 0.33, 0.32 (320 cells: 0.40); collapses cw
+   * 6885, 6992, 6910 (320 cells: 10957) against none ccw, whose core holds
+   * (40 over 2: 0.997, 0.997, 1.000; 320 cells: 0.992): the
    * arms open downslope one way, so the flow passes over them and leaves
    * voids, and open upslope the other way, where it fills them. */
   const char *star = "{\"shape\":\"bent_star\",\"radius\":0.1,\"arms\":5,\"inner_radius\":0.06,"
