@@ -393,10 +393,28 @@ static void precession_result(const cJSON *res) {
       fitted++;
       TH_CHECK(th_num(r, "stderr", -1) >= 0 && th_num(r, "points", 0) >= 3,
                "precession run %d: slope with stderr and >= 3 points", k);
-      /* the hybrid moves no particle outside an avalanche: no precession
-       * beyond the core's erosion (< 10 deg a revolution here) */
-      TH_CHECK(fabs(tp->valuedouble) < 10, "precession run %d: hybrid theta_p %g", k,
-               tp->valuedouble);
+      /* the hybrid moves no particle outside an avalanche, so its core
+       * cannot precess: the split's angle changes only in steps, when the
+       * core loses particles (erosion; 18 core particles here, a step of 29
+       * degrees fits as 35 degrees a revolution), and stays put between
+       * them. A precessing core turns at every sample: at least half of
+       * the consecutive samples from fit_from (1 revolution) on must agree
+       * to 0.01 degree. */
+      const cJSON *ang = cJSON_GetObjectItemCaseSensitive(r, "angles"), *p, *prev = NULL;
+      int pairs = 0, same = 0;
+      cJSON_ArrayForEach(p, ang) {
+        double x = cJSON_GetArrayItem(p, 0) ? cJSON_GetArrayItem(p, 0)->valuedouble : -1;
+        if (x < 1 - 1e-9) continue;
+        if (prev) {
+          pairs++;
+          same += fabs(cJSON_GetArrayItem(p, 1)->valuedouble -
+                       cJSON_GetArrayItem(prev, 1)->valuedouble) < 0.01;
+        }
+        prev = p;
+      }
+      TH_CHECK(pairs >= 2 && 2 * same >= pairs,
+               "precession run %d: the hybrid core's angle stays put between erosion steps "
+               "(%d of %d consecutive samples equal; theta_p %g)", k, same, pairs, tp->valuedouble);
     } else {
       TH_CHECK(cJSON_IsNull(tp) && th_str(r, "why"), "precession run %d: null with a reason", k);
     }
